@@ -1,0 +1,22 @@
+# libactiontransfer: all algorithms, plain C++ (Eigen, std), no GLib or GStreamer types.
+lib_sources = files(
+  'skeleton/landmark.cpp',
+  'skeleton/layout.cpp',
+  'skeleton/skeleton.cpp',
+  'skeleton/bones.cpp',
+  'skeleton/foot_contact.cpp',
+  'skeleton/retarget.cpp',
+  'motion/text_lines.cpp',
+  'motion/bvh.cpp',
+  'motion/bvh_mapping.cpp',
+  'motion/json_skeleton.cpp',
+  'motion/motion_stream.cpp',
+)
+lib_inc = include_directories('.')
+actiontransfer_lib = static_library('actiontransfer', lib_sources,
+  include_directories : lib_inc,
+  dependencies : [eigen_dep, json_dep],
+  pic : true)
+actiontransfer_dep = declare_dependency(link_with : actiontransfer_lib,
+  include_directories : lib_inc,
+  dependencies : [eigen_dep])

@@ -1,0 +1,35 @@
+#pragma once
+
+#include <gst/gst.h>
+
+#include <memory>
+#include <string>
+
+#include "motion/bvh.h"
+#include "skeletonstream.h"
+
+G_BEGIN_DECLS
+
+#define AT_TYPE_MOTION_ENC (at_motion_enc_get_type())
+G_DECLARE_FINAL_TYPE(AtMotionEnc, at_motion_enc, AT, MOTION_ENC, GstElement)
+
+#define AT_TYPE_MOTION_FILE_FORMAT (at_motion_file_format_get_type())
+GType at_motion_file_format_get_type(void);
+
+G_END_DECLS
+
+struct _AtMotionEnc {
+  GstElement parent;
+  GstPad* sinkpad;
+  GstPad* srcpad;
+
+  gint format; /* property: json or bvh */
+
+  AtSkeletonFormat* in;
+  gboolean have_format;
+  gboolean started;
+  guint64 frames;
+  guint64 bytes_out;
+  std::unique_ptr<at::BvhWriter>* bvh;
+  std::string* bvh_motion; /* BVH needs the frame count in its header: motion lines wait for EOS */
+};

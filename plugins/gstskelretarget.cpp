@@ -1,0 +1,372 @@
+/**
+ * SECTION:element-skelretarget
+ *
+ * Retargets a skeleton stream onto a target body, as in the paper's "Action Transfer": every
+ * frame keeps the source's bone directions and takes the target's bone lengths, rebuilt from the
+ * root (the left foot by default). The midpoint of the feet follows the source's trajectory,
+ * scaled by the leg-length ratio so strides fit the new body. Planted feet are detected (low and
+ * slow) and locked so they do not skate.
+ *
+ * Target bone lengths come from a skeleton file (BVH, TRC or JSON: one of its frames), from
+ * explicit per-bone lengths, or both (explicit ones win). Without either, the source's own first
+ * frame is the target (only the foot lock and smoothing change the motion).
+ *
+ * ## Example launch line
+ * |[
+ * gst-launch-1.0 filesrc location=131_01.bvh ! motionparse ! skelretarget target-skeleton=tpose.bvh ! motionenc format=bvh ! filesink location=out.bvh
+ * ]|
+ */
+#include "gstskelretarget.h"
+
+#include <sstream>
+
+#include "motion/motion_stream.h"
+#include "motion/text_lines.h"
+
+GST_DEBUG_CATEGORY_STATIC(skelretarget_debug);
+#define GST_CAT_DEFAULT skelretarget_debug
+
+enum {
+  PROP_0,
+  PROP_TARGET_SKELETON,
+  PROP_TARGET_FRAME,
+  PROP_BONE_LENGTHS,
+  PROP_ROOT,
+  PROP_START_POSITION,
+  PROP_FOOT_LOCK,
+  PROP_CONTACT_HEIGHT,
+  PROP_CONTACT_SPEED,
+  PROP_BLEND_FRAMES,
+  PROP_SMOOTHING,
+};
+
+#define DEFAULT_ROOT at::RetargetRoot::LeftFoot
+#define DEFAULT_FOOT_LOCK TRUE
+#define DEFAULT_CONTACT_HEIGHT 0.06
+#define DEFAULT_CONTACT_SPEED 0.6
+#define DEFAULT_BLEND_FRAMES 4
+#define DEFAULT_SMOOTHING 0.0
+
+static GstStaticPadTemplate sink_template =
+    GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS(AT_SKELETON_MEDIA_TYPE ", layout=(string)" AT_SKELETON_LAYOUTS
+                                            ", joints=(int)[1,64], space=(string)world, framerate=(fraction)[0/1,MAX]"));
+static GstStaticPadTemplate src_template =
+    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS(AT_SKELETON_MEDIA_TYPE ", layout=(string)" AT_SKELETON_LAYOUTS
+                                            ", joints=(int)[1,64], space=(string)world, framerate=(fraction)[0/1,MAX]"));
+
+GType at_retarget_root_get_type(void) {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(at::RetargetRoot::LeftFoot), "Left foot (the paper's root)", "left-foot"},
+      {static_cast<gint>(at::RetargetRoot::Pelvis), "Pelvis (the layout's root joint)", "pelvis"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtRetargetRoot", values));
+  return type;
+}
+
+G_DEFINE_TYPE(AtSkelRetarget, at_skel_retarget, GST_TYPE_BASE_TRANSFORM);
+
+/* The one reset path for temporal state: FLUSH_STOP, SEGMENT, DISCONT, READY. */
+static void reset_temporal_state(AtSkelRetarget* self, const char* why) {
+  GST_DEBUG_OBJECT(self, "reset (%s)", why);
+  if (*self->retargeter) (*self->retargeter)->reset();
+}
+
+/* Target bone lengths in `layout` from the settings; throws with a user-facing message. */
+static std::optional<at::BoneLengths> load_target(const AtSkelRetargetSettings& s, const at::JointLayout& layout) {
+  std::optional<at::BoneLengths> lengths;
+  if (!s.target_skeleton.empty()) {
+    at::MotionReadOptions o;
+    o.layout = &layout;
+    lengths = at::measureBoneLengths(at::readMotionFrame(s.target_skeleton, s.target_frame, o));
+  }
+  if (!s.bone_lengths.empty()) {
+    const at::BoneLengths given = at::parseBoneLengths(s.bone_lengths, layout);
+    if (!lengths) lengths = given;
+    for (int j = 0; j < layout.size(); ++j)
+      if (given.known[j]) {
+        lengths->length[j] = given.length[j];
+        lengths->known[j] = true;
+      }
+  }
+  return lengths;
+}
+
+static void validate_settings(AtSkelRetarget* self) {
+  AtSkelRetargetSettings& s = *self->settings;
+  s.error.clear();
+  try {
+    if (!s.target_skeleton.empty()) {
+      at::MotionReadOptions o;
+      at::readMotionFrame(s.target_skeleton, s.target_frame, o);
+    }
+    if (!s.bone_lengths.empty()) {
+      /* The stream's layout is not known yet: the names must fit one of the layouts. */
+      std::string first_error;
+      bool fits = false;
+      for (const at::JointLayout* l : at::allJointLayouts()) {
+        try {
+          at::parseBoneLengths(s.bone_lengths, *l);
+          fits = true;
+          break;
+        } catch (const std::exception& e) {
+          if (first_error.empty()) first_error = e.what();
+        }
+      }
+      if (!fits) throw std::invalid_argument(first_error);
+    }
+  } catch (const std::exception& e) {
+    s.error = e.what();
+    GST_WARNING_OBJECT(self, "invalid target: %s", e.what());
+  }
+}
+
+static gboolean at_skel_retarget_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps*) {
+  auto* self = AT_SKEL_RETARGET(trans);
+  AtSkeletonFormat f;
+  if (!at_skeleton_format_from_caps(incaps, f)) return FALSE;
+  try {
+    *self->target = load_target(*self->settings, *f.layout);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("invalid target: %s", e.what()), (nullptr));
+    return FALSE;
+  }
+  *self->format = f;
+  self->retargeter->reset();
+  if (*self->target) {
+    at::RetargetOptions o = self->settings->options;
+    o.startPoint = self->settings->start_point;
+    self->retargeter->reset(new at::Retargeter(**self->target, o));
+    GST_INFO_OBJECT(self, "target leg length %.3f m in layout %s", (*self->target)->legLength(), f.layout->name.c_str());
+  }
+  return TRUE;
+}
+
+static GstFlowReturn at_skel_retarget_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
+  auto* self = AT_SKEL_RETARGET(trans);
+  at::Skeleton source;
+  std::string why;
+  if (!at_skeleton_from_buffer(buf, *self->format->layout, source, why)) {
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("frame %" G_GUINT64_FORMAT ": %s", self->frames, why.c_str()), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  if (!why.empty()) GST_WARNING_OBJECT(self, "frame %" G_GUINT64_FORMAT ": %s", self->frames, why.c_str());
+  if (!*self->retargeter) {
+    /* No target given: the first frame with a whole body is the target. */
+    const at::BoneLengths own = at::measureBoneLengths(source);
+    if (own.legLength() <= 0) {
+      self->frames++;
+      return GST_FLOW_OK;
+    }
+    at::RetargetOptions o = self->settings->options;
+    o.startPoint = self->settings->start_point;
+    *self->target = own;
+    self->retargeter->reset(new at::Retargeter(own, o));
+    GST_INFO_OBJECT(self, "no target given: using the source's own bones (leg %.3f m)", own.legLength());
+  }
+  if (GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT) && self->frames > 0) reset_temporal_state(self, "discont");
+  const double dt = self->format->fps_n > 0 ? static_cast<double>(self->format->fps_d) / self->format->fps_n
+                    : GST_BUFFER_DURATION_IS_VALID(buf) ? GST_BUFFER_DURATION(buf) / 1e9
+                                                        : 1.0 / 30.0;
+  const bool noPerson = source.empty();
+  at::Skeleton out = (*self->retargeter)->process(source, dt);
+  if (out.empty() && !noPerson)
+    GST_DEBUG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": no ankles, passed on as no person", self->frames);
+  if (out.empty()) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_GAP);
+  const auto& c = (*self->retargeter)->contacts();
+  for (int side = 0; side < 2; ++side) self->contact_frames[side] += c.planted[side];
+  GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT " contacts L=%d R=%d", self->frames, c.planted[0], c.planted[1]);
+  at_skeleton_buffer_fill(buf, out);
+  self->frames++;
+  return GST_FLOW_OK;
+}
+
+static gboolean at_skel_retarget_sink_event(GstBaseTransform* trans, GstEvent* event) {
+  auto* self = AT_SKEL_RETARGET(trans);
+  if (GST_EVENT_TYPE(event) == GST_EVENT_FLUSH_STOP) reset_temporal_state(self, "flush-stop");
+  if (GST_EVENT_TYPE(event) == GST_EVENT_SEGMENT) reset_temporal_state(self, "segment");
+  return GST_BASE_TRANSFORM_CLASS(at_skel_retarget_parent_class)->sink_event(trans, event);
+}
+
+static gboolean at_skel_retarget_start(GstBaseTransform* trans) {
+  auto* self = AT_SKEL_RETARGET(trans);
+  if (!self->settings->error.empty()) {
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("invalid target: %s", self->settings->error.c_str()), (nullptr));
+    return FALSE;
+  }
+  self->frames = 0;
+  self->contact_frames[0] = self->contact_frames[1] = 0;
+  return TRUE;
+}
+
+static gboolean at_skel_retarget_stop(GstBaseTransform* trans) {
+  auto* self = AT_SKEL_RETARGET(trans);
+  GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, planted frames L=%" G_GUINT64_FORMAT " R=%" G_GUINT64_FORMAT,
+                  self->frames, self->contact_frames[0], self->contact_frames[1]);
+  reset_temporal_state(self, "ready");
+  self->retargeter->reset();
+  self->target->reset();
+  self->format->layout = nullptr;
+  return TRUE;
+}
+
+static bool parse_start_position(const std::string& text, std::optional<Eigen::Vector2d>& out) {
+  if (text.empty()) {
+    out.reset();
+    return true;
+  }
+  const auto comma = text.find(',');
+  double x, z;
+  if (comma == std::string::npos || !at::parseFiniteDouble(text.substr(0, comma), x) ||
+      !at::parseFiniteDouble(text.substr(comma + 1), z) || std::abs(x) > 1e4 || std::abs(z) > 1e4)
+    return false;
+  out = Eigen::Vector2d(x, z);
+  return true;
+}
+
+static void at_skel_retarget_set_property(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
+  auto* self = AT_SKEL_RETARGET(object);
+  AtSkelRetargetSettings& s = *self->settings;
+  GST_OBJECT_LOCK(self);
+  switch (id) {
+    case PROP_TARGET_SKELETON: {
+      const gchar* v = g_value_get_string(value);
+      s.target_skeleton = v ? v : "";
+      validate_settings(self);
+      break;
+    }
+    case PROP_TARGET_FRAME:
+      s.target_frame = g_value_get_int(value);
+      validate_settings(self);
+      break;
+    case PROP_BONE_LENGTHS: {
+      const gchar* v = g_value_get_string(value);
+      s.bone_lengths = v ? v : "";
+      validate_settings(self);
+      break;
+    }
+    case PROP_ROOT: s.options.root = static_cast<at::RetargetRoot>(g_value_get_enum(value)); break;
+    case PROP_START_POSITION: {
+      const gchar* v = g_value_get_string(value);
+      std::optional<Eigen::Vector2d> p;
+      if (parse_start_position(v ? v : "", p)) {
+        s.start_position = v ? v : "";
+        s.start_point = p;
+      } else {
+        GST_WARNING_OBJECT(self, "start-position '%s' is not X,Z in metres: ignored", v);
+        g_warning("skelretarget: start-position '%s' is not X,Z in metres", v);
+      }
+      break;
+    }
+    case PROP_FOOT_LOCK: s.options.footLock = g_value_get_boolean(value); break;
+    case PROP_CONTACT_HEIGHT: s.options.contact.heightFraction = g_value_get_double(value); break;
+    case PROP_CONTACT_SPEED: s.options.contact.speedFraction = g_value_get_double(value); break;
+    case PROP_BLEND_FRAMES: s.options.contact.blendFrames = g_value_get_int(value); break;
+    case PROP_SMOOTHING: s.options.smoothing = g_value_get_double(value); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void at_skel_retarget_get_property(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
+  auto* self = AT_SKEL_RETARGET(object);
+  const AtSkelRetargetSettings& s = *self->settings;
+  GST_OBJECT_LOCK(self);
+  switch (id) {
+    case PROP_TARGET_SKELETON: g_value_set_string(value, s.target_skeleton.empty() ? nullptr : s.target_skeleton.c_str()); break;
+    case PROP_TARGET_FRAME: g_value_set_int(value, s.target_frame); break;
+    case PROP_BONE_LENGTHS: g_value_set_string(value, s.bone_lengths.empty() ? nullptr : s.bone_lengths.c_str()); break;
+    case PROP_ROOT: g_value_set_enum(value, static_cast<gint>(s.options.root)); break;
+    case PROP_START_POSITION: g_value_set_string(value, s.start_position.empty() ? nullptr : s.start_position.c_str()); break;
+    case PROP_FOOT_LOCK: g_value_set_boolean(value, s.options.footLock); break;
+    case PROP_CONTACT_HEIGHT: g_value_set_double(value, s.options.contact.heightFraction); break;
+    case PROP_CONTACT_SPEED: g_value_set_double(value, s.options.contact.speedFraction); break;
+    case PROP_BLEND_FRAMES: g_value_set_int(value, s.options.contact.blendFrames); break;
+    case PROP_SMOOTHING: g_value_set_double(value, s.options.smoothing); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void at_skel_retarget_finalize(GObject* object) {
+  auto* self = AT_SKEL_RETARGET(object);
+  delete self->settings;
+  delete self->format;
+  delete self->retargeter;
+  delete self->target;
+  G_OBJECT_CLASS(at_skel_retarget_parent_class)->finalize(object);
+}
+
+static void at_skel_retarget_class_init(AtSkelRetargetClass* klass) {
+  auto* gobject_class = G_OBJECT_CLASS(klass);
+  auto* element_class = GST_ELEMENT_CLASS(klass);
+  auto* trans_class = GST_BASE_TRANSFORM_CLASS(klass);
+  gobject_class->set_property = at_skel_retarget_set_property;
+  gobject_class->get_property = at_skel_retarget_get_property;
+  gobject_class->finalize = at_skel_retarget_finalize;
+
+  const auto flags = static_cast<GParamFlags>(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
+  g_object_class_install_property(gobject_class, PROP_TARGET_SKELETON,
+      g_param_spec_string("target-skeleton", "Target skeleton",
+                          "Motion file (BVH, TRC, JSON) whose skeleton gives the target's bone lengths", nullptr, flags));
+  g_object_class_install_property(gobject_class, PROP_TARGET_FRAME,
+      g_param_spec_int("target-frame", "Target frame", "Frame of target-skeleton to measure (negative: from the end)",
+                       -1000000, 1000000, 0, flags));
+  g_object_class_install_property(gobject_class, PROP_BONE_LENGTHS,
+      g_param_spec_string("bone-lengths", "Bone lengths",
+                          "Explicit bone lengths in metres, JOINT=LENGTH,... (the bone ending at JOINT; overrides "
+                          "target-skeleton)", nullptr, flags));
+  g_object_class_install_property(gobject_class, PROP_ROOT,
+      g_param_spec_enum("root", "Root", "Joint the kinematic tree is rebuilt from", AT_TYPE_RETARGET_ROOT,
+                        static_cast<gint>(DEFAULT_ROOT), flags));
+  g_object_class_install_property(gobject_class, PROP_START_POSITION,
+      g_param_spec_string("start-position", "Start position",
+                          "X,Z (metres) on the floor where the feet midpoint starts; empty: where the source's started",
+                          nullptr, flags));
+  g_object_class_install_property(gobject_class, PROP_FOOT_LOCK,
+      g_param_spec_boolean("foot-lock", "Foot lock", "Hold planted feet still (no skating)", DEFAULT_FOOT_LOCK, flags));
+  g_object_class_install_property(gobject_class, PROP_CONTACT_HEIGHT,
+      g_param_spec_double("contact-height", "Contact height",
+                          "A foot is planted when within this fraction of the leg length above the floor", 0.0, 0.5,
+                          DEFAULT_CONTACT_HEIGHT, flags));
+  g_object_class_install_property(gobject_class, PROP_CONTACT_SPEED,
+      g_param_spec_double("contact-speed", "Contact speed",
+                          "... and slower than this many leg lengths per second", 0.0, 5.0, DEFAULT_CONTACT_SPEED, flags));
+  g_object_class_install_property(gobject_class, PROP_BLEND_FRAMES,
+      g_param_spec_int("blend-frames", "Blend frames", "Frames over which a foot lock fades in and out", 1, 120,
+                       DEFAULT_BLEND_FRAMES, flags));
+  g_object_class_install_property(gobject_class, PROP_SMOOTHING,
+      g_param_spec_double("smoothing", "Smoothing",
+                          "Weight of the previous frame's bone directions (0 = off, 0.95 = strongest)", 0.0, 0.95,
+                          DEFAULT_SMOOTHING, flags));
+
+  gst_element_class_add_static_pad_template(element_class, &sink_template);
+  gst_element_class_add_static_pad_template(element_class, &src_template);
+  gst_element_class_set_static_metadata(element_class, "Skeleton retargeting", "Filter/Skeleton",
+                                        "Gives a skeleton stream a target's bone lengths, keeping the motion",
+                                        "actiontransfer developers");
+  trans_class->set_caps = at_skel_retarget_set_caps;
+  trans_class->transform_ip = at_skel_retarget_transform_ip;
+  trans_class->sink_event = at_skel_retarget_sink_event;
+  trans_class->start = at_skel_retarget_start;
+  trans_class->stop = at_skel_retarget_stop;
+  trans_class->passthrough_on_same_caps = FALSE;
+  GST_DEBUG_CATEGORY_INIT(skelretarget_debug, "skelretarget", 0, "skeleton retargeting");
+  gst_type_mark_as_plugin_api(AT_TYPE_RETARGET_ROOT, static_cast<GstPluginAPIFlags>(0));
+}
+
+static void at_skel_retarget_init(AtSkelRetarget* self) {
+  self->settings = new AtSkelRetargetSettings();
+  self->settings->options.root = DEFAULT_ROOT;
+  self->settings->options.footLock = DEFAULT_FOOT_LOCK;
+  self->settings->options.contact.heightFraction = DEFAULT_CONTACT_HEIGHT;
+  self->settings->options.contact.speedFraction = DEFAULT_CONTACT_SPEED;
+  self->settings->options.contact.blendFrames = DEFAULT_BLEND_FRAMES;
+  self->settings->options.smoothing = DEFAULT_SMOOTHING;
+  self->format = new AtSkeletonFormat();
+  self->retargeter = new std::unique_ptr<at::Retargeter>();
+  self->target = new std::optional<at::BoneLengths>();
+  gst_base_transform_set_in_place(GST_BASE_TRANSFORM(self), TRUE);
+}

@@ -1,0 +1,41 @@
+#pragma once
+
+#include <gst/base/gstbasetransform.h>
+#include <gst/gst.h>
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "skeleton/retarget.h"
+#include "skeletonstream.h"
+
+G_BEGIN_DECLS
+
+#define AT_TYPE_SKEL_RETARGET (at_skel_retarget_get_type())
+G_DECLARE_FINAL_TYPE(AtSkelRetarget, at_skel_retarget, AT, SKEL_RETARGET, GstBaseTransform)
+
+#define AT_TYPE_RETARGET_ROOT (at_retarget_root_get_type())
+GType at_retarget_root_get_type(void);
+
+G_END_DECLS
+
+struct AtSkelRetargetSettings {
+  std::string target_skeleton;
+  gint target_frame = 0;
+  std::string bone_lengths;
+  std::string start_position;  // "x,z" or empty
+  std::optional<Eigen::Vector2d> start_point;
+  at::RetargetOptions options;
+  std::string error;           // why the last property value was refused
+};
+
+struct _AtSkelRetarget {
+  GstBaseTransform parent;
+  AtSkelRetargetSettings* settings;
+  AtSkeletonFormat* format;
+  std::unique_ptr<at::Retargeter>* retargeter; /* built for the negotiated layout */
+  std::optional<at::BoneLengths>* target;      /* nullopt: the first source frame's own bones */
+  guint64 frames;
+  guint64 contact_frames[2];
+};
