@@ -3,7 +3,8 @@
  *
  * Writes a skeleton stream as a motion file: our JSON skeleton-sequence format (streamed frame by
  * frame) or BVH (the layout's tree with its joint names, bone lengths of the first frame,
- * ZYX Euler rotations; written at EOS because the header holds the frame count).
+ * ZYX Euler rotations). BVH also streams when downstream can seek (filesink): the frame count in
+ * the header is rewritten at EOS; otherwise the whole file goes out at EOS.
  *
  * ## Example launch line
  * |[
@@ -11,6 +12,8 @@
  * ]|
  */
 #include "gstmotionenc.h"
+
+#include <cstring>
 
 #include "motion/json_skeleton.h"
 
@@ -43,6 +46,8 @@ static void reset(AtMotionEnc* self) {
   self->bytes_out = 0;
   self->bvh->reset();
   self->bvh_motion->clear();
+  self->bvh_seekable = FALSE;
+  self->bvh_count_offset = 0;
 }
 
 static GstFlowReturn push_text(AtMotionEnc* self, const std::string& text) {
@@ -65,6 +70,36 @@ static GstFlowReturn push_text(AtMotionEnc* self, const std::string& text) {
 
 static double frame_time(const AtSkeletonFormat& f) {
   return f.fps_n > 0 ? static_cast<double>(f.fps_d) / f.fps_n : 1.0 / 30.0;
+}
+
+#define BVH_FRAMES_KEY "Frames: "
+#define BVH_COUNT_WIDTH 12
+
+/* The header with the frame count padded to a fixed width, so it can be rewritten in place. */
+static std::string bvh_header(AtMotionEnc* self, guint64 frames) {
+  std::string h = (*self->bvh)->header(frame_time(*self->in), static_cast<long>(frames));
+  const auto at = h.find(BVH_FRAMES_KEY);
+  const auto end = h.find('\n', at);
+  std::string count = std::to_string(frames);
+  count.resize(BVH_COUNT_WIDTH, ' ');
+  return h.substr(0, at + strlen(BVH_FRAMES_KEY)) + count + h.substr(end);
+}
+
+/* Seeks downstream back to the frame count and writes the real one. */
+static GstFlowReturn rewrite_bvh_count(AtMotionEnc* self) {
+  GstSegment segment;
+  gst_segment_init(&segment, GST_FORMAT_BYTES);
+  segment.start = self->bvh_count_offset;
+  segment.position = self->bvh_count_offset;
+  if (!gst_pad_push_event(self->srcpad, gst_event_new_segment(&segment))) {
+    GST_ELEMENT_WARNING(self, STREAM, MUX, ("could not seek back to write the BVH frame count"), (nullptr));
+    return GST_FLOW_OK;
+  }
+  std::string count = std::to_string(self->frames);
+  count.resize(BVH_COUNT_WIDTH, ' ');
+  GstBuffer* buf = gst_buffer_new_memdup(count.data(), count.size());
+  GST_BUFFER_OFFSET(buf) = self->bvh_count_offset;
+  return gst_pad_push(self->srcpad, buf);
 }
 
 static GstFlowReturn at_motion_enc_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
@@ -90,9 +125,23 @@ static GstFlowReturn at_motion_enc_chain(GstPad*, GstObject* parent, GstBuffer* 
     text += at::jsonSequenceFrame(s, self->frames == 0);
     ret = push_text(self, text);
   } else {
-    if (!*self->bvh) self->bvh->reset(new at::BvhWriter(s));
-    *self->bvh_motion += (*self->bvh)->motionLine(s);
-    *self->bvh_motion += '\n';
+    if (!*self->bvh) {
+      self->bvh->reset(new at::BvhWriter(s));
+      GstQuery* q = gst_query_new_seeking(GST_FORMAT_BYTES);
+      gboolean seekable = FALSE;
+      if (gst_pad_peer_query(self->srcpad, q)) gst_query_parse_seeking(q, nullptr, &seekable, nullptr, nullptr);
+      gst_query_unref(q);
+      self->bvh_seekable = seekable;
+      GST_DEBUG_OBJECT(self, "downstream %s seekable", seekable ? "is" : "is not");
+      if (seekable) {
+        const std::string header = bvh_header(self, 0);
+        self->bvh_count_offset = header.find(BVH_FRAMES_KEY) + strlen(BVH_FRAMES_KEY);
+        ret = push_text(self, header);
+      }
+    }
+    std::string line = (*self->bvh)->motionLine(s) + "\n";
+    if (self->bvh_seekable) ret = ret == GST_FLOW_OK ? push_text(self, line) : ret;
+    else *self->bvh_motion += line;
   }
   self->frames++;
   return ret;
@@ -133,8 +182,10 @@ static gboolean at_motion_enc_sink_event(GstPad* pad, GstObject* parent, GstEven
                                     at::jsonSequenceFooter());
       } else if (self->format == FORMAT_JSON) {
         ret = push_text(self, at::jsonSequenceFooter());
+      } else if (self->bvh_seekable) {
+        ret = rewrite_bvh_count(self);
       } else {
-        ret = push_text(self, (*self->bvh)->header(frame_time(*self->in), static_cast<long>(self->frames)) + *self->bvh_motion);
+        ret = push_text(self, bvh_header(self, self->frames) + *self->bvh_motion);
         self->bvh_motion->clear();
       }
       GST_INFO_OBJECT(self, "wrote %" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " bytes (%s)", self->frames,

@@ -31,5 +31,9 @@ struct _AtMotionEnc {
   guint64 frames;
   guint64 bytes_out;
   std::unique_ptr<at::BvhWriter>* bvh;
-  std::string* bvh_motion; /* BVH needs the frame count in its header: motion lines wait for EOS */
+  /* BVH has its frame count in the header. Seekable downstream (filesink): the header goes out
+   * first with a padded count that is rewritten at EOS. Otherwise the lines wait for EOS. */
+  gboolean bvh_seekable;
+  guint64 bvh_count_offset; /* byte offset of the frame count in the output */
+  std::string* bvh_motion;
 };

@@ -1,0 +1,28 @@
+gtest_dep = dependency('gtest', main : true)
+gtest_nomain_dep = dependency('gtest', main : false)
+gstcheck_dep = dependency('gstreamer-check-1.0')
+
+test_env = environment()
+test_env.set('ACTIONTRANSFER_DATA', data_dir)
+# The tests register the plugin in-process; a private registry keeps them off the user's plugins.
+test_env.set('GST_REGISTRY_1_0', meson.project_build_root() / 'tests' / 'registry.bin')
+
+lib_tests = {
+  'layouts' : 'test_layouts.cpp',
+  'bvh' : 'test_bvh.cpp',
+  'trc_json' : 'test_trc_json.cpp',
+  'retarget' : 'test_retarget.cpp',
+}
+foreach name, src : lib_tests
+  exe = executable('test_' + name, src, dependencies : [actiontransfer_dep, gtest_dep])
+  test(name, exe, env : test_env, timeout : 300)
+endforeach
+
+elements_exe = executable('test_elements', 'test_elements.cpp',
+  dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep])
+test('elements', elements_exe, env : test_env, timeout : 300)
+
+cli_exe = executable('test_cli', 'test_cli.cpp',
+  dependencies : [actiontransfer_dep, gtest_dep],
+  cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
+test('cli', cli_exe, env : test_env, depends : actiontransfer_exe, timeout : 300)

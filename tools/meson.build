@@ -1,0 +1,4 @@
+actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp',
+  dependencies : plugin_static_dep,
+  install : true)
+subdir('bench')

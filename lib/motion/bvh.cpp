@@ -61,13 +61,13 @@ std::vector<Eigen::Vector3d> BvhHierarchy::forwardKinematics(const std::vector<d
     const BvhJoint& joint = joints[j];
     Eigen::Vector3d t = joint.offset;
     Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+    const bool add = additivePositions && joint.parent >= 0;
     for (std::size_t k = 0; k < joint.channels.size(); ++k) {
       const double v = channels[joint.firstChannel + k];
       switch (joint.channels[k]) {
-        // Position channels give the joint's local position on their axis (they replace the offset).
-        case BvhChannel::Xposition: t.x() = v; break;
-        case BvhChannel::Yposition: t.y() = v; break;
-        case BvhChannel::Zposition: t.z() = v; break;
+        case BvhChannel::Xposition: t.x() = add ? t.x() + v : v; break;
+        case BvhChannel::Yposition: t.y() = add ? t.y() + v : v; break;
+        case BvhChannel::Zposition: t.z() = add ? t.z() + v : v; break;
         default: r = r * axisRotation(joint.channels[k], v); break;
       }
     }
@@ -114,6 +114,13 @@ void BvhStreamParser::finish() {
   if (!headerReady_) {
     if (headerText_.find_first_not_of(" \t\r\n") == std::string::npos)
       throw InputError(source_, 0, "empty file: no BVH hierarchy");
+    // A syntax error inside what there is says more than "truncated".
+    headerEndReached_ = false;
+    try {
+      parseHeader();
+    } catch (const InputError&) {
+      if (!headerEndReached_) throw;
+    }
     throw InputError(source_, lastLine_, "truncated BVH: the file ends before the MOTION section's "
                                          "'Frame Time:' line");
   }
@@ -166,6 +173,7 @@ void BvhStreamParser::parseHeader() {
   }
   std::size_t i = 0;
   auto fail = [&](const std::string& what) -> InputError {
+    if (i >= tokens.size()) headerEndReached_ = true;
     const int line = i < tokens.size() ? tokens[i].line : lastLine_;
     return InputError(source_, line, what);
   };
@@ -273,6 +281,7 @@ void BvhStreamParser::parseHeader() {
   if (h.joints.empty()) throw fail("no joints");
   expect("MOTION");
   // "Frames: N" (also "Frames:N")
+  int framesLine = i < tokens.size() ? tokens[i].line : lastLine_;
   if (i < tokens.size() && tokens[i].text.rfind("Frames:", 0) == 0 && tokens[i].text.size() > 7) {
     double n;
     if (!parseFiniteDouble(tokens[i].text.substr(7), n)) throw fail("bad frame count");
@@ -280,12 +289,13 @@ void BvhStreamParser::parseHeader() {
     ++i;
   } else {
     expect("Frames:");
+    framesLine = i < tokens.size() ? tokens[i].line : lastLine_;
     const double n = number("the frame count");
     if (n != std::floor(n) || n < 0) throw fail("the frame count must be a whole number");
     if (n > kMaxFrames) throw fail("absurd frame count");
     h.declaredFrames = static_cast<long>(n);
   }
-  if (h.declaredFrames <= 0) throw fail("the file has no frames (Frames: 0)");
+  if (h.declaredFrames <= 0) throw InputError(source_, framesLine, "the file has no frames (Frames: 0)");
   expect("Frame");
   if (i < tokens.size() && tokens[i].text.rfind("Time:", 0) == 0 && tokens[i].text.size() > 5) {
     if (!parseFiniteDouble(tokens[i].text.substr(5), h.frameTime)) throw fail("bad frame time");
@@ -321,6 +331,21 @@ void BvhStreamParser::parseMotionLine(const std::string& line, int lineNumber) {
     if (std::abs(values[k]) > kMaxAbsValue)
       throw InputError(source_, lineNumber, "absurd value " + std::string(fields[k]) + " in frame " +
                                                 std::to_string(framesRead_));
+  }
+  if (framesRead_ == 0) {
+    // Position channels of non-root joints near zero while their offsets are not: displacements.
+    double toOffset = 0, toZero = 0;
+    for (const BvhJoint& j : hierarchy_.joints) {
+      if (j.parent < 0) continue;
+      for (std::size_t k = 0; k < j.channels.size(); ++k) {
+        const int axis = j.channels[k] == BvhChannel::Xposition ? 0 : j.channels[k] == BvhChannel::Yposition ? 1
+                       : j.channels[k] == BvhChannel::Zposition ? 2 : -1;
+        if (axis < 0) continue;
+        toOffset += std::abs(values[j.firstChannel + k] - j.offset[axis]);
+        toZero += std::abs(values[j.firstChannel + k]);
+      }
+    }
+    hierarchy_.additivePositions = toZero < toOffset;
   }
   ready_.push_back(std::move(values));
   ++framesRead_;

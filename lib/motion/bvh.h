@@ -30,6 +30,9 @@ struct BvhHierarchy {
   int channelCount = 0;
   long declaredFrames = 0;
   double frameTime = 0.0;
+  // Position channels on non-root joints: most files give the joint's local position (replacing
+  // the offset), some (MakeHuman's) a displacement added to it. Decided from the first frame.
+  bool additivePositions = false;
 
   // World position of every joint (and End Site) for one motion line, in file units.
   std::vector<Eigen::Vector3d> forwardKinematics(const std::vector<double>& channels) const;
@@ -64,6 +67,7 @@ class BvhStreamParser {
   std::string headerText_;
   std::vector<int> headerLineNumbers_;
   bool headerReady_ = false;
+  bool headerEndReached_ = false;  // the header parse ran out of tokens (a truncated file)
   bool finished_ = false;
   BvhHierarchy hierarchy_;
   std::deque<std::vector<double>> ready_;

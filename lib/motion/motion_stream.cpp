@@ -293,7 +293,7 @@ class TrcMotionStream : public MotionStream {
     const auto f = fields(line);
     ++headerLine_;
     if (headerLine_ == 1) {
-      if (f.empty() || f[0] != "PathFileType") throw InputError(source_, n, "expected 'PathFileType' (not a TRC file)");
+      if (line.rfind("PathFileType", 0) != 0) throw InputError(source_, n, "expected 'PathFileType' (not a TRC file)");
     } else if (headerLine_ == 2) {
       for (auto x : f) keys_.emplace_back(x);
     } else if (headerLine_ == 3) {
@@ -389,9 +389,10 @@ class TrcMotionStream : public MotionStream {
     }
     Eigen::Vector3d top = Eigen::Vector3d::Zero(), bottom = Eigen::Vector3d::Zero();
     int nt = 0, nb = 0;
-    for (Landmark l : {Landmark::HeadTop, Landmark::Nose, Landmark::Neck, Landmark::LShoulder, Landmark::RShoulder})
+    for (Landmark l : {Landmark::HeadTop, Landmark::Nose, Landmark::Neck, Landmark::LShoulder, Landmark::RShoulder,
+                       Landmark::Pelvis, Landmark::LHip, Landmark::RHip})
       if (s.has(l)) top += s.at(l), ++nt;
-    for (Landmark l : {Landmark::LAnkle, Landmark::RAnkle, Landmark::LKnee, Landmark::RKnee})
+    for (Landmark l : {Landmark::LAnkle, Landmark::RAnkle, Landmark::LHeel, Landmark::RHeel, Landmark::LBigToe, Landmark::RBigToe})
       if (s.has(l)) bottom += s.at(l), ++nb;
     if (nt == 0 || nb == 0) return;
     const Eigen::Vector3d up = top / nt - bottom / nb;

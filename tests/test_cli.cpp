@@ -1,0 +1,80 @@
+// The command-line tool, run as a user runs it.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <sys/wait.h>
+
+#include "motion/motion_stream.h"
+#include "skeleton/bones.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+struct Result {
+  int code;
+  std::string output;  // stdout and stderr
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(ACTIONTRANSFER_EXE) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+}  // namespace
+
+TEST(Cli, HelpShowsExamples) {
+  Result r = run("retarget --help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.output.find("Examples:"), std::string::npos);
+  EXPECT_NE(r.output.find("--target-skeleton"), std::string::npos);
+  r = run("--help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.output.find("retarget"), std::string::npos);
+  r = run("layouts");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.output.find("h36m-17 (17 joints)"), std::string::npos);
+}
+
+TEST(Cli, RetargetWritesBvhAndJson) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  AT_DATA_FILE(target, "multiview/pose2sim_single/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc");
+  const std::string bvh = writeTemp("cli.bvh", ""), json = writeTemp("cli.json", "");
+  const Result r = run("retarget --motion " + walk + " --target-skeleton " + target + " -o " + bvh + " -o " + json);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("994 frames"), std::string::npos) << r.output;
+  MotionReadOptions keep;
+  keep.restFrame = RestFrame::Keep;
+  const SkeletonSequence a = readMotionFile(bvh, keep), b = readMotionFile(json, keep);
+  ASSERT_EQ(a.frames.size(), 994u);
+  ASSERT_EQ(b.frames.size(), 994u);
+  // Both files hold the same motion, on the target's legs.
+  const BoneLengths t = measureBoneLengths(readMotionFrame(target, 0));
+  const int knee = a.layout->indexOf("left_knee");
+  EXPECT_NEAR(measureBoneLengths(b.frames[500]).length[knee], t.length[knee], 1e-5);
+  for (int j = 0; j < a.frames[0].size(); ++j) EXPECT_LT((a.frames[500].position[j] - b.frames[500].position[j]).norm(), 1e-4);
+}
+
+TEST(Cli, ErrorsAreClear) {
+  Result r = run("retarget -o x.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--motion is required"), std::string::npos) << r.output;
+  r = run("retarget --motion /no/such/file.bvh -o x.json");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("/no/such/file.bvh"), std::string::npos) << r.output;
+  r = run("retarget --motion x.bvh -o out.txt");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find(".bvh or .json"), std::string::npos) << r.output;
+  r = run("retarget --motion " + std::string(ACTIONTRANSFER_EXE) + " --layout smpl-99 -o out.json");
+  EXPECT_NE(r.output.find("smpl-99"), std::string::npos) << r.output;
+  const std::string bad = writeTemp("cli_bad.bvh", "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 zero\n}\n");
+  r = run("retarget --motion " + bad + " -o " + writeTemp("cli_bad.json", ""));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("cli_bad.bvh:4"), std::string::npos) << r.output;
+  r = run("frobnicate");
+  EXPECT_EQ(r.code, 2);
+}

@@ -1,0 +1,369 @@
+// Element tests: GstHarness and real pipelines, asserting on what leaves the pads.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "motion/json_skeleton.h"
+#include "motion/motion_stream.h"
+#include "plugin.h"
+#include "skeleton/bones.h"
+#include "skeletonstream.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+
+// Pushes a whole file into a harness in 4 KiB buffers, then EOS.
+void pushFile(GstHarness* h, const std::string& path) {
+  const std::string text = readText(path);
+  for (std::size_t i = 0; i < text.size(); i += 4096) {
+    const std::string part = text.substr(i, 4096);
+    ASSERT_EQ(gst_harness_push(h, gst_buffer_new_memdup(part.data(), part.size())), GST_FLOW_OK);
+  }
+  ASSERT_TRUE(gst_harness_push_event(h, gst_event_new_eos()));
+}
+
+std::vector<GstBuffer*> pullAll(GstHarness* h) {
+  std::vector<GstBuffer*> out;
+  while (GstBuffer* b = gst_harness_try_pull(h)) out.push_back(b);
+  return out;
+}
+
+void unrefAll(std::vector<GstBuffer*>& v) {
+  for (auto* b : v) gst_buffer_unref(b);
+  v.clear();
+}
+
+Skeleton skeletonOf(GstBuffer* b, const char* layout) {
+  Skeleton s;
+  std::string why;
+  EXPECT_TRUE(at_skeleton_from_buffer(b, jointLayout(layout), s, why)) << why;
+  return s;
+}
+
+std::string bytesOf(const std::vector<GstBuffer*>& v) {
+  std::string s;
+  for (auto* b : v) {
+    GstMapInfo m;
+    gst_buffer_map(b, &m, GST_MAP_READ);
+    s.append(reinterpret_cast<const char*>(m.data), m.size);
+    gst_buffer_unmap(b, &m);
+  }
+  return s;
+}
+
+// Runs a gst-launch style description to EOS or error; returns the error message ("" on EOS).
+std::string runLaunch(const std::string& description) {
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch(description.c_str(), &err);
+  if (!p) {
+    std::string m = err ? err->message : "parse failed";
+    g_clear_error(&err);
+    return m;
+  }
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  GstBus* bus = gst_element_get_bus(p);
+  GstMessage* msg = gst_bus_timed_pop_filtered(bus, 60 * GST_SECOND,
+                                               static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  std::string result = msg ? "" : "timeout";
+  if (msg && GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
+    GError* e = nullptr;
+    gst_message_parse_error(msg, &e, nullptr);
+    result = e->message;
+    g_error_free(e);
+  }
+  if (msg) gst_message_unref(msg);
+  gst_object_unref(bus);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+  return result;
+}
+
+Eigen::Vector3d feetMid(const Skeleton& s) {
+  return 0.5 * (s.position[s.layout->indexOf(Landmark::LAnkle)] + s.position[s.layout->indexOf(Landmark::RAnkle)]);
+}
+
+}  // namespace
+
+TEST(MotionParse, EmitsTimedSkeletonFrames) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  GstHarness* h = gst_harness_new("motionparse");
+  gst_harness_set_src_caps_str(h, "application/x-bvh");
+  pushFile(h, walk);
+  auto out = pullAll(h);
+  ASSERT_EQ(out.size(), 994u);
+  GstCaps* caps = gst_pad_get_current_caps(h->sinkpad);
+  AtSkeletonFormat f;
+  ASSERT_TRUE(at_skeleton_format_from_caps(caps, f));
+  gst_caps_unref(caps);
+  EXPECT_EQ(f.layout->name, "smpl-24");
+  EXPECT_EQ(f.fps_n, 120);
+  EXPECT_EQ(f.fps_d, 1);
+  for (std::size_t k = 0; k < out.size(); k += 97) {
+    EXPECT_EQ(GST_BUFFER_PTS(out[k]), gst_util_uint64_scale(k, GST_SECOND, 120));
+    EXPECT_EQ(GST_BUFFER_PTS(out[k]) + GST_BUFFER_DURATION(out[k]), gst_util_uint64_scale(k + 1, GST_SECOND, 120));
+    EXPECT_EQ(gst_buffer_get_size(out[k]), 24u * AT_SKELETON_JOINT_BYTES);
+  }
+  EXPECT_TRUE(GST_BUFFER_FLAG_IS_SET(out[0], GST_BUFFER_FLAG_DISCONT));
+  // The frames are the library's frames.
+  const SkeletonSequence seq = readMotionFile(walk, {});
+  const Skeleton s = skeletonOf(out[500], "smpl-24");
+  for (int j = 0; j < s.size(); ++j) EXPECT_LT((s.position[j] - seq.frames[500].position[j]).norm(), 1e-5);
+  unrefAll(out);
+  gst_harness_teardown(h);
+}
+
+TEST(MotionParse, LayoutAndFrameRateProperties) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  GstHarness* h = gst_harness_new_parse("motionparse layout=h36m-17 framerate=30/1");
+  gst_harness_set_src_caps_str(h, "application/x-bvh");
+  pushFile(h, walk);
+  auto out = pullAll(h);
+  // 994 frames at 120 fps last 8.283 s: 249 frames at 30 fps (the last at 8.267 s).
+  EXPECT_EQ(out.size(), 249u);
+  EXPECT_EQ(GST_BUFFER_PTS(out[10]), gst_util_uint64_scale(10, GST_SECOND, 30));
+  EXPECT_EQ(gst_buffer_get_size(out[0]), 17u * AT_SKELETON_JOINT_BYTES);
+  // Frame 10 at 30 fps is source frame 40.
+  MotionReadOptions o;
+  o.layout = &jointLayout("h36m-17");
+  const SkeletonSequence seq = readMotionFile(walk, o);
+  const Skeleton s = skeletonOf(out[10], "h36m-17");
+  EXPECT_LT((s.position[0] - seq.frames[40].position[0]).norm(), 1e-5);
+  unrefAll(out);
+  gst_harness_teardown(h);
+}
+
+TEST(MotionParse, TrcAndJsonInputs) {
+  AT_DATA_FILE(trc, "multiview/pose2sim_single/trc/S00_P00_T01_BalancingTrial_0-100.trc");
+  GstHarness* h = gst_harness_new("motionparse");
+  gst_harness_set_src_caps_str(h, "application/x-trc");
+  pushFile(h, trc);
+  auto out = pullAll(h);
+  EXPECT_EQ(out.size(), 100u);
+  unrefAll(out);
+  gst_harness_teardown(h);
+
+  const JointLayout& l = jointLayout("coco-17");
+  Skeleton s(l);
+  for (int j = 0; j < l.size(); ++j) {
+    s.position[j] = Eigen::Vector3d(j, 2 * j, 3 * j);
+    s.confidence[j] = 1;
+  }
+  const std::string json = jsonSequenceHeader(l, SkeletonSpace::World, 25) + jsonSequenceFrame(s, true) +
+                           jsonSequenceFrame(s, false) + jsonSequenceFooter();
+  h = gst_harness_new_parse("motionparse layout=coco-17");
+  gst_harness_set_src_caps_str(h, "application/x-skeleton-json");
+  gst_harness_push(h, gst_buffer_new_memdup(json.data(), json.size()));
+  gst_harness_push_event(h, gst_event_new_eos());
+  out = pullAll(h);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(GST_BUFFER_DURATION(out[0]), GST_SECOND / 25);
+  EXPECT_LT((skeletonOf(out[1], "coco-17").position[16] - s.position[16]).norm(), 1e-5);
+  unrefAll(out);
+  gst_harness_teardown(h);
+}
+
+TEST(MotionParse, BadFilesPostAnErrorNamingFileAndLine) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  std::string text = readText(walk);
+  // Cut a value out of the motion line of frame 3 (line 188 is frame 0).
+  std::size_t start = 0;
+  for (int l = 1; l < 191; ++l) start = text.find('\n', start) + 1;
+  text.erase(start, text.find(' ', start) + 1 - start);
+  const std::string bad = writeTemp("bad_walk.bvh", text);
+  std::string err = runLaunch("filesrc location=" + bad + " ! motionparse ! fakesink");
+  EXPECT_NE(err.find("bad_walk.bvh:191"), std::string::npos) << err;
+  EXPECT_NE(err.find("frame 3"), std::string::npos) << err;
+
+  const std::string empty = writeTemp("empty.bvh", "");
+  err = runLaunch("filesrc location=" + empty + " ! motionparse ! fakesink");
+  EXPECT_NE(err.find("empty"), std::string::npos) << err;
+  const std::string junk = writeTemp("junk.bvh", std::string(5000, 'x'));
+  err = runLaunch("filesrc location=" + junk + " ! motionparse ! fakesink");
+  EXPECT_NE(err.find("not a BVH"), std::string::npos) << err;
+  const std::string cut = writeTemp("cut.bvh", readText(walk).substr(0, 200000));
+  err = runLaunch("filesrc location=" + cut + " ! motionparse ! fakesink");
+  EXPECT_NE(err.find("cut.bvh"), std::string::npos) << err;
+}
+
+TEST(MotionParse, TypefindersRecogniseMotionFiles) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  AT_DATA_FILE(trc, "multiview/pose2sim_single/trc/S00_P00_T01_BalancingTrial_0-100.trc");
+  for (auto [file, type] : {std::pair{walk, "application/x-bvh"}, std::pair{trc, "application/x-trc"}}) {
+    GstElement* p = gst_parse_launch(("filesrc location=" + file + " ! typefind name=tf ! fakesink").c_str(), nullptr);
+    ASSERT_NE(p, nullptr);
+    gst_element_set_state(p, GST_STATE_PAUSED);
+    gst_element_get_state(p, nullptr, nullptr, 10 * GST_SECOND);
+    GstElement* tf = gst_bin_get_by_name(GST_BIN(p), "tf");
+    GstCaps* caps = nullptr;
+    g_object_get(tf, "caps", &caps, nullptr);
+    ASSERT_NE(caps, nullptr);
+    EXPECT_STREQ(gst_structure_get_name(gst_caps_get_structure(caps, 0)), type);
+    gst_caps_unref(caps);
+    gst_object_unref(tf);
+    gst_element_set_state(p, GST_STATE_NULL);
+    gst_object_unref(p);
+  }
+  // And the autoplugging line works: decodebin finds motionparse.
+  const std::string out = writeTemp("decodebin.json", "");
+  EXPECT_EQ(runLaunch("filesrc location=" + walk + " ! decodebin caps=application/x-skeleton ! motionenc ! filesink location=" + out), "");
+  EXPECT_EQ(parseJsonSequence(readText(out), out).frames.size(), 994u);
+}
+
+class SkelRetargetHarness : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string walk = dataDir() + "/mocap/cmu/131_01.bvh";
+    if (!fileExists(walk)) GTEST_SKIP() << "test data missing: " << walk;
+    seq_ = readMotionFile(walk, {});
+    h_ = gst_harness_new_parse("skelretarget start-position=0,0 foot-lock=false");
+    gst_harness_set_src_caps_str(h_, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+  }
+  void TearDown() override {
+    if (h_) gst_harness_teardown(h_);
+  }
+  // Pushes source frame k and returns the output's feet midpoint distance from the origin.
+  double push(int k, bool discont = false) {
+    GstBuffer* b = at_skeleton_buffer_new(seq_.frames[k]);
+    GST_BUFFER_PTS(b) = gst_util_uint64_scale(k, GST_SECOND, 120);
+    GST_BUFFER_DURATION(b) = GST_SECOND / 120;
+    if (discont) GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+    EXPECT_EQ(gst_harness_push(h_, b), GST_FLOW_OK);
+    GstBuffer* out = gst_harness_pull(h_);
+    const Eigen::Vector3d m = feetMid(skeletonOf(out, "smpl-24"));
+    gst_buffer_unref(out);
+    return std::hypot(m.x(), m.z());
+  }
+  double walkTo(int k) {
+    double d = 0;
+    for (int i = 0; i <= k; ++i) d = push(i);
+    return d;
+  }
+  SkeletonSequence seq_;
+  GstHarness* h_ = nullptr;
+};
+
+// The walk starts at the chosen point and moves away from it; each reset starts it there again.
+TEST_F(SkelRetargetHarness, ResetOnDiscont) {
+  EXPECT_LT(push(0), 1e-6);
+  EXPECT_GT(walkTo(600), 0.5);
+  EXPECT_LT(push(601, true), 1e-6);
+  EXPECT_GT(push(602), 0.0);
+}
+
+TEST_F(SkelRetargetHarness, ResetOnSegment) {
+  EXPECT_GT(walkTo(600), 0.5);
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  gst_harness_push_event(h_, gst_event_new_segment(&seg));
+  EXPECT_LT(push(601), 1e-6);
+}
+
+TEST_F(SkelRetargetHarness, ResetOnFlushStop) {
+  EXPECT_GT(walkTo(600), 0.5);
+  gst_harness_push_event(h_, gst_event_new_flush_start());
+  gst_harness_push_event(h_, gst_event_new_flush_stop(TRUE));
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  gst_harness_push_event(h_, gst_event_new_segment(&seg));
+  EXPECT_LT(push(601), 1e-6);
+}
+
+TEST_F(SkelRetargetHarness, ResetOnReady) {
+  EXPECT_GT(walkTo(600), 0.5);
+  gst_element_set_state(h_->element, GST_STATE_READY);
+  gst_element_set_state(h_->element, GST_STATE_PLAYING);
+  gst_harness_set_src_caps_str(h_, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+  EXPECT_LT(push(601), 1e-6);
+}
+
+TEST(SkelRetarget, InvalidTargetsFailWithTheReason) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  std::string err = runLaunch("filesrc location=" + walk + " ! motionparse ! skelretarget target-skeleton=/no/such.bvh ! fakesink");
+  EXPECT_NE(err.find("/no/such.bvh"), std::string::npos) << err;
+  err = runLaunch("filesrc location=" + walk + " ! motionparse ! skelretarget bone-lengths=left_kneee=0.4 ! fakesink");
+  EXPECT_NE(err.find("left_kneee"), std::string::npos) << err;
+  // Names of another layout than the stream's are refused when the caps arrive.
+  err = runLaunch("filesrc location=" + walk + " ! motionparse layout=h36m-17 ! skelretarget bone-lengths=left_knee=0.4 ! fakesink");
+  EXPECT_NE(err.find("left_knee"), std::string::npos) << err;
+  // Valid explicit lengths run and are applied.
+  const std::string out = writeTemp("lengths.json", "");
+  err = runLaunch("filesrc location=" + walk + " ! motionparse ! skelretarget bone-lengths=left_knee=0.5,left_ankle=0.45 ! "
+                  "motionenc ! filesink location=" + out);
+  EXPECT_EQ(err, "");
+  const SkeletonSequence seq = parseJsonSequence(readText(out), out);
+  const BoneLengths b = measureBoneLengths(seq.frames[300]);
+  EXPECT_NEAR(b.length[seq.layout->indexOf("left_knee")], 0.5, 1e-5);
+  EXPECT_NEAR(b.length[seq.layout->indexOf("left_ankle")], 0.45, 1e-5);
+}
+
+TEST(SkelRetarget, BrokenBuffersAreErrorsOrWarningsNotCrashes) {
+  GstHarness* h = gst_harness_new("skelretarget");
+  gst_harness_set_src_caps_str(h, "application/x-skeleton, layout=h36m-17, joints=17, space=world, framerate=30/1");
+  // NaN joints are missing joints.
+  std::vector<float> values(17 * 4, 0.5f);
+  for (int j = 0; j < 17; ++j) values[4 * j + 1] = 1.0f - 0.05f * j;
+  values[4 * 12] = NAN;
+  EXPECT_EQ(gst_harness_push(h, gst_buffer_new_memdup(values.data(), values.size() * 4)), GST_FLOW_OK);
+  GstBuffer* out = gst_harness_pull(h);
+  EXPECT_EQ(skeletonOf(out, "h36m-17").confidence[12], 0.0);
+  gst_buffer_unref(out);
+  // A buffer of the wrong size is an error.
+  EXPECT_EQ(gst_harness_push(h, gst_buffer_new_memdup(values.data(), 40)), GST_FLOW_ERROR);
+  gst_harness_teardown(h);
+}
+
+TEST(MotionEnc, JsonAndBvhFromAHarness) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  MotionReadOptions o;
+  o.layout = &jointLayout("h36m-17");
+  const SkeletonSequence seq = readMotionFile(walk, o);
+  for (const char* format : {"json", "bvh"}) {
+    SCOPED_TRACE(format);
+    GstHarness* h = gst_harness_new_parse((std::string("motionenc format=") + format).c_str());
+    gst_harness_set_src_caps_str(h, "application/x-skeleton, layout=h36m-17, joints=17, space=world, framerate=120/1");
+    for (const auto& f : seq.frames) gst_harness_push(h, at_skeleton_buffer_new(f));
+    gst_harness_push_event(h, gst_event_new_eos());
+    auto out = pullAll(h);
+    const std::string text = bytesOf(out);
+    unrefAll(out);
+    gst_harness_teardown(h);
+    MotionReadOptions back = o;
+    back.restFrame = RestFrame::Keep;
+    const std::string path = writeTemp(std::string("enc.") + format, text);
+    const SkeletonSequence got = readMotionFile(path, back);
+    ASSERT_EQ(got.frames.size(), seq.frames.size());
+    EXPECT_DOUBLE_EQ(got.fps, 120.0);
+    if (std::string(format) == "json")
+      for (int j = 0; j < 17; ++j) EXPECT_LT((got.frames[77].position[j] - seq.frames[77].position[j]).norm(), 1e-5);
+  }
+}
+
+TEST(Pipeline, RetargetCmuWalkToBvhFile) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  AT_DATA_FILE(tpose, "makehuman/makehuman/data/poses/tpose.bvh");
+  const std::string out = writeTemp("walk_mh.bvh", "");
+  EXPECT_EQ(runLaunch("filesrc location=" + walk + " ! motionparse ! skelretarget target-skeleton=" + tpose +
+                      " ! motionenc format=bvh ! filesink location=" + out),
+            "");
+  MotionReadOptions o;
+  o.restFrame = RestFrame::Keep;
+  const SkeletonSequence got = readMotionFile(out, o);
+  ASSERT_EQ(got.frames.size(), 994u);  // the seeked-back frame count is right
+  const BoneLengths target = measureBoneLengths(readMotionFrame(tpose, 0));
+  for (int f : {0, 400, 993}) {
+    const BoneLengths b = measureBoneLengths(got.frames[f]);
+    for (int j = 0; j < b.layout->size(); ++j)
+      if (target.known[j]) EXPECT_NEAR(b.length[j], target.length[j], 2e-5) << b.layout->joints[j];
+  }
+}
+
+int main(int argc, char** argv) {
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

@@ -1,0 +1,213 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "motion/motion_stream.h"
+#include "skeleton/bones.h"
+#include "skeleton/foot_contact.h"
+#include "skeleton/retarget.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+SkeletonSequence walk(const char* layout = "smpl-24") {
+  MotionReadOptions o;
+  o.layout = &jointLayout(layout);
+  return readMotionFile(dataDir() + "/mocap/cmu/131_01.bvh", o);
+}
+
+// A target body with longer legs and shorter arms than the source.
+BoneLengths oddTarget(const Skeleton& source) {
+  BoneLengths t = measureBoneLengths(source);
+  const JointLayout& l = *source.layout;
+  for (int j = 0; j < l.size(); ++j) {
+    const std::string& n = l.joints[j];
+    const bool leg = n.find("knee") != std::string::npos || n.find("ankle") != std::string::npos ||
+                     n.find("Knee") != std::string::npos || n.find("Foot") != std::string::npos;
+    const bool arm = n.find("elbow") != std::string::npos || n.find("wrist") != std::string::npos ||
+                     n.find("Elbow") != std::string::npos || n.find("Wrist") != std::string::npos;
+    t.length[j] *= leg ? 1.3 : arm ? 0.8 : 1.1;
+  }
+  return t;
+}
+
+Eigen::Vector3d feetMid(const Skeleton& s) {
+  return 0.5 * (s.position[s.layout->indexOf(Landmark::LAnkle)] + s.position[s.layout->indexOf(Landmark::RAnkle)]);
+}
+}  // namespace
+
+TEST(Retarget, BoneLengthsAreTheTargetsAndDirectionsTheSources) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  for (const char* layout : {"smpl-24", "h36m-17", "coco-17", "blazepose-33"}) {
+    SCOPED_TRACE(layout);
+    const SkeletonSequence seq = walk(layout);
+    const BoneLengths target = oddTarget(seq.frames[0]);
+    for (bool lock : {false, true}) {
+      RetargetOptions o;
+      o.footLock = lock;
+      Retargeter r(target, o);
+      for (const Skeleton& src : seq.frames) {
+        const Skeleton out = r.process(src, 1.0 / seq.fps);
+        const BoneLengths got = measureBoneLengths(out);
+        const BoneDirections dSrc = measureBoneDirections(src), dOut = measureBoneDirections(out);
+        for (int j = 0; j < out.size(); ++j) {
+          if (out.layout->parents[j] < 0 || !target.known[j]) continue;
+          ASSERT_NEAR(got.length[j], target.length[j], 1e-5) << out.layout->joints[j];
+          if (!lock && dSrc.known[j]) ASSERT_LT((dOut.direction[j] - dSrc.direction[j]).norm(), 1e-6) << out.layout->joints[j];
+        }
+      }
+    }
+  }
+}
+
+TEST(Retarget, FeetMidpointFollowsTheScaledSourceTrajectory) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  const SkeletonSequence seq = walk();
+  const BoneLengths target = oddTarget(seq.frames[0]);
+  const double ratio = target.legLength() / measureBoneLengths(seq.frames[0]).legLength();
+  RetargetOptions o;
+  o.footLock = false;
+  Retargeter r(target, o);
+  const Eigen::Vector3d src0 = feetMid(seq.frames[0]);
+  double travelled = 0;
+  for (const Skeleton& src : seq.frames) {
+    const Skeleton out = r.process(src, 1.0 / seq.fps);
+    // The midpoint starts where the source's did and moves ratio times as far.
+    const Eigen::Vector3d want = Eigen::Vector3d(src0.x(), ratio * src0.y(), src0.z()) + r.legRatio() * (feetMid(src) - src0);
+    ASSERT_LT((feetMid(out) - want).norm(), 1e-9);
+    travelled = (feetMid(src) - src0).norm();
+  }
+  EXPECT_NEAR(r.legRatio(), ratio, 0.02);
+  EXPECT_GT(travelled, 2.0);  // the walk goes somewhere
+
+  // start-position puts the start on a chosen point of the floor.
+  o.startPoint = Eigen::Vector2d(1.5, -2.0);
+  Retargeter placed(target, o);
+  const Skeleton first = placed.process(seq.frames[0], 1.0 / seq.fps);
+  EXPECT_NEAR(feetMid(first).x(), 1.5, 1e-9);
+  EXPECT_NEAR(feetMid(first).z(), -2.0, 1e-9);
+}
+
+TEST(Retarget, ResetStartsTheTrajectoryAgain) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  const SkeletonSequence seq = walk();
+  RetargetOptions o;
+  o.startPoint = Eigen::Vector2d(0, 0);
+  Retargeter r(measureBoneLengths(seq.frames[0]), o);
+  for (int k = 0; k < 800; ++k) r.process(seq.frames[k], 1.0 / 120);
+  const Skeleton before = r.process(seq.frames[800], 1.0 / 120);
+  EXPECT_GT(std::hypot(feetMid(before).x(), feetMid(before).z()), 0.5);
+  r.reset();
+  const Skeleton after = r.process(seq.frames[800], 1.0 / 120);
+  EXPECT_LT(std::hypot(feetMid(after).x(), feetMid(after).z()), 1e-9);
+}
+
+// A planted foot whose source slides slowly: the lock holds it still, and lets it go when lifted.
+TEST(Retarget, PlantedFootStaysStillUnderTheLock) {
+  const JointLayout& l = jointLayout("h36m-17");
+  Skeleton base(l);
+  const double pos[17][3] = {{0, 0.95, 0},   {-0.1, 0.9, 0}, {-0.1, 0.5, 0.02}, {-0.1, 0.08, 0}, {0.1, 0.9, 0},
+                             {0.1, 0.5, 0.02}, {0.1, 0.08, 0}, {0, 1.2, 0},      {0, 1.45, 0},    {0, 1.55, 0.05},
+                             {0, 1.7, 0},    {0.2, 1.45, 0}, {0.3, 1.2, 0},     {0.35, 0.95, 0}, {-0.2, 1.45, 0},
+                             {-0.3, 1.2, 0}, {-0.35, 0.95, 0}};
+  for (int j = 0; j < 17; ++j) {
+    base.position[j] = Eigen::Vector3d(pos[j][0], pos[j][1], pos[j][2]);
+    base.confidence[j] = 1.0;
+  }
+  const BoneLengths target = measureBoneLengths(base);
+  const int lAnkle = l.indexOf("LFoot"), lKnee = l.indexOf("LKnee"), lHip = l.indexOf("LHip");
+  auto frame = [&](int f) {
+    // The whole body drifts forward 1 mm per frame (slow: a planted foot that skates), and from
+    // frame 60 the left shin swings back 6 degrees a frame, up to 60 (the foot lifts).
+    Skeleton s = base;
+    if (f > 60) {
+      const double a = std::min(60.0, 6.0 * (f - 60)) * M_PI / 180;
+      const Eigen::Vector3d knee = s.position[lKnee];
+      const double shin = (s.position[lAnkle] - knee).norm();
+      s.position[lAnkle] = knee + shin * Eigen::Vector3d(0, -std::cos(a), -std::sin(a));
+    }
+    for (auto& p : s.position) p.z() += 0.001 * f;
+    return s;
+  };
+  auto run = [&](bool lock, std::vector<Eigen::Vector3d>& ankles, std::vector<bool>& planted) {
+    RetargetOptions o;
+    o.footLock = lock;
+    Retargeter r(target, o);
+    for (int f = 0; f < 90; ++f) {
+      const Skeleton out = r.process(frame(f), 1.0 / 30);
+      ankles.push_back(out.position[lAnkle]);
+      planted.push_back(r.contacts().planted[0]);
+      EXPECT_NEAR((out.position[lKnee] - out.position[lHip]).norm(), target.length[lKnee], 1e-9);
+      EXPECT_NEAR((out.position[lAnkle] - out.position[lKnee]).norm(), target.length[lAnkle], 1e-9);
+    }
+  };
+  std::vector<Eigen::Vector3d> locked, free;
+  std::vector<bool> plantedLocked, plantedFree;
+  run(true, locked, plantedLocked);
+  run(false, free, plantedFree);
+  EXPECT_TRUE(plantedLocked[30]);
+  EXPECT_FALSE(plantedLocked[70]);
+  // Frames 10..55: planted. Without the lock the ankle skates 45 mm, with it it stays within 1 mm.
+  EXPECT_NEAR((free[55] - free[10]).norm(), 0.045, 1e-6);
+  EXPECT_LT((locked[55] - locked[10]).norm(), 1e-3);
+  // After the lift the lock lets go within a few frames: the ankle follows the source again.
+  EXPECT_LT((locked[80] - free[80]).norm(), 1e-6);
+  // and it does not jump while letting go.
+  for (int f = 56; f < 70; ++f) EXPECT_LT((locked[f + 1] - locked[f]).norm(), 0.08) << f;
+}
+
+TEST(Retarget, FootSkateOnTheCmuWalkIsSmallerWithTheLock) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  const SkeletonSequence seq = walk();
+  const BoneLengths target = oddTarget(seq.frames[0]);
+  auto skate = [&](bool lock) {
+    RetargetOptions o;
+    o.footLock = lock;
+    Retargeter r(target, o);
+    double drift = 0;
+    int planted = 0;
+    std::array<Eigen::Vector3d, 2> prev;
+    std::array<bool, 2> was = {false, false};
+    for (const Skeleton& src : seq.frames) {
+      const Skeleton out = r.process(src, 1.0 / seq.fps);
+      for (int side = 0; side < 2; ++side) {
+        const Eigen::Vector3d a = out.position[out.layout->indexOf(side ? Landmark::RAnkle : Landmark::LAnkle)];
+        if (r.contacts().planted[side] && was[side]) {
+          drift += std::hypot(a.x() - prev[side].x(), a.z() - prev[side].z());
+          ++planted;
+        }
+        was[side] = r.contacts().planted[side];
+        prev[side] = a;
+      }
+    }
+    EXPECT_GT(planted, 300);  // a walk has its feet on the ground most of the time
+    return drift;
+  };
+  const double with = skate(true), without = skate(false);
+  EXPECT_LT(with, 0.5 * without) << "with " << with << " m, without " << without << " m";
+}
+
+TEST(Retarget, ExplicitBoneLengthsParse) {
+  const JointLayout& l = jointLayout("smpl-24");
+  const BoneLengths b = parseBoneLengths("left_knee=0.42, right_knee=0.43", l);
+  EXPECT_TRUE(b.known[l.indexOf("left_knee")]);
+  EXPECT_DOUBLE_EQ(b.length[l.indexOf("right_knee")], 0.43);
+  EXPECT_FALSE(b.known[l.indexOf("left_ankle")]);
+  EXPECT_THROW(parseBoneLengths("left_kneee=0.4", l), std::invalid_argument);
+  EXPECT_THROW(parseBoneLengths("left_knee=-1", l), std::invalid_argument);
+  EXPECT_THROW(parseBoneLengths("pelvis=0.1", l), std::invalid_argument);
+  EXPECT_THROW(parseBoneLengths("left_knee", l), std::invalid_argument);
+}
+
+TEST(Retarget, FramesWithoutFeetBecomeNoPerson) {
+  const JointLayout& l = jointLayout("smpl-24");
+  Skeleton s(l);
+  for (int j = 0; j < l.size(); ++j) {
+    s.position[j] = Eigen::Vector3d(0, 0.04 * j, 0);
+    s.confidence[j] = 1;
+  }
+  Retargeter r(measureBoneLengths(s));
+  s.confidence[l.indexOf("left_ankle")] = 0;
+  EXPECT_TRUE(r.process(s, 1.0 / 30).empty());
+}

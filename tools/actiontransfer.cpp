@@ -1,0 +1,250 @@
+// actiontransfer: the command-line tool. Each subcommand builds a GStreamer pipeline of the
+// project's elements (registered in-process, no GST_PLUGIN_PATH needed) and runs it.
+#include <gst/gst.h>
+
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "plugin.h"
+#include "skeleton/layout.h"
+
+namespace {
+
+const char* kUsage =
+    "actiontransfer: move a motion onto a target person.\n"
+    "\n"
+    "Usage: actiontransfer COMMAND [OPTIONS]\n"
+    "\n"
+    "Commands:\n"
+    "  retarget   give a motion (BVH, TRC, JSON) a target's bone lengths; write BVH or JSON\n"
+    "  layouts    list the joint layouts and their joints\n"
+    "  help CMD   show a command's options and examples\n";
+
+const char* kRetargetUsage =
+    "Usage: actiontransfer retarget --motion FILE [--target-skeleton FILE] -o OUT.{bvh,json} [OPTIONS]\n"
+    "\n"
+    "Keeps the motion's bone directions, takes the target's bone lengths (the paper's skeleton\n"
+    "transfer), anchors the feet midpoint on the motion's trajectory scaled to the target's legs,\n"
+    "and locks planted feet so they do not skate.\n"
+    "\n"
+    "Options:\n"
+    "  --motion FILE           source motion: BVH, TRC or actiontransfer JSON\n"
+    "  --target-skeleton FILE  target body: any motion file; one frame gives the bone lengths\n"
+    "  --target-frame N        frame of the target file to measure (default 0, -1 = last)\n"
+    "  --bone-lengths SPEC     explicit lengths, JOINT=METRES,... (override the target file)\n"
+    "  --layout NAME           joint layout of the output (default smpl-24; see 'layouts')\n"
+    "  --root left-foot|pelvis joint the skeleton is rebuilt from (default left-foot)\n"
+    "  --start-position X,Z    where on the floor the feet midpoint starts (default: the motion's)\n"
+    "  --no-foot-lock          let planted feet move as the retargeted motion moves them\n"
+    "  --smoothing S           smooth bone directions over time, 0 (off) .. 0.95\n"
+    "  --units U               source units: auto, m, cm, mm, inch, ft, cmu, or metres per unit\n"
+    "  --height METRES         scale a BVH source to this stature instead\n"
+    "  -o, --output FILE       output file, .bvh or .json (repeat for both)\n"
+    "  -q, --quiet             print only errors\n"
+    "\n"
+    "Examples:\n"
+    "  actiontransfer retarget --motion 131_01.bvh --target-skeleton tpose.bvh -o walk.bvh -o walk.json\n"
+    "  actiontransfer retarget --motion walk.trc --bone-lengths left_knee=0.45,right_knee=0.45 -o walk.json\n"
+    "  actiontransfer retarget --motion dance.bvh --layout h36m-17 --no-foot-lock -o dance_h36m.json\n";
+
+struct Args {
+  std::map<std::string, std::string> values;
+  std::vector<std::string> outputs;
+  bool flag(const std::string& k) const { return values.count(k) > 0; }
+  std::string get(const std::string& k, const std::string& d = "") const {
+    auto it = values.find(k);
+    return it == values.end() ? d : it->second;
+  }
+};
+
+[[noreturn]] void usageError(const std::string& what, const char* usage) {
+  std::fprintf(stderr, "actiontransfer: %s\n\n%s", what.c_str(), usage);
+  std::exit(2);
+}
+
+Args parseArgs(int argc, char** argv, int first, const std::vector<std::string>& withValue,
+               const std::vector<std::string>& flags, const char* usage) {
+  Args a;
+  for (int i = first; i < argc; ++i) {
+    std::string k = argv[i];
+    if (k == "-h" || k == "--help") {
+      std::fputs(usage, stdout);
+      std::exit(0);
+    }
+    if (k == "-o") k = "--output";
+    if (k == "-q") k = "--quiet";
+    std::string v;
+    if (auto eq = k.find('='); k.rfind("--", 0) == 0 && eq != std::string::npos) {
+      v = k.substr(eq + 1);
+      k = k.substr(0, eq);
+      if (std::find(withValue.begin(), withValue.end(), k) == withValue.end()) usageError("unknown option " + k, usage);
+    } else if (std::find(withValue.begin(), withValue.end(), k) != withValue.end()) {
+      if (i + 1 >= argc) usageError(k + " needs a value", usage);
+      v = argv[++i];
+    } else if (std::find(flags.begin(), flags.end(), k) != flags.end()) {
+      a.values[k] = "1";
+      continue;
+    } else {
+      usageError("unknown argument '" + k + "'", usage);
+    }
+    if (k == "--output") a.outputs.push_back(v);
+    else a.values[k] = v;
+  }
+  return a;
+}
+
+GstElement* make(const char* factory, GstElement* bin) {
+  GstElement* e = gst_element_factory_make(factory, nullptr);
+  if (!e) {
+    std::fprintf(stderr, "actiontransfer: GStreamer element '%s' is missing (install gstreamer1.0-plugins-base)\n", factory);
+    std::exit(1);
+  }
+  gst_bin_add(GST_BIN(bin), e);
+  return e;
+}
+
+bool setEnum(GstElement* e, const char* property, const std::string& nick) {
+  GParamSpec* spec = g_object_class_find_property(G_OBJECT_GET_CLASS(e), property);
+  GEnumClass* klass = G_ENUM_CLASS(g_type_class_ref(spec->value_type));
+  GEnumValue* v = g_enum_get_value_by_nick(klass, nick.c_str());
+  if (v) g_object_set(e, property, v->value, nullptr);
+  g_type_class_unref(klass);
+  return v != nullptr;
+}
+
+// Runs to EOS or the first error; prints the error with its details.
+bool runPipeline(GstElement* pipeline) {
+  if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) {
+    // The reason is on the bus.
+  }
+  GstBus* bus = gst_element_get_bus(pipeline);
+  bool ok = false;
+  while (true) {
+    GstMessage* msg = gst_bus_timed_pop_filtered(bus, GST_CLOCK_TIME_NONE,
+                                                 static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR | GST_MESSAGE_WARNING));
+    if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_WARNING) {
+      GError* err = nullptr;
+      gst_message_parse_warning(msg, &err, nullptr);
+      std::fprintf(stderr, "actiontransfer: warning: %s\n", err->message);
+      g_error_free(err);
+      gst_message_unref(msg);
+      continue;
+    }
+    if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
+      GError* err = nullptr;
+      gchar* dbg = nullptr;
+      gst_message_parse_error(msg, &err, &dbg);
+      std::fprintf(stderr, "actiontransfer: error: %s\n", err->message);
+      if (g_getenv("ACTIONTRANSFER_DEBUG") && dbg) std::fprintf(stderr, "  (%s)\n", dbg);
+      g_error_free(err);
+      g_free(dbg);
+    } else {
+      ok = true;
+    }
+    gst_message_unref(msg);
+    break;
+  }
+  gst_object_unref(bus);
+  gst_element_set_state(pipeline, GST_STATE_NULL);
+  return ok;
+}
+
+GstPadProbeReturn countBuffer(GstPad*, GstPadProbeInfo*, gpointer data) {
+  ++*static_cast<guint64*>(data);
+  return GST_PAD_PROBE_OK;
+}
+
+int cmdRetarget(int argc, char** argv) {
+  const Args a = parseArgs(argc, argv, 2,
+                           {"--motion", "--target-skeleton", "--target-frame", "--bone-lengths", "--layout", "--root",
+                            "--start-position", "--smoothing", "--units", "--height", "--output"},
+                           {"--no-foot-lock", "--quiet"}, kRetargetUsage);
+  if (!a.flag("--motion")) usageError("--motion is required", kRetargetUsage);
+  if (a.outputs.empty()) usageError("give at least one output with -o FILE.bvh or FILE.json", kRetargetUsage);
+  for (const auto& o : a.outputs) {
+    const bool bvh = g_str_has_suffix(o.c_str(), ".bvh"), json = g_str_has_suffix(o.c_str(), ".json");
+    if (!bvh && !json) usageError("output '" + o + "' must end in .bvh or .json", kRetargetUsage);
+  }
+  if (!g_file_test(a.get("--motion").c_str(), G_FILE_TEST_IS_REGULAR)) {
+    std::fprintf(stderr, "actiontransfer: error: %s: no such file\n", a.get("--motion").c_str());
+    return 1;
+  }
+
+  GstElement* pipeline = gst_pipeline_new("retarget");
+  GstElement* src = make("filesrc", pipeline);
+  GstElement* parse = make("motionparse", pipeline);
+  GstElement* retarget = make("skelretarget", pipeline);
+  GstElement* tee = make("tee", pipeline);
+  g_object_set(src, "location", a.get("--motion").c_str(), nullptr);
+  if (a.flag("--layout") && !setEnum(parse, "layout", a.get("--layout")))
+    usageError("unknown layout '" + a.get("--layout") + "' (known: " + at::jointLayoutNames() + ")", kRetargetUsage);
+  if (a.flag("--units")) g_object_set(parse, "units", a.get("--units").c_str(), nullptr);
+  if (a.flag("--height")) g_object_set(parse, "height", g_ascii_strtod(a.get("--height").c_str(), nullptr), nullptr);
+  if (a.flag("--target-skeleton")) g_object_set(retarget, "target-skeleton", a.get("--target-skeleton").c_str(), nullptr);
+  if (a.flag("--target-frame")) g_object_set(retarget, "target-frame", std::atoi(a.get("--target-frame").c_str()), nullptr);
+  if (a.flag("--bone-lengths")) g_object_set(retarget, "bone-lengths", a.get("--bone-lengths").c_str(), nullptr);
+  if (a.flag("--root") && !setEnum(retarget, "root", a.get("--root")))
+    usageError("--root must be left-foot or pelvis", kRetargetUsage);
+  if (a.flag("--start-position")) g_object_set(retarget, "start-position", a.get("--start-position").c_str(), nullptr);
+  if (a.flag("--no-foot-lock")) g_object_set(retarget, "foot-lock", FALSE, nullptr);
+  if (a.flag("--smoothing")) {
+    const double s = g_ascii_strtod(a.get("--smoothing").c_str(), nullptr);
+    if (s < 0 || s > 0.95) usageError("--smoothing must be between 0 and 0.95", kRetargetUsage);
+    g_object_set(retarget, "smoothing", s, nullptr);
+  }
+  gst_element_link_many(src, parse, retarget, tee, nullptr);
+  for (const auto& o : a.outputs) {
+    GstElement* q = make("queue", pipeline);
+    GstElement* enc = make("motionenc", pipeline);
+    GstElement* sink = make("filesink", pipeline);
+    setEnum(enc, "format", g_str_has_suffix(o.c_str(), ".bvh") ? "bvh" : "json");
+    g_object_set(sink, "location", o.c_str(), nullptr);
+    gst_element_link_many(tee, q, enc, sink, nullptr);
+  }
+  guint64 frames = 0;
+  GstPad* pad = gst_element_get_static_pad(retarget, "src");
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, countBuffer, &frames, nullptr);
+  gst_object_unref(pad);
+
+  const bool ok = runPipeline(pipeline);
+  gst_object_unref(pipeline);
+  if (!ok) return 1;
+  if (!a.flag("--quiet"))
+    for (const auto& o : a.outputs) std::printf("wrote %s (%" G_GUINT64_FORMAT " frames)\n", o.c_str(), frames);
+  return 0;
+}
+
+int cmdLayouts() {
+  for (const at::JointLayout* l : at::allJointLayouts()) {
+    std::printf("%s (%d joints):", l->name.c_str(), l->size());
+    for (int j = 0; j < l->size(); ++j)
+      std::printf(" %s%s", l->joints[j].c_str(), l->parents[j] < 0 ? "[root]" : "");
+    std::printf("\n");
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
+    std::fputs(kUsage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "help") {
+    if (argc > 2 && std::string(argv[2]) == "retarget") std::fputs(kRetargetUsage, stdout);
+    else std::fputs(kUsage, stdout);
+    return 0;
+  }
+  gst_init(nullptr, nullptr);
+  actiontransfer_register_static();
+  if (cmd == "retarget") return cmdRetarget(argc, argv);
+  if (cmd == "layouts") return cmdLayouts();
+  std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
+  return 2;
+}
