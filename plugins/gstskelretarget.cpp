@@ -42,8 +42,8 @@ enum {
 
 #define DEFAULT_ROOT at::RetargetRoot::LeftFoot
 #define DEFAULT_FOOT_LOCK TRUE
-#define DEFAULT_CONTACT_HEIGHT 0.06
-#define DEFAULT_CONTACT_SPEED 0.6
+#define DEFAULT_CONTACT_HEIGHT 0.04
+#define DEFAULT_CONTACT_SPEED 0.4
 #define DEFAULT_BLEND_FRAMES 4
 #define DEFAULT_SMOOTHING 0.0
 
@@ -329,7 +329,7 @@ static void at_skel_retarget_class_init(AtSkelRetargetClass* klass) {
       g_param_spec_boolean("foot-lock", "Foot lock", "Hold planted feet still (no skating)", DEFAULT_FOOT_LOCK, flags));
   g_object_class_install_property(gobject_class, PROP_CONTACT_HEIGHT,
       g_param_spec_double("contact-height", "Contact height",
-                          "A foot is planted when within this fraction of the leg length above the floor", 0.0, 0.5,
+                          "A foot is planted when its ankle is within this fraction of the leg length above its floor level", 0.0, 0.5,
                           DEFAULT_CONTACT_HEIGHT, flags));
   g_object_class_install_property(gobject_class, PROP_CONTACT_SPEED,
       g_param_spec_double("contact-speed", "Contact speed",

@@ -88,6 +88,9 @@ class Finder {
       const int depth = j.parent < 0 ? 0 : joints_[j.parent].depth + 1;
       joints_.push_back({i, parseName(j.name), depth, j.parent >= 0 && j.offset.norm() < eps});
     }
+    children_.resize(h.joints.size());
+    for (int i = 0; i < static_cast<int>(h.joints.size()); ++i)
+      if (h.joints[i].parent >= 0) children_[h.joints[i].parent].push_back(i);
   }
 
   // Shallowest joint (not an End Site) on `side` whose part is the first word of `words` found,
@@ -126,8 +129,7 @@ class Finder {
   int boneEnd(int j, bool allowEndSite, std::initializer_list<std::string_view> avoid = {}) const {
     std::vector<int> queue = {j};
     for (std::size_t q = 0; q < queue.size(); ++q) {
-      for (int c = 0; c < static_cast<int>(h_.joints.size()); ++c) {
-        if (h_.joints[c].parent != queue[q]) continue;
+      for (int c : children_[queue[q]]) {
         bool skip = false;
         for (auto a : avoid)
           if (joints_[c].parsed.part.find(a) != std::string::npos) skip = true;
@@ -144,6 +146,7 @@ class Finder {
  private:
   const BvhHierarchy& h_;
   std::vector<Joint> joints_;
+  std::vector<std::vector<int>> children_;
 };
 
 std::string lowerCopy(std::string s) {

@@ -1,6 +1,7 @@
 #include "motion/motion_stream.h"
 
 #include <cmath>
+#include <algorithm>
 #include <deque>
 #include <fstream>
 #include <limits>
@@ -62,38 +63,57 @@ double snapFrameRate(double fps) {
   return fps;
 }
 
-// Holds back the first three frames to decide whether frame 0 is a rest pose (a jump far larger
-// than the motion that follows, as the CMU T-pose frames are).
+// Holds back the first frames to find a rest pose at the start: the CMU T-pose frame, and the few
+// frames DAZ conversions take to blend out of it. Those jump far more per frame than the motion
+// that follows; leading frames whose jump to the next frame exceeds five times the median jump
+// of the first second (and a tenth of the stature) are dropped, at most kMaxDropped of them.
 class RestFrameFilter {
  public:
+  static constexpr std::size_t kWindow = 48;
+  static constexpr std::size_t kMaxDropped = 8;
+
   RestFrameFilter(RestFrame mode, double stature) : mode_(mode), stature_(stature) {}
   void push(Skeleton s) { q_.push_back(std::move(s)); }
   bool pop(Skeleton& out, bool finished) {
     if (!decided_) {
-      if (q_.size() < 3 && !finished) return false;
+      if (q_.size() < kWindow && !finished) return false;
       decided_ = true;
-      if (mode_ == RestFrame::Drop && q_.size() > 1) {
-        dropped_ = true;
-      } else if (mode_ == RestFrame::Auto && q_.size() >= 3) {
-        const double d01 = maxDisplacement(q_[0], q_[1]);
-        const double d12 = maxDisplacement(q_[1], q_[2]);
-        dropped_ = d01 > 0.1 * stature_ && d01 > 5.0 * d12;
-      }
-      if (dropped_) q_.pop_front();
+      decide();
     }
     if (q_.empty()) return false;
     out = std::move(q_.front());
     q_.pop_front();
     return true;
   }
-  bool dropped() const { return dropped_; }
+  std::size_t dropped() const { return dropped_; }
 
  private:
+  void decide() {
+    if (mode_ == RestFrame::Keep || q_.size() < 2) return;
+    if (mode_ == RestFrame::Drop) {
+      q_.pop_front();
+      dropped_ = 1;
+      return;
+    }
+    if (q_.size() < 8) return;  // too short to tell a rest pose from motion
+    std::vector<double> jumps;
+    for (std::size_t k = 0; k + 1 < q_.size(); ++k) jumps.push_back(maxDisplacement(q_[k], q_[k + 1]));
+    std::vector<double> sorted = jumps;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double limit = std::max(5.0 * sorted[sorted.size() / 2], 0.1 * stature_ / 4);
+    std::size_t n = 0;
+    while (n < kMaxDropped && n < jumps.size() && jumps[n] > limit) ++n;
+    // The first frame must be the outlier; a fast start that is still fast later is motion.
+    if (n == 0 || jumps[0] <= 0.1 * stature_) return;
+    for (std::size_t k = 0; k < n; ++k) q_.pop_front();
+    dropped_ = n;
+  }
+
   RestFrame mode_;
   double stature_;
   std::deque<Skeleton> q_;
   bool decided_ = false;
-  bool dropped_ = false;
+  std::size_t dropped_ = 0;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -118,7 +138,7 @@ class BvhMotionStream : public MotionStream {
     std::ostringstream s;
     s << "BVH " << parser_.hierarchy().joints.size() << " joints, " << parser_.hierarchy().declaredFrames
       << " frames at " << fps() << " fps; rest stature " << restStatureUnits_ << " units, " << metresPerUnit_
-      << " m per unit, " << upName_ << " up" << (rest_.dropped() ? "; frame 0 is a rest pose and was dropped" : "") << "; mapping: "
+      << " m per unit, " << upName_ << " up" << (rest_.dropped() ? "; dropped " + std::to_string(rest_.dropped()) + " rest frame(s) at the start" : "") << "; mapping: "
       << mapping_.describe(parser_.hierarchy());
     return s.str();
   }

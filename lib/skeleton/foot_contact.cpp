@@ -44,12 +44,11 @@ FootContacts FootContactDetector::update(const Skeleton& s, double dt) {
   for (int side = 0; side < 2; ++side) {
     const LegJoints& leg = legs_[side];
     if (!leg.chain() || !s.valid(leg.ankle)) continue;
-    double h = s.position[leg.ankle].y();
-    for (int j : leg.foot)
-      if (s.valid(j)) h = std::min(h, s.position[j].y());
+    // The ankle is what the lock holds, so its own height decides: the heel is down when the
+    // ankle is near the lowest an ankle has been since the last reset (that is the floor level).
+    const double h = s.position[leg.ankle].y();
     height[side] = h;
     valid[side] = true;
-    // The floor: the lowest any foot has been since the last reset.
     floor_ = haveFloor_ ? std::min(floor_, h) : h;
     haveFloor_ = true;
   }

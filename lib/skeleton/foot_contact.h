@@ -13,8 +13,8 @@
 namespace at {
 
 struct FootContactOptions {
-  double heightFraction = 0.06;  // planted: lowest foot joint within this * leg length of the floor
-  double speedFraction = 0.6;    // ... and the ankle slower than this * leg length per second
+  double heightFraction = 0.04;  // planted: the ankle within this * leg length of its floor level
+  double speedFraction = 0.4;    // ... and slower than this * leg length per second
   int blendFrames = 4;           // frames over which the lock fades in and out
 };
 
