@@ -4,11 +4,12 @@
  * Parses a motion file (BVH, TRC, or actiontransfer JSON; recognised by content) into a
  * skeleton stream of a chosen joint layout, one buffer per frame with timestamps from the file's
  * frame rate. BVH units are scaled to metres by the skeleton's measured height; a rest pose at
- * frame 0 (the CMU T-pose) is dropped.
+ * the start (the CMU T-pose) is dropped. A layout or frame rate fixed by downstream caps wins
+ * over the properties.
  *
  * ## Example launch line
  * |[
- * gst-launch-1.0 filesrc location=131_01.bvh ! motionparse layout=h36m-17 ! motionenc format=json ! filesink location=walk.json
+ * gst-launch-1.0 filesrc location=131_01.bvh ! motionparse ! application/x-skeleton,layout=h36m-17,framerate=30/1 ! motionenc format=json ! filesink location=walk.json
  * ]|
  */
 #include "gstmotionparse.h"
@@ -69,9 +70,32 @@ static void reset_stream(AtMotionParse* self) {
   self->window_first = 0;
 }
 
+/* What downstream asks for: a layout or frame rate fixed in the peer's caps
+ * (`motionparse ! application/x-skeleton,layout=h36m-17,framerate=30/1`) wins over the properties. */
+static void downstream_preferences(AtMotionParse* self, const at::JointLayout** layout, gint* fps_n, gint* fps_d) {
+  GstCaps* templ = gst_pad_get_pad_template_caps(self->srcpad);
+  GstCaps* peer = gst_pad_peer_query_caps(self->srcpad, templ);
+  gst_caps_unref(templ);
+  if (peer && !gst_caps_is_empty(peer) && !gst_caps_is_any(peer)) {
+    const GstStructure* st = gst_caps_get_structure(peer, 0);
+    const GValue* l = gst_structure_get_value(st, "layout");
+    if (layout && l && G_VALUE_HOLDS_STRING(l)) {
+      if (const at::JointLayout* found = at::findJointLayout(g_value_get_string(l))) *layout = found;
+    }
+    const GValue* r = gst_structure_get_value(st, "framerate");
+    if (fps_n && r && GST_VALUE_HOLDS_FRACTION(r) && gst_value_get_fraction_numerator(r) > 0) {
+      *fps_n = gst_value_get_fraction_numerator(r);
+      *fps_d = gst_value_get_fraction_denominator(r);
+    }
+  }
+  if (peer) gst_caps_unref(peer);
+}
+
 static at::MotionReadOptions read_options(AtMotionParse* self) {
   at::MotionReadOptions o;
   o.layout = &at_joint_layout_from_enum(self->layout);
+  downstream_preferences(self, &o.layout, nullptr, nullptr);
+  *self->out_layout = o.layout;
   o.metresPerUnit = self->units_value;
   o.stature = self->height;
   o.restFrame = static_cast<at::RestFrame>(self->rest_frame);
@@ -82,13 +106,16 @@ static at::MotionReadOptions read_options(AtMotionParse* self) {
 static gboolean send_start(AtMotionParse* self) {
   const double fps = (*self->stream)->fps();
   self->in_fps = fps;
-  if (self->out_fps_n > 0) {
-    self->fps_n = self->out_fps_n;
-    self->fps_d = self->out_fps_d;
+  self->resample_n = self->out_fps_n;
+  self->resample_d = self->out_fps_d;
+  downstream_preferences(self, nullptr, &self->resample_n, &self->resample_d);
+  if (self->resample_n > 0) {
+    self->fps_n = self->resample_n;
+    self->fps_d = self->resample_d;
   } else {
     gst_util_double_to_fraction(fps, &self->fps_n, &self->fps_d);
   }
-  AtSkeletonFormat f{&at_joint_layout_from_enum(self->layout), (*self->stream)->space(), self->fps_n, self->fps_d};
+  AtSkeletonFormat f{*self->out_layout, (*self->stream)->space(), self->fps_n, self->fps_d};
   GstCaps* caps = at_skeleton_caps_new(f);
   GST_INFO_OBJECT(self, "%s -> %" GST_PTR_FORMAT, (*self->stream)->describe().c_str(), caps);
   gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(caps));
@@ -114,7 +141,7 @@ static GstFlowReturn push_frame(AtMotionParse* self, const at::Skeleton& s) {
 /* Output frame k is at time k / out_fps: linear interpolation between the two source frames
  * around it (the same frame when the rates are equal). */
 static GstFlowReturn push_resampled(AtMotionParse* self, gboolean at_eos) {
-  if (self->out_fps_n <= 0) {
+  if (self->resample_n <= 0) {
     GstFlowReturn ret = GST_FLOW_OK;
     while (!self->window->empty() && ret == GST_FLOW_OK) {
       ret = push_frame(self, self->window->front());
@@ -124,7 +151,7 @@ static GstFlowReturn push_resampled(AtMotionParse* self, gboolean at_eos) {
     return ret;
   }
   while (true) {
-    const double t = static_cast<double>(self->frames_out) * self->out_fps_d / self->out_fps_n;
+    const double t = static_cast<double>(self->frames_out) * self->resample_d / self->resample_n;
     const double src = t * self->in_fps;
     const guint64 i0 = static_cast<guint64>(std::floor(src + 1e-9));
     const double w = std::max(0.0, src - static_cast<double>(i0));
@@ -325,6 +352,7 @@ static void at_motion_parse_finalize(GObject* object) {
   delete self->stream;
   delete self->source_name;
   delete self->window;
+  delete self->out_layout;
   G_OBJECT_CLASS(at_motion_parse_parent_class)->finalize(object);
 }
 
@@ -387,5 +415,6 @@ static void at_motion_parse_init(AtMotionParse* self) {
   self->stream = new std::unique_ptr<at::MotionStream>();
   self->source_name = new std::string("<stream>");
   self->window = new std::deque<at::Skeleton>();
+  self->out_layout = new const at::JointLayout*(&at_joint_layout_from_enum(DEFAULT_LAYOUT));
   reset_stream(self);
 }

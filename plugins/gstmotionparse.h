@@ -42,6 +42,8 @@ struct _AtMotionParse {
   guint64 frames_in;                    /* frames read from the file */
   guint64 frames_out;                   /* buffers pushed */
   gint fps_n, fps_d;                    /* output rate */
+  gint resample_n, resample_d;          /* rate to resample to (0/1: none) */
+  const at::JointLayout** out_layout;   /* layout of this stream's frames */
   std::deque<at::Skeleton>* window;     /* source frames kept for resampling */
   guint64 window_first;                 /* source index of window->front() */
   gdouble in_fps;

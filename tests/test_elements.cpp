@@ -136,6 +136,20 @@ TEST(MotionParse, LayoutAndFrameRateProperties) {
   gst_harness_teardown(h);
 }
 
+TEST(MotionParse, DownstreamCapsChooseLayoutAndRate) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  GstHarness* h = gst_harness_new_parse("motionparse ! capsfilter caps=\"application/x-skeleton,layout=coco-17,framerate=60/1\"");
+  gst_harness_set_src_caps_str(h, "application/x-bvh");
+  pushFile(h, walk);
+  auto out = pullAll(h);
+  EXPECT_EQ(out.size(), 497u);  // 994 frames at 120 fps -> 60 fps
+  ASSERT_FALSE(out.empty());
+  EXPECT_EQ(gst_buffer_get_size(out[0]), 17u * AT_SKELETON_JOINT_BYTES);
+  EXPECT_EQ(GST_BUFFER_DURATION(out[1]), GST_SECOND / 60);
+  unrefAll(out);
+  gst_harness_teardown(h);
+}
+
 TEST(MotionParse, TrcAndJsonInputs) {
   AT_DATA_FILE(trc, "multiview/pose2sim_single/trc/S00_P00_T01_BalancingTrial_0-100.trc");
   GstHarness* h = gst_harness_new("motionparse");

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "plugin.h"
+#include "motion/motion_stream.h"
 #include "skeleton/layout.h"
 
 namespace {
@@ -21,6 +22,7 @@ const char* kUsage =
     "\n"
     "Commands:\n"
     "  retarget   give a motion (BVH, TRC, JSON) a target's bone lengths; write BVH or JSON\n"
+    "  info FILE  what a motion file holds: format, frames, rate, scale, joint mapping\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -218,6 +220,28 @@ int cmdRetarget(int argc, char** argv) {
   return 0;
 }
 
+int cmdInfo(int argc, char** argv) {
+  if (argc < 3) usageError("info needs a motion file", kUsage);
+  const bool framesOnly = argc > 3 && std::string(argv[3]) == "--frames";
+  try {
+    const at::SkeletonSequence seq = at::readMotionFile(argv[2]);
+    if (framesOnly) {
+      std::printf("%zu\n", seq.frames.size());
+      return 0;
+    }
+    const at::Skeleton& s = seq.frames.front();
+    double lo = 1e9, hi = -1e9;
+    for (int j = 0; j < s.size(); ++j)
+      if (s.valid(j)) lo = std::min(lo, s.position[j].y()), hi = std::max(hi, s.position[j].y());
+    std::printf("%s\n  frames: %zu at %.6g fps (%.2f s)\n  first frame spans %.3f m in height\n  %s\n", argv[2],
+                seq.frames.size(), seq.fps, seq.frames.size() / seq.fps, hi - lo, seq.description.c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "actiontransfer: error: %s\n", e.what());
+    return 1;
+  }
+}
+
 int cmdLayouts() {
   for (const at::JointLayout* l : at::allJointLayouts()) {
     std::printf("%s (%d joints):", l->name.c_str(), l->size());
@@ -245,6 +269,7 @@ int main(int argc, char** argv) {
   actiontransfer_register_static();
   if (cmd == "retarget") return cmdRetarget(argc, argv);
   if (cmd == "layouts") return cmdLayouts();
+  if (cmd == "info") return cmdInfo(argc, argv);
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }

@@ -523,6 +523,7 @@ SkeletonSequence readMotionFile(const std::string& path, const MotionReadOptions
   while (stream->next(s)) seq.frames.push_back(std::move(s));
   seq.fps = stream->fps();
   seq.space = stream->space();
+  seq.description = stream->describe();
   if (seq.frames.empty()) throw InputError(path, 0, "the file has no frames");
   return seq;
 }

@@ -2,6 +2,7 @@
 // confidence per joint (0 = the source could not give this joint).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -34,6 +35,7 @@ struct SkeletonSequence {
   SkeletonSpace space = SkeletonSpace::World;
   double fps = 30.0;
   std::vector<Skeleton> frames;
+  std::string description;  // what the reader decided (units, mapping, dropped frames)
 };
 
 LandmarkSet landmarksOf(const Skeleton& s);

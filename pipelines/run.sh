@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Runs every pipelines/*.launch with gst-launch-1.0 and checks the frame count of each output.
+# Usage: pipelines/run.sh BUILD_DIR [OUT_DIR]   (data: $ACTIONTRANSFER_DATA, default ../shared/data)
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+build=$(cd "${1:?usage: run.sh BUILD_DIR [OUT_DIR]}" && pwd)
+out=${2:-$build/pipelines-out}
+mkdir -p "$out"
+export DATA=${ACTIONTRANSFER_DATA:-$(cd "$here/../.." && pwd)/shared/data}
+export OUT=$out
+export GST_PLUGIN_PATH_1_0=$build/plugins
+export GST_REGISTRY_1_0=$build/pipelines-registry.bin
+fail=0
+for f in "$here"/*.launch; do
+  name=$(basename "$f" .launch)
+  line=$(grep -v '^#' "$f" | tr '\n' ' ' | envsubst '${DATA} ${OUT}')
+  if ! timeout 120 gst-launch-1.0 -q $line > "$out/$name.log" 2>&1; then
+    echo "FAIL $name: gst-launch failed"; cat "$out/$name.log"; fail=1; continue
+  fi
+  while read -r _ _ file frames; do
+    got=$("$build/tools/actiontransfer" info "$out/$file" --frames 2>&1) || true
+    if [ "$got" != "$frames" ]; then echo "FAIL $name: $file has '$got' frames, expected $frames"; fail=1
+    else echo "ok   $name: $file, $frames frames"; fi
+  done < <(grep '^# expect:' "$f")
+done
+exit $fail
