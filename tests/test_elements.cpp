@@ -145,7 +145,7 @@ TEST(MotionParse, DownstreamCapsChooseLayoutAndRate) {
   EXPECT_EQ(out.size(), 497u);  // 994 frames at 120 fps -> 60 fps
   ASSERT_FALSE(out.empty());
   EXPECT_EQ(gst_buffer_get_size(out[0]), 17u * AT_SKELETON_JOINT_BYTES);
-  EXPECT_EQ(GST_BUFFER_DURATION(out[1]), GST_SECOND / 60);
+  EXPECT_EQ(GST_BUFFER_PTS(out[10]), gst_util_uint64_scale(10, GST_SECOND, 60));
   unrefAll(out);
   gst_harness_teardown(h);
 }
