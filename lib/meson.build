@@ -11,12 +11,14 @@ lib_sources = files(
   'motion/bvh_mapping.cpp',
   'motion/json_skeleton.cpp',
   'motion/motion_stream.cpp',
+  'render/skeleton_sheet.cpp',
 )
+opencv_dep = dependency('opencv4')
 lib_inc = include_directories('.')
 actiontransfer_lib = static_library('actiontransfer', lib_sources,
   include_directories : lib_inc,
-  dependencies : [eigen_dep, json_dep],
+  dependencies : [eigen_dep, json_dep, opencv_dep],
   pic : true)
 actiontransfer_dep = declare_dependency(link_with : actiontransfer_lib,
   include_directories : lib_inc,
-  dependencies : [eigen_dep])
+  dependencies : [eigen_dep, opencv_dep])

@@ -10,7 +10,10 @@
 #include <vector>
 
 #include "plugin.h"
+#include <opencv2/imgcodecs.hpp>
+
 #include "motion/motion_stream.h"
+#include "render/skeleton_sheet.h"
 #include "skeleton/layout.h"
 
 namespace {
@@ -23,6 +26,7 @@ const char* kUsage =
     "Commands:\n"
     "  retarget   give a motion (BVH, TRC, JSON) a target's bone lengths; write BVH or JSON\n"
     "  info FILE  what a motion file holds: format, frames, rate, scale, joint mapping\n"
+    "  preview    draw motion files side by side into a PNG, to look at\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -242,6 +246,51 @@ int cmdInfo(int argc, char** argv) {
   }
 }
 
+const char* kPreviewUsage =
+    "Usage: actiontransfer preview FILE... -o SHEET.png [--figures N] [--layout NAME]\n"
+    "\n"
+    "One strip per motion file, all at one scale: a side view along the direction of travel with\n"
+    "N figures (default 12) and the path of both ankles in every frame (dots pile up where a foot\n"
+    "is planted, smear where it skates). Left limbs blue, right limbs red.\n"
+    "\n"
+    "Example:\n"
+    "  actiontransfer preview 131_01.bvh walk_retargeted.bvh -o walk.png\n";
+
+int cmdPreview(int argc, char** argv) {
+  std::vector<std::string> files;
+  std::string out, layout = "smpl-24";
+  at::SheetOptions o;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kPreviewUsage, stdout);
+      return 0;
+    }
+    if ((a == "-o" || a == "--output" || a == "--figures" || a == "--layout") && i + 1 >= argc)
+      usageError(a + " needs a value", kPreviewUsage);
+    if (a == "-o" || a == "--output") out = argv[++i];
+    else if (a == "--figures") o.figures = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--layout") layout = argv[++i];
+    else if (a.rfind("-", 0) == 0) usageError("unknown option " + a, kPreviewUsage);
+    else files.push_back(a);
+  }
+  if (files.empty() || out.empty()) usageError("give motion files and -o SHEET.png", kPreviewUsage);
+  if (!at::findJointLayout(layout)) usageError("unknown layout '" + layout + "'", kPreviewUsage);
+  try {
+    std::vector<at::SkeletonSequence> seqs;
+    at::MotionReadOptions ro;
+    ro.layout = &at::jointLayout(layout);
+    for (const auto& f : files) seqs.push_back(at::readMotionFile(f, ro));
+    const cv::Mat sheet = at::drawSkeletonSheet(seqs, files, o);
+    if (!cv::imwrite(out, sheet)) throw std::runtime_error(out + ": cannot write the image");
+    std::printf("wrote %s (%dx%d)\n", out.c_str(), sheet.cols, sheet.rows);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "actiontransfer: error: %s\n", e.what());
+    return 1;
+  }
+}
+
 int cmdLayouts() {
   for (const at::JointLayout* l : at::allJointLayouts()) {
     std::printf("%s (%d joints):", l->name.c_str(), l->size());
@@ -262,6 +311,7 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   if (cmd == "help") {
     if (argc > 2 && std::string(argv[2]) == "retarget") std::fputs(kRetargetUsage, stdout);
+    else if (argc > 2 && std::string(argv[2]) == "preview") std::fputs(kPreviewUsage, stdout);
     else std::fputs(kUsage, stdout);
     return 0;
   }
@@ -270,6 +320,7 @@ int main(int argc, char** argv) {
   if (cmd == "retarget") return cmdRetarget(argc, argv);
   if (cmd == "layouts") return cmdLayouts();
   if (cmd == "info") return cmdInfo(argc, argv);
+  if (cmd == "preview") return cmdPreview(argc, argv);
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }
