@@ -78,3 +78,24 @@ TEST(Cli, ErrorsAreClear) {
   r = run("frobnicate");
   EXPECT_EQ(r.code, 2);
 }
+
+TEST(Cli, PreviewDrawsEveryFile) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  AT_DATA_FILE(hop, "mocap/cmu/131_03.bvh");
+  // Kept in the build folder (test-output/) for people to look at.
+  std::system("mkdir -p test-output");
+  const std::string png = "test-output/preview_walk_hop.png";
+  std::remove(png.c_str());
+  const Result r = run("preview " + walk + " " + hop + " -o " + png + " --figures 8");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string bytes = readText(png);
+  ASSERT_GT(bytes.size(), 1000u);
+  EXPECT_EQ(bytes.substr(1, 3), "PNG");
+  // Two strips of 360 pixels: the height is in the IHDR chunk (big-endian at byte 20).
+  const auto u32 = [&](std::size_t at) {
+    return (static_cast<unsigned char>(bytes[at]) << 24) | (static_cast<unsigned char>(bytes[at + 1]) << 16) |
+           (static_cast<unsigned char>(bytes[at + 2]) << 8) | static_cast<unsigned char>(bytes[at + 3]);
+  };
+  EXPECT_EQ(u32(20), 720u);
+  EXPECT_EQ(run("preview " + walk + " -o /no/such/dir/x.png").code, 1);
+}
