@@ -197,21 +197,33 @@ static GstFlowReturn post_input_error(AtMotionParse* self, const std::exception&
   return GST_FLOW_ERROR;
 }
 
+/* Creates the motion stream once enough bytes are in to recognise the format (or at EOS, with
+ * whatever there is). Throws InputError for content that is no motion file. */
+static bool ensure_stream(AtMotionParse* self, gboolean at_eos) {
+  if (*self->stream) return true;
+  const auto nonblank = self->head->find_first_not_of(" \t\r\n");
+  if (nonblank == std::string::npos) {
+    if (at_eos) throw at::InputError(*self->source_name, 0, "empty file: no motion data");
+    return false;
+  }
+  if (!at_eos && self->head->size() - nonblank < MIN_DETECT_BYTES) return false;
+  const at::MotionFormat format = at::detectMotionFormat(*self->head);
+  if (format == at::MotionFormat::Unknown)
+    throw at::InputError(*self->source_name, 1, "not a BVH, TRC or actiontransfer JSON motion file");
+  GST_DEBUG_OBJECT(self, "format %s", std::string(at::motionFormatName(format)).c_str());
+  *self->stream = at::makeMotionStream(format, read_options(self), *self->source_name);
+  (*self->stream)->feed(*self->head);
+  self->head->clear();
+  return true;
+}
+
 static GstFlowReturn feed(AtMotionParse* self, const char* data, gsize size) {
   try {
-    if (!*self->stream) {
-      self->head->append(data, size);
-      const auto nonblank = self->head->find_first_not_of(" \t\r\n");
-      if (nonblank == std::string::npos || self->head->size() - nonblank < MIN_DETECT_BYTES) return GST_FLOW_OK;
-      const at::MotionFormat format = at::detectMotionFormat(*self->head);
-      if (format == at::MotionFormat::Unknown)
-        throw at::InputError(*self->source_name, 1, "not a BVH, TRC or actiontransfer JSON motion file");
-      GST_DEBUG_OBJECT(self, "format %s", std::string(at::motionFormatName(format)).c_str());
-      *self->stream = at::makeMotionStream(format, read_options(self), *self->source_name);
-      (*self->stream)->feed(*self->head);
-      self->head->clear();
-    } else {
+    if (*self->stream) {
       (*self->stream)->feed(std::string_view(data, size));
+    } else {
+      self->head->append(data, size);
+      if (!ensure_stream(self, FALSE)) return GST_FLOW_OK;
     }
     return drain(self, FALSE);
   } catch (const std::exception& e) {
@@ -265,16 +277,7 @@ static gboolean at_motion_parse_sink_event(GstPad* pad, GstObject* parent, GstEv
     case GST_EVENT_EOS: {
       GstFlowReturn ret = GST_FLOW_OK;
       try {
-        if (!*self->stream) {
-          if (self->head->find_first_not_of(" \t\r\n") == std::string::npos)
-            throw at::InputError(*self->source_name, 0, "empty file: no motion data");
-          const at::MotionFormat format = at::detectMotionFormat(*self->head);
-          if (format == at::MotionFormat::Unknown)
-            throw at::InputError(*self->source_name, 1, "not a BVH, TRC or actiontransfer JSON motion file");
-          *self->stream = at::makeMotionStream(format, read_options(self), *self->source_name);
-          (*self->stream)->feed(*self->head);
-          self->head->clear();
-        }
+        ensure_stream(self, TRUE);
         (*self->stream)->finish();
         ret = drain(self, TRUE);
       } catch (const std::exception& e) {

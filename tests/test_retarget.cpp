@@ -211,3 +211,31 @@ TEST(Retarget, FramesWithoutFeetBecomeNoPerson) {
   s.confidence[l.indexOf("left_ankle")] = 0;
   EXPECT_TRUE(r.process(s, 1.0 / 30).empty());
 }
+
+TEST(Retarget, SmoothingLowersJitterAndKeepsBones) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  SkeletonSequence seq = walk();
+  // 1 cm of noise on every joint, as a video estimate would have.
+  std::srand(7);
+  for (auto& s : seq.frames)
+    for (auto& p : s.position)
+      for (int c = 0; c < 3; ++c) p[c] += 0.01 * (2.0 * std::rand() / RAND_MAX - 1.0);
+  const BoneLengths target = measureBoneLengths(walk().frames[0]);
+  auto jitter = [&](double smoothing) {
+    RetargetOptions o;
+    o.smoothing = smoothing;
+    o.footLock = false;
+    Retargeter r(target, o);
+    std::vector<Skeleton> out;
+    for (const auto& s : seq.frames) out.push_back(r.process(s, 1.0 / seq.fps));
+    double acc = 0;
+    const int wrist = out[0].layout->indexOf("left_wrist");
+    for (std::size_t k = 1; k + 1 < out.size(); ++k)
+      acc += (out[k + 1].position[wrist] - 2 * out[k].position[wrist] + out[k - 1].position[wrist]).norm();
+    const BoneLengths b = measureBoneLengths(out[500]);
+    EXPECT_NEAR(b.length[wrist], target.length[wrist], 1e-9);
+    return acc / (out.size() - 2);
+  };
+  const double off = jitter(0.0), on = jitter(0.7);
+  EXPECT_LT(on, 0.5 * off) << "smoothing on " << on << ", off " << off;
+}
