@@ -296,6 +296,30 @@ static gboolean at_motion_parse_sink_event(GstPad* pad, GstObject* parent, GstEv
   }
 }
 
+/* DURATION from the file's header once it is in; the stream is not seekable (push mode). */
+static gboolean at_motion_parse_src_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  auto* self = AT_MOTION_PARSE(parent);
+  switch (GST_QUERY_TYPE(query)) {
+    case GST_QUERY_DURATION: {
+      GstFormat format;
+      gst_query_parse_duration(query, &format, nullptr);
+      const auto& stream = *self->stream;
+      if (format != GST_FORMAT_TIME || !stream || !stream->headerReady() || stream->expectedFrames() <= 0) return FALSE;
+      gst_query_set_duration(query, GST_FORMAT_TIME,
+                             static_cast<gint64>(GST_SECOND * (stream->expectedFrames() / stream->fps())));
+      return TRUE;
+    }
+    case GST_QUERY_SEEKING: {
+      GstFormat format;
+      gst_query_parse_seeking(query, &format, nullptr, nullptr, nullptr);
+      gst_query_set_seeking(query, format, FALSE, 0, -1);
+      return TRUE;
+    }
+    default:
+      return gst_pad_query_default(pad, parent, query);
+  }
+}
+
 static GstStateChangeReturn at_motion_parse_change_state(GstElement* element, GstStateChange transition) {
   auto* self = AT_MOTION_PARSE(element);
   if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) reset_stream(self);
@@ -404,6 +428,7 @@ static void at_motion_parse_init(AtMotionParse* self) {
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);
+  gst_pad_set_query_function(self->srcpad, at_motion_parse_src_query);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
 
   self->layout = DEFAULT_LAYOUT;

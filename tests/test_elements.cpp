@@ -116,6 +116,18 @@ TEST(MotionParse, EmitsTimedSkeletonFrames) {
   gst_harness_teardown(h);
 }
 
+TEST(MotionParse, AnswersTheDurationQuery) {
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  GstElement* p = gst_parse_launch(("filesrc location=" + walk + " ! motionparse ! fakesink").c_str(), nullptr);
+  gst_element_set_state(p, GST_STATE_PAUSED);
+  ASSERT_EQ(gst_element_get_state(p, nullptr, nullptr, 10 * GST_SECOND), GST_STATE_CHANGE_SUCCESS);
+  gint64 duration = 0;
+  ASSERT_TRUE(gst_element_query_duration(p, GST_FORMAT_TIME, &duration));
+  EXPECT_NEAR(duration / 1e9, 994 / 120.0, 1e-6);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+}
+
 TEST(MotionParse, LayoutAndFrameRateProperties) {
   AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
   GstHarness* h = gst_harness_new_parse("motionparse layout=h36m-17 framerate=30/1");

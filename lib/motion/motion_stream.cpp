@@ -133,6 +133,9 @@ class BvhMotionStream : public MotionStream {
   }
   bool headerReady() const override { return parser_.headerReady(); }
   double fps() const override { return snapFrameRate(1.0 / parser_.hierarchy().frameTime); }
+  long expectedFrames() const override {
+    return parser_.headerReady() ? parser_.hierarchy().declaredFrames - static_cast<long>(rest_.dropped()) : 0;
+  }
   bool next(Skeleton& out) override { return rest_.pop(out, finished_); }
   std::string describe() const override {
     std::ostringstream s;
@@ -244,6 +247,7 @@ class TrcMotionStream : public MotionStream {
   }
   bool headerReady() const override { return headerReady_; }
   double fps() const override { return rate_; }
+  long expectedFrames() const override { return declaredFrames_; }
   bool next(Skeleton& out) override {
     if (q_.empty()) return false;
     out = std::move(q_.front());
@@ -458,6 +462,7 @@ class JsonMotionStream : public MotionStream {
   }
   bool headerReady() const override { return ready_; }
   double fps() const override { return seq_.fps; }
+  long expectedFrames() const override { return static_cast<long>(seq_.frames.size()); }
   SkeletonSpace space() const override { return seq_.space; }
   bool next(Skeleton& out) override {
     if (!ready_ || next_ >= seq_.frames.size()) return false;

@@ -49,6 +49,8 @@ class MotionStream {
   // What the reader decided: units, scale, mapping, dropped rest frame. For debug logs.
   virtual std::string describe() const = 0;
   virtual SkeletonSpace space() const { return SkeletonSpace::World; }
+  // Frames the file says it has (its header), less dropped rest frames; 0 when unknown.
+  virtual long expectedFrames() const { return 0; }
 };
 
 // Throws std::invalid_argument for MotionFormat::Unknown.
