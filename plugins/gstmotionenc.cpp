@@ -38,9 +38,9 @@ GType at_motion_file_format_get_type(void) {
   return type;
 }
 
-G_DEFINE_TYPE(AtMotionEnc, at_motion_enc, GST_TYPE_ELEMENT);
+G_DEFINE_TYPE(GstMotionEnc, at_motion_enc, GST_TYPE_ELEMENT);
 
-static void reset(AtMotionEnc* self) {
+static void reset(GstMotionEnc* self) {
   self->started = FALSE;
   self->frames = 0;
   self->bytes_out = 0;
@@ -50,7 +50,7 @@ static void reset(AtMotionEnc* self) {
   self->bvh_count_offset = 0;
 }
 
-static GstFlowReturn push_text(AtMotionEnc* self, const std::string& text) {
+static GstFlowReturn push_text(GstMotionEnc* self, const std::string& text) {
   if (!self->started) {
     GstCaps* caps = gst_caps_new_empty_simple(self->format == FORMAT_BVH ? "application/x-bvh" : "application/x-skeleton-json");
     gst_pad_push_event(self->srcpad, gst_event_new_caps(caps));
@@ -76,7 +76,7 @@ static double frame_time(const AtSkeletonFormat& f) {
 #define BVH_COUNT_WIDTH 12
 
 /* The header with the frame count padded to a fixed width, so it can be rewritten in place. */
-static std::string bvh_header(AtMotionEnc* self, guint64 frames) {
+static std::string bvh_header(GstMotionEnc* self, guint64 frames) {
   std::string h = (*self->bvh)->header(frame_time(*self->in), static_cast<long>(frames));
   const auto at = h.find(BVH_FRAMES_KEY);
   const auto end = h.find('\n', at);
@@ -86,7 +86,7 @@ static std::string bvh_header(AtMotionEnc* self, guint64 frames) {
 }
 
 /* Seeks downstream back to the frame count and writes the real one. */
-static GstFlowReturn rewrite_bvh_count(AtMotionEnc* self) {
+static GstFlowReturn rewrite_bvh_count(GstMotionEnc* self) {
   GstSegment segment;
   gst_segment_init(&segment, GST_FORMAT_BYTES);
   segment.start = self->bvh_count_offset;
@@ -232,7 +232,7 @@ static void at_motion_enc_finalize(GObject* object) {
   G_OBJECT_CLASS(at_motion_enc_parent_class)->finalize(object);
 }
 
-static void at_motion_enc_class_init(AtMotionEncClass* klass) {
+static void at_motion_enc_class_init(GstMotionEncClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   gobject_class->set_property = at_motion_enc_set_property;
@@ -250,7 +250,7 @@ static void at_motion_enc_class_init(AtMotionEncClass* klass) {
   gst_type_mark_as_plugin_api(AT_TYPE_MOTION_FILE_FORMAT, static_cast<GstPluginAPIFlags>(0));
 }
 
-static void at_motion_enc_init(AtMotionEnc* self) {
+static void at_motion_enc_init(GstMotionEnc* self) {
   self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
   gst_pad_set_chain_function(self->sinkpad, at_motion_enc_chain);
   gst_pad_set_event_function(self->sinkpad, at_motion_enc_sink_event);

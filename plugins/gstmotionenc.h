@@ -11,14 +11,14 @@
 G_BEGIN_DECLS
 
 #define AT_TYPE_MOTION_ENC (at_motion_enc_get_type())
-G_DECLARE_FINAL_TYPE(AtMotionEnc, at_motion_enc, AT, MOTION_ENC, GstElement)
+G_DECLARE_FINAL_TYPE(GstMotionEnc, at_motion_enc, AT, MOTION_ENC, GstElement)
 
 #define AT_TYPE_MOTION_FILE_FORMAT (at_motion_file_format_get_type())
 GType at_motion_file_format_get_type(void);
 
 G_END_DECLS
 
-struct _AtMotionEnc {
+struct _GstMotionEnc {
   GstElement parent;
   GstPad* sinkpad;
   GstPad* srcpad;

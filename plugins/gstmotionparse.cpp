@@ -58,9 +58,9 @@ GType at_up_axis_get_type(void) {
   return type;
 }
 
-G_DEFINE_TYPE(AtMotionParse, at_motion_parse, GST_TYPE_ELEMENT);
+G_DEFINE_TYPE(GstMotionParse, at_motion_parse, GST_TYPE_ELEMENT);
 
-static void reset_stream(AtMotionParse* self) {
+static void reset_stream(GstMotionParse* self) {
   self->head->clear();
   self->stream->reset();
   self->started = FALSE;
@@ -72,7 +72,7 @@ static void reset_stream(AtMotionParse* self) {
 
 /* What downstream asks for: a layout or frame rate fixed in the peer's caps
  * (`motionparse ! application/x-skeleton,layout=h36m-17,framerate=30/1`) wins over the properties. */
-static void downstream_preferences(AtMotionParse* self, const at::JointLayout** layout, gint* fps_n, gint* fps_d) {
+static void downstream_preferences(GstMotionParse* self, const at::JointLayout** layout, gint* fps_n, gint* fps_d) {
   GstCaps* templ = gst_pad_get_pad_template_caps(self->srcpad);
   GstCaps* peer = gst_pad_peer_query_caps(self->srcpad, templ);
   gst_caps_unref(templ);
@@ -91,7 +91,7 @@ static void downstream_preferences(AtMotionParse* self, const at::JointLayout** 
   if (peer) gst_caps_unref(peer);
 }
 
-static at::MotionReadOptions read_options(AtMotionParse* self) {
+static at::MotionReadOptions read_options(GstMotionParse* self) {
   at::MotionReadOptions o;
   o.layout = &at_joint_layout_from_enum(self->layout);
   downstream_preferences(self, &o.layout, nullptr, nullptr);
@@ -103,7 +103,7 @@ static at::MotionReadOptions read_options(AtMotionParse* self) {
   return o;
 }
 
-static gboolean send_start(AtMotionParse* self) {
+static gboolean send_start(GstMotionParse* self) {
   const double fps = (*self->stream)->fps();
   self->in_fps = fps;
   self->resample_n = self->out_fps_n;
@@ -127,7 +127,7 @@ static gboolean send_start(AtMotionParse* self) {
   return ok;
 }
 
-static GstFlowReturn push_frame(AtMotionParse* self, const at::Skeleton& s) {
+static GstFlowReturn push_frame(GstMotionParse* self, const at::Skeleton& s) {
   GstBuffer* buf = at_skeleton_buffer_new(s);
   GST_BUFFER_PTS(buf) = gst_util_uint64_scale(self->frames_out, GST_SECOND * self->fps_d, self->fps_n);
   GST_BUFFER_DURATION(buf) =
@@ -140,7 +140,7 @@ static GstFlowReturn push_frame(AtMotionParse* self, const at::Skeleton& s) {
 
 /* Output frame k is at time k / out_fps: linear interpolation between the two source frames
  * around it (the same frame when the rates are equal). */
-static GstFlowReturn push_resampled(AtMotionParse* self, gboolean at_eos) {
+static GstFlowReturn push_resampled(GstMotionParse* self, gboolean at_eos) {
   if (self->resample_n <= 0) {
     GstFlowReturn ret = GST_FLOW_OK;
     while (!self->window->empty() && ret == GST_FLOW_OK) {
@@ -178,7 +178,7 @@ static GstFlowReturn push_resampled(AtMotionParse* self, gboolean at_eos) {
   }
 }
 
-static GstFlowReturn drain(AtMotionParse* self, gboolean at_eos) {
+static GstFlowReturn drain(GstMotionParse* self, gboolean at_eos) {
   auto& stream = *self->stream;
   if (!stream || !stream->headerReady()) return GST_FLOW_OK;
   if (!self->started && !send_start(self)) GST_DEBUG_OBJECT(self, "downstream refused caps or segment");
@@ -192,14 +192,14 @@ static GstFlowReturn drain(AtMotionParse* self, gboolean at_eos) {
   return at_eos ? push_resampled(self, TRUE) : GST_FLOW_OK;
 }
 
-static GstFlowReturn post_input_error(AtMotionParse* self, const std::exception& e) {
+static GstFlowReturn post_input_error(GstMotionParse* self, const std::exception& e) {
   GST_ELEMENT_ERROR(self, STREAM, DECODE, ("%s", e.what()), ("motion file parse error"));
   return GST_FLOW_ERROR;
 }
 
 /* Creates the motion stream once enough bytes are in to recognise the format (or at EOS, with
  * whatever there is). Throws InputError for content that is no motion file. */
-static bool ensure_stream(AtMotionParse* self, gboolean at_eos) {
+static bool ensure_stream(GstMotionParse* self, gboolean at_eos) {
   if (*self->stream) return true;
   const auto nonblank = self->head->find_first_not_of(" \t\r\n");
   if (nonblank == std::string::npos) {
@@ -217,7 +217,7 @@ static bool ensure_stream(AtMotionParse* self, gboolean at_eos) {
   return true;
 }
 
-static GstFlowReturn feed(AtMotionParse* self, const char* data, gsize size) {
+static GstFlowReturn feed(GstMotionParse* self, const char* data, gsize size) {
   try {
     if (*self->stream) {
       (*self->stream)->feed(std::string_view(data, size));
@@ -245,7 +245,7 @@ static GstFlowReturn at_motion_parse_chain(GstPad*, GstObject* parent, GstBuffer
 }
 
 /* The file name, for error messages: asked of upstream (filesrc answers the URI query). */
-static void learn_source_name(AtMotionParse* self) {
+static void learn_source_name(GstMotionParse* self) {
   GstQuery* q = gst_query_new_uri();
   if (gst_pad_peer_query(self->sinkpad, q)) {
     gchar* uri = nullptr;
@@ -383,7 +383,7 @@ static void at_motion_parse_finalize(GObject* object) {
   G_OBJECT_CLASS(at_motion_parse_parent_class)->finalize(object);
 }
 
-static void at_motion_parse_class_init(AtMotionParseClass* klass) {
+static void at_motion_parse_class_init(GstMotionParseClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   gobject_class->set_property = at_motion_parse_set_property;
@@ -421,7 +421,7 @@ static void at_motion_parse_class_init(AtMotionParseClass* klass) {
   gst_type_mark_as_plugin_api(AT_TYPE_JOINT_LAYOUT, static_cast<GstPluginAPIFlags>(0));
 }
 
-static void at_motion_parse_init(AtMotionParse* self) {
+static void at_motion_parse_init(GstMotionParse* self) {
   self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
   gst_pad_set_chain_function(self->sinkpad, at_motion_parse_chain);
   gst_pad_set_event_function(self->sinkpad, at_motion_parse_sink_event);

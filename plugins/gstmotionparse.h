@@ -11,7 +11,7 @@
 G_BEGIN_DECLS
 
 #define AT_TYPE_MOTION_PARSE (at_motion_parse_get_type())
-G_DECLARE_FINAL_TYPE(AtMotionParse, at_motion_parse, AT, MOTION_PARSE, GstElement)
+G_DECLARE_FINAL_TYPE(GstMotionParse, at_motion_parse, AT, MOTION_PARSE, GstElement)
 
 #define AT_TYPE_REST_FRAME (at_rest_frame_get_type())
 GType at_rest_frame_get_type(void);
@@ -20,7 +20,7 @@ GType at_up_axis_get_type(void);
 
 G_END_DECLS
 
-struct _AtMotionParse {
+struct _GstMotionParse {
   GstElement parent;
   GstPad* sinkpad;
   GstPad* srcpad;

@@ -66,10 +66,10 @@ GType at_retarget_root_get_type(void) {
   return type;
 }
 
-G_DEFINE_TYPE(AtSkelRetarget, at_skel_retarget, GST_TYPE_BASE_TRANSFORM);
+G_DEFINE_TYPE(GstSkelRetarget, at_skel_retarget, GST_TYPE_BASE_TRANSFORM);
 
 /* The one reset path for temporal state: FLUSH_STOP, SEGMENT, DISCONT, READY. */
-static void reset_temporal_state(AtSkelRetarget* self, const char* why) {
+static void reset_temporal_state(GstSkelRetarget* self, const char* why) {
   GST_DEBUG_OBJECT(self, "reset (%s)", why);
   if (*self->retargeter) (*self->retargeter)->reset();
 }
@@ -94,7 +94,7 @@ static std::optional<at::BoneLengths> load_target(const AtSkelRetargetSettings& 
   return lengths;
 }
 
-static void validate_settings(AtSkelRetarget* self) {
+static void validate_settings(GstSkelRetarget* self) {
   AtSkelRetargetSettings& s = *self->settings;
   s.error.clear();
   try {
@@ -299,7 +299,7 @@ static void at_skel_retarget_finalize(GObject* object) {
   G_OBJECT_CLASS(at_skel_retarget_parent_class)->finalize(object);
 }
 
-static void at_skel_retarget_class_init(AtSkelRetargetClass* klass) {
+static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   auto* trans_class = GST_BASE_TRANSFORM_CLASS(klass);
@@ -357,7 +357,7 @@ static void at_skel_retarget_class_init(AtSkelRetargetClass* klass) {
   gst_type_mark_as_plugin_api(AT_TYPE_RETARGET_ROOT, static_cast<GstPluginAPIFlags>(0));
 }
 
-static void at_skel_retarget_init(AtSkelRetarget* self) {
+static void at_skel_retarget_init(GstSkelRetarget* self) {
   self->settings = new AtSkelRetargetSettings();
   self->settings->options.root = DEFAULT_ROOT;
   self->settings->options.footLock = DEFAULT_FOOT_LOCK;

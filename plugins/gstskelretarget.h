@@ -13,7 +13,7 @@
 G_BEGIN_DECLS
 
 #define AT_TYPE_SKEL_RETARGET (at_skel_retarget_get_type())
-G_DECLARE_FINAL_TYPE(AtSkelRetarget, at_skel_retarget, AT, SKEL_RETARGET, GstBaseTransform)
+G_DECLARE_FINAL_TYPE(GstSkelRetarget, at_skel_retarget, AT, SKEL_RETARGET, GstBaseTransform)
 
 #define AT_TYPE_RETARGET_ROOT (at_retarget_root_get_type())
 GType at_retarget_root_get_type(void);
@@ -30,7 +30,7 @@ struct AtSkelRetargetSettings {
   std::string error;           // why the last property value was refused
 };
 
-struct _AtSkelRetarget {
+struct _GstSkelRetarget {
   GstBaseTransform parent;
   AtSkelRetargetSettings* settings;
   AtSkeletonFormat* format;
