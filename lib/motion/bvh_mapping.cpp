@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <optional>
 
 #include "common/error.h"
@@ -319,8 +320,14 @@ LandmarkSet BvhLandmarkMapping::landmarks(const std::vector<Eigen::Vector3d>& po
 std::string BvhLandmarkMapping::describe(const BvhHierarchy& h) const {
   std::string s = exactLayout_ ? "names of layout " + exactLayout_->name + "; " : "";
   for (const auto& [landmark, src] : sources_) {
-    s += std::string(landmarkName(landmark)) + "<-" + h.joints[src.path.back()].name;
-    if (src.path.size() > 1) s += "@" + std::to_string(src.fraction);
+    s += std::string(landmarkName(landmark)) + "<-";
+    if (src.path.size() > 1) {
+      char frac[16];
+      std::snprintf(frac, sizeof frac, "%.2f", src.fraction);
+      s += h.joints[src.path.front()].name + ".." + h.joints[src.path.back()].name + "@" + frac;
+    } else {
+      s += h.joints[src.path.back()].name;
+    }
     s += " ";
   }
   return s;
