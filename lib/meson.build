@@ -12,6 +12,11 @@ lib_sources = files(
   'motion/json_skeleton.cpp',
   'motion/motion_stream.cpp',
   'render/skeleton_sheet.cpp',
+  'render/mesh_sheet.cpp',
+  'body/body_model.cpp',
+  'body/makehuman.cpp',
+  'body/model_file.cpp',
+  'body/obj_export.cpp',
 )
 opencv_dep = dependency('opencv4')
 lib_inc = include_directories('.')

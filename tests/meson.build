@@ -13,6 +13,10 @@ lib_tests = {
   'trc_json' : 'test_trc_json.cpp',
   'retarget' : 'test_retarget.cpp',
 }
+test_env.set('ACTIONTRANSFER_MODEL', default_model)
+body_exe = executable('test_body', 'test_body.cpp', dependencies : [actiontransfer_dep, gtest_dep])
+test('body', body_exe, env : test_env, depends : body_model, timeout : 300)
+
 foreach name, src : lib_tests
   exe = executable('test_' + name, src, dependencies : [actiontransfer_dep, gtest_dep])
   test(name, exe, env : test_env, timeout : 300)

@@ -13,6 +13,11 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "motion/motion_stream.h"
+#include "body/makehuman.h"
+#include "common/error.h"
+#include "body/model_file.h"
+#include "body/obj_export.h"
+#include "render/mesh_sheet.h"
 #include "render/skeleton_sheet.h"
 #include "skeleton/layout.h"
 
@@ -27,6 +32,7 @@ const char* kUsage =
     "  retarget   give a motion (BVH, TRC, JSON) a target's bone lengths; write BVH or JSON\n"
     "  info FILE  what a motion file holds: format, frames, rate, scale, joint mapping\n"
     "  preview    draw motion files side by side into a PNG, to look at\n"
+    "  model      the body model: build it from MakeHuman assets, print it, export meshes\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -291,6 +297,141 @@ int cmdPreview(int argc, char** argv) {
   }
 }
 
+const char* kModelUsage =
+    "Usage: actiontransfer model build [--makehuman DIR] -o MODEL.atbm\n"
+    "       actiontransfer model info [--model MODEL.atbm]\n"
+    "       actiontransfer model export [--model MODEL.atbm] [--shape NAME=VALUE ...] [--pose POSE.json [--frame N]] -o MESH.obj\n"
+    "\n"
+    "build:  reads MakeHuman's data folder (3dobjs/, targets/, rigs/; default\n"
+    "        $ACTIONTRANSFER_MAKEHUMAN, else $ACTIONTRANSFER_DATA/makehuman/makehuman/data) and writes the\n"
+    "        compact model file. MakeHuman's assets are CC0: makehumancommunity/makehuman on GitHub.\n"
+    "info:   vertices, faces, joints with rest positions, shape parameters with ranges.\n"
+    "export: the posed mesh as OBJ with UVs (no --pose: the rest pose), or as a PNG of front and side\n"
+    "        views coloured by body part when the name ends in .png. With --pose and no --frame,\n"
+    "        every frame, to an output name holding %d (mesh_%04d.obj).\n"
+    "        Pose JSON: {\"frames\": [{\"rotations\": [24 x [rx, ry, rz]], \"translation\": [x, y, z]}]}\n"
+    "--model defaults to $ACTIONTRANSFER_MODEL, else the model the build made (" AT_DEFAULT_MODEL ").\n"
+    "\n"
+    "Examples:\n"
+    "  actiontransfer model info\n"
+    "  actiontransfer model export --shape height=0.9 --shape weight=0.2 -o tall_thin.obj\n"
+    "  actiontransfer model export --pose walk_poses.json -o walk_%04d.obj\n";
+
+std::string defaultModelPath() {
+  const char* env = g_getenv("ACTIONTRANSFER_MODEL");
+  return env ? env : AT_DEFAULT_MODEL;
+}
+
+int cmdModel(int argc, char** argv) {
+  if (argc < 3 || !std::strcmp(argv[2], "--help") || !std::strcmp(argv[2], "-h")) {
+    std::fputs(kModelUsage, argc < 3 ? stderr : stdout);
+    return argc < 3 ? 2 : 0;
+  }
+  const std::string sub = argv[2];
+  std::string model = defaultModelPath(), out, pose, makehuman;
+  int frame = -1;
+  std::vector<std::pair<std::string, double>> shape;
+  for (int i = 3; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kModelUsage, stdout);
+      return 0;
+    }
+    if (i + 1 >= argc) usageError(a + " needs a value", kModelUsage);
+    const std::string v = argv[++i];
+    if (a == "--model") model = v;
+    else if (a == "-o" || a == "--output") out = v;
+    else if (a == "--pose") pose = v;
+    else if (a == "--frame") frame = std::atoi(v.c_str());
+    else if (a == "--makehuman") makehuman = v;
+    else if (a == "--shape") {
+      const auto eq = v.find('=');
+      if (eq == std::string::npos) usageError("--shape takes NAME=VALUE", kModelUsage);
+      shape.push_back({v.substr(0, eq), g_ascii_strtod(v.c_str() + eq + 1, nullptr)});
+    } else usageError("unknown option " + a, kModelUsage);
+  }
+  try {
+    if (sub == "build") {
+      if (out.empty()) usageError("build needs -o MODEL.atbm", kModelUsage);
+      if (makehuman.empty()) {
+        const char* mh = g_getenv("ACTIONTRANSFER_MAKEHUMAN");
+        const char* data = g_getenv("ACTIONTRANSFER_DATA");
+        makehuman = mh ? mh : std::string(data ? data : "../shared/data") + "/makehuman/makehuman/data";
+      }
+      const at::BodyModel m = at::importMakeHuman(makehuman);
+      at::saveBodyModel(m, out);
+      std::printf("wrote %s: %d skin vertices, %zu triangles, %zu shape directions\n", out.c_str(), m.skinVertices,
+                  m.triangles.size(), m.shapeDirections.size());
+      return 0;
+    }
+    const at::BodyModel m = at::loadBodyModel(model);
+    std::vector<double> values = m.defaultShape();
+    for (const auto& [name, value] : shape) {
+      const int k = m.shapeIndex(name);
+      if (k < 0) {
+        std::string known;
+        for (const auto& p : m.shapeParameters) known += " " + p.name;
+        usageError("unknown shape parameter '" + name + "' (known:" + known + ")", kModelUsage);
+      }
+      const auto& p = m.shapeParameters[k];
+      if (value < p.minimum || value > p.maximum)
+        usageError(name + " must be between " + std::to_string(p.minimum) + " and " + std::to_string(p.maximum), kModelUsage);
+      values[k] = value;
+    }
+    const at::Vertices shaped = at::shapedVertices(m, values);
+    const at::JointPositions rest = at::regressJoints(m, shaped);
+    if (sub == "info") {
+      std::printf("%s (%s)\n  %d skin vertices (+%ld joint anchors), %zu triangles, %zu UV vertices\n", model.c_str(),
+                  m.name.c_str(), m.skinVertices, static_cast<long>(m.templateVertices.rows()) - m.skinVertices,
+                  m.triangles.size(), m.uvs.size());
+      std::printf("  %zu shape directions%s\n  shape parameters:\n", m.shapeDirections.size(),
+                  m.poseDirections.size() ? ", pose blend shapes" : "");
+      for (const auto& p : m.shapeParameters)
+        std::printf("    %-12s %g..%g (default %.4g)  %s\n", p.name.c_str(), p.minimum, p.maximum, p.fallback, p.description.c_str());
+      const at::JointLayout& smpl = at::jointLayout("smpl-24");
+      std::printf("  joints (rest, metres):\n");
+      for (int j = 0; j < at::kBodyJoints; ++j)
+        std::printf("    %2d %-15s parent %2d  %8.4f %8.4f %8.4f\n", j, smpl.joints[j].c_str(), m.parents[j], rest[j].x(),
+                    rest[j].y(), rest[j].z());
+      return 0;
+    }
+    if (sub == "export") {
+      if (out.empty()) usageError("export needs -o MESH.obj", kModelUsage);
+      std::vector<at::PoseFrame> frames(1);
+      if (!pose.empty()) {
+        frames = at::readPoseJson(pose);
+        if (frame >= 0) {
+          if (frame >= static_cast<int>(frames.size()))
+            throw at::InputError(pose, 0, "frame " + std::to_string(frame) + " does not exist (" + std::to_string(frames.size()) + " frames)");
+          frames = {frames[frame]};
+        }
+      }
+      const bool sequence = frames.size() > 1;
+      const bool png = g_str_has_suffix(out.c_str(), ".png");
+      if (sequence && out.find('%') == std::string::npos)
+        usageError("several frames need an output name with %d (or give --frame N)", kModelUsage);
+      for (std::size_t f = 0; f < frames.size(); ++f) {
+        const at::PosedSkeleton posed = at::forwardKinematics(m, rest, frames[f].rotations, frames[f].translation);
+        const at::Vertices v = at::skin(m, shaped, rest, posed, frames[f].rotations);
+        char name[4096];
+        if (sequence) std::snprintf(name, sizeof name, out.c_str(), static_cast<int>(f));
+        else std::snprintf(name, sizeof name, "%s", out.c_str());
+        if (png) {
+          if (!cv::imwrite(name, at::drawBodyViews(m, v))) throw at::InputError(name, 0, "cannot write the image");
+        } else {
+          at::writeObj(name, m, v, sequence ? "frame " + std::to_string(f) : "");
+        }
+        if (!sequence || f + 1 == frames.size()) std::printf("wrote %s%s\n", name, sequence ? (" (" + std::to_string(frames.size()) + " frames)").c_str() : "");
+      }
+      return 0;
+    }
+    usageError("unknown model command '" + sub + "'", kModelUsage);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "actiontransfer: error: %s\n", e.what());
+    return 1;
+  }
+}
+
 int cmdLayouts() {
   for (const at::JointLayout* l : at::allJointLayouts()) {
     std::printf("%s (%d joints):", l->name.c_str(), l->size());
@@ -312,6 +453,7 @@ int main(int argc, char** argv) {
   if (cmd == "help") {
     if (argc > 2 && std::string(argv[2]) == "retarget") std::fputs(kRetargetUsage, stdout);
     else if (argc > 2 && std::string(argv[2]) == "preview") std::fputs(kPreviewUsage, stdout);
+    else if (argc > 2 && std::string(argv[2]) == "model") std::fputs(kModelUsage, stdout);
     else std::fputs(kUsage, stdout);
     return 0;
   }
@@ -321,6 +463,7 @@ int main(int argc, char** argv) {
   if (cmd == "layouts") return cmdLayouts();
   if (cmd == "info") return cmdInfo(argc, argv);
   if (cmd == "preview") return cmdPreview(argc, argv);
+  if (cmd == "model") return cmdModel(argc, argv);
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }

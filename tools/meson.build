@@ -1,6 +1,28 @@
+# The body model the build makes (and installs); `actiontransfer model` and the tests use it.
+makehuman_dir = get_option('makehuman_dir')
+if makehuman_dir == ''
+  makehuman_dir = data_dir / 'makehuman' / 'makehuman' / 'data'
+endif
+default_model = meson.current_build_dir() / 'makehuman.atbm'
+
 actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp',
   dependencies : plugin_static_dep,
+  cpp_args : ['-DAT_DEFAULT_MODEL="' + default_model + '"'],
   install : true)
+
+fs = import('fs')
+if fs.is_dir(makehuman_dir)
+  body_model = custom_target('makehuman-model',
+    output : 'makehuman.atbm',
+    command : [actiontransfer_exe, 'model', 'build', '--makehuman', makehuman_dir, '-o', '@OUTPUT@'],
+    build_by_default : true,
+    install : true,
+    install_dir : get_option('datadir') / 'actiontransfer')
+else
+  warning('MakeHuman assets not found at ' + makehuman_dir + ': no body model is built (set -Dmakehuman_dir)')
+  body_model = []
+endif
+
 test_env_bench = environment()
 test_env_bench.set('ACTIONTRANSFER_DATA', data_dir)
 subdir('bench')

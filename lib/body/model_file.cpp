@@ -1,0 +1,215 @@
+#include "body/model_file.h"
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "common/error.h"
+
+namespace at {
+
+namespace {
+constexpr char kMagic[8] = {'A', 'T', 'B', 'O', 'D', 'Y', '1', '\n'};
+constexpr std::uint32_t kMaxCount = 1u << 26;
+
+class Writer {
+ public:
+  template <typename T>
+  void pod(const T& v) {
+    out_.write(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void u32(std::size_t v) { pod(static_cast<std::uint32_t>(v)); }
+  void str(const std::string& s) {
+    u32(s.size());
+    out_.write(s.data(), static_cast<std::streamsize>(s.size()));
+  }
+  template <typename T>
+  void array(const T* data, std::size_t n) {
+    out_.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(n * sizeof(T)));
+  }
+  std::string bytes() const { return out_.str(); }
+
+ private:
+  std::ostringstream out_;
+};
+
+class Reader {
+ public:
+  Reader(std::string data, std::string source) : data_(std::move(data)), source_(std::move(source)) {}
+  template <typename T>
+  T pod() {
+    T v;
+    need(sizeof v);
+    std::memcpy(&v, data_.data() + pos_, sizeof v);
+    pos_ += sizeof v;
+    return v;
+  }
+  std::uint32_t count() {
+    const auto n = pod<std::uint32_t>();
+    if (n > kMaxCount) fail("absurd element count " + std::to_string(n));
+    return n;
+  }
+  std::string str() {
+    const auto n = count();
+    need(n);
+    std::string s(data_.data() + pos_, n);
+    pos_ += n;
+    return s;
+  }
+  template <typename T>
+  void array(T* out, std::size_t n) {
+    need(n * sizeof(T));
+    std::memcpy(out, data_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+  }
+  [[noreturn]] void fail(const std::string& what) const {
+    throw InputError(source_, 0, what + " at byte " + std::to_string(pos_) + " (corrupt or truncated model file)");
+  }
+  bool done() const { return pos_ == data_.size(); }
+
+ private:
+  void need(std::size_t n) const {
+    if (n > data_.size() - pos_) fail("file ends early");
+  }
+  std::string data_;
+  std::string source_;
+  std::size_t pos_ = 0;
+};
+}  // namespace
+
+void saveBodyModel(const BodyModel& m, const std::string& path) {
+  Writer w;
+  w.array(kMagic, sizeof kMagic);
+  w.str(m.name);
+  w.u32(m.skinVertices);
+  w.u32(m.templateVertices.rows());
+  w.array(m.templateVertices.data(), m.templateVertices.size());
+  w.u32(m.shapeParameters.size());
+  for (const auto& p : m.shapeParameters) {
+    w.str(p.name);
+    w.pod(p.minimum);
+    w.pod(p.maximum);
+    w.pod(p.fallback);
+    w.str(p.description);
+  }
+  w.u32(m.shapeDirections.size());
+  for (const auto& d : m.shapeDirections) {
+    w.u32(d.vertex.size());
+    w.array(d.vertex.data(), d.vertex.size());
+    w.array(d.offset.data(), d.offset.size());
+    w.u32(d.factorSets.size());
+    for (const auto& set : d.factorSets) {
+      w.u32(set.size());
+      for (const auto& t : set) w.str(t);
+    }
+    w.pod(static_cast<std::int32_t>(d.linear));
+  }
+  w.u32(m.poseDirections.rows());
+  w.u32(m.poseDirections.cols());
+  w.array(m.poseDirections.data(), m.poseDirections.size());
+  w.u32(m.skinWeights.size());
+  for (const auto& sw : m.skinWeights)
+    for (const auto& s : sw) {
+      w.pod(static_cast<std::int32_t>(s.joint));
+      w.pod(s.weight);
+    }
+  for (int j = 0; j < kBodyJoints; ++j) {
+    w.u32(m.jointRegressor[j].size());
+    for (const auto& [i, wt] : m.jointRegressor[j]) {
+      w.pod(static_cast<std::int32_t>(i));
+      w.pod(wt);
+    }
+    w.pod(static_cast<std::int32_t>(m.parents[j]));
+  }
+  w.u32(m.triangles.size());
+  w.array(m.triangles.data(), m.triangles.size());
+  w.u32(m.uvs.size());
+  w.array(m.uvVertexSource.data(), m.uvVertexSource.size());
+  w.array(m.uvs.data(), m.uvs.size());
+  w.u32(m.uvTriangles.size());
+  w.array(m.uvTriangles.data(), m.uvTriangles.size());
+  w.u32(m.parts.size());
+  w.array(m.parts.data(), m.parts.size());
+  const std::string bytes = w.bytes();
+  std::ofstream out(path, std::ios::binary);
+  if (!out || !out.write(bytes.data(), static_cast<std::streamsize>(bytes.size())))
+    throw InputError(path, 0, "cannot write the model file");
+}
+
+BodyModel loadBodyModel(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "cannot open the body model (build it with: actiontransfer model build)");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  Reader r(ss.str(), path);
+  char magic[sizeof kMagic];
+  r.array(magic, sizeof magic);
+  if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) r.fail("not an actiontransfer body model");
+  BodyModel m;
+  m.name = r.str();
+  m.skinVertices = static_cast<int>(r.count());
+  const auto nv = r.count();
+  m.templateVertices.resize(nv, 3);
+  r.array(m.templateVertices.data(), m.templateVertices.size());
+  m.shapeParameters.resize(r.count());
+  for (auto& p : m.shapeParameters) {
+    p.name = r.str();
+    p.minimum = r.pod<double>();
+    p.maximum = r.pod<double>();
+    p.fallback = r.pod<double>();
+    p.description = r.str();
+  }
+  m.shapeDirections.resize(r.count());
+  for (auto& d : m.shapeDirections) {
+    const auto n = r.count();
+    d.vertex.resize(n);
+    d.offset.resize(n);
+    r.array(d.vertex.data(), n);
+    r.array(d.offset.data(), n);
+    d.factorSets.resize(r.count());
+    for (auto& set : d.factorSets) {
+      set.resize(r.count());
+      for (auto& t : set) t = r.str();
+    }
+    d.linear = r.pod<std::int32_t>();
+  }
+  const auto rows = r.count(), cols = r.count();
+  m.poseDirections.resize(rows, cols);
+  r.array(m.poseDirections.data(), m.poseDirections.size());
+  m.skinWeights.resize(r.count());
+  for (auto& sw : m.skinWeights)
+    for (auto& s : sw) {
+      s.joint = r.pod<std::int32_t>();
+      s.weight = r.pod<float>();
+    }
+  for (int j = 0; j < kBodyJoints; ++j) {
+    m.jointRegressor[j].resize(r.count());
+    for (auto& [i, wt] : m.jointRegressor[j]) {
+      i = r.pod<std::int32_t>();
+      wt = r.pod<float>();
+    }
+    m.parents[j] = r.pod<std::int32_t>();
+  }
+  m.triangles.resize(r.count());
+  r.array(m.triangles.data(), m.triangles.size());
+  const auto nuv = r.count();
+  m.uvVertexSource.resize(nuv);
+  m.uvs.resize(nuv);
+  r.array(m.uvVertexSource.data(), nuv);
+  r.array(m.uvs.data(), nuv);
+  m.uvTriangles.resize(r.count());
+  r.array(m.uvTriangles.data(), m.uvTriangles.size());
+  m.parts.resize(r.count());
+  r.array(m.parts.data(), m.parts.size());
+  for (auto p : m.parts)
+    if (static_cast<int>(p) >= static_cast<int>(BodyPart::Count)) r.fail("bad body part label");
+  if (!r.done()) r.fail("trailing bytes");
+  try {
+    validateBodyModel(m, path);
+  } catch (const std::runtime_error& e) {
+    throw InputError(path, 0, e.what());
+  }
+  return m;
+}
+
+}  // namespace at

@@ -1,0 +1,15 @@
+// The compact body-model file (".atbm"): the whole BodyModel in one little-endian binary blob,
+// written once by `actiontransfer model build` and loaded in milliseconds.
+#pragma once
+
+#include <string>
+
+#include "body/body_model.h"
+
+namespace at {
+
+void saveBodyModel(const BodyModel& m, const std::string& path);
+// Throws InputError naming the file for a missing, truncated or corrupt file.
+BodyModel loadBodyModel(const std::string& path);
+
+}  // namespace at

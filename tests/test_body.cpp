@@ -1,0 +1,234 @@
+// The body model built from the MakeHuman assets (the model file the build makes).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "body/model_file.h"
+#include "body/obj_export.h"
+#include "skeleton/layout.h"
+#include "common/error.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+const BodyModel& model() {
+  static const BodyModel m = [] {
+    const char* path = std::getenv("ACTIONTRANSFER_MODEL");
+    return loadBodyModel(path ? path : "tools/makehuman.atbm");
+  }();
+  return m;
+}
+
+bool haveModel() {
+  const char* path = std::getenv("ACTIONTRANSFER_MODEL");
+  return fileExists(path ? path : "tools/makehuman.atbm");
+}
+#define NEED_MODEL() \
+  if (!haveModel()) GTEST_SKIP() << "no body model (MakeHuman assets missing at build time)"
+
+double stature(const Vertices& v, int n) {
+  return v.topRows(n).col(1).maxCoeff() - v.topRows(n).col(1).minCoeff();
+}
+
+// Ray casting along +X: an odd number of crossings means inside.
+bool inside(const BodyModel& m, const Vertices& v, const Eigen::Vector3d& p) {
+  int crossings = 0;
+  for (const auto& t : m.triangles) {
+    const Eigen::Vector3d a = v.row(t[0]).cast<double>(), b = v.row(t[1]).cast<double>(), c = v.row(t[2]).cast<double>();
+    // Intersect the ray p + s (1, 0, 0), s > 0, with the triangle (in the YZ plane first).
+    const Eigen::Vector2d pa(a.y() - p.y(), a.z() - p.z()), pb(b.y() - p.y(), b.z() - p.z()), pc(c.y() - p.y(), c.z() - p.z());
+    auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& w) { return u.x() * w.y() - u.y() * w.x(); };
+    const double d1 = cross(pa, pb), d2 = cross(pb, pc), d3 = cross(pc, pa);
+    if (!((d1 > 0 && d2 > 0 && d3 > 0) || (d1 < 0 && d2 < 0 && d3 < 0))) continue;
+    const double area = d1 + d2 + d3;
+    const double x = (d2 * a.x() + d3 * b.x() + d1 * c.x()) / area;
+    if (x > p.x()) ++crossings;
+  }
+  return crossings % 2 == 1;
+}
+}  // namespace
+
+TEST(BodyModel, RestMeshIsClosedAndManifold) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  EXPECT_EQ(m.skinVertices, 13380);
+  // Every directed edge once, and its reverse once: closed, manifold, consistently oriented.
+  std::map<std::pair<int, int>, int> directed;
+  for (const auto& t : m.triangles) {
+    ASSERT_TRUE(t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+    for (int k = 0; k < 3; ++k) ++directed[{t[k], t[(k + 1) % 3]}];
+  }
+  int bad = 0;
+  for (const auto& [e, n] : directed) {
+    auto rev = directed.find({e.second, e.first});
+    if (n != 1 || rev == directed.end() || rev->second != 1) ++bad;
+  }
+  EXPECT_EQ(bad, 0);
+  // Euler characteristic of a closed genus-0 surface.
+  std::set<int> used;
+  for (const auto& t : m.triangles) used.insert({t[0], t[1], t[2]});
+  EXPECT_EQ(static_cast<long>(used.size()) - static_cast<long>(directed.size() / 2) + static_cast<long>(m.triangles.size()), 2);
+}
+
+TEST(BodyModel, WeightsSumToOneAndPartsCoverTheBody) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  std::map<BodyPart, std::pair<int, double>> parts;
+  for (int i = 0; i < m.skinVertices; ++i) {
+    float sum = 0;
+    for (const auto& w : m.skinWeights[i]) sum += w.weight;
+    ASSERT_NEAR(sum, 1.0f, 1e-5f) << "vertex " << i;
+    parts[m.parts[i]].first++;
+    parts[m.parts[i]].second += m.templateVertices(i, 0);
+  }
+  EXPECT_EQ(static_cast<int>(parts.size()), static_cast<int>(BodyPart::Count));
+  // Left parts on the left (+X).
+  for (auto [l, r] : {std::pair{BodyPart::LHand, BodyPart::RHand}, std::pair{BodyPart::LFoot, BodyPart::RFoot},
+                      std::pair{BodyPart::LUpperArm, BodyPart::RUpperArm}, std::pair{BodyPart::LShin, BodyPart::RShin}}) {
+    EXPECT_GT(parts[l].second / parts[l].first, 0.05) << bodyPartName(l);
+    EXPECT_LT(parts[r].second / parts[r].first, -0.05) << bodyPartName(r);
+  }
+}
+
+TEST(BodyModel, ZeroPoseGivesTheShapedTemplate) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  const Vertices shaped = shapedVertices(m, m.defaultShape());
+  const JointPositions rest = regressJoints(m, shaped);
+  const BodyPose zero = restPose();
+  const Vertices posed = skin(m, shaped, rest, forwardKinematics(m, rest, zero), zero);
+  EXPECT_LT((posed - shaped.topRows(m.skinVertices)).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(BodyModel, ElbowMovesOnlyForearmAndHand) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  const Vertices shaped = shapedVertices(m, m.defaultShape());
+  const JointPositions rest = regressJoints(m, shaped);
+  BodyPose pose = restPose();
+  pose[18] = Eigen::Vector3d(0, 0, 1.2);  // left elbow
+  const PosedSkeleton posed = forwardKinematics(m, rest, pose);
+  const Vertices v = skin(m, shaped, rest, posed, pose);
+  int movedForearm = 0, forearm = 0;
+  for (int i = 0; i < m.skinVertices; ++i) {
+    bool driven = false;
+    for (const auto& w : m.skinWeights[i]) driven |= w.weight > 0 && (w.joint == 18 || w.joint == 20 || w.joint == 22);
+    const double moved = (v.row(i) - shaped.row(i)).norm();
+    if (!driven) {
+      ASSERT_LT(moved, 1e-6) << "vertex " << i << " (" << bodyPartName(m.parts[i]) << ") moved";
+    }
+    if (m.parts[i] == BodyPart::LLowerArm) {
+      ++forearm;
+      movedForearm += moved > 0.01;
+    }
+  }
+  EXPECT_GT(movedForearm, forearm * 8 / 10);
+  // Joints below the elbow moved, the others did not.
+  EXPECT_GT((posed.joints[20] - rest[20]).norm(), 0.1);
+  EXPECT_LT((posed.joints[21] - rest[21]).norm(), 1e-9);
+}
+
+TEST(BodyModel, LeftRightSymmetricWithinAMillimetre) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  for (const std::vector<double>& shape : {m.defaultShape(), std::vector<double>{1, 0.8, 0.9, 0.2, 0.7, 0.3, 1, 0, 0}}) {
+    const Vertices v = shapedVertices(m, shape);
+    // Bucket vertices on a 5 mm grid, then look for each mirrored vertex among its neighbours.
+    std::map<std::array<int, 3>, std::vector<int>> grid;
+    auto cell = [](const Eigen::Vector3f& p) {
+      return std::array<int, 3>{static_cast<int>(std::floor(p.x() / 0.005f)), static_cast<int>(std::floor(p.y() / 0.005f)),
+                                static_cast<int>(std::floor(p.z() / 0.005f))};
+    };
+    for (int i = 0; i < m.skinVertices; ++i) grid[cell(v.row(i))].push_back(i);
+    double worst = 0;
+    for (int i = 0; i < m.skinVertices; ++i) {
+      Eigen::Vector3f mirror = v.row(i);
+      mirror.x() = -mirror.x();
+      const auto c = cell(mirror);
+      double best = 1e9;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            auto it = grid.find({c[0] + dx, c[1] + dy, c[2] + dz});
+            if (it == grid.end()) continue;
+            for (int j : it->second) best = std::min(best, static_cast<double>((v.row(j).transpose() - mirror).norm()));
+          }
+      worst = std::max(worst, best);
+    }
+    EXPECT_LT(worst, 1e-3);
+    const JointPositions j = regressJoints(m, v);
+    EXPECT_LT((j[1] - Eigen::Vector3d(-j[2].x(), j[2].y(), j[2].z())).norm(), 1e-3);
+    EXPECT_LT((j[20] - Eigen::Vector3d(-j[21].x(), j[21].y(), j[21].z())).norm(), 1e-3);
+  }
+}
+
+TEST(BodyModel, HeightRaisesStatureMonotonically) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  const int h = m.shapeIndex("height");
+  ASSERT_GE(h, 0);
+  double last = 0;
+  for (double value : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    std::vector<double> shape = m.defaultShape();
+    shape[h] = value;
+    const double s = stature(shapedVertices(m, shape), m.skinVertices);
+    EXPECT_GT(s, last + 0.01) << "height " << value;
+    last = s;
+  }
+  // The default body is an adult of plausible size.
+  const double s = stature(shapedVertices(m, m.defaultShape()), m.skinVertices);
+  EXPECT_GT(s, 1.5);
+  EXPECT_LT(s, 1.9);
+}
+
+TEST(BodyModel, EveryJointLiesInsideTheMesh) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  for (const std::vector<double>& shape : {m.defaultShape(), std::vector<double>{0, 0.3, 0.2, 0.9, 0.1, 0.8, 0, 1, 0},
+                                           std::vector<double>{1, 1, 1, 0, 1, 0, 0, 0, 1}}) {
+    const Vertices v = shapedVertices(m, shape);
+    const JointPositions j = regressJoints(m, v);
+    for (int k = 0; k < kBodyJoints; ++k) EXPECT_TRUE(inside(m, v, j[k])) << "joint " << jointLayout("smpl-24").joints[k];
+  }
+}
+
+TEST(BodyModel, ModelFileRoundTripAndCorruptFiles) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  const std::string path = writeTemp("model.atbm", "");
+  saveBodyModel(m, path);
+  const BodyModel back = loadBodyModel(path);
+  EXPECT_EQ(back.templateVertices, m.templateVertices);
+  EXPECT_EQ(back.triangles, m.triangles);
+  EXPECT_EQ(back.shapeDirections.size(), m.shapeDirections.size());
+  EXPECT_EQ(shapedVertices(back, {0.2, 0.4}), shapedVertices(m, {0.2, 0.4}));
+  const std::string bytes = readText(path);
+  const std::string cut = writeTemp("cut.atbm", bytes.substr(0, bytes.size() / 2));
+  try {
+    loadBodyModel(cut);
+    FAIL() << "a truncated model loaded";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cut.atbm"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadBodyModel(writeTemp("junk.atbm", "not a model at all")), InputError);
+  EXPECT_THROW(loadBodyModel("/no/such/model.atbm"), InputError);
+}
+
+TEST(BodyModel, ObjExportHasUvsAndAllFaces) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  const std::string text = objText(m, shapedVertices(m, m.defaultShape()));
+  int v = 0, vt = 0, f = 0;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    v += line.rfind("v ", 0) == 0;
+    vt += line.rfind("vt ", 0) == 0;
+    f += line.rfind("f ", 0) == 0;
+  }
+  EXPECT_EQ(v, m.skinVertices);
+  EXPECT_EQ(vt, static_cast<int>(m.uvs.size()));
+  EXPECT_EQ(f, static_cast<int>(m.triangles.size()));
+}
