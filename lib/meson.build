@@ -17,12 +17,15 @@ lib_sources = files(
   'body/makehuman.cpp',
   'body/model_file.cpp',
   'body/obj_export.cpp',
+  'body/npz.cpp',
+  'body/smpl_npz.cpp',
 )
+libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')
 lib_inc = include_directories('.')
 actiontransfer_lib = static_library('actiontransfer', lib_sources,
   include_directories : lib_inc,
-  dependencies : [eigen_dep, json_dep, opencv_dep],
+  dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep],
   pic : true)
 actiontransfer_dep = declare_dependency(link_with : actiontransfer_lib,
   include_directories : lib_inc,

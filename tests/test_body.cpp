@@ -6,6 +6,8 @@
 #include <set>
 
 #include "body/model_file.h"
+#include "body/npz.h"
+#include "body/smpl_npz.h"
 #include "body/obj_export.h"
 #include "skeleton/layout.h"
 #include "common/error.h"
@@ -231,4 +233,99 @@ TEST(BodyModel, ObjExportHasUvsAndAllFaces) {
   EXPECT_EQ(v, m.skinVertices);
   EXPECT_EQ(vt, static_cast<int>(m.uvs.size()));
   EXPECT_EQ(f, static_cast<int>(m.triangles.size()));
+}
+
+// A small model in SMPL's file format, written by the test: a tetrahedron around each of 24 joints.
+namespace {
+std::map<std::string, NpyArray> tinySmpl() {
+  const int parents[24] = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
+  std::vector<Eigen::Vector3d> joints(24);
+  for (int j = 0; j < 24; ++j)
+    joints[j] = parents[j] < 0 ? Eigen::Vector3d(0, 1, 0) : joints[parents[j]] + Eigen::Vector3d(0.05 * ((j % 3) - 1), j % 2 ? -0.1 : 0.1, 0.02);
+  const int n = 24 * 4;
+  std::map<std::string, NpyArray> a;
+  a["v_template"] = {{std::size_t(n), 3}, {}};
+  a["weights"] = {{std::size_t(n), 24}, std::vector<double>(n * 24, 0.0)};
+  a["J_regressor"] = {{24, std::size_t(n)}, std::vector<double>(24 * n, 0.0)};
+  a["kintree_table"] = {{2, 24}, std::vector<double>(48, 0.0)};
+  a["shapedirs"] = {{std::size_t(n), 3, 2}, std::vector<double>(n * 6, 0.0)};
+  a["posedirs"] = {{std::size_t(n), 3, 207}, std::vector<double>(n * 3 * 207, 0.0)};
+  a["f"] = {{24 * 4, 3}, {}};
+  const Eigen::Vector3d corner[4] = {{0.01, 0, 0}, {-0.01, 0, 0.01}, {-0.01, 0, -0.01}, {0, 0.015, 0}};
+  for (int j = 0; j < 24; ++j) {
+    for (int c = 0; c < 4; ++c) {
+      const int v = 4 * j + c;
+      const Eigen::Vector3d p = joints[j] + corner[c];
+      for (int k = 0; k < 3; ++k) a["v_template"].values.push_back(p[k]);
+      a["weights"].values[v * 24 + j] = 1.0;
+      a["J_regressor"].values[j * n + v] = 0.25;
+      a["shapedirs"].values[(v * 3 + 1) * 2 + 0] = 0.1 * p.y();  // beta0: taller
+      a["shapedirs"].values[(v * 3 + 0) * 2 + 1] = 0.02 * c;     // beta1: something else
+      for (int e = 0; e < 207; ++e) a["posedirs"].values[(v * 3 + 2) * 207 + e] = 0.001 * ((v + e) % 7 - 3);
+    }
+    const int b = 4 * j;
+    for (const auto& t : {Eigen::Vector3i(b, b + 1, b + 2), Eigen::Vector3i(b, b + 3, b + 1), Eigen::Vector3i(b + 1, b + 3, b + 2), Eigen::Vector3i(b, b + 2, b + 3)})
+      for (int k = 0; k < 3; ++k) a["f"].values.push_back(t[k]);
+    a["kintree_table"].values[j] = parents[j] < 0 ? 4294967295.0 : parents[j];
+    a["kintree_table"].values[24 + j] = j;
+  }
+  return a;
+}
+}  // namespace
+
+TEST(SmplNpz, RoundTripIntoTheSameBodyModel) {
+  const auto arrays = tinySmpl();
+  const std::string path = writeTemp("tiny_smpl.npz", "");
+  writeNpz(path, arrays);
+  const BodyModel m = loadSmplNpz(path);
+  ASSERT_EQ(m.skinVertices, 96);
+  ASSERT_EQ(m.shapeParameters.size(), 2u);
+  EXPECT_EQ(m.shapeParameters[0].name, "beta0");
+  EXPECT_EQ(m.parents[0], -1);
+  EXPECT_EQ(m.parents[23], 21);
+  for (int i = 0; i < 96 * 3; ++i) EXPECT_FLOAT_EQ(m.templateVertices.data()[i], static_cast<float>(arrays.at("v_template").values[i]));
+  // beta0 = 1 adds its direction; joints follow the vertices.
+  const Vertices tall = shapedVertices(m, {1.0, 0.0});
+  EXPECT_NEAR(tall(10, 1), m.templateVertices(10, 1) * 1.1f, 1e-6);
+  const JointPositions j = regressJoints(m, tall);
+  EXPECT_NEAR(j[2].y(), (tall(8, 1) + tall(9, 1) + tall(10, 1) + tall(11, 1)) / 4, 1e-6);
+  // Zero pose: the shaped template (pose blend shapes vanish at the rest pose).
+  const Vertices shaped = shapedVertices(m, {0.5, -1.0});
+  const JointPositions rest = regressJoints(m, shaped);
+  EXPECT_LT((skin(m, shaped, rest, forwardKinematics(m, rest, restPose()), restPose()) - shaped).cwiseAbs().maxCoeff(), 1e-6);
+  // A bent elbow: the root's tetrahedron (identity transform) moves by exactly the pose blend
+  // offsets, the forearm's tetrahedron moves rigidly with its joint.
+  BodyPose pose = restPose();
+  pose[18] = Eigen::Vector3d(0.3, 0.0, 0.9);
+  const PosedSkeleton posed = forwardKinematics(m, rest, pose);
+  const Vertices v = skin(m, shaped, rest, posed, pose);
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(pose[18].norm(), pose[18].normalized()).toRotationMatrix() - Eigen::Matrix3d::Identity();
+  for (int c = 0; c < 4; ++c) {
+    double blend = 0;
+    for (int e = 0; e < 207; ++e) {
+      const int joint = e / 9 + 1, cell = e % 9;
+      const double feature = joint == 18 ? r(cell / 3, cell % 3) : 0.0;
+      blend += arrays.at("posedirs").values[(c * 3 + 2) * 207 + e] * feature;
+    }
+    EXPECT_NEAR(v(c, 2), shaped(c, 2) + blend, 1e-5);
+    EXPECT_NEAR(v(c, 0), shaped(c, 0), 1e-6);
+  }
+  const Eigen::Vector3d centroid = (v.row(72) + v.row(73) + v.row(74) + v.row(75)).transpose().cast<double>() / 4;  // joint 18
+  EXPECT_LT((centroid - posed.joints[18]).norm(), 1e-3);
+}
+
+TEST(SmplNpz, BrokenFilesNameWhatIsWrong) {
+  auto arrays = tinySmpl();
+  arrays.erase("weights");
+  const std::string path = writeTemp("no_weights.npz", "");
+  writeNpz(path, arrays);
+  try {
+    loadSmplNpz(path);
+    FAIL() << "loaded a model without weights";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no_weights.npz"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'weights'"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadSmplNpz(writeTemp("junk.npz", "PK not really")), InputError);
+  EXPECT_THROW(loadSmplNpz("/no/such/smpl.npz"), InputError);
 }
