@@ -29,4 +29,4 @@ test('elements', elements_exe, env : test_env, timeout : 300)
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
-test('cli', cli_exe, env : test_env, depends : actiontransfer_exe, timeout : 300)
+test('cli', cli_exe, env : test_env, depends : [actiontransfer_exe, body_model], timeout : 300)

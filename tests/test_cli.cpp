@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <sstream>
 #include <sys/wait.h>
 
 #include "motion/motion_stream.h"
@@ -98,4 +99,77 @@ TEST(Cli, PreviewDrawsEveryFile) {
   };
   EXPECT_EQ(u32(20), 720u);
   EXPECT_EQ(run("preview " + walk + " -o /no/such/dir/x.png").code, 1);
+}
+
+namespace {
+std::string modelPath() {
+  const char* m = std::getenv("ACTIONTRANSFER_MODEL");
+  return m ? m : "tools/makehuman.atbm";
+}
+double objStature(const std::string& path) {
+  std::istringstream in(readText(path));
+  double lo = 1e9, hi = -1e9;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("v ", 0) != 0) continue;
+    double x, y, z;
+    std::sscanf(line.c_str(), "v %lf %lf %lf", &x, &y, &z);
+    lo = std::min(lo, y);
+    hi = std::max(hi, y);
+  }
+  return hi - lo;
+}
+}  // namespace
+
+TEST(Cli, ModelInfoAndExport) {
+  if (!fileExists(modelPath())) GTEST_SKIP() << "no body model built";
+  Result r = run("model info");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("13380 skin vertices"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("left_wrist"), std::string::npos);
+  EXPECT_NE(r.output.find("height"), std::string::npos);
+  const std::string tall = writeTemp("tall.obj", ""), small = writeTemp("small.obj", "");
+  ASSERT_EQ(run("model export --shape height=1 -o " + tall).code, 0);
+  ASSERT_EQ(run("model export --shape height=0 --shape age=0.3 -o " + small).code, 0);
+  EXPECT_GT(objStature(tall), objStature(small) + 0.1);
+  // A pose file: three frames, the left elbow bending further each frame.
+  std::string json = "{\"frames\": [";
+  for (int f = 0; f < 3; ++f) {
+    json += f ? ", {\"rotations\": [" : "{\"rotations\": [";
+    for (int j = 0; j < 24; ++j) json += std::string(j ? ", " : "") + (j == 18 ? "[0, " + std::to_string(-0.5 * f) + ", 0]" : "[0, 0, 0]");
+    json += "], \"translation\": [0, 0, " + std::to_string(0.5 * f) + "]}";
+  }
+  json += "]}";
+  const std::string pose = writeTemp("pose.json", json);
+  const std::string pattern = writeTemp("seq_%d.obj", "");
+  r = run("model export --pose " + pose + " -o " + pattern);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (int f = 0; f < 3; ++f) {
+    char name[512];
+    std::snprintf(name, sizeof name, pattern.c_str(), f);
+    EXPECT_TRUE(fileExists(name)) << name;
+  }
+  std::system("mkdir -p test-output");
+  r = run("model export --pose " + pose + " --frame 2 --shape weight=0.8 -o test-output/model_posed.png");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(readText("test-output/model_posed.png").substr(1, 3), "PNG");
+}
+
+TEST(Cli, ModelErrors) {
+  if (!fileExists(modelPath())) GTEST_SKIP() << "no body model built";
+  Result r = run("model export --shape heigth=1 -o x.obj");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("heigth"), std::string::npos) << r.output;
+  r = run("model export --shape height=7 -o x.obj");
+  EXPECT_EQ(r.code, 2);
+  r = run("model info --model /no/such/model.atbm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("/no/such/model.atbm"), std::string::npos) << r.output;
+  const std::string pose = writeTemp("bad_pose.json", "{\"frames\": [{\"rotations\": [[0, 0, 0]]}]}");
+  r = run("model export --pose " + pose + " -o " + writeTemp("bad.obj", ""));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("bad_pose.json"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("frame 0"), std::string::npos) << r.output;
+  r = run("model build --makehuman /no/such/dir -o " + writeTemp("m.atbm", ""));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("/no/such/dir"), std::string::npos) << r.output;
 }

@@ -310,7 +310,8 @@ const char* kModelUsage =
     "        views coloured by body part when the name ends in .png. With --pose and no --frame,\n"
     "        every frame, to an output name holding %d (mesh_%04d.obj).\n"
     "        Pose JSON: {\"frames\": [{\"rotations\": [24 x [rx, ry, rz]], \"translation\": [x, y, z]}]}\n"
-    "--model defaults to $ACTIONTRANSFER_MODEL, else the model the build made (" AT_DEFAULT_MODEL ").\n"
+    "--model: our .atbm, or an SMPL .npz (for users who hold an SMPL licence); default\n"
+    "        $ACTIONTRANSFER_MODEL, else the model the build made (" AT_DEFAULT_MODEL ").\n"
     "\n"
     "Examples:\n"
     "  actiontransfer model info\n"
@@ -364,7 +365,7 @@ int cmdModel(int argc, char** argv) {
                   m.triangles.size(), m.shapeDirections.size());
       return 0;
     }
-    const at::BodyModel m = at::loadBodyModel(model);
+    const at::BodyModel m = at::loadAnyBodyModel(model);
     std::vector<double> values = m.defaultShape();
     for (const auto& [name, value] : shape) {
       const int k = m.shapeIndex(name);

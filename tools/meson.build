@@ -11,7 +11,8 @@ actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp',
   install : true)
 
 fs = import('fs')
-if fs.is_dir(makehuman_dir)
+have_body_model = fs.is_dir(makehuman_dir)
+if have_body_model
   body_model = custom_target('makehuman-model',
     output : 'makehuman.atbm',
     command : [actiontransfer_exe, 'model', 'build', '--makehuman', makehuman_dir, '-o', '@OUTPUT@'],

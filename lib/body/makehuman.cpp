@@ -144,7 +144,7 @@ Target readTarget(const std::string& path, const std::unordered_map<int, int>& k
     for (int k = 0; k < 4; ++k)
       if (!parseFiniteDouble(f[k], v[k])) throw InputError(path, lineNo, "'" + std::string(f[k]) + "' is not a number");
     auto it = keep.find(static_cast<int>(v[0]));
-    if (it == keep.end()) continue;
+    if (it == keep.end() || (v[1] == 0 && v[2] == 0 && v[3] == 0)) continue;  // zero rows carry nothing
     t.index.push_back(it->second);
     t.offset.emplace_back(static_cast<float>(v[1] * kUnit), static_cast<float>(v[2] * kUnit), static_cast<float>(v[3] * kUnit));
   }

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "body/smpl_npz.h"
 #include "common/error.h"
 
 namespace at {
@@ -33,15 +34,14 @@ class Writer {
   std::ostringstream out_;
 };
 
+// Reads straight from the file into the model's arrays (no intermediate copy of the file).
 class Reader {
  public:
-  Reader(std::string data, std::string source) : data_(std::move(data)), source_(std::move(source)) {}
+  Reader(std::istream& in, std::size_t size, std::string source) : in_(in), size_(size), source_(std::move(source)) {}
   template <typename T>
   T pod() {
     T v;
-    need(sizeof v);
-    std::memcpy(&v, data_.data() + pos_, sizeof v);
-    pos_ += sizeof v;
+    array(&v, 1);
     return v;
   }
   std::uint32_t count() {
@@ -51,29 +51,26 @@ class Reader {
   }
   std::string str() {
     const auto n = count();
-    need(n);
-    std::string s(data_.data() + pos_, n);
-    pos_ += n;
+    std::string s(n, '\0');
+    array(s.data(), n);
     return s;
   }
   template <typename T>
   void array(T* out, std::size_t n) {
-    need(n * sizeof(T));
-    std::memcpy(out, data_.data() + pos_, n * sizeof(T));
+    if (n > (size_ - pos_) / sizeof(T)) fail("file ends early");
+    if (n > 0 && !in_.read(reinterpret_cast<char*>(out), static_cast<std::streamsize>(n * sizeof(T)))) fail("read error");
     pos_ += n * sizeof(T);
   }
   [[noreturn]] void fail(const std::string& what) const {
     throw InputError(source_, 0, what + " at byte " + std::to_string(pos_) + " (corrupt or truncated model file)");
   }
-  bool done() const { return pos_ == data_.size(); }
+  bool done() const { return pos_ == size_; }
 
  private:
-  void need(std::size_t n) const {
-    if (n > data_.size() - pos_) fail("file ends early");
-  }
-  std::string data_;
-  std::string source_;
+  std::istream& in_;
+  std::size_t size_;
   std::size_t pos_ = 0;
+  std::string source_;
 };
 }  // namespace
 
@@ -137,11 +134,11 @@ void saveBodyModel(const BodyModel& m, const std::string& path) {
 }
 
 BodyModel loadBodyModel(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw InputError(path, 0, "cannot open the body model (build it with: actiontransfer model build)");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  Reader r(ss.str(), path);
+  const auto size = static_cast<std::size_t>(in.tellg());
+  in.seekg(0);
+  Reader r(in, size, path);
   char magic[sizeof kMagic];
   r.array(magic, sizeof magic);
   if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) r.fail("not an actiontransfer body model");
@@ -212,4 +209,11 @@ BodyModel loadBodyModel(const std::string& path) {
   return m;
 }
 
+}  // namespace at
+
+namespace at {
+BodyModel loadAnyBodyModel(const std::string& path) {
+  if (path.size() > 4 && path.compare(path.size() - 4, 4, ".npz") == 0) return loadSmplNpz(path);
+  return loadBodyModel(path);
+}
 }  // namespace at

@@ -11,5 +11,7 @@ namespace at {
 void saveBodyModel(const BodyModel& m, const std::string& path);
 // Throws InputError naming the file for a missing, truncated or corrupt file.
 BodyModel loadBodyModel(const std::string& path);
+// A model file of either kind: an SMPL .npz by its extension, otherwise our .atbm.
+BodyModel loadAnyBodyModel(const std::string& path);
 
 }  // namespace at

@@ -1,2 +1,6 @@
 retarget_bench = executable('retarget_bench', 'retarget_bench.cpp', dependencies : plugin_static_dep)
 benchmark('retarget', retarget_bench, env : test_env_bench, timeout : 600)
+body_bench = executable('body_bench', 'body_bench.cpp', dependencies : actiontransfer_dep)
+if have_body_model
+  benchmark('body', body_bench, args : [default_model], depends : body_model, timeout : 600)
+endif
