@@ -44,9 +44,12 @@ class Reader {
     array(&v, 1);
     return v;
   }
-  std::uint32_t count() {
+  // An element count; each element takes at least `minBytes`, so a count the rest of the file
+  // cannot hold is refused before anything is allocated.
+  std::uint32_t count(std::size_t minBytes = 1) {
     const auto n = pod<std::uint32_t>();
-    if (n > kMaxCount) fail("absurd element count " + std::to_string(n));
+    if (n > kMaxCount || n > (size_ - pos_) / std::max<std::size_t>(1, minBytes))
+      fail("element count " + std::to_string(n) + " does not fit the file");
     return n;
   }
   std::string str() {
@@ -65,6 +68,9 @@ class Reader {
     throw InputError(source_, 0, what + " at byte " + std::to_string(pos_) + " (corrupt or truncated model file)");
   }
   bool done() const { return pos_ == size_; }
+  void expectBytes(std::size_t n) const {
+    if (n > size_ - pos_) fail("file ends early");
+  }
 
  private:
   std::istream& in_;
@@ -138,17 +144,21 @@ BodyModel loadBodyModel(const std::string& path) {
   if (!in) throw InputError(path, 0, "cannot open the body model (build it with: actiontransfer model build)");
   const auto size = static_cast<std::size_t>(in.tellg());
   in.seekg(0);
+  return loadBodyModel(in, size, path);
+}
+
+BodyModel loadBodyModel(std::istream& in, std::size_t size, const std::string& path) {
   Reader r(in, size, path);
   char magic[sizeof kMagic];
   r.array(magic, sizeof magic);
   if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) r.fail("not an actiontransfer body model");
   BodyModel m;
   m.name = r.str();
-  m.skinVertices = static_cast<int>(r.count());
-  const auto nv = r.count();
+  m.skinVertices = static_cast<int>(r.count(0));
+  const auto nv = r.count(12);
   m.templateVertices.resize(nv, 3);
   r.array(m.templateVertices.data(), m.templateVertices.size());
-  m.shapeParameters.resize(r.count());
+  m.shapeParameters.resize(r.count(32));
   for (auto& p : m.shapeParameters) {
     p.name = r.str();
     p.minimum = r.pod<double>();
@@ -156,47 +166,49 @@ BodyModel loadBodyModel(const std::string& path) {
     p.fallback = r.pod<double>();
     p.description = r.str();
   }
-  m.shapeDirections.resize(r.count());
+  m.shapeDirections.resize(r.count(12));
   for (auto& d : m.shapeDirections) {
-    const auto n = r.count();
+    const auto n = r.count(16);
     d.vertex.resize(n);
     d.offset.resize(n);
     r.array(d.vertex.data(), n);
     r.array(d.offset.data(), n);
-    d.factorSets.resize(r.count());
+    d.factorSets.resize(r.count(4));
     for (auto& set : d.factorSets) {
-      set.resize(r.count());
+      set.resize(r.count(4));
       for (auto& t : set) t = r.str();
     }
     d.linear = r.pod<std::int32_t>();
   }
-  const auto rows = r.count(), cols = r.count();
+  const auto rows = r.count(0), cols = r.count(0);
+  if (rows != 0 && cols > (std::size_t(kMaxCount) / rows)) r.fail("pose blend shapes too large");
+  r.expectBytes(static_cast<std::size_t>(rows) * cols * sizeof(float));
   m.poseDirections.resize(rows, cols);
   r.array(m.poseDirections.data(), m.poseDirections.size());
-  m.skinWeights.resize(r.count());
+  m.skinWeights.resize(r.count(32));
   for (auto& sw : m.skinWeights)
     for (auto& s : sw) {
       s.joint = r.pod<std::int32_t>();
       s.weight = r.pod<float>();
     }
   for (int j = 0; j < kBodyJoints; ++j) {
-    m.jointRegressor[j].resize(r.count());
+    m.jointRegressor[j].resize(r.count(8));
     for (auto& [i, wt] : m.jointRegressor[j]) {
       i = r.pod<std::int32_t>();
       wt = r.pod<float>();
     }
     m.parents[j] = r.pod<std::int32_t>();
   }
-  m.triangles.resize(r.count());
+  m.triangles.resize(r.count(12));
   r.array(m.triangles.data(), m.triangles.size());
-  const auto nuv = r.count();
+  const auto nuv = r.count(12);
   m.uvVertexSource.resize(nuv);
   m.uvs.resize(nuv);
   r.array(m.uvVertexSource.data(), nuv);
   r.array(m.uvs.data(), nuv);
-  m.uvTriangles.resize(r.count());
+  m.uvTriangles.resize(r.count(12));
   r.array(m.uvTriangles.data(), m.uvTriangles.size());
-  m.parts.resize(r.count());
+  m.parts.resize(r.count(1));
   r.array(m.parts.data(), m.parts.size());
   for (auto p : m.parts)
     if (static_cast<int>(p) >= static_cast<int>(BodyPart::Count)) r.fail("bad body part label");

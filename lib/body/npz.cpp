@@ -2,6 +2,8 @@
 
 #include <zip.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -17,6 +19,8 @@ std::size_t NpyArray::size() const {
 
 namespace {
 constexpr std::size_t kMaxElements = std::size_t(1) << 31;
+
+}  // namespace
 
 NpyArray parseNpy(const std::string& bytes, const std::string& where) {
   auto fail = [&](const std::string& what) { return InputError(where, 0, what); };
@@ -56,6 +60,7 @@ NpyArray parseNpy(const std::string& bytes, const std::string& where) {
     std::size_t end = pos;
     while (end < shapeText.size() && std::isdigit(static_cast<unsigned char>(shapeText[end]))) ++end;
     if (end == pos) throw fail("bad shape in the .npy header");
+    if (end - pos > 12) throw fail("absurd dimension in the .npy header");
     a.shape.push_back(std::stoull(shapeText.substr(pos, end - pos)));
     pos = end;
   }
@@ -66,7 +71,10 @@ NpyArray parseNpy(const std::string& bytes, const std::string& where) {
   }
   if (descr.size() < 3 || (descr[0] != '<' && descr[0] != '|' && descr[0] != '=')) throw fail("unsupported dtype '" + descr + "' (little-endian only)");
   const char kind = descr[1];
-  const std::size_t width = std::stoul(descr.substr(2));
+  const std::string widthText = descr.substr(2);
+  if (widthText.empty() || widthText.size() > 2 || !std::all_of(widthText.begin(), widthText.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
+    throw fail("unsupported dtype '" + descr + "'");
+  const std::size_t width = std::stoul(widthText);
   const std::size_t dataStart = offset + headerLen;
   if (width == 0 || width > 8 || (bytes.size() - dataStart) / width < n) throw fail("array data shorter than its shape");
   a.values.resize(n);
@@ -95,6 +103,7 @@ NpyArray parseNpy(const std::string& bytes, const std::string& where) {
   return a;
 }
 
+namespace {
 struct ZipCloser {
   void operator()(zip_t* z) const { zip_discard(z); }
 };

@@ -17,6 +17,8 @@ struct NpyArray {
 
 // Throws InputError naming the file (and the array) for anything unreadable.
 std::map<std::string, NpyArray> readNpz(const std::string& path);
+// One .npy array from its bytes; `where` names it in errors.
+NpyArray parseNpy(const std::string& bytes, const std::string& where);
 // Writes float64 arrays (a test and export helper).
 void writeNpz(const std::string& path, const std::map<std::string, NpyArray>& arrays);
 

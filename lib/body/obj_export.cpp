@@ -44,9 +44,13 @@ std::vector<PoseFrame> readPoseJson(const std::string& path) {
   if (!in) throw InputError(path, 0, "cannot open the file");
   std::stringstream ss;
   ss << in.rdbuf();
+  return parsePoseJson(ss.str(), path);
+}
+
+std::vector<PoseFrame> parsePoseJson(const std::string& text, const std::string& path) {
   nlohmann::json doc;
   try {
-    doc = nlohmann::json::parse(ss.str());
+    doc = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path, 0, std::string("invalid JSON: ") + e.what());
   }

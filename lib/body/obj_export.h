@@ -19,5 +19,6 @@ struct PoseFrame {
 };
 // Throws InputError naming the file and frame.
 std::vector<PoseFrame> readPoseJson(const std::string& path);
+std::vector<PoseFrame> parsePoseJson(const std::string& text, const std::string& source);
 
 }  // namespace at
