@@ -138,7 +138,12 @@ static gboolean at_skel_retarget_set_caps(GstBaseTransform* trans, GstCaps* inca
   if (*self->target) {
     at::RetargetOptions o = self->settings->options;
     o.startPoint = self->settings->start_point;
-    self->retargeter->reset(new at::Retargeter(**self->target, o));
+    try {
+      self->retargeter->reset(new at::Retargeter(**self->target, o));
+    } catch (const std::exception& e) {
+      GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("cannot retarget layout %s: %s", f.layout->name.c_str(), e.what()), (nullptr));
+      return FALSE;
+    }
     GST_INFO_OBJECT(self, "target leg length %.3f m in layout %s", (*self->target)->legLength(), f.layout->name.c_str());
   }
   return TRUE;
@@ -163,7 +168,12 @@ static GstFlowReturn at_skel_retarget_transform_ip(GstBaseTransform* trans, GstB
     at::RetargetOptions o = self->settings->options;
     o.startPoint = self->settings->start_point;
     *self->target = own;
-    self->retargeter->reset(new at::Retargeter(own, o));
+    try {
+      self->retargeter->reset(new at::Retargeter(own, o));
+    } catch (const std::exception& e) {
+      GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("cannot retarget: %s", e.what()), (nullptr));
+      return GST_FLOW_ERROR;
+    }
     GST_INFO_OBJECT(self, "no target given: using the source's own bones (leg %.3f m)", own.legLength());
   }
   if (GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT) && self->frames > 0) reset_temporal_state(self, "discont");

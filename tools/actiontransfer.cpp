@@ -2,6 +2,7 @@
 // project's elements (registered in-process, no GST_PLUGIN_PATH needed) and runs it.
 #include <gst/gst.h>
 
+#include <cctype>
 #include <cstdio>
 #include <cstring>
 #include <functional>
@@ -318,6 +319,20 @@ const char* kModelUsage =
     "  actiontransfer model export --shape height=0.9 --shape weight=0.2 -o tall_thin.obj\n"
     "  actiontransfer model export --pose walk_poses.json -o walk_%04d.obj\n";
 
+// OUTPUT with its one %d (or %0Nd) replaced by the frame number; empty when it has none or
+// anything else after a '%' (so a user's name is never used as a printf format).
+std::string framePath(const std::string& pattern, int frame) {
+  const auto at = pattern.find('%');
+  if (at == std::string::npos) return "";
+  std::size_t k = at + 1;
+  int width = 0;
+  while (k < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[k]))) width = width * 10 + (pattern[k++] - '0');
+  if (k >= pattern.size() || pattern[k] != 'd' || width > 12 || pattern.find('%', k) != std::string::npos) return "";
+  std::string number = std::to_string(frame);
+  if (static_cast<int>(number.size()) < width) number.insert(0, width - number.size(), '0');
+  return pattern.substr(0, at) + number + pattern.substr(k + 1);
+}
+
 std::string defaultModelPath() {
   const char* env = g_getenv("ACTIONTRANSFER_MODEL");
   return env ? env : AT_DEFAULT_MODEL;
@@ -409,20 +424,19 @@ int cmdModel(int argc, char** argv) {
       }
       const bool sequence = frames.size() > 1;
       const bool png = g_str_has_suffix(out.c_str(), ".png");
-      if (sequence && out.find('%') == std::string::npos)
-        usageError("several frames need an output name with %d (or give --frame N)", kModelUsage);
+      if (sequence && framePath(out, 0).empty())
+        usageError("several frames need an output name with one %d or %04d (or give --frame N)", kModelUsage);
       for (std::size_t f = 0; f < frames.size(); ++f) {
         const at::PosedSkeleton posed = at::forwardKinematics(m, rest, frames[f].rotations, frames[f].translation);
         const at::Vertices v = at::skin(m, shaped, rest, posed, frames[f].rotations);
-        char name[4096];
-        if (sequence) std::snprintf(name, sizeof name, out.c_str(), static_cast<int>(f));
-        else std::snprintf(name, sizeof name, "%s", out.c_str());
+        const std::string name = sequence ? framePath(out, static_cast<int>(f)) : out;
         if (png) {
           if (!cv::imwrite(name, at::drawBodyViews(m, v))) throw at::InputError(name, 0, "cannot write the image");
         } else {
           at::writeObj(name, m, v, sequence ? "frame " + std::to_string(f) : "");
         }
-        if (!sequence || f + 1 == frames.size()) std::printf("wrote %s%s\n", name, sequence ? (" (" + std::to_string(frames.size()) + " frames)").c_str() : "");
+        if (!sequence || f + 1 == frames.size())
+          std::printf("wrote %s%s\n", name.c_str(), sequence ? (" (" + std::to_string(frames.size()) + " frames)").c_str() : "");
       }
       return 0;
     }
