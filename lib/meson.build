@@ -19,6 +19,7 @@ lib_sources = files(
   'body/obj_export.cpp',
   'body/npz.cpp',
   'body/smpl_npz.cpp',
+  'fit/pose_fitter.cpp',
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')

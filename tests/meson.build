@@ -16,6 +16,8 @@ lib_tests = {
 test_env.set('ACTIONTRANSFER_MODEL', default_model)
 body_exe = executable('test_body', 'test_body.cpp', dependencies : [actiontransfer_dep, gtest_dep])
 test('body', body_exe, env : test_env, depends : body_model, timeout : 300)
+fit_exe = executable('test_fit', 'test_fit.cpp', dependencies : [actiontransfer_dep, gtest_dep])
+test('fit', fit_exe, env : test_env, depends : body_model, timeout : 300)
 
 foreach name, src : lib_tests
   exe = executable('test_' + name, src, dependencies : [actiontransfer_dep, gtest_dep])

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include <Eigen/SVD>
+
 namespace at {
 
 Retargeter::Retargeter(const BoneLengths& target, RetargetOptions options)
@@ -18,6 +20,10 @@ Retargeter::Retargeter(const BoneLengths& target, RetargetOptions options)
   rootJoint_ = options.root == RetargetRoot::LeftFoot ? leftAnkle_ : layout_->root();
   options_.smoothing = std::clamp(options_.smoothing, 0.0, 0.95);
   reset();
+}
+
+Retargeter::Retargeter(const Skeleton& target, RetargetOptions options) : Retargeter(measureBoneLengths(target), options) {
+  targetDirections_ = measureBoneDirections(target);
 }
 
 void Retargeter::reset() {
@@ -69,6 +75,29 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
     if (dir.known[j] || haveLastDirection_[j]) {
       lastDirections_[j] = dir.direction[j];
       haveLastDirection_[j] = true;
+    }
+  }
+
+  if (options_.targetBranches && !targetDirections_.direction.empty()) {
+    // Branches keep the target's angles: the best rotation of the target's child directions onto
+    // the source's, applied to the target's.
+    const auto children = layout_->children();
+    for (int j = 0; j < n; ++j) {
+      if (children[j].size() < 2) continue;
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      int used = 0;
+      for (int c : children[j])
+        if (targetDirections_.known[c]) {
+          cov += lengths[c] * dir.direction[c] * targetDirections_.direction[c].transpose();
+          ++used;
+        }
+      if (used < 2) continue;
+      Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+      if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
+      const Eigen::Matrix3d r = svd.matrixU() * d * svd.matrixV().transpose();
+      for (int c : children[j])
+        if (targetDirections_.known[c]) dir.direction[c] = r * targetDirections_.direction[c];
     }
   }
 

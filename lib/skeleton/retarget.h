@@ -25,6 +25,11 @@ struct RetargetOptions {
   FootContactOptions contact;
   // 0 = off; up to 0.95: weight of the previous frame's bone direction (exponential smoothing).
   double smoothing = 0.0;
+  // Where a joint has several children (the pelvis: hips and spine; the chest: neck and
+  // collars), keep the target's angles between them and take only the group's orientation from
+  // the source, so the result is a pose of the target's own skeleton (what a body model can
+  // reach). Needs a target skeleton, not only lengths.
+  bool targetBranches = false;
 };
 
 class Retargeter {
@@ -32,6 +37,8 @@ class Retargeter {
   // `target` gives the bones to use; its unknown bones take the source's length scaled by the
   // leg-length ratio.
   Retargeter(const BoneLengths& target, RetargetOptions options = {});
+  // The target as a skeleton (its rest pose): lengths, and directions for targetBranches.
+  Retargeter(const Skeleton& target, RetargetOptions options = {});
 
   // Retargets the next frame of a stream (dt: seconds since the previous frame).
   Skeleton process(const Skeleton& source, double dt);
@@ -44,6 +51,7 @@ class Retargeter {
 
  private:
   BoneLengths target_;
+  BoneDirections targetDirections_;
   RetargetOptions options_;
   const JointLayout* layout_;
   int rootJoint_;

@@ -1,0 +1,141 @@
+#include "fit/pose_fitter.h"
+
+#include <cmath>
+
+#include <unsupported/Eigen/NonLinearOptimization>
+
+namespace at {
+
+namespace {
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+// Right Jacobian of SO(3) at axis-angle w: R(w + dw) ~= R(w) exp([Jr(w) dw]x).
+Eigen::Matrix3d rightJacobian(const Eigen::Vector3d& w) {
+  const double t = w.norm();
+  const Eigen::Matrix3d k = skew(w);
+  if (t < 1e-6) return Eigen::Matrix3d::Identity() - 0.5 * k;
+  return Eigen::Matrix3d::Identity() - (1 - std::cos(t)) / (t * t) * k + (t - std::sin(t)) / (t * t * t) * k * k;
+}
+
+// x = [translation (3), theta of the 24 joints (72)].
+constexpr int kParams = 3 + 3 * kBodyJoints;
+
+BodyPose poseOf(const Eigen::VectorXd& x) {
+  BodyPose p;
+  for (int j = 0; j < kBodyJoints; ++j) p[j] = x.segment<3>(3 + 3 * j);
+  return p;
+}
+
+struct Residuals {
+  const BodyModel& model;
+  const JointPositions& rest;
+  const JointPositions& target;
+  const std::array<double, kBodyJoints>& weight;
+  const Eigen::VectorXd* previous;  // pull towards theta(t-1), or nullptr
+  double temporal, restPull;
+  std::array<std::vector<int>, kBodyJoints> ancestors;  // strict ancestors of each joint
+
+  int inputs() const { return kParams; }
+  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints; }
+
+  int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
+    const PosedSkeleton posed = forwardKinematics(model, rest, poseOf(x), x.head<3>());
+    for (int k = 0; k < kBodyJoints; ++k) f.segment<3>(3 * k) = weight[k] * (posed.joints[k] - target[k]);
+    for (int j = 0; j < kBodyJoints; ++j) {
+      const Eigen::Vector3d theta = x.segment<3>(3 + 3 * j);
+      Eigen::Vector3d r = restPull * theta;
+      if (previous) r += temporal * (theta - previous->segment<3>(3 + 3 * j));
+      f.segment<3>(3 * kBodyJoints + 3 * j) = r;
+    }
+    return 0;
+  }
+
+  int df(const Eigen::VectorXd& x, Eigen::MatrixXd& jac) const {
+    const BodyPose pose = poseOf(x);
+    const PosedSkeleton posed = forwardKinematics(model, rest, pose, x.head<3>());
+    jac.setZero();
+    std::array<Eigen::Matrix3d, kBodyJoints> frame;  // W_a Jr(theta_a)
+    for (int a = 0; a < kBodyJoints; ++a) frame[a] = posed.world[a].linear() * rightJacobian(pose[a]);
+    for (int k = 0; k < kBodyJoints; ++k) {
+      if (weight[k] == 0.0) continue;
+      jac.block<3, 3>(3 * k, 0) = weight[k] * Eigen::Matrix3d::Identity();
+      for (int a : ancestors[k])
+        jac.block<3, 3>(3 * k, 3 + 3 * a) = -weight[k] * skew(posed.joints[k] - posed.joints[a]) * frame[a];
+    }
+    const double d = restPull + (previous ? temporal : 0.0);
+    for (int j = 0; j < 3 * kBodyJoints; ++j) jac(3 * kBodyJoints + j, 3 + j) = d;
+    return 0;
+  }
+};
+}  // namespace
+
+PoseFitter::PoseFitter(const BodyModel& model, const std::vector<double>& shape, PoseFitOptions options)
+    : model_(model), options_(options), rest_(regressJoints(model, shapedVertices(model, shape))) {}
+
+void PoseFitter::reset() { havePrevious_ = false; }
+
+Skeleton PoseFitter::restSkeleton() const {
+  Skeleton s(jointLayout("smpl-24"));
+  for (int j = 0; j < kBodyJoints; ++j) {
+    s.position[j] = rest_[j];
+    s.confidence[j] = 1.0;
+  }
+  return s;
+}
+
+PoseFit PoseFitter::fit(const Skeleton& input) {
+  const Skeleton s = convertLayout(input, jointLayout("smpl-24"));
+  JointPositions target;
+  std::array<double, kBodyJoints> weight;
+  int used = 0;
+  for (int j = 0; j < kBodyJoints; ++j) {
+    target[j] = s.position[j];
+    weight[j] = s.valid(j) ? s.confidence[j] : 0.0;
+    used += weight[j] > 0;
+  }
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(kParams);
+  if (havePrevious_) {
+    x.head<3>() = previous_.translation;
+    for (int j = 0; j < kBodyJoints; ++j) x.segment<3>(3 + 3 * j) = previous_.pose[j];
+  } else if (weight[0] > 0) {
+    x.head<3>() = target[0] - rest_[0];  // start with the pelvis on the target's
+  }
+  const Eigen::VectorXd previous = x;
+  Residuals r{model_, rest_, target, weight, havePrevious_ ? &previous : nullptr, std::sqrt(options_.temporalWeight),
+              std::sqrt(options_.restWeight), {}};
+  for (int k = 0; k < kBodyJoints; ++k)
+    for (int a = model_.parents[k]; a >= 0; a = model_.parents[a]) r.ancestors[k].push_back(a);
+
+  PoseFit out;
+  if (used >= 3) {
+    Eigen::LevenbergMarquardt<Residuals> lm(r);
+    lm.parameters.maxfev = options_.maxEvaluations;
+    lm.parameters.xtol = 1e-8;
+    lm.parameters.ftol = 1e-10;
+    lm.minimize(x);
+    out.evaluations = static_cast<int>(lm.nfev);
+  }
+  out.translation = x.head<3>();
+  out.pose = poseOf(x);
+  const PosedSkeleton posed = forwardKinematics(model_, rest_, out.pose, out.translation);
+  out.joints = posed.joints;
+  double sum = 0;
+  int n = 0;
+  for (int j = 0; j < kBodyJoints; ++j)
+    if (weight[j] > 0) {
+      sum += (posed.joints[j] - target[j]).squaredNorm();
+      ++n;
+    }
+  out.rmsError = n ? std::sqrt(sum / n) : 0.0;
+  if (used >= 3) {
+    previous_ = out;
+    havePrevious_ = true;
+  }
+  return out;
+}
+
+}  // namespace at

@@ -1,0 +1,54 @@
+// Skeleton -> body pose (the paper's "Body Model Generation", eq. 9-13, fitted instead of
+// learned): per frame, the pose theta and root translation that bring the model's joints onto
+// the skeleton's (3D L2, confidence-weighted), held near theta(t-1) by a temporal term (the
+// paper's "temporal connection") and warm-started from it. Solved with Eigen's
+// Levenberg-Marquardt and an analytic Jacobian: d p_k / d theta_a = -[p_k - p_a]x W_a Jr(theta_a).
+//
+// Work in progress towards issue 4: the Gaussian-mixture pose prior, joint limits, 2D terms and
+// the smplposegen element are not here yet.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "body/body_model.h"
+#include "skeleton/skeleton.h"
+
+namespace at {
+
+struct PoseFitOptions {
+  double temporalWeight = 0.05;  // pull of theta(t-1), per radian, relative to a metre of joint error
+  double restWeight = 1e-4;      // a faint pull towards the rest pose, so unobservable twist stays put
+  int maxEvaluations = 60;
+};
+
+struct PoseFit {
+  BodyPose pose = restPose();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  JointPositions joints{};    // the model's posed joints
+  double rmsError = 0.0;      // metres, over the joints with weight
+  int evaluations = 0;
+};
+
+class PoseFitter {
+ public:
+  PoseFitter(const BodyModel& model, const std::vector<double>& shape, PoseFitOptions options = {});
+
+  // Fits one frame of a stream. The skeleton may be in any layout (it is read through smpl-24
+  // landmarks); joints with confidence 0 are left out.
+  PoseFit fit(const Skeleton& target);
+  void reset();
+
+  const JointPositions& restJoints() const { return rest_; }
+  // The model's rest skeleton as a smpl-24 Skeleton (its bone lengths are what skelretarget needs).
+  Skeleton restSkeleton() const;
+
+ private:
+  const BodyModel& model_;
+  PoseFitOptions options_;
+  JointPositions rest_;
+  bool havePrevious_ = false;
+  PoseFit previous_;
+};
+
+}  // namespace at
