@@ -14,6 +14,10 @@ if data_dir == ''
   data_dir = meson.project_source_root() / '..' / 'shared' / 'data'
 endif
 
+# The body model the build makes from the MakeHuman assets (tools/meson.build); elements and
+# tools look for it here unless ACTIONTRANSFER_MODEL or a property says otherwise.
+default_model = meson.project_build_root() / 'tools' / 'makehuman.atbm'
+
 subdir('lib')
 if not get_option('fuzz')
   gst_dep = dependency('gstreamer-1.0', version : '>= 1.20')

@@ -2,6 +2,7 @@
  * SECTION:element-motionenc
  *
  * Writes a skeleton stream as a motion file: our JSON skeleton-sequence format (streamed frame by
+ * frame; a body-pose stream becomes the body-pose JSON: shape, rotations, translation and joints per
  * frame) or BVH (the layout's tree with its joint names, bone lengths of the first frame,
  * ZYX Euler rotations). BVH also streams when downstream can seek (filesink): the frame count in
  * the header is rewritten at EOS; otherwise the whole file goes out at EOS.
@@ -15,6 +16,8 @@
 
 #include <cstring>
 
+#include "body/obj_export.h"
+#include "bodyposestream.h"
 #include "motion/json_skeleton.h"
 
 GST_DEBUG_CATEGORY_STATIC(motionenc_debug);
@@ -25,7 +28,7 @@ enum { PROP_0, PROP_FORMAT };
 #define DEFAULT_FORMAT FORMAT_JSON
 
 static GstStaticPadTemplate sink_template =
-    GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(AT_SKELETON_CAPS));
+    GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(AT_SKELETON_CAPS "; " AT_BODY_POSE_CAPS));
 static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
     "src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS("application/x-skeleton-json; application/x-bvh"));
 
@@ -102,6 +105,22 @@ static GstFlowReturn rewrite_bvh_count(GstMotionEnc* self) {
   return gst_pad_push(self->srcpad, buf);
 }
 
+/* Body poses: the JSON export with shape, rotations, translation and the model's joints. */
+static GstFlowReturn chain_body_pose(GstMotionEnc* self, GstBuffer* buf) {
+  AtBodyPoseFrame f;
+  const bool ok = at_body_pose_from_buffer(buf, self->pose_shapes, f);
+  gst_buffer_unref(buf);
+  if (!ok) {
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("body pose %" G_GUINT64_FORMAT ": wrong size or non-finite values", self->frames), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  std::string text;
+  if (self->frames == 0) text = at::poseJsonHeader(*self->pose_model, 1.0 / frame_time(*self->in));
+  text += at::poseJsonFrame(f.shape, f.rotations, f.translation, f.joints, self->frames == 0);
+  self->frames++;
+  return push_text(self, text);
+}
+
 static GstFlowReturn at_motion_enc_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
   auto* self = AT_MOTION_ENC(parent);
   if (!self->have_format) {
@@ -109,6 +128,7 @@ static GstFlowReturn at_motion_enc_chain(GstPad*, GstObject* parent, GstBuffer* 
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("no skeleton caps before the first buffer"), (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
   }
+  if (self->body_pose) return chain_body_pose(self, buf);
   at::Skeleton s;
   std::string why;
   const bool ok = at_skeleton_from_buffer(buf, *self->in->layout, s, why);
@@ -153,6 +173,22 @@ static gboolean at_motion_enc_sink_event(GstPad* pad, GstObject* parent, GstEven
     case GST_EVENT_CAPS: {
       GstCaps* caps;
       gst_event_parse_caps(event, &caps);
+      std::string model;
+      gint shapes = 0, fps_n = 0, fps_d = 1;
+      if (at_body_pose_format_from_caps(caps, model, shapes, fps_n, fps_d)) {
+        gst_event_unref(event);
+        if (self->format != FORMAT_JSON) {
+          GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("body poses are written as JSON only (format=json)"), (nullptr));
+          return FALSE;
+        }
+        self->body_pose = TRUE;
+        self->pose_shapes = shapes;
+        *self->pose_model = model;
+        self->in->fps_n = fps_n;
+        self->in->fps_d = fps_d;
+        self->have_format = TRUE;
+        return TRUE;
+      }
       AtSkeletonFormat f;
       const gboolean ok = at_skeleton_format_from_caps(caps, f);
       if (ok) {
@@ -180,6 +216,8 @@ static gboolean at_motion_enc_sink_event(GstPad* pad, GstObject* parent, GstEven
         if (self->format == FORMAT_JSON && self->have_format)
           ret = push_text(self, at::jsonSequenceHeader(*self->in->layout, self->in->space, 1.0 / frame_time(*self->in)) +
                                     at::jsonSequenceFooter());
+      } else if (self->body_pose) {
+        ret = push_text(self, at::poseJsonFooter());
       } else if (self->format == FORMAT_JSON) {
         ret = push_text(self, at::jsonSequenceFooter());
       } else if (self->bvh_seekable) {
@@ -202,6 +240,7 @@ static GstStateChangeReturn at_motion_enc_change_state(GstElement* element, GstS
   if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
     reset(self);
     self->have_format = FALSE;
+    self->body_pose = FALSE;
   }
   GstStateChangeReturn ret = GST_ELEMENT_CLASS(at_motion_enc_parent_class)->change_state(element, transition);
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) reset(self);
@@ -227,6 +266,7 @@ static void at_motion_enc_get_property(GObject* object, guint id, GValue* value,
 static void at_motion_enc_finalize(GObject* object) {
   auto* self = AT_MOTION_ENC(object);
   delete self->in;
+  delete self->pose_model;
   delete self->bvh;
   delete self->bvh_motion;
   G_OBJECT_CLASS(at_motion_enc_parent_class)->finalize(object);
@@ -260,6 +300,9 @@ static void at_motion_enc_init(GstMotionEnc* self) {
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
   self->format = DEFAULT_FORMAT;
   self->in = new AtSkeletonFormat();
+  self->body_pose = FALSE;
+  self->pose_shapes = 0;
+  self->pose_model = new std::string();
   self->have_format = FALSE;
   self->bvh = new std::unique_ptr<at::BvhWriter>();
   self->bvh_motion = new std::string();

@@ -26,6 +26,9 @@ struct _GstMotionEnc {
   gint format; /* property: json or bvh */
 
   AtSkeletonFormat* in;
+  gboolean body_pose;   /* the input is application/x-body-pose */
+  gint pose_shapes;
+  std::string* pose_model;
   gboolean have_format;
   gboolean started;
   guint64 frames;

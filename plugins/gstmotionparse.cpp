@@ -68,6 +68,7 @@ static void reset_stream(GstMotionParse* self) {
   self->frames_out = 0;
   self->window->clear();
   self->window_first = 0;
+  self->stopped = FALSE;
 }
 
 /* What downstream asks for: a layout or frame rate fixed in the peer's caps
@@ -241,6 +242,7 @@ static GstFlowReturn at_motion_parse_chain(GstPad*, GstObject* parent, GstBuffer
   GstFlowReturn ret = feed(self, reinterpret_cast<const char*>(map.data), map.size);
   gst_buffer_unmap(buf, &map);
   gst_buffer_unref(buf);
+  if (ret != GST_FLOW_OK) self->stopped = TRUE;
   return ret;
 }
 
@@ -276,6 +278,8 @@ static gboolean at_motion_parse_sink_event(GstPad* pad, GstObject* parent, GstEv
       return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_EOS: {
       GstFlowReturn ret = GST_FLOW_OK;
+      /* After a flow error upstream stops mid-file: the cut is not the file's fault. */
+      if (self->stopped) return gst_pad_push_event(self->srcpad, event);
       try {
         ensure_stream(self, TRUE);
         (*self->stream)->finish();

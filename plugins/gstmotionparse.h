@@ -39,6 +39,7 @@ struct _GstMotionParse {
   std::unique_ptr<at::MotionStream>* stream;
   std::string* source_name;
   gboolean started;                     /* caps + segment sent */
+  gboolean stopped;                     /* a push failed: the rest of the input is ignored */
   guint64 frames_in;                    /* frames read from the file */
   guint64 frames_out;                   /* buffers pushed */
   gint fps_n, fps_d;                    /* output rate */

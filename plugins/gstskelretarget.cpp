@@ -20,6 +20,7 @@
 
 #include <sstream>
 
+#include "body/model_file.h"
 #include "motion/motion_stream.h"
 #include "motion/text_lines.h"
 
@@ -30,6 +31,8 @@ enum {
   PROP_0,
   PROP_TARGET_SKELETON,
   PROP_TARGET_FRAME,
+  PROP_TARGET_MODEL,
+  PROP_TARGET_SHAPE,
   PROP_BONE_LENGTHS,
   PROP_ROOT,
   PROP_START_POSITION,
@@ -74,13 +77,47 @@ static void reset_temporal_state(GstSkelRetarget* self, const char* why) {
   if (*self->retargeter) (*self->retargeter)->reset();
 }
 
-/* Target bone lengths in `layout` from the settings; throws with a user-facing message. */
-static std::optional<at::BoneLengths> load_target(const AtSkelRetargetSettings& s, const at::JointLayout& layout) {
+std::string at_default_body_model_path();  /* gstsmplposegen.cpp */
+
+/* The rest skeleton of a body model (smpl-24 joints of the shaped model), in `layout`. */
+static at::Skeleton model_rest_skeleton(const AtSkelRetargetSettings& s, const at::JointLayout& layout) {
+  const std::string path = s.target_model == "default" ? at_default_body_model_path() : s.target_model;
+  const at::BodyModel m = at::loadAnyBodyModel(path);
+  std::vector<double> shape = m.defaultShape();
+  std::stringstream ss(s.target_shape);
+  for (std::string item; std::getline(ss, item, ',');) {
+    const auto eq = item.find('=');
+    double v;
+    const int k = eq == std::string::npos ? -1 : m.shapeIndex(item.substr(0, eq));
+    if (k < 0 || !at::parseFiniteDouble(item.substr(eq + 1), v))
+      throw std::invalid_argument("target-shape entry '" + item + "' is not a shape parameter of " + path);
+    shape[k] = v;
+  }
+  const at::JointPositions rest = at::regressJoints(m, at::shapedVertices(m, shape));
+  at::Skeleton smpl(at::jointLayout("smpl-24"));
+  for (int j = 0; j < at::kBodyJoints; ++j) {
+    smpl.position[j] = rest[j];
+    smpl.confidence[j] = 1.0;
+  }
+  return at::convertLayout(smpl, layout);
+}
+
+/* Target bone lengths in `layout` from the settings (and the target's rest skeleton where one is
+ * known); throws with a user-facing message. */
+static std::optional<at::BoneLengths> load_target(const AtSkelRetargetSettings& s, const at::JointLayout& layout,
+                                                  std::optional<at::Skeleton>* rest = nullptr) {
   std::optional<at::BoneLengths> lengths;
-  if (!s.target_skeleton.empty()) {
+  if (rest) rest->reset();
+  if (!s.target_model.empty()) {
+    const at::Skeleton skel = model_rest_skeleton(s, layout);
+    lengths = at::measureBoneLengths(skel);
+    if (rest) *rest = skel;
+  } else if (!s.target_skeleton.empty()) {
     at::MotionReadOptions o;
     o.layout = &layout;
-    lengths = at::measureBoneLengths(at::readMotionFrame(s.target_skeleton, s.target_frame, o));
+    const at::Skeleton skel = at::readMotionFrame(s.target_skeleton, s.target_frame, o);
+    lengths = at::measureBoneLengths(skel);
+    if (rest) *rest = skel;
   }
   if (!s.bone_lengths.empty()) {
     const at::BoneLengths given = at::parseBoneLengths(s.bone_lengths, layout);
@@ -98,6 +135,7 @@ static void validate_settings(GstSkelRetarget* self) {
   AtSkelRetargetSettings& s = *self->settings;
   s.error.clear();
   try {
+    if (!s.target_model.empty()) model_rest_skeleton(s, at::jointLayout("smpl-24"));
     if (!s.target_skeleton.empty()) {
       at::MotionReadOptions o;
       at::readMotionFrame(s.target_skeleton, s.target_frame, o);
@@ -128,7 +166,7 @@ static gboolean at_skel_retarget_set_caps(GstBaseTransform* trans, GstCaps* inca
   AtSkeletonFormat f;
   if (!at_skeleton_format_from_caps(incaps, f)) return FALSE;
   try {
-    *self->target = load_target(*self->settings, *f.layout);
+    *self->target = load_target(*self->settings, *f.layout, self->target_rest);
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("invalid target: %s", e.what()), (nullptr));
     return FALSE;
@@ -138,8 +176,12 @@ static gboolean at_skel_retarget_set_caps(GstBaseTransform* trans, GstCaps* inca
   if (*self->target) {
     at::RetargetOptions o = self->settings->options;
     o.startPoint = self->settings->start_point;
+    /* A body model's skeleton is rigid at its branches: keep its angles there so the result is
+     * a pose the model can take. */
+    o.targetBranches = !self->settings->target_model.empty();
     try {
       self->retargeter->reset(new at::Retargeter(**self->target, o));
+      if (*self->target_rest) (*self->retargeter)->setTargetDirections(**self->target_rest);
     } catch (const std::exception& e) {
       GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("cannot retarget layout %s: %s", f.layout->name.c_str(), e.what()), (nullptr));
       return FALSE;
@@ -251,6 +293,14 @@ static void at_skel_retarget_set_property(GObject* object, guint id, const GValu
       s.target_frame = g_value_get_int(value);
       validate_settings(self);
       break;
+    case PROP_TARGET_MODEL:
+      s.target_model = g_value_get_string(value) ? g_value_get_string(value) : "";
+      validate_settings(self);
+      break;
+    case PROP_TARGET_SHAPE:
+      s.target_shape = g_value_get_string(value) ? g_value_get_string(value) : "";
+      validate_settings(self);
+      break;
     case PROP_BONE_LENGTHS: {
       const gchar* v = g_value_get_string(value);
       s.bone_lengths = v ? v : "";
@@ -287,6 +337,8 @@ static void at_skel_retarget_get_property(GObject* object, guint id, GValue* val
   switch (id) {
     case PROP_TARGET_SKELETON: g_value_set_string(value, s.target_skeleton.empty() ? nullptr : s.target_skeleton.c_str()); break;
     case PROP_TARGET_FRAME: g_value_set_int(value, s.target_frame); break;
+    case PROP_TARGET_MODEL: g_value_set_string(value, s.target_model.empty() ? nullptr : s.target_model.c_str()); break;
+    case PROP_TARGET_SHAPE: g_value_set_string(value, s.target_shape.empty() ? nullptr : s.target_shape.c_str()); break;
     case PROP_BONE_LENGTHS: g_value_set_string(value, s.bone_lengths.empty() ? nullptr : s.bone_lengths.c_str()); break;
     case PROP_ROOT: g_value_set_enum(value, static_cast<gint>(s.options.root)); break;
     case PROP_START_POSITION: g_value_set_string(value, s.start_position.empty() ? nullptr : s.start_position.c_str()); break;
@@ -306,6 +358,7 @@ static void at_skel_retarget_finalize(GObject* object) {
   delete self->format;
   delete self->retargeter;
   delete self->target;
+  delete self->target_rest;
   G_OBJECT_CLASS(at_skel_retarget_parent_class)->finalize(object);
 }
 
@@ -324,6 +377,13 @@ static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
   g_object_class_install_property(gobject_class, PROP_TARGET_FRAME,
       g_param_spec_int("target-frame", "Target frame", "Frame of target-skeleton to measure (negative: from the end)",
                        -1000000, 1000000, 0, flags));
+  g_object_class_install_property(gobject_class, PROP_TARGET_MODEL,
+      g_param_spec_string("target-model", "Target body model",
+                          "Body model file (.atbm or SMPL .npz, 'default' for the built one) whose rest skeleton is the "
+                          "target; its angles at branching joints are kept so smplposegen can fit the result exactly",
+                          nullptr, flags));
+  g_object_class_install_property(gobject_class, PROP_TARGET_SHAPE,
+      g_param_spec_string("target-shape", "Target shape", "Shape parameters for target-model, NAME=VALUE,...", nullptr, flags));
   g_object_class_install_property(gobject_class, PROP_BONE_LENGTHS,
       g_param_spec_string("bone-lengths", "Bone lengths",
                           "Explicit bone lengths in metres, JOINT=LENGTH,... (the bone ending at JOINT; overrides "
@@ -378,5 +438,6 @@ static void at_skel_retarget_init(GstSkelRetarget* self) {
   self->format = new AtSkeletonFormat();
   self->retargeter = new std::unique_ptr<at::Retargeter>();
   self->target = new std::optional<at::BoneLengths>();
+  self->target_rest = new std::optional<at::Skeleton>();
   gst_base_transform_set_in_place(GST_BASE_TRANSFORM(self), TRUE);
 }

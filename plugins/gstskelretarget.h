@@ -24,6 +24,8 @@ struct AtSkelRetargetSettings {
   std::string target_skeleton;
   gint target_frame = 0;
   std::string bone_lengths;
+  std::string target_model;    // a body model file: its rest skeleton is the target
+  std::string target_shape;    // shape parameters for target-model
   std::string start_position;  // "x,z" or empty
   std::optional<Eigen::Vector2d> start_point;
   at::RetargetOptions options;
@@ -36,6 +38,7 @@ struct _GstSkelRetarget {
   AtSkeletonFormat* format;
   std::unique_ptr<at::Retargeter>* retargeter; /* built for the negotiated layout */
   std::optional<at::BoneLengths>* target;      /* nullopt: the first source frame's own bones */
+  std::optional<at::Skeleton>* target_rest;    /* the target's rest skeleton, for branch angles */
   guint64 frames;
   guint64 contact_frames[2];
 };

@@ -4,12 +4,14 @@ plugin_sources = files(
   'gstmotionparse.cpp',
   'gstmotionenc.cpp',
   'gstskelretarget.cpp',
+  'bodyposestream.cpp',
+  'gstsmplposegen.cpp',
   'plugin.cpp',
 )
 plugin_inc = include_directories('.')
 plugin_static = static_library('gstactiontransfer_static', plugin_sources,
   dependencies : [actiontransfer_dep, gst_dep, gstbase_dep],
-  cpp_args : ['-DPACKAGE_VERSION="' + meson.project_version() + '"'],
+  cpp_args : ['-DPACKAGE_VERSION="' + meson.project_version() + '"', '-DAT_DEFAULT_MODEL="' + default_model + '"'],
   pic : true)
 plugin_static_dep = declare_dependency(link_whole : plugin_static,
   include_directories : plugin_inc,

@@ -3,7 +3,6 @@ makehuman_dir = get_option('makehuman_dir')
 if makehuman_dir == ''
   makehuman_dir = data_dir / 'makehuman' / 'makehuman' / 'data'
 endif
-default_model = meson.current_build_dir() / 'makehuman.atbm'
 
 actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp',
   dependencies : plugin_static_dep,

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "skeleton/layout.h"
 
 namespace at {
 
@@ -38,6 +39,39 @@ void writeObj(const std::string& path, const BodyModel& m, const Vertices& v, co
   const std::string text = objText(m, v, comment);
   if (!out || !out.write(text.data(), static_cast<std::streamsize>(text.size()))) throw InputError(path, 0, "cannot write the file");
 }
+
+std::string poseJsonHeader(const std::string& model, double fps) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", fps);
+  const nlohmann::json names = jointLayout("smpl-24").joints;
+  return "{\"format\": \"actiontransfer.body-pose\", \"version\": 1, \"model\": " + nlohmann::json(model).dump() +
+         ", \"fps\": " + buf + ",\n \"joints\": " + names.dump() + ",\n \"frames\": [\n";
+}
+
+std::string poseJsonFrame(const std::vector<double>& shape, const BodyPose& rotations, const Eigen::Vector3d& translation,
+                          const JointPositions& joints, bool first) {
+  std::string s = first ? "  {\"shape\": [" : ",\n  {\"shape\": [";
+  char buf[96];
+  for (std::size_t i = 0; i < shape.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%s%.6g", i ? ", " : "", shape[i]);
+    s += buf;
+  }
+  s += "], \"rotations\": [";
+  for (int j = 0; j < kBodyJoints; ++j) {
+    std::snprintf(buf, sizeof buf, "%s[%.6f, %.6f, %.6f]", j ? ", " : "", rotations[j].x(), rotations[j].y(), rotations[j].z());
+    s += buf;
+  }
+  std::snprintf(buf, sizeof buf, "], \"translation\": [%.6f, %.6f, %.6f], \"joints\": [", translation.x(), translation.y(),
+                translation.z());
+  s += buf;
+  for (int j = 0; j < kBodyJoints; ++j) {
+    std::snprintf(buf, sizeof buf, "%s[%.6f, %.6f, %.6f]", j ? ", " : "", joints[j].x(), joints[j].y(), joints[j].z());
+    s += buf;
+  }
+  return s + "]}";
+}
+
+std::string poseJsonFooter() { return "\n ]\n}\n"; }
 
 std::vector<PoseFrame> readPoseJson(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -17,6 +17,15 @@ struct PoseFrame {
   BodyPose rotations = restPose();
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
 };
+// The body-pose JSON export, written piece by piece (what motionenc streams):
+// {"format": "actiontransfer.body-pose", "version": 1, "model": NAME, "fps": F, "joints": [24 names],
+//  "frames": [{"shape": [...], "rotations": [24 x [rx, ry, rz]], "translation": [x, y, z],
+//              "joints": [24 x [x, y, z]]}, ...]}
+std::string poseJsonHeader(const std::string& model, double fps);
+std::string poseJsonFrame(const std::vector<double>& shape, const BodyPose& rotations, const Eigen::Vector3d& translation,
+                          const JointPositions& joints, bool first);
+std::string poseJsonFooter();
+
 // Throws InputError naming the file and frame.
 std::vector<PoseFrame> readPoseJson(const std::string& path);
 std::vector<PoseFrame> parsePoseJson(const std::string& text, const std::string& source);

@@ -23,6 +23,11 @@ Retargeter::Retargeter(const BoneLengths& target, RetargetOptions options)
 }
 
 Retargeter::Retargeter(const Skeleton& target, RetargetOptions options) : Retargeter(measureBoneLengths(target), options) {
+  setTargetDirections(target);
+}
+
+void Retargeter::setTargetDirections(const Skeleton& target) {
+  if (target.layout != layout_) throw std::invalid_argument("target skeleton layout differs from the target lengths'");
   targetDirections_ = measureBoneDirections(target);
 }
 

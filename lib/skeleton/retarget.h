@@ -40,6 +40,9 @@ class Retargeter {
   // The target as a skeleton (its rest pose): lengths, and directions for targetBranches.
   Retargeter(const Skeleton& target, RetargetOptions options = {});
 
+  // Directions of the target's rest skeleton, for targetBranches (the lengths stay as given).
+  void setTargetDirections(const Skeleton& target);
+
   // Retargets the next frame of a stream (dt: seconds since the previous frame).
   Skeleton process(const Skeleton& source, double dt);
   // Forgets all temporal state (trajectory origin, contacts, locks, smoothing).
