@@ -25,8 +25,8 @@ foreach name, src : lib_tests
 endforeach
 
 elements_exe = executable('test_elements', 'test_elements.cpp',
-  dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep])
-test('elements', elements_exe, env : test_env, timeout : 300)
+  dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep, json_dep])
+test('elements', elements_exe, env : test_env, depends : body_model, timeout : 300)
 
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],

@@ -5,7 +5,14 @@
 
 #include <cmath>
 
+#include <nlohmann/json.hpp>
+
+#include "body/model_file.h"
+#include "body/obj_export.h"
+#include "bodyposestream.h"
+#include "fit/pose_fitter.h"
 #include "motion/json_skeleton.h"
+#include "skeleton/retarget.h"
 #include "motion/motion_stream.h"
 #include "plugin.h"
 #include "skeleton/bones.h"
@@ -385,6 +392,119 @@ TEST(Pipeline, RetargetCmuWalkToBvhFile) {
     for (int j = 0; j < b.layout->size(); ++j)
       if (target.known[j]) EXPECT_NEAR(b.length[j], target.length[j], 2e-5) << b.layout->joints[j];
   }
+}
+
+class SmplPoseGenHarness : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const char* m = std::getenv("ACTIONTRANSFER_MODEL");
+    if (!m || !fileExists(m)) GTEST_SKIP() << "no body model";
+    AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+    model_ = std::make_unique<BodyModel>(loadBodyModel(m));
+    PoseFitter fitter(*model_, model_->defaultShape());
+    RetargetOptions o;
+    o.targetBranches = true;
+    Retargeter r(fitter.restSkeleton(), o);
+    const SkeletonSequence seq = readMotionFile(walk);
+    for (const auto& f : seq.frames) frames_.push_back(r.process(f, 1.0 / 120));
+    h_ = gst_harness_new("smplposegen");
+    gst_harness_set_src_caps_str(h_, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+  }
+  void TearDown() override {
+    if (h_) gst_harness_teardown(h_);
+  }
+  AtBodyPoseFrame push(int k, bool discont = false, GstBuffer** keep = nullptr) {
+    GstBuffer* b = at_skeleton_buffer_new(frames_[k]);
+    GST_BUFFER_PTS(b) = gst_util_uint64_scale(k, GST_SECOND, 120);
+    if (discont) GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+    EXPECT_EQ(gst_harness_push(h_, b), GST_FLOW_OK);
+    GstBuffer* out = gst_harness_pull(h_);
+    AtBodyPoseFrame f;
+    EXPECT_TRUE(at_body_pose_from_buffer(out, static_cast<int>(model_->shapeParameters.size()), f));
+    if (keep) *keep = out;
+    else gst_buffer_unref(out);
+    return f;
+  }
+  // The pose a fresh fitter gives for frame k (what must come out right after a reset).
+  AtBodyPoseFrame fresh(int k) {
+    PoseFitter f(*model_, model_->defaultShape());
+    const PoseFit fit = f.fit(frames_[k]);
+    AtBodyPoseFrame out;
+    out.rotations = fit.pose;
+    out.translation = fit.translation;
+    return out;
+  }
+  static double differ(const AtBodyPoseFrame& a, const AtBodyPoseFrame& b) {
+    double d = (a.translation - b.translation).norm();
+    for (int j = 0; j < kBodyJoints; ++j) d = std::max(d, (a.rotations[j] - b.rotations[j]).norm());
+    return d;
+  }
+  void walkTo(int k) {
+    for (int i = 0; i <= k; ++i) push(i);
+  }
+  std::unique_ptr<BodyModel> model_;
+  std::vector<Skeleton> frames_;
+  GstHarness* h_ = nullptr;
+};
+
+TEST_F(SmplPoseGenHarness, WarmStartIsVisibleAndDiscontResetsIt) {
+  walkTo(300);
+  EXPECT_GT(differ(push(301), fresh(301)), 1e-4);  // the temporal term is at work
+  EXPECT_LT(differ(push(302, true), fresh(302)), 1e-5);
+}
+
+TEST_F(SmplPoseGenHarness, SegmentFlushAndReadyReset) {
+  walkTo(200);
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  gst_harness_push_event(h_, gst_event_new_segment(&seg));
+  EXPECT_LT(differ(push(201), fresh(201)), 1e-5);
+  walkTo(100);
+  gst_harness_push_event(h_, gst_event_new_flush_start());
+  gst_harness_push_event(h_, gst_event_new_flush_stop(TRUE));
+  gst_harness_push_event(h_, gst_event_new_segment(&seg));
+  EXPECT_LT(differ(push(101), fresh(101)), 1e-5);
+  walkTo(50);
+  gst_element_set_state(h_->element, GST_STATE_READY);
+  gst_element_set_state(h_->element, GST_STATE_PLAYING);
+  gst_harness_set_src_caps_str(h_, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+  EXPECT_LT(differ(push(51), fresh(51)), 1e-5);
+}
+
+TEST_F(SmplPoseGenHarness, FrameWithoutAPersonHoldsThePoseAndIsMarked) {
+  const AtBodyPoseFrame before = push(10);
+  Skeleton empty(jointLayout("smpl-24"));
+  GstBuffer* b = at_skeleton_buffer_new(empty);
+  ASSERT_EQ(gst_harness_push(h_, b), GST_FLOW_OK);
+  GstBuffer* out = gst_harness_pull(h_);
+  EXPECT_TRUE(GST_BUFFER_FLAG_IS_SET(out, GST_BUFFER_FLAG_GAP));
+  AtBodyPoseFrame held;
+  ASSERT_TRUE(at_body_pose_from_buffer(out, static_cast<int>(model_->shapeParameters.size()), held));
+  gst_buffer_unref(out);
+  EXPECT_LT(differ(held, before), 1e-6);
+}
+
+TEST(Pipeline, MocapToBodyPosesJson) {
+  const char* m = std::getenv("ACTIONTRANSFER_MODEL");
+  if (!m || !fileExists(m)) GTEST_SKIP() << "no body model";
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  const std::string out = writeTemp("poses.json", "");
+  EXPECT_EQ(runLaunch("filesrc location=" + walk + " ! motionparse ! skelretarget target-model=default ! smplposegen ! motionenc ! "
+                      "filesink location=" + out),
+            "");
+  const auto frames = readPoseJson(out);
+  ASSERT_EQ(frames.size(), 994u);
+  // The exported joints are where the model puts them for the exported pose.
+  const BodyModel model = loadBodyModel(m);
+  const JointPositions rest = regressJoints(model, shapedVertices(model, model.defaultShape()));
+  const auto doc = nlohmann::json::parse(readText(out));
+  const auto& f500 = doc["frames"][500];
+  const PosedSkeleton posed = forwardKinematics(model, rest, frames[500].rotations, frames[500].translation);
+  for (int j = 0; j < kBodyJoints; ++j)
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(f500["joints"][j][c].get<double>(), posed.joints[j][c], 1e-5);
+  // A bad model path is an error that names it.
+  EXPECT_NE(runLaunch("filesrc location=" + walk + " ! motionparse ! smplposegen model=/no/model.atbm ! fakesink").find("/no/model.atbm"),
+            std::string::npos);
 }
 
 int main(int argc, char** argv) {

@@ -59,3 +59,69 @@ TEST(PoseFit, CmuWalkAndHopFitWithinCentimetres) {
     EXPECT_LT(worst, 0.040);
   }
 }
+
+TEST(PoseFit, NoisyJointsComeOutCloserToTheTruth) {
+  if (!model()) GTEST_SKIP() << "no body model";
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  PoseFitter fitter(*model(), model()->defaultShape());
+  const auto clean = onModelBones("131_01.bvh", fitter);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.02);  // 2 cm per coordinate
+  double noisyError = 0, fittedError = 0;
+  for (const auto& f : clean) {
+    Skeleton noisy = f;
+    for (auto& p : noisy.position) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const PoseFit fit = fitter.fit(noisy);
+    double n = 0, g = 0;
+    for (int j = 0; j < kBodyJoints; ++j) {
+      n += (noisy.position[j] - f.position[j]).norm();
+      g += (fit.joints[j] - f.position[j]).norm();
+    }
+    noisyError += n / kBodyJoints;
+    fittedError += g / kBodyJoints;
+  }
+  std::printf("2 cm noise: input %.1f mm from the clean skeleton, fit %.1f mm\n", 1e3 * noisyError / clean.size(),
+              1e3 * fittedError / clean.size());
+  EXPECT_LT(fittedError, 0.8 * noisyError);
+}
+
+// The temporal term: smoother than independent per-frame fits (lower acceleration error against
+// the clean motion), and no frame where a joint's rotation flips.
+TEST(PoseFit, TemporalTermLowersAccelerationErrorAndNothingFlips) {
+  if (!model()) GTEST_SKIP() << "no body model";
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  PoseFitOptions perFrame;
+  perFrame.temporalWeight = 0.0;
+  PoseFitter smooth(*model(), model()->defaultShape()), independent(*model(), model()->defaultShape(), perFrame);
+  const auto clean = onModelBones("131_01.bvh", smooth);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::vector<PoseFit> a, b;
+  for (const auto& f : clean) {
+    Skeleton noisy = f;
+    for (auto& p : noisy.position) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    a.push_back(smooth.fit(noisy));
+    b.push_back(independent.fit(noisy));
+  }
+  auto accelerationError = [&](const std::vector<PoseFit>& fits) {
+    double e = 0;
+    for (std::size_t k = 1; k + 1 < fits.size(); ++k)
+      for (int j = 0; j < kBodyJoints; ++j) {
+        const Eigen::Vector3d got = fits[k + 1].joints[j] - 2 * fits[k].joints[j] + fits[k - 1].joints[j];
+        const Eigen::Vector3d want = clean[k + 1].position[j] - 2 * clean[k].position[j] + clean[k - 1].position[j];
+        e += (got - want).norm();
+      }
+    return e / ((fits.size() - 2) * kBodyJoints);
+  };
+  const double withTerm = accelerationError(a), without = accelerationError(b);
+  std::printf("acceleration error: temporal %.2f mm/frame^2, per-frame %.2f mm/frame^2\n", 1e3 * withTerm, 1e3 * without);
+  EXPECT_LT(withTerm, 0.7 * without);
+  // No flips: at 120 fps no joint's local rotation jumps by more than 20 degrees between frames.
+  for (std::size_t k = 1; k < a.size(); ++k)
+    for (int j = 0; j < kBodyJoints; ++j) {
+      const Eigen::AngleAxisd r0(a[k - 1].pose[j].norm(), a[k - 1].pose[j].norm() > 0 ? a[k - 1].pose[j].normalized() : Eigen::Vector3d::UnitX());
+      const Eigen::AngleAxisd r1(a[k].pose[j].norm(), a[k].pose[j].norm() > 0 ? a[k].pose[j].normalized() : Eigen::Vector3d::UnitX());
+      const double jump = Eigen::AngleAxisd(r0.toRotationMatrix().transpose() * r1.toRotationMatrix()).angle();
+      ASSERT_LT(jump, 20.0 * M_PI / 180) << "frame " << k << " joint " << j;
+    }
+}
