@@ -17,6 +17,7 @@ endif
 # The body model the build makes from the MakeHuman assets (tools/meson.build); elements and
 # tools look for it here unless ACTIONTRANSFER_MODEL or a property says otherwise.
 default_model = meson.project_build_root() / 'tools' / 'makehuman.atbm'
+default_prior = meson.project_build_root() / 'tools' / 'pose_prior.json'
 
 subdir('lib')
 if not get_option('fuzz')

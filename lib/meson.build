@@ -20,6 +20,7 @@ lib_sources = files(
   'body/npz.cpp',
   'body/smpl_npz.cpp',
   'fit/pose_fitter.cpp',
+  'fit/pose_prior.cpp',
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')

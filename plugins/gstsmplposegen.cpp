@@ -23,8 +23,9 @@
 GST_DEBUG_CATEGORY_STATIC(smplposegen_debug);
 #define GST_CAT_DEFAULT smplposegen_debug
 
-enum { PROP_0, PROP_MODEL, PROP_SHAPE, PROP_TEMPORAL_WEIGHT };
+enum { PROP_0, PROP_MODEL, PROP_SHAPE, PROP_TEMPORAL_WEIGHT, PROP_PRIOR, PROP_PRIOR_WEIGHT };
 #define DEFAULT_TEMPORAL_WEIGHT 0.05
+#define DEFAULT_PRIOR_WEIGHT 1e-4
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
     "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
@@ -74,6 +75,16 @@ static gboolean start(GstSmplPoseGen* self) {
     *self->shape = parse_shape(**self->model, self->settings->shape);
     at::PoseFitOptions o;
     o.temporalWeight = self->settings->temporal_weight;
+    o.priorWeight = self->settings->prior_weight;
+    /* The pose prior: a named file must load; the built default is used when it is there. */
+    const std::string& prior = self->settings->prior;
+    self->prior->reset();
+    if (prior != "none") {
+      const std::string file = prior.empty() ? (g_getenv("ACTIONTRANSFER_PRIOR") ? g_getenv("ACTIONTRANSFER_PRIOR") : AT_DEFAULT_PRIOR) : prior;
+      if (!prior.empty() || g_file_test(file.c_str(), G_FILE_TEST_EXISTS)) self->prior->reset(new at::PosePrior(at::loadPosePrior(file)));
+      else GST_WARNING_OBJECT(self, "no pose prior at %s: fitting without one", file.c_str());
+    }
+    o.prior = self->prior->get();
     self->fitter->reset(new at::PoseFitter(**self->model, *self->shape, o));
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("%s", e.what()), ("body model %s", path.c_str()));
@@ -179,6 +190,8 @@ static void at_smpl_pose_gen_set_property(GObject* object, guint id, const GValu
     case PROP_MODEL: self->settings->model = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
     case PROP_SHAPE: self->settings->shape = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
     case PROP_TEMPORAL_WEIGHT: self->settings->temporal_weight = g_value_get_double(value); break;
+    case PROP_PRIOR: self->settings->prior = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
+    case PROP_PRIOR_WEIGHT: self->settings->prior_weight = g_value_get_double(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -189,14 +202,17 @@ static void at_smpl_pose_gen_get_property(GObject* object, guint id, GValue* val
     case PROP_MODEL: g_value_set_string(value, self->settings->model.c_str()); break;
     case PROP_SHAPE: g_value_set_string(value, self->settings->shape.c_str()); break;
     case PROP_TEMPORAL_WEIGHT: g_value_set_double(value, self->settings->temporal_weight); break;
+    case PROP_PRIOR: g_value_set_string(value, self->settings->prior.c_str()); break;
+    case PROP_PRIOR_WEIGHT: g_value_set_double(value, self->settings->prior_weight); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
 
 static void at_smpl_pose_gen_finalize(GObject* object) {
   auto* self = AT_SMPL_POSE_GEN(object);
-  delete self->fitter;  // before the model it refers to
+  delete self->fitter;  // before the model and prior it refers to
   delete self->model;
+  delete self->prior;
   delete self->settings;
   delete self->shape;
   delete self->in;
@@ -220,6 +236,13 @@ static void at_smpl_pose_gen_class_init(GstSmplPoseGenClass* klass) {
   g_object_class_install_property(gobject_class, PROP_TEMPORAL_WEIGHT,
       g_param_spec_double("temporal-weight", "Temporal weight", "Pull towards the previous frame's pose (0 = per-frame fits)",
                           0.0, 10.0, DEFAULT_TEMPORAL_WEIGHT, flags));
+  g_object_class_install_property(gobject_class, PROP_PRIOR,
+      g_param_spec_string("prior", "Pose prior",
+                          "Gaussian-mixture pose prior (actiontransfer model prior); empty: ACTIONTRANSFER_PRIOR or the "
+                          "built one; none: no prior", "", flags));
+  g_object_class_install_property(gobject_class, PROP_PRIOR_WEIGHT,
+      g_param_spec_double("prior-weight", "Prior weight", "Weight of the pose prior (the paper's lambda_theta)", 0.0, 1.0,
+                          DEFAULT_PRIOR_WEIGHT, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Skeleton to body pose", "Filter/Skeleton",
@@ -235,7 +258,8 @@ static void at_smpl_pose_gen_init(GstSmplPoseGen* self) {
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
-  self->settings = new AtSmplPoseGenSettings{"", "", DEFAULT_TEMPORAL_WEIGHT};
+  self->settings = new AtSmplPoseGenSettings{"", "", DEFAULT_TEMPORAL_WEIGHT, "", DEFAULT_PRIOR_WEIGHT};
+  self->prior = new std::unique_ptr<at::PosePrior>();
   self->model = new std::unique_ptr<at::BodyModel>();
   self->shape = new std::vector<double>();
   self->fitter = new std::unique_ptr<at::PoseFitter>();

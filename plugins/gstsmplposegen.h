@@ -7,6 +7,7 @@
 
 #include "body/body_model.h"
 #include "fit/pose_fitter.h"
+#include "fit/pose_prior.h"
 #include "skeletonstream.h"
 
 G_BEGIN_DECLS
@@ -18,6 +19,8 @@ struct AtSmplPoseGenSettings {
   std::string model;        // body model file; empty: ACTIONTRANSFER_MODEL or the built one
   std::string shape;        // "height=0.6,weight=0.4"
   double temporal_weight;
+  std::string prior;        // pose prior file; empty: the built one if there is one; "none": off
+  double prior_weight;
 };
 
 struct _GstSmplPoseGen {
@@ -28,6 +31,7 @@ struct _GstSmplPoseGen {
   std::unique_ptr<at::BodyModel>* model;
   std::vector<double>* shape;
   std::unique_ptr<at::PoseFitter>* fitter;
+  std::unique_ptr<at::PosePrior>* prior;
   AtSkeletonFormat* in;
   gboolean have_format;
   at::PoseFit* last;

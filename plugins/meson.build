@@ -11,7 +11,8 @@ plugin_sources = files(
 plugin_inc = include_directories('.')
 plugin_static = static_library('gstactiontransfer_static', plugin_sources,
   dependencies : [actiontransfer_dep, gst_dep, gstbase_dep],
-  cpp_args : ['-DPACKAGE_VERSION="' + meson.project_version() + '"', '-DAT_DEFAULT_MODEL="' + default_model + '"'],
+  cpp_args : ['-DPACKAGE_VERSION="' + meson.project_version() + '"', '-DAT_DEFAULT_MODEL="' + default_model + '"',
+              '-DAT_DEFAULT_PRIOR="' + default_prior + '"'],
   pic : true)
 plugin_static_dep = declare_dependency(link_whole : plugin_static,
   include_directories : plugin_inc,

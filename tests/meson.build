@@ -14,10 +14,11 @@ lib_tests = {
   'retarget' : 'test_retarget.cpp',
 }
 test_env.set('ACTIONTRANSFER_MODEL', default_model)
+test_env.set('ACTIONTRANSFER_PRIOR', default_prior)
 body_exe = executable('test_body', 'test_body.cpp', dependencies : [actiontransfer_dep, gtest_dep])
 test('body', body_exe, env : test_env, depends : body_model, timeout : 300)
 fit_exe = executable('test_fit', 'test_fit.cpp', dependencies : [actiontransfer_dep, gtest_dep])
-test('fit', fit_exe, env : test_env, depends : body_model, timeout : 300)
+test('fit', fit_exe, env : test_env, depends : [body_model, pose_prior], timeout : 300)
 
 foreach name, src : lib_tests
   exe = executable('test_' + name, src, dependencies : [actiontransfer_dep, gtest_dep])
@@ -26,7 +27,7 @@ endforeach
 
 elements_exe = executable('test_elements', 'test_elements.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep, json_dep])
-test('elements', elements_exe, env : test_env, depends : body_model, timeout : 300)
+test('elements', elements_exe, env : test_env, depends : [body_model, pose_prior], timeout : 300)
 
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],

@@ -11,6 +11,7 @@
 #include "body/obj_export.h"
 #include "bodyposestream.h"
 #include "fit/pose_fitter.h"
+#include "fit/pose_prior.h"
 #include "motion/json_skeleton.h"
 #include "skeleton/retarget.h"
 #include "motion/motion_stream.h"
@@ -401,6 +402,9 @@ class SmplPoseGenHarness : public ::testing::Test {
     if (!m || !fileExists(m)) GTEST_SKIP() << "no body model";
     AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
     model_ = std::make_unique<BodyModel>(loadBodyModel(m));
+    // The element uses the built prior when there is one; the reference fits must too.
+    const char* p = std::getenv("ACTIONTRANSFER_PRIOR");
+    if (p && fileExists(p)) prior_ = std::make_unique<PosePrior>(loadPosePrior(p));
     PoseFitter fitter(*model_, model_->defaultShape());
     RetargetOptions o;
     o.targetBranches = true;
@@ -427,7 +431,9 @@ class SmplPoseGenHarness : public ::testing::Test {
   }
   // The pose a fresh fitter gives for frame k (what must come out right after a reset).
   AtBodyPoseFrame fresh(int k) {
-    PoseFitter f(*model_, model_->defaultShape());
+    PoseFitOptions o;
+    o.prior = prior_.get();
+    PoseFitter f(*model_, model_->defaultShape(), o);
     const PoseFit fit = f.fit(frames_[k]);
     AtBodyPoseFrame out;
     out.rotations = fit.pose;
@@ -443,6 +449,7 @@ class SmplPoseGenHarness : public ::testing::Test {
     for (int i = 0; i <= k; ++i) push(i);
   }
   std::unique_ptr<BodyModel> model_;
+  std::unique_ptr<PosePrior> prior_;
   std::vector<Skeleton> frames_;
   GstHarness* h_ = nullptr;
 };

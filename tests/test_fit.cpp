@@ -7,6 +7,7 @@
 
 #include "body/model_file.h"
 #include "fit/pose_fitter.h"
+#include "fit/pose_prior.h"
 #include "motion/motion_stream.h"
 #include "skeleton/retarget.h"
 #include "test_data.h"
@@ -124,4 +125,38 @@ TEST(PoseFit, TemporalTermLowersAccelerationErrorAndNothingFlips) {
       const double jump = Eigen::AngleAxisd(r0.toRotationMatrix().transpose() * r1.toRotationMatrix()).angle();
       ASSERT_LT(jump, 20.0 * M_PI / 180) << "frame " << k << " joint " << j;
     }
+}
+
+TEST(PoseFit, LearnedPriorPrefersHumanPosesAndKeepsTheFitTight) {
+  if (!model()) GTEST_SKIP() << "no body model";
+  const char* path = std::getenv("ACTIONTRANSFER_PRIOR");
+  if (!path || !fileExists(path)) GTEST_SKIP() << "no pose prior built";
+  AT_DATA_FILE(walk, "mocap/cmu/131_03.bvh");
+  const PosePrior prior = loadPosePrior(path);
+  ASSERT_EQ(prior.weights.size(), 8u);
+  PoseFitOptions o;
+  o.prior = &prior;
+  PoseFitter fitter(*model(), model()->defaultShape(), o);
+  const auto frames = onModelBones("131_03.bvh", fitter);
+  std::vector<double> errors;
+  Eigen::VectorXd natural(PosePrior::kDims);
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const PoseFit fit = fitter.fit(frames[k]);
+    errors.push_back(mpjpe(fit.joints, frames[k]));
+    if (k == 500)
+      for (int j = 1; j < kBodyJoints; ++j) natural.segment<3>(3 * (j - 1)) = fit.pose[j];
+  }
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.015);
+  // A fitted hop pose costs far less under the prior than the same joints twisted at random.
+  std::mt19937 rng(1);
+  std::normal_distribution<double> twist(0.0, 0.8);
+  Eigen::VectorXd contorted = natural;
+  for (int i = 0; i < PosePrior::kDims; ++i) contorted[i] += twist(rng);
+  auto cost = [&](const Eigen::VectorXd& b) { return prior.residual(b, prior.bestComponent(b)).squaredNorm(); };
+  EXPECT_LT(cost(natural) * 10, cost(contorted));
+  // Save and load give the same prior.
+  const std::string copy = writeTemp("prior.json", "");
+  savePosePrior(prior, copy);
+  EXPECT_NEAR(cost(natural), [&] { const PosePrior p = loadPosePrior(copy); return p.residual(natural, p.bestComponent(natural)).squaredNorm(); }(), 1e-6);
 }

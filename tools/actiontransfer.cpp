@@ -4,6 +4,7 @@
 
 #include <cctype>
 #include <cstdio>
+#include <algorithm>
 #include <cstring>
 #include <functional>
 #include <map>
@@ -18,6 +19,9 @@
 #include "common/error.h"
 #include "body/model_file.h"
 #include "body/obj_export.h"
+#include "fit/pose_fitter.h"
+#include "fit/pose_prior.h"
+#include "skeleton/retarget.h"
 #include "render/mesh_sheet.h"
 #include "render/skeleton_sheet.h"
 #include "skeleton/layout.h"
@@ -301,12 +305,15 @@ int cmdPreview(int argc, char** argv) {
 const char* kModelUsage =
     "Usage: actiontransfer model build [--makehuman DIR] -o MODEL.atbm\n"
     "       actiontransfer model info [--model MODEL.atbm]\n"
+    "       actiontransfer model prior [--model MODEL.atbm] [--mocap DIR_OR_BVH ...] [--step N] -o PRIOR.json\n"
     "       actiontransfer model export [--model MODEL.atbm] [--shape NAME=VALUE ...] [--pose POSE.json [--frame N]] -o MESH.obj\n"
     "\n"
     "build:  reads MakeHuman's data folder (3dobjs/, targets/, rigs/; default\n"
     "        $ACTIONTRANSFER_MAKEHUMAN, else $ACTIONTRANSFER_DATA/makehuman/makehuman/data) and writes the\n"
     "        compact model file. MakeHuman's assets are CC0: makehumancommunity/makehuman on GitHub.\n"
     "info:   vertices, faces, joints with rest positions, shape parameters with ranges.\n"
+    "prior:  fits motion capture (default $ACTIONTRANSFER_DATA/mocap/cmu; every N-th frame, default 4)\n"
+    "        with the model and learns the 8-component pose prior smplposegen uses.\n"
     "export: the posed mesh as OBJ with UVs (no --pose: the rest pose), or as a PNG of front and side\n"
     "        views coloured by body part when the name ends in .png. With --pose and no --frame,\n"
     "        every frame, to an output name holding %d (mesh_%04d.obj).\n"
@@ -347,6 +354,8 @@ int cmdModel(int argc, char** argv) {
   std::string model = defaultModelPath(), out, pose, makehuman;
   int frame = -1;
   std::vector<std::pair<std::string, double>> shape;
+  std::vector<std::string> mocap;
+  int step = 4;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -360,6 +369,8 @@ int cmdModel(int argc, char** argv) {
     else if (a == "--pose") pose = v;
     else if (a == "--frame") frame = std::atoi(v.c_str());
     else if (a == "--makehuman") makehuman = v;
+    else if (a == "--mocap") mocap.push_back(v);
+    else if (a == "--step") step = std::max(1, std::atoi(v.c_str()));
     else if (a == "--shape") {
       const auto eq = v.find('=');
       if (eq == std::string::npos) usageError("--shape takes NAME=VALUE", kModelUsage);
@@ -396,6 +407,49 @@ int cmdModel(int argc, char** argv) {
     }
     const at::Vertices shaped = at::shapedVertices(m, values);
     const at::JointPositions rest = at::regressJoints(m, shaped);
+    if (sub == "prior") {
+      if (out.empty()) usageError("prior needs -o PRIOR.json", kModelUsage);
+      if (mocap.empty()) {
+        const char* data = g_getenv("ACTIONTRANSFER_DATA");
+        mocap.push_back(std::string(data ? data : "../shared/data") + "/mocap/cmu");
+      }
+      std::vector<std::string> files;
+      for (const auto& m : mocap) {
+        if (g_file_test(m.c_str(), G_FILE_TEST_IS_DIR)) {
+          GDir* dir = g_dir_open(m.c_str(), 0, nullptr);
+          std::vector<std::string> names;
+          while (const gchar* n = dir ? g_dir_read_name(dir) : nullptr)
+            if (g_str_has_suffix(n, ".bvh")) names.push_back(m + "/" + n);
+          if (dir) g_dir_close(dir);
+          std::sort(names.begin(), names.end());
+          files.insert(files.end(), names.begin(), names.end());
+        } else {
+          files.push_back(m);
+        }
+      }
+      if (files.empty()) throw at::InputError(mocap.front(), 0, "no BVH files to learn from");
+      at::PoseFitter fitter(m, values);
+      at::RetargetOptions ro;
+      ro.targetBranches = true;
+      std::vector<Eigen::VectorXd> samples;
+      for (const auto& f : files) {
+        const at::SkeletonSequence seq = at::readMotionFile(f);
+        at::Retargeter r(fitter.restSkeleton(), ro);
+        fitter.reset();
+        for (std::size_t k = 0; k < seq.frames.size(); ++k) {
+          const at::PoseFit fit = fitter.fit(r.process(seq.frames[k], 1.0 / seq.fps));
+          if (k % step) continue;
+          Eigen::VectorXd body(at::PosePrior::kDims);
+          for (int j = 1; j < at::kBodyJoints; ++j) body.segment<3>(3 * (j - 1)) = fit.pose[j];
+          samples.push_back(body);
+        }
+      }
+      Eigen::MatrixXd data(static_cast<Eigen::Index>(samples.size()), at::PosePrior::kDims);
+      for (std::size_t i = 0; i < samples.size(); ++i) data.row(i) = samples[i].transpose();
+      at::savePosePrior(at::learnPosePrior(data, 8), out);
+      std::printf("wrote %s: 8 components from %zu poses of %zu files\n", out.c_str(), samples.size(), files.size());
+      return 0;
+    }
     if (sub == "info") {
       std::printf("%s (%s)\n  %d skin vertices (+%ld joint anchors), %zu triangles, %zu UV vertices\n", model.c_str(),
                   m.name.c_str(), m.skinVertices, static_cast<long>(m.templateVertices.rows()) - m.skinVertices,

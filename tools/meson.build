@@ -18,7 +18,19 @@ if have_body_model
     build_by_default : true,
     install : true,
     install_dir : get_option('datadir') / 'actiontransfer')
+  mocap_dir = data_dir / 'mocap' / 'cmu'
+endif
+if have_body_model and fs.is_dir(mocap_dir)
+  pose_prior = custom_target('pose-prior',
+    output : 'pose_prior.json',
+    command : [actiontransfer_exe, 'model', 'prior', '--model', body_model, '--mocap', mocap_dir, '-o', '@OUTPUT@'],
+    build_by_default : true,
+    install : true,
+    install_dir : get_option('datadir') / 'actiontransfer')
 else
+  pose_prior = []
+endif
+if not have_body_model
   warning('MakeHuman assets not found at ' + makehuman_dir + ': no body model is built (set -Dmakehuman_dir)')
   body_model = []
 endif

@@ -4,6 +4,8 @@
 
 #include <unsupported/Eigen/NonLinearOptimization>
 
+#include "fit/pose_prior.h"
+
 namespace at {
 
 namespace {
@@ -37,10 +39,12 @@ struct Residuals {
   const std::array<double, kBodyJoints>& weight;
   const Eigen::VectorXd* previous;  // pull towards theta(t-1), or nullptr
   double temporal, restPull;
+  const PosePrior* prior;
+  double priorScale;
   std::array<std::vector<int>, kBodyJoints> ancestors;  // strict ancestors of each joint
 
   int inputs() const { return kParams; }
-  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints; }
+  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + (prior ? PosePrior::kDims : 0); }
 
   int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
     const PosedSkeleton posed = forwardKinematics(model, rest, poseOf(x), x.head<3>());
@@ -50,6 +54,10 @@ struct Residuals {
       Eigen::Vector3d r = restPull * theta;
       if (previous) r += temporal * (theta - previous->segment<3>(3 + 3 * j));
       f.segment<3>(3 * kBodyJoints + 3 * j) = r;
+    }
+    if (prior) {
+      const Eigen::VectorXd body = x.segment(6, PosePrior::kDims);
+      f.tail(PosePrior::kDims) = priorScale * prior->residual(body, prior->bestComponent(body));
     }
     return 0;
   }
@@ -68,6 +76,11 @@ struct Residuals {
     }
     const double d = restPull + (previous ? temporal : 0.0);
     for (int j = 0; j < 3 * kBodyJoints; ++j) jac(3 * kBodyJoints + j, 3 + j) = d;
+    if (prior) {
+      const Eigen::VectorXd body = x.segment(6, PosePrior::kDims);
+      jac.block(6 * kBodyJoints, 6, PosePrior::kDims, PosePrior::kDims) =
+          priorScale * prior->precisionRoots[prior->bestComponent(body)].transpose();
+    }
     return 0;
   }
 };
@@ -105,8 +118,9 @@ PoseFit PoseFitter::fit(const Skeleton& input) {
     x.head<3>() = target[0] - rest_[0];  // start with the pelvis on the target's
   }
   const Eigen::VectorXd previous = x;
+  const PosePrior* prior = options_.prior && !options_.prior->empty() ? options_.prior : nullptr;
   Residuals r{model_, rest_, target, weight, havePrevious_ ? &previous : nullptr, std::sqrt(options_.temporalWeight),
-              std::sqrt(options_.restWeight), {}};
+              std::sqrt(options_.restWeight), prior, std::sqrt(options_.priorWeight), {}};
   for (int k = 0; k < kBodyJoints; ++k)
     for (int a = model_.parents[k]; a >= 0; a = model_.parents[a]) r.ancestors[k].push_back(a);
 

@@ -4,8 +4,7 @@
 // paper's "temporal connection") and warm-started from it. Solved with Eigen's
 // Levenberg-Marquardt and an analytic Jacobian: d p_k / d theta_a = -[p_k - p_a]x W_a Jr(theta_a).
 //
-// Work in progress towards issue 4: the Gaussian-mixture pose prior, joint limits, 2D terms and
-// the smplposegen element are not here yet.
+// With a PosePrior the mixture's best component adds -log N(theta) (eq. 12) to the loss.
 #pragma once
 
 #include <array>
@@ -16,9 +15,13 @@
 
 namespace at {
 
+struct PosePrior;
+
 struct PoseFitOptions {
   double temporalWeight = 0.05;  // pull of theta(t-1), per radian, relative to a metre of joint error
   double restWeight = 1e-4;      // a faint pull towards the rest pose, so unobservable twist stays put
+  const PosePrior* prior = nullptr;  // eq. 12's Gaussian mixture; nullptr: none
+  double priorWeight = 1e-4;         // lambda_theta of eq. 13
   int maxEvaluations = 60;
 };
 
