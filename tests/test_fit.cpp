@@ -160,3 +160,28 @@ TEST(PoseFit, LearnedPriorPrefersHumanPosesAndKeepsTheFitTight) {
   savePosePrior(prior, copy);
   EXPECT_NEAR(cost(natural), [&] { const PosePrior p = loadPosePrior(copy); return p.residual(natural, p.bestComponent(natural)).squaredNorm(); }(), 1e-6);
 }
+
+// The paper's 17-joint skeleton as input: the joints it has are matched, the rest follow.
+TEST(PoseFit, H36mSkeletonsFitOnTheirOwnJoints) {
+  if (!model()) GTEST_SKIP() << "no body model";
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  PoseFitter fitter(*model(), model()->defaultShape());
+  const auto frames = onModelBones("131_01.bvh", fitter);
+  const JointLayout& h36m = jointLayout("h36m-17");
+  const JointLayout& smpl = jointLayout("smpl-24");
+  std::vector<double> errors;
+  for (std::size_t k = 0; k < frames.size(); k += 2) {
+    const PoseFit fit = fitter.fit(convertLayout(frames[k], h36m));
+    double sum = 0;
+    int n = 0;
+    for (int j = 0; j < kBodyJoints; ++j)
+      if (h36m.indexOf(smpl.landmarks[j]) >= 0) {
+        sum += (fit.joints[j] - frames[k].position[j]).norm();
+        ++n;
+      }
+    errors.push_back(sum / n);
+  }
+  std::sort(errors.begin(), errors.end());
+  std::printf("h36m-17 input: MPJPE on its joints median %.1f mm\n", 1e3 * errors[errors.size() / 2]);
+  EXPECT_LT(errors[errors.size() / 2], 0.015);
+}

@@ -26,6 +26,11 @@ Eigen::Matrix3d rightJacobian(const Eigen::Vector3d& w) {
 // x = [translation (3), theta of the 24 joints (72)].
 constexpr int kParams = 3 + 3 * kBodyJoints;
 
+// How far each smpl-24 joint may turn from its rest orientation (radians): the spine and neck
+// little, hips and shoulders most. The root is free.
+constexpr std::array<double, kBodyJoints> kAngleLimit = {
+    1e9, 2.8, 2.8, 0.9, 2.7, 2.7, 0.7, 1.4, 1.4, 0.7, 1.0, 1.0, 1.2, 0.9, 0.9, 1.2, 2.9, 2.9, 2.7, 2.7, 1.6, 1.6, 1.2, 1.2};
+
 BodyPose poseOf(const Eigen::VectorXd& x) {
   BodyPose p;
   for (int j = 0; j < kBodyJoints; ++j) p[j] = x.segment<3>(3 + 3 * j);
@@ -44,7 +49,8 @@ struct Residuals {
   std::array<std::vector<int>, kBodyJoints> ancestors;  // strict ancestors of each joint
 
   int inputs() const { return kParams; }
-  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + (prior ? PosePrior::kDims : 0); }
+  double limit;
+  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + kBodyJoints + (prior ? PosePrior::kDims : 0); }
 
   int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
     const PosedSkeleton posed = forwardKinematics(model, rest, poseOf(x), x.head<3>());
@@ -55,6 +61,8 @@ struct Residuals {
       if (previous) r += temporal * (theta - previous->segment<3>(3 + 3 * j));
       f.segment<3>(3 * kBodyJoints + 3 * j) = r;
     }
+    for (int j = 0; j < kBodyJoints; ++j)
+      f[6 * kBodyJoints + j] = limit * std::max(0.0, x.segment<3>(3 + 3 * j).norm() - kAngleLimit[j]);
     if (prior) {
       const Eigen::VectorXd body = x.segment(6, PosePrior::kDims);
       f.tail(PosePrior::kDims) = priorScale * prior->residual(body, prior->bestComponent(body));
@@ -76,9 +84,13 @@ struct Residuals {
     }
     const double d = restPull + (previous ? temporal : 0.0);
     for (int j = 0; j < 3 * kBodyJoints; ++j) jac(3 * kBodyJoints + j, 3 + j) = d;
+    for (int j = 0; j < kBodyJoints; ++j) {
+      const Eigen::Vector3d t = x.segment<3>(3 + 3 * j);
+      if (t.norm() > kAngleLimit[j]) jac.block<1, 3>(6 * kBodyJoints + j, 3 + 3 * j) = limit * t.normalized().transpose();
+    }
     if (prior) {
       const Eigen::VectorXd body = x.segment(6, PosePrior::kDims);
-      jac.block(6 * kBodyJoints, 6, PosePrior::kDims, PosePrior::kDims) =
+      jac.block(7 * kBodyJoints, 6, PosePrior::kDims, PosePrior::kDims) =
           priorScale * prior->precisionRoots[prior->bestComponent(body)].transpose();
     }
     return 0;
@@ -101,13 +113,17 @@ Skeleton PoseFitter::restSkeleton() const {
 }
 
 PoseFit PoseFitter::fit(const Skeleton& input) {
-  const Skeleton s = convertLayout(input, jointLayout("smpl-24"));
+  const JointLayout& smpl = jointLayout("smpl-24");
+  const Skeleton s = convertLayout(input, smpl);
   JointPositions target;
   std::array<double, kBodyJoints> weight;
   int used = 0;
   for (int j = 0; j < kBodyJoints; ++j) {
     target[j] = s.position[j];
     weight[j] = s.valid(j) ? s.confidence[j] : 0.0;
+    // Joints the input's layout does not have were derived (spine points, collars, ...): they
+    // guide the fit less than measured ones.
+    if (input.layout != &smpl && input.layout->indexOf(smpl.landmarks[j]) < 0) weight[j] *= options_.derivedJointWeight;
     used += weight[j] > 0;
   }
   Eigen::VectorXd x = Eigen::VectorXd::Zero(kParams);
@@ -120,7 +136,7 @@ PoseFit PoseFitter::fit(const Skeleton& input) {
   const Eigen::VectorXd previous = x;
   const PosePrior* prior = options_.prior && !options_.prior->empty() ? options_.prior : nullptr;
   Residuals r{model_, rest_, target, weight, havePrevious_ ? &previous : nullptr, std::sqrt(options_.temporalWeight),
-              std::sqrt(options_.restWeight), prior, std::sqrt(options_.priorWeight), {}};
+              std::sqrt(options_.restWeight), prior, std::sqrt(options_.priorWeight), {}, std::sqrt(options_.limitWeight)};
   for (int k = 0; k < kBodyJoints; ++k)
     for (int a = model_.parents[k]; a >= 0; a = model_.parents[a]) r.ancestors[k].push_back(a);
 

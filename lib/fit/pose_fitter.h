@@ -21,7 +21,9 @@ struct PoseFitOptions {
   double temporalWeight = 0.05;  // pull of theta(t-1), per radian, relative to a metre of joint error
   double restWeight = 1e-4;      // a faint pull towards the rest pose, so unobservable twist stays put
   const PosePrior* prior = nullptr;  // eq. 12's Gaussian mixture; nullptr: none
-  double priorWeight = 1e-4;         // lambda_theta of eq. 13
+  double priorWeight = 1e-5;         // lambda_theta of eq. 13
+  double limitWeight = 1.0;          // joint limits: rotation angle beyond the joint's range
+  double derivedJointWeight = 0.25;  // joints the input layout does not have (derived: spine points, ...)
   int maxEvaluations = 60;
 };
 

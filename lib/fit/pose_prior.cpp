@@ -48,6 +48,7 @@ PosePrior learnPosePrior(const Eigen::MatrixXd& samples, int components) {
   cv::Mat data;
   cv::eigen2cv(samples, data);
   data.convertTo(data, CV_64F);
+  cv::setRNGSeed(20190101);  // EM starts from k-means: the same samples give the same prior
   auto em = cv::ml::EM::create();
   em->setClustersNumber(components);
   em->setCovarianceMatrixType(cv::ml::EM::COV_MAT_GENERIC);
