@@ -144,8 +144,9 @@ PoseFit PoseFitter::fit(const Skeleton& input) {
   if (used >= 3) {
     Eigen::LevenbergMarquardt<Residuals> lm(r);
     lm.parameters.maxfev = options_.maxEvaluations;
-    lm.parameters.xtol = 1e-8;
-    lm.parameters.ftol = 1e-10;
+    // Warm-started from the last frame, a few steps reach sub-millimetre changes.
+    lm.parameters.xtol = 1e-5;
+    lm.parameters.ftol = 1e-6;
     lm.minimize(x);
     out.evaluations = static_cast<int>(lm.nfev);
   }

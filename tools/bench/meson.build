@@ -4,3 +4,8 @@ body_bench = executable('body_bench', 'body_bench.cpp', dependencies : actiontra
 if have_body_model
   benchmark('body', body_bench, args : [default_model], depends : body_model, timeout : 600)
 endif
+fit_bench = executable('fit_bench', 'fit_bench.cpp', dependencies : actiontransfer_dep)
+if have_body_model
+  benchmark('fit', fit_bench, args : [default_model, default_prior], env : test_env_bench, depends : [body_model, pose_prior],
+            timeout : 600)
+endif

@@ -1,0 +1,51 @@
+// Benchmark of skeleton -> pose fitting: ms per frame and MPJPE on the CMU walk and hop retargeted
+// to the model's bones, with and without the pose prior.
+// Usage: fit_bench MODEL.atbm PRIOR.json [DATA_DIR]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+
+#include "body/model_file.h"
+#include "fit/pose_fitter.h"
+#include "fit/pose_prior.h"
+#include "motion/motion_stream.h"
+#include "skeleton/retarget.h"
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: fit_bench MODEL.atbm PRIOR.json [DATA_DIR]\n");
+    return 2;
+  }
+  const char* env = std::getenv("ACTIONTRANSFER_DATA");
+  const std::string data = argc > 3 ? argv[3] : env ? env : "../shared/data";
+  const at::BodyModel model = at::loadAnyBodyModel(argv[1]);
+  const at::PosePrior prior = at::loadPosePrior(argv[2]);
+  for (const char* clip : {"131_01.bvh", "131_03.bvh"}) {
+    const at::SkeletonSequence seq = at::readMotionFile(data + "/mocap/cmu/" + clip);
+    for (bool withPrior : {true, false}) {
+      at::PoseFitOptions o;
+      o.prior = withPrior ? &prior : nullptr;
+      at::PoseFitter fitter(model, model.defaultShape(), o);
+      at::RetargetOptions ro;
+      ro.targetBranches = true;
+      at::Retargeter r(fitter.restSkeleton(), ro);
+      std::vector<at::Skeleton> frames;
+      for (const auto& f : seq.frames) frames.push_back(r.process(f, 1.0 / seq.fps));
+      std::vector<double> errors;
+      const auto t0 = std::chrono::steady_clock::now();
+      for (const auto& f : frames) {
+        const at::PoseFit fit = fitter.fit(f);
+        double sum = 0;
+        for (int j = 0; j < at::kBodyJoints; ++j) sum += (fit.joints[j] - f.position[j]).norm();
+        errors.push_back(sum / at::kBodyJoints);
+      }
+      const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / frames.size();
+      std::sort(errors.begin(), errors.end());
+      std::printf("%-11s %-13s %6.3f ms/frame   MPJPE median %5.1f mm, worst %5.1f mm (%zu frames)\n", clip,
+                  withPrior ? "with prior" : "without prior", ms, 1e3 * errors[errors.size() / 2], 1e3 * errors.back(),
+                  frames.size());
+    }
+  }
+  return 0;
+}
