@@ -10,6 +10,8 @@ export DATA=${ACTIONTRANSFER_DATA:-$(cd "$here/../.." && pwd)/shared/data}
 export OUT=$out
 export GST_PLUGIN_PATH_1_0=$build/plugins
 export GST_REGISTRY_1_0=$build/pipelines-registry.bin
+export ACTIONTRANSFER_MODEL=${ACTIONTRANSFER_MODEL:-$build/tools/makehuman.atbm}
+export ACTIONTRANSFER_PRIOR=${ACTIONTRANSFER_PRIOR:-$build/tools/pose_prior.json}
 fail=0
 for f in "$here"/*.launch; do
   name=$(basename "$f" .launch)

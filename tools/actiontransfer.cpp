@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <algorithm>
 #include <cstring>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <string>
@@ -239,6 +240,16 @@ int cmdInfo(int argc, char** argv) {
   if (argc < 3) usageError("info needs a motion file", kUsage);
   const bool framesOnly = argc > 3 && std::string(argv[3]) == "--frames";
   try {
+    if (framesOnly) {
+      // Body-pose JSON (motionenc's export of smplposegen) counts too.
+      std::ifstream probe(argv[2]);
+      std::string head(256, '\0');
+      probe.read(head.data(), head.size());
+      if (head.find("actiontransfer.body-pose") != std::string::npos) {
+        std::printf("%zu\n", at::readPoseJson(argv[2]).size());
+        return 0;
+      }
+    }
     const at::SkeletonSequence seq = at::readMotionFile(argv[2]);
     if (framesOnly) {
       std::printf("%zu\n", seq.frames.size());
