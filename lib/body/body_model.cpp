@@ -2,7 +2,10 @@
 
 #include <cmath>
 #include <map>
+#include <algorithm>
 #include <stdexcept>
+
+#include "common/error.h"
 
 namespace at {
 
@@ -196,8 +199,19 @@ Vertices skin(const BodyModel& m, const Vertices& shaped, const JointPositions& 
   return out;
 }
 
+bool strongestInfluences(const std::array<double, kBodyJoints>& weights, std::array<SkinWeight, 4>& out) {
+  std::array<int, kBodyJoints> order;
+  for (int j = 0; j < kBodyJoints; ++j) order[j] = j;
+  std::partial_sort(order.begin(), order.begin() + 4, order.end(), [&](int a, int b) { return weights[a] > weights[b]; });
+  double sum = 0;
+  for (int k = 0; k < 4; ++k) sum += std::max(0.0, weights[order[k]]);
+  if (!(sum > 0)) return false;
+  for (int k = 0; k < 4; ++k) out[k] = {order[k], static_cast<float>(std::max(0.0, weights[order[k]]) / sum)};
+  return true;
+}
+
 void validateBodyModel(const BodyModel& m, const std::string& source) {
-  auto fail = [&](const std::string& what) { throw std::runtime_error(source + ": " + what); };
+  auto fail = [&](const std::string& what) { throw InputError(source, 0, what); };
   const int nv = static_cast<int>(m.templateVertices.rows());
   if (m.skinVertices <= 0 || m.skinVertices > nv) fail("skin vertex count out of range");
   if (static_cast<int>(m.skinWeights.size()) != m.skinVertices) fail("skinning weights for " + std::to_string(m.skinWeights.size()) + " of " + std::to_string(m.skinVertices) + " vertices");

@@ -100,7 +100,10 @@ PosedSkeleton forwardKinematics(const BodyModel& m, const JointPositions& rest, 
 Vertices skin(const BodyModel& m, const Vertices& shaped, const JointPositions& rest, const PosedSkeleton& posed,
               const BodyPose& pose);
 
-// Checks sizes and indices; throws std::runtime_error naming `source` and what is wrong.
+// The 4 strongest of a vertex's per-joint weights, normalised; false when they sum to nothing.
+bool strongestInfluences(const std::array<double, kBodyJoints>& weights, std::array<SkinWeight, 4>& out);
+
+// Checks sizes and indices; throws InputError naming `source` and what is wrong.
 void validateBodyModel(const BodyModel& m, const std::string& source);
 
 }  // namespace at

@@ -213,8 +213,8 @@ BodyModel importMakeHuman(const std::string& dir) {
   }
 
   // Skinning: the rig's 163 bones pooled onto 24 joints, the 4 strongest kept, normalised.
-  std::vector<std::array<float, kBodyJoints>> pooled(skin);
-  for (auto& p : pooled) p.fill(0.0f);
+  std::vector<std::array<double, kBodyJoints>> pooled(skin);
+  for (auto& p : pooled) p.fill(0.0);
   for (const auto& [bone, list] : weights.at("weights").items()) {
     const int j = pooledJoint(bone);
     for (const auto& pair : list) {
@@ -226,14 +226,9 @@ BodyModel importMakeHuman(const std::string& dir) {
   m.skinWeights.resize(skin);
   m.parts.resize(skin);
   for (int v = 0; v < skin; ++v) {
-    std::array<int, kBodyJoints> order;
-    for (int j = 0; j < kBodyJoints; ++j) order[j] = j;
-    std::partial_sort(order.begin(), order.begin() + 4, order.end(), [&](int a, int b) { return pooled[v][a] > pooled[v][b]; });
-    float sum = 0;
-    for (int k = 0; k < 4; ++k) sum += pooled[v][order[k]];
-    if (sum <= 0) throw InputError(dir + "/rigs/default_weights.mhw", 0, "skin vertex " + std::to_string(v) + " has no weights");
-    for (int k = 0; k < 4; ++k) m.skinWeights[v][k] = {order[k], pooled[v][order[k]] / sum};
-    m.parts[v] = bodyPartOfJoint(order[0]);
+    if (!strongestInfluences(pooled[v], m.skinWeights[v]))
+      throw InputError(dir + "/rigs/default_weights.mhw", 0, "skin vertex " + std::to_string(v) + " has no weights");
+    m.parts[v] = bodyPartOfJoint(m.skinWeights[v][0].joint);
   }
 
   // Shape: the macro targets, identical files merged, each weighted by its name's tokens.

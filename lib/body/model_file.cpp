@@ -213,11 +213,7 @@ BodyModel loadBodyModel(std::istream& in, std::size_t size, const std::string& p
   for (auto p : m.parts)
     if (static_cast<int>(p) >= static_cast<int>(BodyPart::Count)) r.fail("bad body part label");
   if (!r.done()) r.fail("trailing bytes");
-  try {
-    validateBodyModel(m, path);
-  } catch (const std::runtime_error& e) {
-    throw InputError(path, 0, e.what());
-  }
+  validateBodyModel(m, path);
   return m;
 }
 

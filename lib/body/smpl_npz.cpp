@@ -65,15 +65,10 @@ BodyModel loadSmplNpz(const std::string& path) {
   m.skinWeights.resize(n);
   m.parts.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    std::array<int, kBodyJoints> order;
-    for (int j = 0; j < kBodyJoints; ++j) order[j] = j;
-    const double* w = &weights.values[i * kBodyJoints];
-    std::partial_sort(order.begin(), order.begin() + 4, order.end(), [&](int a, int b) { return w[a] > w[b]; });
-    double sum = 0;
-    for (int k = 0; k < 4; ++k) sum += std::max(0.0, w[order[k]]);
-    if (!(sum > 0)) throw InputError(path, 0, "vertex " + std::to_string(i) + " has no skinning weight");
-    for (int k = 0; k < 4; ++k) m.skinWeights[i][k] = {order[k], static_cast<float>(std::max(0.0, w[order[k]]) / sum)};
-    m.parts[i] = bodyPartOfJoint(order[0]);
+    std::array<double, kBodyJoints> w;
+    std::copy_n(&weights.values[i * kBodyJoints], kBodyJoints, w.begin());
+    if (!strongestInfluences(w, m.skinWeights[i])) throw InputError(path, 0, "vertex " + std::to_string(i) + " has no skinning weight");
+    m.parts[i] = bodyPartOfJoint(m.skinWeights[i][0].joint);
   }
   for (int j = 0; j < kBodyJoints; ++j) {
     for (std::size_t i = 0; i < n; ++i) {
@@ -97,11 +92,7 @@ BodyModel loadSmplNpz(const std::string& path) {
   for (std::size_t i = 0; i < n; ++i) m.uvVertexSource[i] = static_cast<int>(i);
   m.uvs.assign(n, Eigen::Vector2f::Zero());
   m.uvTriangles = m.triangles;
-  try {
-    validateBodyModel(m, path);
-  } catch (const std::runtime_error& e) {
-    throw InputError(path, 0, e.what());
-  }
+  validateBodyModel(m, path);
   return m;
 }
 
