@@ -2,11 +2,31 @@
 
 #include <cmath>
 
+#include <Eigen/Cholesky>
+
 #include <unsupported/Eigen/NonLinearOptimization>
 
 #include "fit/pose_prior.h"
 
 namespace at {
+
+// The pulls on theta, merged into one block of 72 rows: temporal wt |theta - theta(t-1)|^2, rest
+// wr |theta|^2 and the prior component's wp (theta - mu)^T Lambda (theta - mu) sum to
+// |U (theta - c)|^2 + const with U^T U = A = (wt + wr) I + wp Lambda and c = A^-1 (wt theta(t-1) +
+// wp Lambda mu). Same loss as separate rows, less than half the rows for the solver.
+struct PoseFitTerms {
+  struct Component {
+    Eigen::MatrixXd upper;    // U
+    Eigen::MatrixXd inverse;  // A^-1
+    Eigen::VectorXd pulled;   // wp Lambda mu
+  };
+  double wt = 0, wr = 0;
+  std::vector<Component> components;  // one per prior component (body joints 1..23)
+  std::vector<Eigen::VectorXd> centers;  // c per component for this frame
+  Eigen::Vector3d rootCenter = Eigen::Vector3d::Zero();
+  Eigen::VectorXd previousBody, bodyCenter;  // without a prior: c = wt theta(t-1) / (wt + wr)
+};
+
 
 namespace {
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
@@ -42,31 +62,27 @@ struct Residuals {
   const JointPositions& rest;
   const JointPositions& target;
   const std::array<double, kBodyJoints>& weight;
-  const Eigen::VectorXd* previous;  // pull towards theta(t-1), or nullptr
-  double temporal, restPull;
+  const PoseFitTerms& terms;
   const PosePrior* prior;
-  double priorScale;
+  double limit;
   std::array<std::vector<int>, kBodyJoints> ancestors;  // strict ancestors of each joint
 
   int inputs() const { return kParams; }
-  double limit;
-  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + kBodyJoints + (prior ? PosePrior::kDims : 0); }
+  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + kBodyJoints; }
+
+  int component(const Eigen::VectorXd& x) const { return prior ? prior->bestComponent(x.segment(6, PosePrior::kDims)) : -1; }
 
   int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
     const PosedSkeleton posed = forwardKinematics(model, rest, poseOf(x), x.head<3>());
     for (int k = 0; k < kBodyJoints; ++k) f.segment<3>(3 * k) = weight[k] * (posed.joints[k] - target[k]);
-    for (int j = 0; j < kBodyJoints; ++j) {
-      const Eigen::Vector3d theta = x.segment<3>(3 + 3 * j);
-      Eigen::Vector3d r = restPull * theta;
-      if (previous) r += temporal * (theta - previous->segment<3>(3 + 3 * j));
-      f.segment<3>(3 * kBodyJoints + 3 * j) = r;
-    }
+    const double root = std::sqrt(std::max(terms.wt + terms.wr, 1e-12));
+    f.segment<3>(3 * kBodyJoints) = root * (x.segment<3>(3) - terms.rootCenter);
+    const int c = component(x);
+    const Eigen::VectorXd body = x.segment(6, PosePrior::kDims);
+    if (c >= 0) f.segment(3 * kBodyJoints + 3, PosePrior::kDims) = terms.components[c].upper * (body - terms.centers[c]);
+    else f.segment(3 * kBodyJoints + 3, PosePrior::kDims) = root * (body - terms.bodyCenter);
     for (int j = 0; j < kBodyJoints; ++j)
       f[6 * kBodyJoints + j] = limit * std::max(0.0, x.segment<3>(3 + 3 * j).norm() - kAngleLimit[j]);
-    if (prior) {
-      const Eigen::VectorXd body = x.segment(6, PosePrior::kDims);
-      f.tail(PosePrior::kDims) = priorScale * prior->residual(body, prior->bestComponent(body));
-    }
     return 0;
   }
 
@@ -82,24 +98,40 @@ struct Residuals {
       for (int a : ancestors[k])
         jac.block<3, 3>(3 * k, 3 + 3 * a) = -weight[k] * skew(posed.joints[k] - posed.joints[a]) * frame[a];
     }
-    const double d = restPull + (previous ? temporal : 0.0);
-    for (int j = 0; j < 3 * kBodyJoints; ++j) jac(3 * kBodyJoints + j, 3 + j) = d;
+    const double root = std::sqrt(std::max(terms.wt + terms.wr, 1e-12));
+    jac.block<3, 3>(3 * kBodyJoints, 3) = root * Eigen::Matrix3d::Identity();
+    const int c = component(x);
+    if (c >= 0) jac.block(3 * kBodyJoints + 3, 6, PosePrior::kDims, PosePrior::kDims) = terms.components[c].upper;
+    else jac.block(3 * kBodyJoints + 3, 6, PosePrior::kDims, PosePrior::kDims) = root * Eigen::MatrixXd::Identity(PosePrior::kDims, PosePrior::kDims);
     for (int j = 0; j < kBodyJoints; ++j) {
       const Eigen::Vector3d t = x.segment<3>(3 + 3 * j);
       if (t.norm() > kAngleLimit[j]) jac.block<1, 3>(6 * kBodyJoints + j, 3 + 3 * j) = limit * t.normalized().transpose();
     }
-    if (prior) {
-      const Eigen::VectorXd body = x.segment(6, PosePrior::kDims);
-      jac.block(7 * kBodyJoints, 6, PosePrior::kDims, PosePrior::kDims) =
-          priorScale * prior->precisionRoots[prior->bestComponent(body)].transpose();
-    }
     return 0;
   }
 };
+
+// The merged pulls for a given temporal weight (0 on the first frame after a reset).
+PoseFitTerms makeTerms(const PosePrior* prior, double wt, double wr, double wp) {
+  PoseFitTerms t;
+  t.wt = wt;
+  t.wr = wr;
+  if (!prior) return t;
+  const int d = PosePrior::kDims;
+  for (std::size_t k = 0; k < prior->weights.size(); ++k) {
+    const Eigen::MatrixXd lambda = prior->precisionRoots[k] * prior->precisionRoots[k].transpose();
+    const Eigen::MatrixXd a = (wt + wr) * Eigen::MatrixXd::Identity(d, d) + wp * lambda;
+    Eigen::LLT<Eigen::MatrixXd> llt(a);
+    t.components.push_back({llt.matrixU(), llt.solve(Eigen::MatrixXd::Identity(d, d)), wp * lambda * prior->means[k]});
+  }
+  return t;
+}
 }  // namespace
 
 PoseFitter::PoseFitter(const BodyModel& model, const std::vector<double>& shape, PoseFitOptions options)
     : model_(model), options_(options), rest_(regressJoints(model, shapedVertices(model, shape))) {}
+
+PoseFitter::~PoseFitter() = default;
 
 void PoseFitter::reset() { havePrevious_ = false; }
 
@@ -133,10 +165,27 @@ PoseFit PoseFitter::fit(const Skeleton& input) {
   } else if (weight[0] > 0) {
     x.head<3>() = target[0] - rest_[0];  // start with the pelvis on the target's
   }
-  const Eigen::VectorXd previous = x;
   const PosePrior* prior = options_.prior && !options_.prior->empty() ? options_.prior : nullptr;
-  Residuals r{model_, rest_, target, weight, havePrevious_ ? &previous : nullptr, std::sqrt(options_.temporalWeight),
-              std::sqrt(options_.restWeight), prior, std::sqrt(options_.priorWeight), {}, std::sqrt(options_.limitWeight)};
+  // This frame's centers of the merged pulls (the previous pose enters only through them).
+  if (!termsFirst_) {
+    termsFirst_ = std::make_unique<PoseFitTerms>(makeTerms(prior, 0.0, options_.restWeight, options_.priorWeight));
+    termsTemporal_ = std::make_unique<PoseFitTerms>(makeTerms(prior, options_.temporalWeight, options_.restWeight, options_.priorWeight));
+  }
+  PoseFitTerms& terms = havePrevious_ ? *termsTemporal_ : *termsFirst_;
+  const double wt = terms.wt, wr = terms.wr;
+  const Eigen::VectorXd previousBody = x.segment(6, PosePrior::kDims);
+  const double share = wt / std::max(wt + wr, 1e-12);
+  terms.rootCenter = share * x.segment<3>(3);
+  terms.bodyCenter = share * previousBody;
+  terms.centers.resize(terms.components.size());
+  for (std::size_t k = 0; k < terms.components.size(); ++k)
+    terms.centers[k] = terms.components[k].inverse * (wt * previousBody + terms.components[k].pulled);
+  if (!havePrevious_) {
+    // No previous pose: nothing pulls towards the warm start.
+    terms.rootCenter.setZero();
+    terms.bodyCenter.setZero();
+  }
+  Residuals r{model_, rest_, target, weight, terms, prior, std::sqrt(options_.limitWeight), {}};
   for (int k = 0; k < kBodyJoints; ++k)
     for (int a = model_.parents[k]; a >= 0; a = model_.parents[a]) r.ancestors[k].push_back(a);
 
@@ -145,8 +194,8 @@ PoseFit PoseFitter::fit(const Skeleton& input) {
     Eigen::LevenbergMarquardt<Residuals> lm(r);
     lm.parameters.maxfev = options_.maxEvaluations;
     // Warm-started from the last frame, a few steps reach sub-millimetre changes.
-    lm.parameters.xtol = 1e-5;
-    lm.parameters.ftol = 1e-6;
+    lm.parameters.xtol = 1e-4;
+    lm.parameters.ftol = 1e-5;
     lm.minimize(x);
     out.evaluations = static_cast<int>(lm.nfev);
   }

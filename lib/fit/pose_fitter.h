@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <vector>
 
 #include "body/body_model.h"
@@ -16,6 +17,7 @@
 namespace at {
 
 struct PosePrior;
+struct PoseFitTerms;
 
 struct PoseFitOptions {
   double temporalWeight = 0.05;  // pull of theta(t-1), per radian, relative to a metre of joint error
@@ -38,6 +40,7 @@ struct PoseFit {
 class PoseFitter {
  public:
   PoseFitter(const BodyModel& model, const std::vector<double>& shape, PoseFitOptions options = {});
+  ~PoseFitter();
 
   // Fits one frame of a stream. The skeleton may be in any layout (it is read through smpl-24
   // landmarks); joints with confidence 0 are left out.
@@ -54,6 +57,8 @@ class PoseFitter {
   JointPositions rest_;
   bool havePrevious_ = false;
   PoseFit previous_;
+  // The merged temporal/rest/prior pulls, first frame and later frames (built on first use).
+  std::unique_ptr<PoseFitTerms> termsFirst_, termsTemporal_;
 };
 
 }  // namespace at
