@@ -185,3 +185,45 @@ TEST(PoseFit, H36mSkeletonsFitOnTheirOwnJoints) {
   std::printf("h36m-17 input: MPJPE on its joints median %.1f mm\n", 1e3 * errors[errors.size() / 2]);
   EXPECT_LT(errors[errors.size() / 2], 0.015);
 }
+
+// Eq. 10: image-space joints of the same frame pull the fit towards what the camera saw.
+TEST(PoseFit, ImageJointsCorrectNoisyDepthFreeErrors) {
+  if (!model()) GTEST_SKIP() << "no body model";
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  PoseFitter with(*model(), model()->defaultShape()), without(*model(), model()->defaultShape());
+  const auto clean = onModelBones("131_01.bvh", with);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> noise(0.0, 0.03);
+  double err3dWith = 0, err3dWithout = 0, pixWith = 0, pixWithout = 0;
+  int n = 0;
+  for (std::size_t k = 300; k < 400; ++k) {
+    const Skeleton& truth = clean[k];
+    ImageJoints image;
+    image.K << 1000, 0, 640, 0, 1000, 360, 0, 0, 1;
+    image.R = Eigen::Vector3d(1, -1, -1).asDiagonal();  // looking along -Z, y down
+    const Eigen::Vector3d center = truth.position[0] + Eigen::Vector3d(0, 0, 3.5);
+    image.t = -image.R * center;
+    auto project = [&](const Eigen::Vector3d& p) {
+      const Eigen::Vector3d q = image.K * (image.R * p + image.t);
+      return Eigen::Vector2d(q.head<2>() / q.z());
+    };
+    for (int j = 0; j < kBodyJoints; ++j) {
+      image.pixels[j] = project(truth.position[j]);
+      image.confidence[j] = 1.0;
+    }
+    Skeleton noisy = truth;
+    for (auto& p : noisy.position) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const PoseFit a = with.fit(noisy, &image), b = without.fit(noisy);
+    for (int j = 0; j < kBodyJoints; ++j) {
+      err3dWith += (a.joints[j] - truth.position[j]).norm();
+      err3dWithout += (b.joints[j] - truth.position[j]).norm();
+      pixWith += (project(a.joints[j]) - image.pixels[j]).norm();
+      pixWithout += (project(b.joints[j]) - image.pixels[j]).norm();
+      ++n;
+    }
+  }
+  std::printf("with image joints: %.1f mm, %.1f px; without: %.1f mm, %.1f px\n", 1e3 * err3dWith / n, pixWith / n,
+              1e3 * err3dWithout / n, pixWithout / n);
+  EXPECT_LT(pixWith, 0.6 * pixWithout);
+  EXPECT_LT(err3dWith, err3dWithout);
+}

@@ -66,9 +66,18 @@ struct Residuals {
   const PosePrior* prior;
   double limit;
   std::array<std::vector<int>, kBodyJoints> ancestors;  // strict ancestors of each joint
+  const ImageJoints* image = nullptr;
+  double imageScale = 0.0;  // sqrt(lambda_2d) / (joints in view), relative to the 3D rows
 
   int inputs() const { return kParams; }
-  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + kBodyJoints; }
+  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + kBodyJoints + (image ? 2 * kBodyJoints : 0); }
+
+  // Smoothed L1 as a least-squares residual: r = sign(e) sqrt(2 rho(e)), rho = sqrt(e^2 + d^2) - d.
+  static double l1(double e, double d) { return (e < 0 ? -1.0 : 1.0) * std::sqrt(2.0 * (std::sqrt(e * e + d * d) - d)); }
+  static double l1Slope(double e, double d) {
+    const double rho = std::sqrt(e * e + d * d) - d;
+    return rho < 1e-12 ? 1.0 / std::sqrt(d) : (std::abs(e) / std::sqrt(e * e + d * d)) / std::sqrt(2.0 * rho);
+  }
 
   int component(const Eigen::VectorXd& x) const { return prior ? prior->bestComponent(x.segment(6, PosePrior::kDims)) : -1; }
 
@@ -83,6 +92,19 @@ struct Residuals {
     else f.segment(3 * kBodyJoints + 3, PosePrior::kDims) = root * (body - terms.bodyCenter);
     for (int j = 0; j < kBodyJoints; ++j)
       f[6 * kBodyJoints + j] = limit * std::max(0.0, x.segment<3>(3 + 3 * j).norm() - kAngleLimit[j]);
+    if (image)
+      for (int k = 0; k < kBodyJoints; ++k) {
+        const Eigen::Vector3d p = image->R * posed.joints[k] + image->t;
+        const double w = imageScale * std::sqrt(image->confidence[k]);
+        if (w == 0.0 || p.z() < 1e-6) {
+          f.segment<2>(7 * kBodyJoints + 2 * k).setZero();
+          continue;
+        }
+        const Eigen::Vector3d q = image->K * p;
+        const Eigen::Vector2d e = q.head<2>() / q.z() - image->pixels[k];
+        f[7 * kBodyJoints + 2 * k] = w * l1(e.x(), image->smoothing);
+        f[7 * kBodyJoints + 2 * k + 1] = w * l1(e.y(), image->smoothing);
+      }
     return 0;
   }
 
@@ -107,6 +129,24 @@ struct Residuals {
       const Eigen::Vector3d t = x.segment<3>(3 + 3 * j);
       if (t.norm() > kAngleLimit[j]) jac.block<1, 3>(6 * kBodyJoints + j, 3 + 3 * j) = limit * t.normalized().transpose();
     }
+    if (image)
+      for (int k = 0; k < kBodyJoints; ++k) {
+        const Eigen::Vector3d p = image->R * posed.joints[k] + image->t;
+        const double w = imageScale * std::sqrt(image->confidence[k]);
+        if (w == 0.0 || p.z() < 1e-6) continue;
+        const Eigen::Vector3d q = image->K * p;
+        const Eigen::Vector2d e = q.head<2>() / q.z() - image->pixels[k];
+        // d(pixel)/d(camera point), then through the world joint's Jacobian.
+        Eigen::Matrix<double, 2, 3> dq;
+        dq.row(0) = (image->K.row(0) * q.z() - q.x() * image->K.row(2)) / (q.z() * q.z());
+        dq.row(1) = (image->K.row(1) * q.z() - q.y() * image->K.row(2)) / (q.z() * q.z());
+        Eigen::Matrix<double, 2, 3> d = dq * image->R;
+        d.row(0) *= w * l1Slope(e.x(), image->smoothing);
+        d.row(1) *= w * l1Slope(e.y(), image->smoothing);
+        jac.block<2, 3>(7 * kBodyJoints + 2 * k, 0) = d;
+        for (int a : ancestors[k])
+          jac.block<2, 3>(7 * kBodyJoints + 2 * k, 3 + 3 * a) = -d * skew(posed.joints[k] - posed.joints[a]) * frame[a];
+      }
     return 0;
   }
 };
@@ -144,7 +184,7 @@ Skeleton PoseFitter::restSkeleton() const {
   return s;
 }
 
-PoseFit PoseFitter::fit(const Skeleton& input) {
+PoseFit PoseFitter::fit(const Skeleton& input, const ImageJoints* image) {
   const JointLayout& smpl = jointLayout("smpl-24");
   const Skeleton s = convertLayout(input, smpl);
   JointPositions target;
@@ -186,6 +226,20 @@ PoseFit PoseFitter::fit(const Skeleton& input) {
     terms.bodyCenter.setZero();
   }
   Residuals r{model_, rest_, target, weight, terms, prior, std::sqrt(options_.limitWeight), {}};
+  if (image) {
+    // A pixel counts as the metres it spans at the subject's depth (Z / f), so the L1 image term
+    // (lambda_2d |e|) and the L2 joint term meet in one unit whatever the image size.
+    double depth = 0;
+    int seen = 0;
+    for (int j = 0; j < kBodyJoints; ++j)
+      if (weight[j] > 0) {
+        depth += (image->R * target[j] + image->t).z();
+        ++seen;
+      }
+    depth = seen ? std::max(0.1, depth / seen) : 3.0;
+    r.image = image;
+    r.imageScale = std::sqrt(image->weight * depth / std::max(1.0, image->K(0, 0)));
+  }
   for (int k = 0; k < kBodyJoints; ++k)
     for (int a = model_.parents[k]; a >= 0; a = model_.parents[a]) r.ancestors[k].push_back(a);
 

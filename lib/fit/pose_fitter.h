@@ -29,6 +29,20 @@ struct PoseFitOptions {
   int maxEvaluations = 60;
 };
 
+// Image-space joints of the same frame (eq. 10): pixels in a camera with the OpenCV model
+// (x right, y down, z forward; intrinsics K, world-to-camera R, t). L1 (smoothed) loss.
+struct ImageJoints {
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  std::array<Eigen::Vector2d, kBodyJoints> pixels{};
+  std::array<double, kBodyJoints> confidence{};  // 0: not seen
+  // lambda_2d of eq. 13. Pixels are scaled to metres at the subject's depth, so this is not the
+  // paper's 10 (its units differ): 0.1 keeps depth from the 3D joints and x, y from the image.
+  double weight = 0.1;
+  double smoothing = 1.0;                        // pixels below which the loss turns quadratic
+};
+
 struct PoseFit {
   BodyPose pose = restPose();
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
@@ -44,7 +58,7 @@ class PoseFitter {
 
   // Fits one frame of a stream. The skeleton may be in any layout (it is read through smpl-24
   // landmarks); joints with confidence 0 are left out.
-  PoseFit fit(const Skeleton& target);
+  PoseFit fit(const Skeleton& target, const ImageJoints* image = nullptr);
   void reset();
 
   const JointPositions& restJoints() const { return rest_; }
