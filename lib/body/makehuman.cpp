@@ -44,19 +44,25 @@ struct Obj {
   std::vector<Face> bodyFaces;
 };
 
-Obj readObj(const std::string& path) {
-  const std::string text = readFile(path);
-  Obj obj;
-  std::string group;
+// Calls `each(line, lineNumber)` for every line of a whole file's text.
+template <typename Each>
+void forEachLine(const std::string& text, Each each) {
   std::size_t pos = 0;
   int lineNo = 0;
   while (pos < text.size()) {
     const std::size_t nl = std::min(text.find('\n', pos), text.size());
-    std::string_view line(text.data() + pos, nl - pos);
+    each(std::string_view(text.data() + pos, nl - pos), ++lineNo);
     pos = nl + 1;
-    ++lineNo;
+  }
+}
+
+Obj readObj(const std::string& path) {
+  const std::string text = readFile(path);
+  Obj obj;
+  std::string group;
+  forEachLine(text, [&](std::string_view line, int lineNo) {
     const auto f = splitWhitespace(line);
-    if (f.empty()) continue;
+    if (f.empty()) return;
     auto num = [&](std::string_view s) {
       double d;
       if (!parseFiniteDouble(s, d)) throw InputError(path, lineNo, "'" + std::string(s) + "' is not a number");
@@ -80,7 +86,7 @@ Obj readObj(const std::string& path) {
       if (face.v.size() < 3) throw InputError(path, lineNo, "face with fewer than 3 corners");
       obj.bodyFaces.push_back(std::move(face));
     }
-  }
+  });
   if (obj.bodyFaces.empty()) throw InputError(path, 0, "no faces in group 'body'");
   return obj;
 }
@@ -129,25 +135,19 @@ struct Target {
 Target readTarget(const std::string& path, const std::unordered_map<int, int>& keep) {
   const std::string text = readFile(path);
   Target t;
-  std::size_t pos = 0;
-  int lineNo = 0;
-  while (pos < text.size()) {
-    const std::size_t nl = std::min(text.find('\n', pos), text.size());
-    std::string_view line(text.data() + pos, nl - pos);
-    pos = nl + 1;
-    ++lineNo;
-    if (line.empty() || line[0] == '#') continue;
+  forEachLine(text, [&](std::string_view line, int lineNo) {
+    if (line.empty() || line[0] == '#') return;
     const auto f = splitWhitespace(line);
-    if (f.empty()) continue;
+    if (f.empty()) return;
     double v[4];
     if (f.size() != 4) throw InputError(path, lineNo, "expected 'index dx dy dz'");
     for (int k = 0; k < 4; ++k)
       if (!parseFiniteDouble(f[k], v[k])) throw InputError(path, lineNo, "'" + std::string(f[k]) + "' is not a number");
     auto it = keep.find(static_cast<int>(v[0]));
-    if (it == keep.end() || (v[1] == 0 && v[2] == 0 && v[3] == 0)) continue;  // zero rows carry nothing
+    if (it == keep.end() || (v[1] == 0 && v[2] == 0 && v[3] == 0)) return;  // zero rows carry nothing
     t.index.push_back(it->second);
     t.offset.emplace_back(static_cast<float>(v[1] * kUnit), static_cast<float>(v[2] * kUnit), static_cast<float>(v[3] * kUnit));
-  }
+  });
   return t;
 }
 }  // namespace
