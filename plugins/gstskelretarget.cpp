@@ -83,16 +83,7 @@ std::string at_default_body_model_path();  /* gstsmplposegen.cpp */
 static at::Skeleton model_rest_skeleton(const AtSkelRetargetSettings& s, const at::JointLayout& layout) {
   const std::string path = s.target_model == "default" ? at_default_body_model_path() : s.target_model;
   const at::BodyModel m = at::loadAnyBodyModel(path);
-  std::vector<double> shape = m.defaultShape();
-  std::stringstream ss(s.target_shape);
-  for (std::string item; std::getline(ss, item, ',');) {
-    const auto eq = item.find('=');
-    double v;
-    const int k = eq == std::string::npos ? -1 : m.shapeIndex(item.substr(0, eq));
-    if (k < 0 || !at::parseFiniteDouble(item.substr(eq + 1), v))
-      throw std::invalid_argument("target-shape entry '" + item + "' is not a shape parameter of " + path);
-    shape[k] = v;
-  }
+  const std::vector<double> shape = at::parseShapeParameters(m, s.target_shape);
   const at::JointPositions rest = at::regressJoints(m, at::shapedVertices(m, shape));
   at::Skeleton smpl(at::jointLayout("smpl-24"));
   for (int j = 0; j < at::kBodyJoints; ++j) {

@@ -14,11 +14,8 @@
  */
 #include "gstsmplposegen.h"
 
-#include <sstream>
-
 #include "body/model_file.h"
 #include "bodyposestream.h"
-#include "motion/text_lines.h"
 
 GST_DEBUG_CATEGORY_STATIC(smplposegen_debug);
 #define GST_CAT_DEFAULT smplposegen_debug
@@ -41,28 +38,6 @@ std::string at_default_body_model_path() {
   return env ? env : AT_DEFAULT_MODEL;
 }
 
-/* "height=0.6,weight=0.4" against the model's parameters; throws with the reason. */
-static std::vector<double> parse_shape(const at::BodyModel& m, const std::string& text) {
-  std::vector<double> values = m.defaultShape();
-  std::stringstream ss(text);
-  for (std::string item; std::getline(ss, item, ',');) {
-    while (!item.empty() && item.front() == ' ') item.erase(0, 1);
-    while (!item.empty() && item.back() == ' ') item.pop_back();
-    if (item.empty()) continue;
-    const auto eq = item.find('=');
-    double v;
-    if (eq == std::string::npos || !at::parseFiniteDouble(item.substr(eq + 1), v))
-      throw std::invalid_argument("shape entry '" + item + "' is not NAME=VALUE");
-    const int k = m.shapeIndex(item.substr(0, eq));
-    if (k < 0) throw std::invalid_argument("the body model has no shape parameter '" + item.substr(0, eq) + "'");
-    const auto& p = m.shapeParameters[k];
-    if (v < p.minimum || v > p.maximum)
-      throw std::invalid_argument(p.name + " must be between " + std::to_string(p.minimum) + " and " + std::to_string(p.maximum));
-    values[k] = v;
-  }
-  return values;
-}
-
 static void reset_temporal_state(GstSmplPoseGen* self, const char* why) {
   GST_DEBUG_OBJECT(self, "reset (%s)", why);
   if (*self->fitter) (*self->fitter)->reset();
@@ -72,7 +47,7 @@ static gboolean start(GstSmplPoseGen* self) {
   const std::string path = self->settings->model.empty() ? at_default_body_model_path() : self->settings->model;
   try {
     self->model->reset(new at::BodyModel(at::loadAnyBodyModel(path)));
-    *self->shape = parse_shape(**self->model, self->settings->shape);
+    *self->shape = at::parseShapeParameters(**self->model, self->settings->shape);
     at::PoseFitOptions o;
     o.temporalWeight = self->settings->temporal_weight;
     o.priorWeight = self->settings->prior_weight;

@@ -329,3 +329,16 @@ TEST(SmplNpz, BrokenFilesNameWhatIsWrong) {
   EXPECT_THROW(loadSmplNpz(writeTemp("junk.npz", "PK not really")), InputError);
   EXPECT_THROW(loadSmplNpz("/no/such/smpl.npz"), InputError);
 }
+
+TEST(BodyModel, ShapeParametersParseAndValidate) {
+  NEED_MODEL();
+  const BodyModel& m = model();
+  const std::vector<double> v = parseShapeParameters(m, " height=0.9, weight=0.2 ");
+  EXPECT_DOUBLE_EQ(v[m.shapeIndex("height")], 0.9);
+  EXPECT_DOUBLE_EQ(v[m.shapeIndex("weight")], 0.2);
+  EXPECT_DOUBLE_EQ(v[m.shapeIndex("age")], 0.5);
+  EXPECT_EQ(parseShapeParameters(m, ""), m.defaultShape());
+  EXPECT_THROW(parseShapeParameters(m, "heigth=0.9"), std::invalid_argument);
+  EXPECT_THROW(parseShapeParameters(m, "height=1.5"), std::invalid_argument);
+  EXPECT_THROW(parseShapeParameters(m, "height"), std::invalid_argument);
+}

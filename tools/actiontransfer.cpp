@@ -364,7 +364,7 @@ int cmdModel(int argc, char** argv) {
   const std::string sub = argv[2];
   std::string model = defaultModelPath(), out, pose, makehuman;
   int frame = -1;
-  std::vector<std::pair<std::string, double>> shape;
+  std::vector<std::string> shape;  // NAME=VALUE entries of --shape
   std::vector<std::string> mocap;
   int step = 4;
   for (int i = 3; i < argc; ++i) {
@@ -382,11 +382,8 @@ int cmdModel(int argc, char** argv) {
     else if (a == "--makehuman") makehuman = v;
     else if (a == "--mocap") mocap.push_back(v);
     else if (a == "--step") step = std::max(1, std::atoi(v.c_str()));
-    else if (a == "--shape") {
-      const auto eq = v.find('=');
-      if (eq == std::string::npos) usageError("--shape takes NAME=VALUE", kModelUsage);
-      shape.push_back({v.substr(0, eq), g_ascii_strtod(v.c_str() + eq + 1, nullptr)});
-    } else usageError("unknown option " + a, kModelUsage);
+    else if (a == "--shape") shape.push_back(v);
+    else usageError("unknown option " + a, kModelUsage);
   }
   try {
     if (sub == "build") {
@@ -403,18 +400,13 @@ int cmdModel(int argc, char** argv) {
       return 0;
     }
     const at::BodyModel m = at::loadAnyBodyModel(model);
-    std::vector<double> values = m.defaultShape();
-    for (const auto& [name, value] : shape) {
-      const int k = m.shapeIndex(name);
-      if (k < 0) {
-        std::string known;
-        for (const auto& p : m.shapeParameters) known += " " + p.name;
-        usageError("unknown shape parameter '" + name + "' (known:" + known + ")", kModelUsage);
-      }
-      const auto& p = m.shapeParameters[k];
-      if (value < p.minimum || value > p.maximum)
-        usageError(name + " must be between " + std::to_string(p.minimum) + " and " + std::to_string(p.maximum), kModelUsage);
-      values[k] = value;
+    std::string shapeText;
+    for (const auto& entry : shape) shapeText += entry + ",";
+    std::vector<double> values;
+    try {
+      values = at::parseShapeParameters(m, shapeText);
+    } catch (const std::invalid_argument& e) {
+      usageError(e.what(), kModelUsage);
     }
     const at::Vertices shaped = at::shapedVertices(m, values);
     const at::JointPositions rest = at::regressJoints(m, shaped);

@@ -2,10 +2,12 @@
 
 #include <cmath>
 #include <map>
+#include <sstream>
 #include <algorithm>
 #include <stdexcept>
 
 #include "common/error.h"
+#include "motion/text_lines.h"
 
 namespace at {
 
@@ -47,6 +49,31 @@ std::vector<double> BodyModel::defaultShape() const {
   std::vector<double> v;
   for (const auto& p : shapeParameters) v.push_back(p.fallback);
   return v;
+}
+
+std::vector<double> parseShapeParameters(const BodyModel& m, const std::string& text) {
+  std::vector<double> values = m.defaultShape();
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, ',');) {
+    while (!item.empty() && item.front() == ' ') item.erase(0, 1);
+    while (!item.empty() && item.back() == ' ') item.pop_back();
+    if (item.empty()) continue;
+    const auto eq = item.find('=');
+    double v;
+    if (eq == std::string::npos || !parseFiniteDouble(item.substr(eq + 1), v))
+      throw std::invalid_argument("shape entry '" + item + "' is not NAME=VALUE");
+    const int k = m.shapeIndex(item.substr(0, eq));
+    if (k < 0) {
+      std::string known;
+      for (const auto& p : m.shapeParameters) known += " " + p.name;
+      throw std::invalid_argument("unknown shape parameter '" + item.substr(0, eq) + "' (known:" + known + ")");
+    }
+    const auto& p = m.shapeParameters[k];
+    if (v < p.minimum || v > p.maximum)
+      throw std::invalid_argument(p.name + " must be between " + std::to_string(p.minimum) + " and " + std::to_string(p.maximum));
+    values[k] = v;
+  }
+  return values;
 }
 
 namespace {

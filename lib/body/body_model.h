@@ -74,6 +74,10 @@ struct BodyModel {
   std::vector<double> defaultShape() const;
 };
 
+// "height=0.6, weight=0.4" -> all parameter values (defaults for the ones not named). Throws
+// std::invalid_argument naming an unknown parameter, a bad entry or a value out of its range.
+std::vector<double> parseShapeParameters(const BodyModel& m, const std::string& text);
+
 using Vertices = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using JointPositions = std::array<Eigen::Vector3d, kBodyJoints>;
 using BodyPose = std::array<Eigen::Vector3d, kBodyJoints>;  // axis-angle per joint, relative to parent
