@@ -13,6 +13,12 @@ lib_sources = files(
   'motion/motion_stream.cpp',
   'render/skeleton_sheet.cpp',
   'render/mesh_sheet.cpp',
+  'render/atlas.cpp',
+  'render/camera.cpp',
+  'render/gl_context.cpp',
+  'render/gl_context_egl.cpp',
+  'render/gl_context_osmesa.cpp',
+  'render/mesh_renderer.cpp',
   'body/body_model.cpp',
   'body/makehuman.cpp',
   'body/model_file.cpp',
@@ -24,10 +30,13 @@ lib_sources = files(
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')
+# OpenGL through EGL (Mesa surfaceless/device) or OSMesa; entry points come from each driver.
+egl_dep = dependency('egl')
+osmesa_dep = dependency('osmesa')
 lib_inc = include_directories('.')
 actiontransfer_lib = static_library('actiontransfer', lib_sources,
   include_directories : lib_inc,
-  dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep],
+  dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep, egl_dep, osmesa_dep],
   pic : true)
 actiontransfer_dep = declare_dependency(link_with : actiontransfer_lib,
   include_directories : lib_inc,

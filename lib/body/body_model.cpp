@@ -191,30 +191,39 @@ PosedSkeleton forwardKinematics(const BodyModel& m, const JointPositions& rest, 
   return out;
 }
 
-Vertices skin(const BodyModel& m, const Vertices& shaped, const JointPositions& rest, const PosedSkeleton& posed,
-              const BodyPose& pose) {
-  // Skinning transforms: world(joint) * inverse(rest translation of the joint).
-  std::array<Eigen::Matrix<float, 3, 4>, kBodyJoints> a;
+SkinningTransforms skinningTransforms(const JointPositions& rest, const PosedSkeleton& posed) {
+  // world(joint) * inverse(rest translation of the joint).
+  SkinningTransforms a;
   for (int k = 0; k < kBodyJoints; ++k) {
     Eigen::Isometry3d t = posed.world[k];
     t.translation() -= t.linear() * rest[k];
     a[k] = t.matrix().topRows<3>().cast<float>();
   }
-  const int n = m.skinVertices;
-  Vertices v = shaped.topRows(n);
-  if (m.poseDirections.size() > 0) {
-    // SMPL's pose blend shapes: posedirs * (R(theta_k) - I) for the 23 non-root joints.
-    Eigen::VectorXf feature(9 * (kBodyJoints - 1));
-    for (int k = 1; k < kBodyJoints; ++k) {
-      const double angle = pose[k].norm();
-      Eigen::Matrix3f r = angle < 1e-12 ? Eigen::Matrix3f::Identity()
-                                        : Eigen::AngleAxisf(static_cast<float>(angle), (pose[k] / angle).cast<float>()).toRotationMatrix();
-      r -= Eigen::Matrix3f::Identity();
-      for (int e = 0; e < 9; ++e) feature[9 * (k - 1) + e] = r(e / 3, e % 3);
-    }
-    const Eigen::VectorXf delta = m.poseDirections * feature;
-    for (int i = 0; i < n; ++i) v.row(i) += delta.segment<3>(3 * i).transpose();
+  return a;
+}
+
+Vertices poseBlendedVertices(const BodyModel& m, const Vertices& shaped, const BodyPose& pose) {
+  Vertices v = shaped.topRows(m.skinVertices);
+  if (m.poseDirections.size() == 0) return v;
+  // SMPL's pose blend shapes: posedirs * (R(theta_k) - I) for the 23 non-root joints.
+  Eigen::VectorXf feature(9 * (kBodyJoints - 1));
+  for (int k = 1; k < kBodyJoints; ++k) {
+    const double angle = pose[k].norm();
+    Eigen::Matrix3f r = angle < 1e-12 ? Eigen::Matrix3f::Identity()
+                                      : Eigen::AngleAxisf(static_cast<float>(angle), (pose[k] / angle).cast<float>()).toRotationMatrix();
+    r -= Eigen::Matrix3f::Identity();
+    for (int e = 0; e < 9; ++e) feature[9 * (k - 1) + e] = r(e / 3, e % 3);
   }
+  const Eigen::VectorXf delta = m.poseDirections * feature;
+  for (int i = 0; i < m.skinVertices; ++i) v.row(i) += delta.segment<3>(3 * i).transpose();
+  return v;
+}
+
+Vertices skin(const BodyModel& m, const Vertices& shaped, const JointPositions& rest, const PosedSkeleton& posed,
+              const BodyPose& pose) {
+  const SkinningTransforms a = skinningTransforms(rest, posed);
+  const Vertices v = poseBlendedVertices(m, shaped, pose);
+  const int n = m.skinVertices;
   Vertices out(n, 3);
   for (int i = 0; i < n; ++i) {
     const auto& w = m.skinWeights[i];

@@ -100,6 +100,11 @@ struct PosedSkeleton {
 };
 PosedSkeleton forwardKinematics(const BodyModel& m, const JointPositions& rest, const BodyPose& pose,
                                 const Eigen::Vector3d& translation = Eigen::Vector3d::Zero());
+// Per-joint skinning transforms (eq. 2's G_k(theta) G_k(0)^-1): rest joint frame -> posed world.
+using SkinningTransforms = std::array<Eigen::Matrix<float, 3, 4>, kBodyJoints>;
+SkinningTransforms skinningTransforms(const JointPositions& rest, const PosedSkeleton& posed);
+// The shaped skin vertices plus SMPL's pose blend shapes (just the skin when the model has none).
+Vertices poseBlendedVertices(const BodyModel& m, const Vertices& shaped, const BodyPose& pose);
 // Linear blend skinning of the skin vertices (eq. 2), with pose blend shapes when the model has them.
 Vertices skin(const BodyModel& m, const Vertices& shaped, const JointPositions& rest, const PosedSkeleton& posed,
               const BodyPose& pose);

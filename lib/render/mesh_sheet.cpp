@@ -5,15 +5,14 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "render/atlas.h"
+
 namespace at {
 
 namespace {
-cv::Scalar partColour(BodyPart p) {
-  static const cv::Scalar c[] = {
-      {180, 200, 240}, {150, 170, 220}, {170, 170, 170}, {230, 150, 60}, {60, 120, 230},  {240, 190, 110}, {110, 170, 240},
-      {200, 110, 30},  {30, 80, 200},   {190, 130, 80},  {80, 110, 190}, {230, 200, 150}, {150, 190, 230}, {140, 80, 40},
-      {40, 60, 140}};
-  return c[static_cast<int>(p)];
+cv::Scalar partBgr(BodyPart p) {
+  const auto c = partColour(p);
+  return cv::Scalar(c[2], c[1], c[0]);
 }
 }  // namespace
 
@@ -51,7 +50,7 @@ cv::Mat drawBodyViews(const BodyModel& m, const Vertices& v, int height) {
       const Eigen::Vector3f l = view == 0 ? light : Eigen::Vector3f(light.z(), light.y(), -light.x());
       const double shade = 0.35 + 0.65 * std::max(0.0f, n.dot(l));
       const cv::Point pts[3] = {project(a), project(b), project(c)};
-      cv::fillConvexPoly(img, pts, 3, partColour(m.parts[tri[0]]) * shade, cv::LINE_AA);
+      cv::fillConvexPoly(img, pts, 3, partBgr(m.parts[tri[0]]) * shade, cv::LINE_AA);
     }
   }
   return img;

@@ -1,0 +1,92 @@
+#include "render/camera.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+namespace at {
+
+Eigen::Vector2d Camera::project(const Eigen::Vector3d& world) const {
+  const Eigen::Vector3d p = K * toCamera(world);
+  return p.head<2>() / p.z();
+}
+
+Eigen::Vector3d bodyFacing(const BodyPose& pose) {
+  const double angle = pose[0].norm();
+  Eigen::Vector3d f = Eigen::Vector3d::UnitZ();
+  if (angle > 1e-12) f = Eigen::AngleAxisd(angle, pose[0] / angle) * f;
+  f.y() = 0;
+  return f.norm() > 1e-6 ? f.normalized() : Eigen::Vector3d::UnitZ();
+}
+
+Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eigen::Vector3d& facing,
+                         double verticalFovDegrees) {
+  Camera c;
+  c.width = width;
+  c.height = height;
+  const double tanHalf = std::tan(verticalFovDegrees * M_PI / 360.0);
+  const double f = 0.5 * height / tanHalf;
+  c.K << f, 0, 0.5 * (width - 1), 0, f, 0.5 * (height - 1), 0, 0, 1;
+
+  const Eigen::Vector3d front = Eigen::Vector3d(facing.x(), 0, facing.z()).normalized();
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d right = up.cross(front);  // the camera's right, looking back at the body
+  const Eigen::Vector3f lo = skin.colwise().minCoeff(), hi = skin.colwise().maxCoeff();
+  const Eigen::Vector3d centre = (0.5 * (lo + hi)).cast<double>();
+  double halfWidth = 0, halfDepth = 0;
+  for (Eigen::Index i = 0; i < skin.rows(); ++i) {
+    const Eigen::Vector3d d = skin.row(i).transpose().cast<double>() - centre;
+    halfWidth = std::max(halfWidth, std::abs(d.dot(right)));
+    halfDepth = std::max(halfDepth, std::abs(d.dot(front)));
+  }
+  const double halfHeight = 0.5 * (hi.y() - lo.y());
+  const double margin = 1.12;
+  const double tanHalfH = tanHalf * width / height;
+  const double distance = margin * std::max(halfHeight / tanHalf, halfWidth / tanHalfH) + halfDepth;
+  const Eigen::Vector3d eye = centre + distance * front;
+  // Rows: camera x (right in the image), y (down), z (forward, towards the body).
+  const Eigen::Vector3d z = -front, y = -up, x = y.cross(z);
+  c.R.row(0) = x.transpose();
+  c.R.row(1) = y.transpose();
+  c.R.row(2) = z.transpose();
+  c.t = -c.R * eye;
+  return c;
+}
+
+namespace {
+std::vector<double> parseNumbers(const std::string& text, size_t count, const char* what) {
+  std::vector<double> v;
+  std::string s = text;
+  for (char& ch : s)
+    if (ch == ',') ch = ' ';
+  std::istringstream in(s);
+  double x;
+  while (in >> x) {
+    if (!std::isfinite(x)) throw std::invalid_argument(std::string(what) + ": not a finite number in '" + text + "'");
+    v.push_back(x);
+  }
+  if (!in.eof() || v.size() != count)
+    throw std::invalid_argument(std::string(what) + ": expected " + std::to_string(count) + " numbers, got '" + text + "'");
+  return v;
+}
+}  // namespace
+
+Eigen::Matrix3d parseIntrinsics(const std::string& text) {
+  const auto v = parseNumbers(text, 4, "intrinsics fx,fy,cx,cy");
+  if (v[0] <= 0 || v[1] <= 0) throw std::invalid_argument("intrinsics: focal lengths must be positive in '" + text + "'");
+  Eigen::Matrix3d K;
+  K << v[0], 0, v[2], 0, v[1], v[3], 0, 0, 1;
+  return K;
+}
+
+void parseExtrinsics(const std::string& text, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
+  const auto v = parseNumbers(text, 6, "extrinsics rx,ry,rz,tx,ty,tz");
+  const Eigen::Vector3d r(v[0], v[1], v[2]);
+  R = r.norm() < 1e-12 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
+  t = Eigen::Vector3d(v[3], v[4], v[5]);
+}
+
+}  // namespace at

@@ -1,0 +1,38 @@
+// The one camera type (DESIGN.md "Conventions"): OpenCV pinhole, x right, y down, z forward,
+// intrinsics K in pixels, extrinsics R, t world-to-camera, for an image of width x height.
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "body/body_model.h"
+
+namespace at {
+
+struct Camera {
+  int width = 640, height = 480;
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+
+  Eigen::Vector3d toCamera(const Eigen::Vector3d& world) const { return R * world + t; }
+  // Pixel coordinates (OpenCV: the centre of the top-left pixel is (0, 0)).
+  Eigen::Vector2d project(const Eigen::Vector3d& world) const;
+  Eigen::Vector3d centre() const { return -R.transpose() * t; }
+};
+
+// A camera level with the body's middle, in front of where it faces, at the distance that shows
+// all of it standing on the floor with a margin. `skin`: the posed skin vertices; `facing`: the
+// direction the body faces (projected onto the floor). Vertical field of view in degrees.
+Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eigen::Vector3d& facing,
+                         double verticalFovDegrees = 40.0);
+// The direction a pose's body faces: the root rotation applied to the model's front (+Z).
+Eigen::Vector3d bodyFacing(const BodyPose& pose);
+
+// "fx,fy,cx,cy" -> K. Throws std::invalid_argument on a malformed or non-positive focal length.
+Eigen::Matrix3d parseIntrinsics(const std::string& text);
+// "rx,ry,rz,tx,ty,tz" (Rodrigues rotation vector, translation in metres) -> R, t.
+void parseExtrinsics(const std::string& text, Eigen::Matrix3d& R, Eigen::Vector3d& t);
+
+}  // namespace at

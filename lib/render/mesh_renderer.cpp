@@ -1,0 +1,466 @@
+#include "render/mesh_renderer.h"
+
+#include <cstring>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "render/atlas.h"
+
+namespace at {
+
+const char* renderModeName(RenderMode m) {
+  switch (m) {
+    case RenderMode::Texture: return "texture";
+    case RenderMode::Parts: return "parts";
+    case RenderMode::Iuv: return "iuv";
+    case RenderMode::Normals: return "normals";
+    case RenderMode::Depth: return "depth";
+    case RenderMode::Mask: return "mask";
+  }
+  return "?";
+}
+
+namespace {
+
+const char* kMeshVertexShader = R"(#version 330 core
+layout(location = 0) in vec3 position;   // shaped rest pose
+layout(location = 1) in vec3 normal;
+layout(location = 2) in vec2 uv;
+layout(location = 3) in vec4 weights;
+layout(location = 4) in uvec4 joints;
+layout(location = 5) in uint part;
+uniform mat4 bones[24];                  // skinning transforms, eq. 2
+uniform mat4 worldToCamera;
+uniform mat4 projection;
+out vec2 vUv;
+out vec3 vNormal;
+out float vDepth;
+flat out uint vPart;
+void main() {
+  mat4 s = weights.x * bones[joints.x] + weights.y * bones[joints.y] + weights.z * bones[joints.z] +
+           weights.w * bones[joints.w];
+  vec4 camera = worldToCamera * (s * vec4(position, 1.0));
+  vNormal = mat3(worldToCamera) * (mat3(s) * normal);
+  vUv = uv;
+  vDepth = camera.z;
+  vPart = part;
+  gl_Position = projection * camera;
+}
+)";
+
+const char* kMeshFragmentShader = R"(#version 330 core
+in vec2 vUv;
+in vec3 vNormal;
+in float vDepth;
+flat in uint vPart;
+uniform int mode;
+uniform sampler2D atlas;
+uniform vec3 partColours[15];
+uniform vec2 depthRange;
+out vec4 colour;
+void main() {
+  if (mode == 0) {
+    colour = vec4(texture(atlas, vec2(vUv.x, 1.0 - vUv.y)).rgb, 1.0);
+  } else if (mode == 1) {
+    colour = vec4(partColours[vPart], 1.0);
+  } else if (mode == 2) {
+    colour = vec4(float(vPart + 1u) / 255.0, vUv, 1.0);
+  } else if (mode == 3) {
+    vec3 n = normalize(vNormal);
+    colour = vec4(vec3(n.x, -n.y, -n.z) * 0.5 + 0.5, 1.0);  // OpenGL view axes: y up, z to the viewer
+  } else if (mode == 4) {
+    float d = clamp((depthRange.y - vDepth) / (depthRange.y - depthRange.x), 0.0, 1.0);
+    colour = vec4(vec3((1.0 + 254.0 * d) / 255.0), 1.0);
+  } else {
+    colour = vec4(1.0);
+  }
+}
+)";
+
+// A triangle covering the frame, texture coordinates (0, 0) at the image's top-left.
+const char* kBackgroundVertexShader = R"(#version 330 core
+out vec2 vTex;
+void main() {
+  vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+  vTex = p;
+  gl_Position = vec4(p * 2.0 - 1.0, 1.0, 1.0);
+}
+)";
+
+const char* kBackgroundFragmentShader = R"(#version 330 core
+in vec2 vTex;
+uniform sampler2D background;
+out vec4 colour;
+void main() { colour = texture(background, vTex); }
+)";
+
+struct StaticVertex {
+  float uv[2];
+  float weights[4];
+  std::uint8_t joints[4];
+  std::uint8_t part;
+  std::uint8_t pad[3];
+};
+
+GLuint compile(const GlFunctions& gl, GLenum type, const char* source) {
+  GLuint s = gl.CreateShader(type);
+  gl.ShaderSource(s, 1, &source, nullptr);
+  gl.CompileShader(s);
+  GLint ok = 0;
+  gl.GetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {0};
+    gl.GetShaderInfoLog(s, sizeof log, nullptr, log);
+    gl.DeleteShader(s);
+    throw RenderError(std::string("shader compilation failed: ") + log);
+  }
+  return s;
+}
+
+GLuint link(const GlFunctions& gl, const char* vertex, const char* fragment) {
+  const GLuint vs = compile(gl, GL_VERTEX_SHADER, vertex);
+  GLuint fs = 0;
+  try {
+    fs = compile(gl, GL_FRAGMENT_SHADER, fragment);
+  } catch (...) {
+    gl.DeleteShader(vs);
+    throw;
+  }
+  const GLuint p = gl.CreateProgram();
+  gl.AttachShader(p, vs);
+  gl.AttachShader(p, fs);
+  gl.LinkProgram(p);
+  gl.DeleteShader(vs);  // flagged; freed with the program
+  gl.DeleteShader(fs);
+  GLint ok = 0;
+  gl.GetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {0};
+    gl.GetProgramInfoLog(p, sizeof log, nullptr, log);
+    gl.DeleteProgram(p);
+    throw RenderError(std::string("shader link failed: ") + log);
+  }
+  return p;
+}
+
+// OpenCV intrinsics -> clip space, with the image's top row at window row 0 so that glReadPixels
+// hands back rows top first (no flip); pixel centres at integer pixel coordinates.
+Eigen::Matrix4f projectionFromIntrinsics(const Camera& c, double n, double f) {
+  Eigen::Matrix4d p = Eigen::Matrix4d::Zero();
+  p(0, 0) = 2.0 * c.K(0, 0) / c.width;
+  p(0, 1) = 2.0 * c.K(0, 1) / c.width;
+  p(0, 2) = 2.0 * (c.K(0, 2) + 0.5) / c.width - 1.0;
+  p(1, 1) = 2.0 * c.K(1, 1) / c.height;
+  p(1, 2) = 2.0 * (c.K(1, 2) + 0.5) / c.height - 1.0;
+  p(2, 2) = (f + n) / (f - n);
+  p(2, 3) = -2.0 * f * n / (f - n);
+  p(3, 2) = 1.0;
+  return p.cast<float>();
+}
+
+void uploadTexture(const GlFunctions& gl, GLuint texture, const cv::Mat& rgba, bool mipmaps) {
+  cv::Mat img = rgba.isContinuous() ? rgba : rgba.clone();
+  gl.BindTexture(GL_TEXTURE_2D, texture);
+  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, img.cols, img.rows, 0, GL_RGBA, GL_UNSIGNED_BYTE, img.data);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, mipmaps ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR);
+  if (mipmaps) gl.GenerateMipmap(GL_TEXTURE_2D);
+}
+
+}  // namespace
+
+MeshRenderer::MeshRenderer(GlContext& context, const BodyModel& model, const std::vector<double>& shape)
+    : context_(context), gl_(context.gl()), model_(model) {
+  if (model_.uvTriangles.empty() || model_.uvVertexSource.empty())
+    throw RenderError("body model " + model_.name + " has no render mesh");
+  CurrentContext current(context_);
+  try {
+    program_ = link(gl_, kMeshVertexShader, kMeshFragmentShader);
+    backgroundProgram_ = link(gl_, kBackgroundVertexShader, kBackgroundFragmentShader);
+  } catch (...) {
+    if (program_) gl_.DeleteProgram(program_);
+    throw;
+  }
+  u_.bones = gl_.GetUniformLocation(program_, "bones");
+  u_.worldToCamera = gl_.GetUniformLocation(program_, "worldToCamera");
+  u_.projection = gl_.GetUniformLocation(program_, "projection");
+  u_.mode = gl_.GetUniformLocation(program_, "mode");
+  u_.partColours = gl_.GetUniformLocation(program_, "partColours");
+  u_.depthRange = gl_.GetUniformLocation(program_, "depthRange");
+  backgroundSampler_ = gl_.GetUniformLocation(backgroundProgram_, "background");
+  gl_.UseProgram(program_);
+  gl_.Uniform1i(gl_.GetUniformLocation(program_, "atlas"), 0);
+  std::array<float, 3 * static_cast<int>(BodyPart::Count)> colours;
+  for (int p = 0; p < static_cast<int>(BodyPart::Count); ++p) {
+    const auto c = partColour(static_cast<BodyPart>(p));
+    for (int k = 0; k < 3; ++k) colours[3 * p + k] = c[k] / 255.0f;
+  }
+  gl_.Uniform3fv(u_.partColours, static_cast<GLsizei>(BodyPart::Count), colours.data());
+  gl_.UseProgram(backgroundProgram_);
+  gl_.Uniform1i(backgroundSampler_, 1);
+  gl_.UseProgram(0);
+
+  // Static per-vertex data: UVs, skinning influences, part labels.
+  const size_t n = model_.uvVertexSource.size();
+  std::vector<StaticVertex> statics(n);
+  for (size_t i = 0; i < n; ++i) {
+    const int src = model_.uvVertexSource[i];
+    StaticVertex& v = statics[i];
+    v.uv[0] = model_.uvs[i].x();
+    v.uv[1] = model_.uvs[i].y();
+    for (int k = 0; k < 4; ++k) {
+      v.weights[k] = model_.skinWeights[src][k].weight;
+      v.joints[k] = static_cast<std::uint8_t>(model_.skinWeights[src][k].joint);
+    }
+    v.part = static_cast<std::uint8_t>(model_.parts[src]);
+  }
+  gl_.GenVertexArrays(1, &vao_);
+  gl_.GenVertexArrays(1, &emptyVao_);
+  gl_.GenBuffers(1, &positionBuffer_);
+  gl_.GenBuffers(1, &staticBuffer_);
+  gl_.GenBuffers(1, &indexBuffer_);
+  gl_.BindVertexArray(vao_);
+  gl_.BindBuffer(GL_ARRAY_BUFFER, staticBuffer_);
+  gl_.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(n * sizeof(StaticVertex)), statics.data(), GL_STATIC_DRAW);
+  const auto stride = static_cast<GLsizei>(sizeof(StaticVertex));
+  gl_.EnableVertexAttribArray(2);
+  gl_.VertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(offsetof(StaticVertex, uv)));
+  gl_.EnableVertexAttribArray(3);
+  gl_.VertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(offsetof(StaticVertex, weights)));
+  gl_.EnableVertexAttribArray(4);
+  gl_.VertexAttribIPointer(4, 4, GL_UNSIGNED_BYTE, stride, reinterpret_cast<void*>(offsetof(StaticVertex, joints)));
+  gl_.EnableVertexAttribArray(5);
+  gl_.VertexAttribIPointer(5, 1, GL_UNSIGNED_BYTE, stride, reinterpret_cast<void*>(offsetof(StaticVertex, part)));
+  gl_.BindBuffer(GL_ARRAY_BUFFER, positionBuffer_);
+  gl_.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(n * 6 * sizeof(float)), nullptr, GL_DYNAMIC_DRAW);
+  gl_.EnableVertexAttribArray(0);
+  gl_.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+  gl_.EnableVertexAttribArray(1);
+  gl_.VertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+  gl_.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, indexBuffer_);
+  gl_.BufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(model_.uvTriangles.size() * sizeof(Eigen::Vector3i)),
+                 model_.uvTriangles.data(), GL_STATIC_DRAW);
+  gl_.BindVertexArray(0);
+
+  gl_.GenTextures(1, &atlas_);
+  gl_.GenTextures(1, &backgroundTexture_);
+  uploadTexture(gl_, atlas_, defaultPartAtlas(model_), true);
+  const cv::Mat black(1, 1, CV_8UC4, cv::Scalar(0, 0, 0, 0));
+  uploadTexture(gl_, backgroundTexture_, black, false);
+  shape_.clear();
+  setShape(shape);
+}
+
+MeshRenderer::~MeshRenderer() {
+  try {
+    CurrentContext current(context_);
+    releaseTargets();
+    GLuint buffers[] = {positionBuffer_, staticBuffer_, indexBuffer_};
+    gl_.DeleteBuffers(3, buffers);
+    GLuint arrays[] = {vao_, emptyVao_};
+    gl_.DeleteVertexArrays(2, arrays);
+    GLuint textures[] = {atlas_, backgroundTexture_};
+    gl_.DeleteTextures(2, textures);
+    gl_.DeleteProgram(program_);
+    gl_.DeleteProgram(backgroundProgram_);
+    program_ = backgroundProgram_ = vao_ = emptyVao_ = positionBuffer_ = staticBuffer_ = indexBuffer_ = 0;
+    atlas_ = backgroundTexture_ = 0;
+  } catch (...) {
+    // The context is gone with its objects; nothing to release.
+  }
+}
+
+int MeshRenderer::liveObjects() const {
+  int n = 0;
+  for (GLuint o : {program_, backgroundProgram_, vao_, emptyVao_, positionBuffer_, staticBuffer_, indexBuffer_, atlas_,
+                   backgroundTexture_, msaaFbo_, msaaColour_, msaaDepth_, fbo_, colour_, depth_})
+    n += o != 0;
+  return n;
+}
+
+void MeshRenderer::setShape(const std::vector<double>& shape) {
+  if (!shape_.empty() && shape == shape_) return;
+  shape_ = shape;
+  shaped_ = at::shapedVertices(model_, shape_);
+  restJoints_ = regressJoints(model_, shaped_);
+  CurrentContext current(context_);
+  uploadVertices(shaped_);
+}
+
+void MeshRenderer::uploadVertices(const Vertices& shaped) {
+  // Smooth normals over the closed skin surface (area weighted), shared across UV seams.
+  std::vector<Eigen::Vector3f> normals(model_.skinVertices, Eigen::Vector3f::Zero());
+  for (const auto& t : model_.triangles) {
+    const Eigen::Vector3f a = shaped.row(t[0]), b = shaped.row(t[1]), c = shaped.row(t[2]);
+    const Eigen::Vector3f n = (b - a).cross(c - a);
+    for (int k = 0; k < 3; ++k) normals[t[k]] += n;
+  }
+  const size_t n = model_.uvVertexSource.size();
+  std::vector<float> data(n * 6);
+  for (size_t i = 0; i < n; ++i) {
+    const int src = model_.uvVertexSource[i];
+    const Eigen::Vector3f nn = normals[src].normalized();
+    for (int k = 0; k < 3; ++k) {
+      data[6 * i + k] = shaped(src, k);
+      data[6 * i + 3 + k] = nn[k];
+    }
+  }
+  gl_.BindBuffer(GL_ARRAY_BUFFER, positionBuffer_);
+  gl_.BufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(data.size() * sizeof(float)), data.data());
+  gl_.BindBuffer(GL_ARRAY_BUFFER, 0);
+}
+
+void MeshRenderer::setAtlas(const cv::Mat& rgba) {
+  if (rgba.empty() || rgba.type() != CV_8UC4) throw RenderError("the texture atlas must be an RGBA image");
+  CurrentContext current(context_);
+  uploadTexture(gl_, atlas_, rgba, true);
+}
+
+void MeshRenderer::setBackground(const Background& b) {
+  if (b.kind == Background::Kind::Image && (b.image.empty() || b.image.type() != CV_8UC4))
+    throw RenderError("the background image must be an RGBA image");
+  background_ = b;
+  if (b.kind == Background::Kind::Image) {
+    CurrentContext current(context_);
+    uploadTexture(gl_, backgroundTexture_, b.image, false);
+  }
+}
+
+void MeshRenderer::releaseTargets() {
+  GLuint fbos[] = {msaaFbo_, fbo_};
+  GLuint rbs[] = {msaaColour_, msaaDepth_, colour_, depth_};
+  gl_.DeleteFramebuffers(2, fbos);  // zero names are ignored
+  gl_.DeleteRenderbuffers(4, rbs);
+  msaaFbo_ = fbo_ = msaaColour_ = msaaDepth_ = colour_ = depth_ = 0;
+  targetWidth_ = targetHeight_ = 0;
+  targetSamples_ = -1;
+}
+
+void MeshRenderer::ensureTargets(int width, int height, int samples) {
+  if (width == targetWidth_ && height == targetHeight_ && samples == targetSamples_) return;
+  releaseTargets();
+  GLint maxSize = 0, maxSamples = 0;
+  gl_.GetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &maxSize);
+  gl_.GetIntegerv(GL_MAX_SAMPLES, &maxSamples);
+  if (width < 1 || height < 1 || width > maxSize || height > maxSize)
+    throw RenderError("frame size " + std::to_string(width) + "x" + std::to_string(height) + " outside 1.." +
+                      std::to_string(maxSize));
+  if (samples > maxSamples) samples = maxSamples;
+  auto makeTarget = [&](GLuint& fbo, GLuint& colour, GLuint& depth, int s) {
+    gl_.GenFramebuffers(1, &fbo);
+    gl_.GenRenderbuffers(1, &colour);
+    gl_.GenRenderbuffers(1, &depth);
+    gl_.BindFramebuffer(GL_FRAMEBUFFER, fbo);
+    gl_.BindRenderbuffer(GL_RENDERBUFFER, colour);
+    gl_.RenderbufferStorageMultisample(GL_RENDERBUFFER, s, GL_RGBA8, width, height);
+    gl_.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colour);
+    gl_.BindRenderbuffer(GL_RENDERBUFFER, depth);
+    gl_.RenderbufferStorageMultisample(GL_RENDERBUFFER, s, GL_DEPTH_COMPONENT24, width, height);
+    gl_.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth);
+    if (gl_.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw RenderError("framebuffer " + std::to_string(width) + "x" + std::to_string(height) + " with " +
+                        std::to_string(s) + " samples is incomplete");
+  };
+  makeTarget(fbo_, colour_, depth_, 0);
+  if (samples > 0) makeTarget(msaaFbo_, msaaColour_, msaaDepth_, samples);
+  gl_.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  gl_.BindRenderbuffer(GL_RENDERBUFFER, 0);
+  targetWidth_ = width;
+  targetHeight_ = height;
+  targetSamples_ = samples;
+}
+
+void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
+                          const RenderSettings& s, PixelOrder order, std::uint8_t* pixels, std::size_t stride) {
+  if (stride % 4 != 0 || stride < static_cast<std::size_t>(camera.width) * 4)
+    throw RenderError("row stride " + std::to_string(stride) + " does not hold " + std::to_string(camera.width) +
+                      " RGBA pixels");
+  CurrentContext current(context_);
+  const bool exact = s.mode == RenderMode::Iuv || s.mode == RenderMode::Depth;  // values, never blended
+  ensureTargets(camera.width, camera.height, std::max(0, s.samples));
+  const bool multisample = !exact && msaaFbo_ != 0;
+  gl_.BindFramebuffer(GL_FRAMEBUFFER, multisample ? msaaFbo_ : fbo_);
+  gl_.Viewport(0, 0, camera.width, camera.height);
+
+  const bool pictureMode = s.mode == RenderMode::Texture || s.mode == RenderMode::Parts || s.mode == RenderMode::Normals;
+  const Background::Kind bg = pictureMode ? background_.kind : Background::Kind::Transparent;
+  if (bg == Background::Kind::Colour)
+    gl_.ClearColor(background_.colour[0] / 255.0f, background_.colour[1] / 255.0f, background_.colour[2] / 255.0f,
+                   background_.colour[3] / 255.0f);
+  else
+    gl_.ClearColor(0, 0, 0, 0);
+  gl_.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  if (bg == Background::Kind::Image) {
+    gl_.Disable(GL_DEPTH_TEST);
+    gl_.Disable(GL_CULL_FACE);
+    gl_.UseProgram(backgroundProgram_);
+    gl_.ActiveTexture(GL_TEXTURE1);
+    gl_.BindTexture(GL_TEXTURE_2D, backgroundTexture_);
+    gl_.BindVertexArray(emptyVao_);
+    gl_.DrawArrays(GL_TRIANGLES, 0, 3);
+  }
+
+  // Per frame: the pose's skinning transforms (and SMPL's pose blend shapes, when the model has them).
+  const PosedSkeleton posed = forwardKinematics(model_, restJoints_, pose, translation);
+  const SkinningTransforms a = skinningTransforms(restJoints_, posed);
+  if (model_.poseDirections.size() > 0) uploadVertices(poseBlendedVertices(model_, shaped_, pose));
+  std::array<float, 16 * kBodyJoints> bones;
+  for (int k = 0; k < kBodyJoints; ++k) {
+    Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
+    m.topRows<3>() = a[k];
+    std::memcpy(&bones[16 * k], m.data(), 16 * sizeof(float));
+  }
+  Eigen::Matrix4f worldToCamera = Eigen::Matrix4f::Identity();
+  worldToCamera.topLeftCorner<3, 3>() = camera.R.cast<float>();
+  worldToCamera.topRightCorner<3, 1>() = camera.t.cast<float>();
+  const Eigen::Matrix4f projection = projectionFromIntrinsics(camera, s.clipNear, s.clipFar);
+
+  gl_.Enable(GL_DEPTH_TEST);
+  gl_.DepthFunc(GL_LESS);
+  // The image rows run top first (see projectionFromIntrinsics), which mirrors the winding.
+  gl_.Enable(GL_CULL_FACE);
+  gl_.FrontFace(GL_CW);
+  gl_.CullFace(GL_BACK);
+  gl_.UseProgram(program_);
+  gl_.UniformMatrix4fv(u_.bones, kBodyJoints, GL_FALSE, bones.data());
+  gl_.UniformMatrix4fv(u_.worldToCamera, 1, GL_FALSE, worldToCamera.data());
+  gl_.UniformMatrix4fv(u_.projection, 1, GL_FALSE, projection.data());
+  gl_.Uniform1i(u_.mode, static_cast<int>(s.mode));
+  gl_.Uniform2f(u_.depthRange, static_cast<float>(s.depthNear), static_cast<float>(s.depthFar));
+  gl_.ActiveTexture(GL_TEXTURE0);
+  gl_.BindTexture(GL_TEXTURE_2D, atlas_);
+  gl_.BindVertexArray(vao_);
+  gl_.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * model_.uvTriangles.size()), GL_UNSIGNED_INT, nullptr);
+  gl_.BindVertexArray(0);
+  gl_.UseProgram(0);
+
+  if (multisample) {
+    gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, msaaFbo_);
+    gl_.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);
+    gl_.BlitFramebuffer(0, 0, camera.width, camera.height, 0, 0, camera.width, camera.height, GL_COLOR_BUFFER_BIT,
+                        GL_NEAREST);
+  }
+  gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
+  gl_.ReadBuffer(GL_COLOR_ATTACHMENT0);
+  gl_.PixelStorei(GL_PACK_ALIGNMENT, 4);
+  gl_.PixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(stride / 4));
+  gl_.ReadPixels(0, 0, camera.width, camera.height, order == PixelOrder::RGBA ? GL_RGBA : GL_BGRA, GL_UNSIGNED_BYTE,
+                 pixels);
+  gl_.PixelStorei(GL_PACK_ROW_LENGTH, 0);
+  gl_.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  const GLenum error = gl_.GetError();
+  if (error != GL_NO_ERROR) throw RenderError("OpenGL error " + std::to_string(error) + " while rendering");
+}
+
+cv::Mat MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
+                             const RenderSettings& settings) {
+  cv::Mat out(camera.height, camera.width, CV_8UC4);
+  render(pose, translation, camera, settings, PixelOrder::RGBA, out.data, out.step);
+  return out;
+}
+
+}  // namespace at

@@ -1,0 +1,94 @@
+// Renders the posed body model offscreen with OpenGL 3.3 core (DESIGN.md "Rendering"): the rest
+// mesh is uploaded once, each frame only the 24 skinning matrices change and the vertex shader
+// skins (eq. 2). Colour comes from a UV atlas (unlit: the texture carries the photo's shading),
+// part colours, IUV, camera-space normals, depth or a mask. Draws into a 4x MSAA framebuffer
+// object, resolves, reads the pixels back top row first.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "body/body_model.h"
+#include "render/camera.h"
+#include "render/gl_context.h"
+
+namespace at {
+
+enum class RenderMode {
+  Texture,  // the atlas through the UVs
+  Parts,    // part colours (atlas.h)
+  Iuv,      // R = part index + 1 (0: background), G = U, B = V, each 0..255 (DensePose's IUV)
+  Normals,  // camera-space normal, (n + 1) / 2 per channel
+  Depth,    // grey: 255 at depthNear, 1 at depthFar (camera z, metres), 0 background
+  Mask,     // white body, alpha its coverage
+};
+const char* renderModeName(RenderMode m);
+
+struct Background {
+  enum class Kind { Transparent, Colour, Image } kind = Kind::Transparent;
+  std::array<std::uint8_t, 4> colour{0, 0, 0, 255};  // RGBA, for Colour
+  cv::Mat image;                                     // RGBA (CV_8UC4), scaled to the frame, for Image
+};
+
+enum class PixelOrder { RGBA, BGRA };
+
+struct RenderSettings {
+  RenderMode mode = RenderMode::Texture;
+  int samples = 4;                     // MSAA samples (0: none); IUV and depth never blend samples
+  double depthNear = 1.0, depthFar = 6.0;
+  double clipNear = 0.05, clipFar = 100.0;
+};
+
+class MeshRenderer {
+ public:
+  // Uploads the model's rest data (with the given shape) and the default atlas. The context must
+  // outlive the renderer; it is made current here and in every call, and released afterwards.
+  MeshRenderer(GlContext& context, const BodyModel& model, const std::vector<double>& shape);
+  ~MeshRenderer();
+  MeshRenderer(const MeshRenderer&) = delete;
+  MeshRenderer& operator=(const MeshRenderer&) = delete;
+
+  void setShape(const std::vector<double>& shape);
+  const std::vector<double>& shape() const { return shape_; }
+  const Vertices& shapedVertices() const { return shaped_; }
+  const JointPositions& restJoints() const { return restJoints_; }
+  void setAtlas(const cv::Mat& rgba);  // CV_8UC4, row 0 at v = 1
+  void setBackground(const Background& b);
+
+  // One frame into `pixels` (camera.height rows of `stride` bytes, top row first).
+  void render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
+              const RenderSettings& settings, PixelOrder order, std::uint8_t* pixels, std::size_t stride);
+  cv::Mat render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
+                 const RenderSettings& settings);  // RGBA
+
+  // GL objects this renderer holds (constant from frame to frame; 0 after destruction).
+  int liveObjects() const;
+
+ private:
+  void uploadVertices(const Vertices& shaped);
+  void ensureTargets(int width, int height, int samples);
+  void releaseTargets();
+
+  GlContext& context_;
+  const GlFunctions& gl_;
+  const BodyModel& model_;
+  std::vector<double> shape_;
+  Vertices shaped_;
+  JointPositions restJoints_{};
+  GLuint program_ = 0, backgroundProgram_ = 0;
+  GLuint vao_ = 0, emptyVao_ = 0, positionBuffer_ = 0, staticBuffer_ = 0, indexBuffer_ = 0;
+  GLuint atlas_ = 0, backgroundTexture_ = 0;
+  GLuint msaaFbo_ = 0, msaaColour_ = 0, msaaDepth_ = 0, fbo_ = 0, colour_ = 0, depth_ = 0;
+  int targetWidth_ = 0, targetHeight_ = 0, targetSamples_ = -1;
+  Background background_;
+  struct Uniforms {
+    GLint bones, worldToCamera, projection, mode, partColours, depthRange;
+  } u_{};
+  GLint backgroundSampler_ = -1;
+};
+
+}  // namespace at

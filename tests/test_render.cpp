@@ -1,0 +1,398 @@
+// The offscreen renderer (lib/render) on both GL backends: silhouettes against the CPU projection
+// of the same skinned mesh, the two backends against each other, IUV part ids and UVs against
+// the atlas, depth ordering, backgrounds, strides and pixel orders, and GL objects over time.
+// Pictures of every mode are left in test-output/ (build folder) for people to look at.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <memory>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "body/model_file.h"
+#include "render/atlas.h"
+#include "render/camera.h"
+#include "render/gl_context.h"
+#include "render/mesh_renderer.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+
+std::string modelPath() {
+  const char* path = std::getenv("ACTIONTRANSFER_MODEL");
+  return path ? path : "tools/makehuman.atbm";
+}
+
+const BodyModel& model() {
+  static const BodyModel m = loadBodyModel(modelPath());
+  return m;
+}
+
+#define NEED_MODEL() \
+  if (!fileExists(modelPath())) GTEST_SKIP() << "no body model (MakeHuman assets missing at build time)"
+
+// A pose with the body's parts apart and turned a little: arms out and bent, a step, a turned head.
+BodyPose walkingPose() {
+  BodyPose p = restPose();
+  p[0] = Eigen::Vector3d(0, 0.35, 0);          // root turned left
+  p[1] = Eigen::Vector3d(-0.45, 0, 0.05);      // left hip flexed forward
+  p[4] = Eigen::Vector3d(0.6, 0, 0);           // left knee bent
+  p[2] = Eigen::Vector3d(0.25, 0, -0.05);      // right hip back
+  p[16] = Eigen::Vector3d(0, 0, -0.9);         // left shoulder down from the T
+  p[17] = Eigen::Vector3d(0, 0, 0.7);          // right shoulder
+  p[18] = Eigen::Vector3d(0, -0.8, 0);         // left elbow bent
+  p[15] = Eigen::Vector3d(0, 0.3, 0);          // head turned
+  return p;
+}
+
+struct Scene {
+  BodyPose pose = walkingPose();
+  Eigen::Vector3d translation{0.2, 0.95, -0.1};
+  Camera camera;
+  Vertices skin;  // CPU-skinned skin vertices, for the reference projections
+};
+
+Scene makeScene(MeshRenderer& r, int width, int height, const BodyPose& pose = walkingPose()) {
+  Scene s;
+  s.pose = pose;
+  const PosedSkeleton posed = forwardKinematics(model(), r.restJoints(), s.pose, s.translation);
+  s.skin = skin(model(), r.shapedVertices(), r.restJoints(), posed, s.pose);
+  s.camera = cameraFramingBody(width, height, s.skin, bodyFacing(restPose()));
+  return s;
+}
+
+void save(const std::string& name, const cv::Mat& rgba) {
+  std::system("mkdir -p test-output");
+  cv::Mat bgra;
+  cv::cvtColor(rgba, bgra, cv::COLOR_RGBA2BGRA);
+  cv::imwrite("test-output/" + name + ".png", bgra);
+}
+
+// The silhouette of the skinned triangles projected on the CPU (no GL at all), drawn at 4x and
+// area-averaged, so its edges sit where coverage crosses one half, like the MSAA mask's.
+cv::Mat cpuSilhouette(const Scene& s) {
+  const int scale = 4, shift = 4;
+  cv::Mat fine(s.camera.height * scale, s.camera.width * scale, CV_8U, cv::Scalar(0));
+  for (const auto& t : model().triangles) {
+    cv::Point p[3];
+    bool behind = false;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d w = s.skin.row(t[k]).transpose().cast<double>();
+      behind |= s.camera.toCamera(w).z() <= 0;
+      // Pixel centres at integers, in both images: fine pixel centre i maps to (i + 0.5) / 4 - 0.5.
+      const Eigen::Vector2d px = (s.camera.project(w).array() + 0.5) * scale - 0.5;
+      p[k] = cv::Point(cvRound(px.x() * (1 << shift)), cvRound(px.y() * (1 << shift)));
+    }
+    if (!behind) cv::fillConvexPoly(fine, p, 3, cv::Scalar(255), cv::LINE_8, shift);
+  }
+  cv::Mat mask;
+  cv::resize(fine, mask, cv::Size(s.camera.width, s.camera.height), 0, 0, cv::INTER_AREA);
+  return mask >= 128;
+}
+
+cv::Mat alphaAbove(const cv::Mat& rgba, int threshold) {
+  std::vector<cv::Mat> ch;
+  cv::split(rgba, ch);
+  return ch[3] >= threshold;
+}
+
+double iou(const cv::Mat& a, const cv::Mat& b) {
+  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
+  return uni > 0 ? inter / uni : 0;
+}
+
+struct Backend {
+  std::unique_ptr<GlContext> context;
+  std::unique_ptr<MeshRenderer> renderer;
+};
+
+Backend open(GlBackend b) {
+  Backend x;
+  x.context = createGlContext(b);
+  x.renderer = std::make_unique<MeshRenderer>(*x.context, model(), model().defaultShape());
+  return x;
+}
+
+}  // namespace
+
+TEST(GlContext, BothBackendsGiveOpenGl33Core) {
+  for (GlBackend b : {GlBackend::Egl, GlBackend::OSMesa, GlBackend::Auto}) {
+    auto c = createGlContext(b);
+    ASSERT_TRUE(c) << glBackendName(b);
+    if (b != GlBackend::Auto) EXPECT_EQ(c->backend(), b);
+    EXPECT_NE(c->description().find("OpenGL"), std::string::npos) << c->description();
+    CurrentContext current(*c);
+    GLint major = 0, minor = 0;
+    c->gl().GetIntegerv(GL_MAJOR_VERSION, &major);
+    c->gl().GetIntegerv(GL_MINOR_VERSION, &minor);
+    EXPECT_GE(major * 10 + minor, 33) << c->description();
+  }
+}
+
+TEST(MeshRenderer, EveryModeLooksLikeABodyAndIsSavedForPeople) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  const Scene s = makeScene(*x.renderer, 480, 640);
+  const cv::Mat reference = cpuSilhouette(s);
+  for (RenderMode m : {RenderMode::Texture, RenderMode::Parts, RenderMode::Iuv, RenderMode::Normals, RenderMode::Depth,
+                       RenderMode::Mask}) {
+    RenderSettings rs;
+    rs.mode = m;
+    const Eigen::Vector3d c = s.camera.toCamera(s.translation);
+    rs.depthNear = c.z() - 0.5;
+    rs.depthFar = c.z() + 0.5;
+    const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+    save(std::string("render_") + renderModeName(m), img);
+    // Every mode covers the body and nothing else.
+    EXPECT_GT(iou(alphaAbove(img, 128), reference), 0.97) << renderModeName(m);
+  }
+}
+
+TEST(MeshRenderer, SilhouetteMatchesTheCpuProjection) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  for (auto size : {cv::Size(640, 480), cv::Size(1280, 720), cv::Size(321, 241)}) {
+    const Scene s = makeScene(*x.renderer, size.width, size.height);
+    RenderSettings rs;
+    rs.mode = RenderMode::Mask;
+    const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+    const cv::Mat gpu = alphaAbove(img, 128), cpu = cpuSilhouette(s);
+    const double score = iou(gpu, cpu);
+    EXPECT_GE(score, 0.98) << size;
+    std::printf("silhouette IoU %dx%d: %.4f\n", size.width, size.height, score);
+    // The body fills the frame's height the default camera promises (margins of about 6%).
+    cv::Rect box = cv::boundingRect(gpu);
+    EXPECT_GT(box.height, 0.75 * size.height) << size;
+    EXPECT_GT(box.y, 0) << size;
+    EXPECT_LT(box.y + box.height, size.height) << size;
+    if (size.width == 640) {
+      cv::Mat both;
+      cv::merge(std::vector<cv::Mat>{cpu, gpu, cv::Mat::zeros(cpu.size(), CV_8U), cv::Mat(cpu.size(), CV_8U, 255)}, both);
+      save("render_silhouette_cpu_red_gpu_green", both);
+    }
+  }
+}
+
+TEST(MeshRenderer, EglAndOSMesaAgreeAwayFromEdges) {
+  NEED_MODEL();
+  auto egl = open(GlBackend::Egl);
+  auto osm = open(GlBackend::OSMesa);
+  const Scene s = makeScene(*egl.renderer, 640, 480);
+  for (RenderMode m : {RenderMode::Texture, RenderMode::Parts, RenderMode::Normals}) {
+    RenderSettings rs;
+    rs.mode = m;
+    const cv::Mat a = egl.renderer->render(s.pose, s.translation, s.camera, rs);
+    const cv::Mat b = osm.renderer->render(s.pose, s.translation, s.camera, rs);
+    // Edges: silhouette and part borders, grown by 2 pixels.
+    cv::Mat grey, edges;
+    cv::cvtColor(a, grey, cv::COLOR_RGBA2GRAY);
+    cv::Canny(grey, edges, 10, 30);
+    cv::Mat alpha = alphaAbove(a, 1), alphaEdges;
+    cv::morphologyEx(alpha, alphaEdges, cv::MORPH_GRADIENT, cv::Mat());
+    edges |= alphaEdges;
+    cv::dilate(edges, edges, cv::Mat(), cv::Point(-1, -1), 2);
+    cv::Mat diff;
+    cv::absdiff(a, b, diff);
+    const cv::Scalar mean = cv::mean(diff, ~edges);
+    for (int ch = 0; ch < 4; ++ch) EXPECT_LT(mean[ch], 1.0) << renderModeName(m) << " channel " << ch;
+  }
+}
+
+TEST(MeshRenderer, IuvGivesThePartAtBoneMiddlesAndUvsThatMatchTheTexture) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  const Scene s = makeScene(*x.renderer, 640, 480, restPose());  // arms out: every limb in view
+  RenderSettings iuvSettings, textureSettings;
+  iuvSettings.mode = RenderMode::Iuv;
+  const cv::Mat iuv = x.renderer->render(s.pose, s.translation, s.camera, iuvSettings);
+  const cv::Mat texture = x.renderer->render(s.pose, s.translation, s.camera, textureSettings);
+  const PosedSkeleton posed = forwardKinematics(model(), x.renderer->restJoints(), s.pose, s.translation);
+  struct Probe {
+    int from, to;
+    BodyPart part;
+  };
+  const Probe probes[] = {{1, 4, BodyPart::LThigh},     {2, 5, BodyPart::RThigh},     {4, 7, BodyPart::LShin},
+                          {5, 8, BodyPart::RShin},      {16, 18, BodyPart::LUpperArm}, {17, 19, BodyPart::RUpperArm},
+                          {18, 20, BodyPart::LLowerArm}, {19, 21, BodyPart::RLowerArm}, {3, 6, BodyPart::Torso},
+                          {15, 15, BodyPart::Head}};
+  for (const Probe& p : probes) {
+    const Eigen::Vector3d mid = 0.5 * (posed.joints[p.from] + posed.joints[p.to]);
+    const Eigen::Vector2d px = s.camera.project(mid);
+    const cv::Vec4b v = iuv.at<cv::Vec4b>(cvRound(px.y()), cvRound(px.x()));
+    EXPECT_EQ(v[0], static_cast<int>(p.part) + 1) << bodyPartName(p.part) << " at " << px.transpose();
+  }
+  // UV: the texture render at a pixel is the atlas at that pixel's IUV coordinates.
+  const cv::Mat atlas = defaultPartAtlas(model());
+  int checked = 0, agree = 0;
+  cv::Mat interior = alphaAbove(iuv, 255);
+  cv::erode(interior, interior, cv::Mat(), cv::Point(-1, -1), 2);
+  for (int y = 0; y < iuv.rows; y += 3)
+    for (int x2 = 0; x2 < iuv.cols; x2 += 3) {
+      if (!interior.at<std::uint8_t>(y, x2)) continue;
+      const cv::Vec4b v = iuv.at<cv::Vec4b>(y, x2);
+      const int ax = std::min(atlas.cols - 1, v[1] * atlas.cols / 255);
+      const int ay = std::min(atlas.rows - 1, (255 - v[2]) * atlas.rows / 255);
+      const cv::Vec4b a = atlas.at<cv::Vec4b>(ay, ax), t = texture.at<cv::Vec4b>(y, x2);
+      ++checked;
+      agree += std::abs(a[0] - t[0]) + std::abs(a[1] - t[1]) + std::abs(a[2] - t[2]) < 60;
+    }
+  ASSERT_GT(checked, 500);
+  EXPECT_GT(static_cast<double>(agree) / checked, 0.85) << agree << " of " << checked;
+}
+
+TEST(MeshRenderer, DepthShowsTheNearSurface) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  const Scene s = makeScene(*x.renderer, 640, 480, restPose());
+  const PosedSkeleton posed = forwardKinematics(model(), x.renderer->restJoints(), s.pose, s.translation);
+  RenderSettings rs;
+  rs.mode = RenderMode::Depth;
+  const double pelvisZ = s.camera.toCamera(posed.joints[0]).z();
+  rs.depthNear = pelvisZ - 0.5;
+  rs.depthFar = pelvisZ + 0.5;
+  const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+  for (int j : {0, 3, 6, 12}) {  // trunk joints: the body's front is between them and the camera
+    const Eigen::Vector2d px = s.camera.project(posed.joints[j]);
+    const int grey = img.at<cv::Vec4b>(cvRound(px.y()), cvRound(px.x()))[0];
+    const double jointZ = s.camera.toCamera(posed.joints[j]).z();
+    const double surfaceZ = rs.depthFar - (grey - 1) / 254.0 * (rs.depthFar - rs.depthNear);
+    EXPECT_LT(surfaceZ, jointZ - 0.03) << "joint " << j;
+    EXPECT_GT(surfaceZ, jointZ - 0.25) << "joint " << j;
+  }
+  EXPECT_EQ(img.at<cv::Vec4b>(0, 0), cv::Vec4b(0, 0, 0, 0));
+}
+
+TEST(MeshRenderer, BackgroundsTransparentColourAndImage) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  const Scene s = makeScene(*x.renderer, 320, 240);
+  RenderSettings rs;
+  cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+  EXPECT_EQ(img.at<cv::Vec4b>(0, 0), cv::Vec4b(0, 0, 0, 0));
+  Background colour;
+  colour.kind = Background::Kind::Colour;
+  colour.colour = {10, 200, 30, 255};
+  x.renderer->setBackground(colour);
+  img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+  EXPECT_EQ(img.at<cv::Vec4b>(5, 5), cv::Vec4b(10, 200, 30, 255));
+  // An image of another size is scaled to the frame: left half red, right half blue.
+  Background picture;
+  picture.kind = Background::Kind::Image;
+  picture.image = cv::Mat(50, 80, CV_8UC4, cv::Scalar(255, 0, 0, 255));
+  picture.image(cv::Rect(40, 0, 40, 50)).setTo(cv::Scalar(0, 0, 255, 255));
+  x.renderer->setBackground(picture);
+  img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+  save("render_background_image", img);
+  EXPECT_EQ(img.at<cv::Vec4b>(3, 3), cv::Vec4b(255, 0, 0, 255));
+  EXPECT_EQ(img.at<cv::Vec4b>(236, 316), cv::Vec4b(0, 0, 255, 255));
+  // The body is drawn over it, and data modes ignore the background.
+  const Eigen::Vector2d pelvis = s.camera.project(s.translation);
+  const cv::Vec4b body = img.at<cv::Vec4b>(cvRound(pelvis.y()), cvRound(pelvis.x()));
+  EXPECT_FALSE(body == cv::Vec4b(255, 0, 0, 255) || body == cv::Vec4b(0, 0, 255, 255));
+  rs.mode = RenderMode::Mask;
+  img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+  EXPECT_EQ(img.at<cv::Vec4b>(3, 3), cv::Vec4b(0, 0, 0, 0));
+}
+
+TEST(MeshRenderer, StridesAndPixelOrders) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  const Scene s = makeScene(*x.renderer, 161, 97);
+  RenderSettings rs;
+  rs.mode = RenderMode::Parts;
+  const cv::Mat rgba = x.renderer->render(s.pose, s.translation, s.camera, rs);
+  const size_t stride = 161 * 4 + 60;
+  std::vector<std::uint8_t> buf(stride * 97, 0xAB);
+  x.renderer->render(s.pose, s.translation, s.camera, rs, PixelOrder::BGRA, buf.data(), stride);
+  for (int y = 0; y < 97; ++y) {
+    for (int xx = 0; xx < 161; ++xx) {
+      const std::uint8_t* p = &buf[y * stride + 4 * xx];
+      const cv::Vec4b q = rgba.at<cv::Vec4b>(y, xx);
+      ASSERT_TRUE(p[0] == q[2] && p[1] == q[1] && p[2] == q[0] && p[3] == q[3]) << xx << "," << y;
+    }
+    for (size_t pad = 161 * 4; pad < stride; ++pad) ASSERT_EQ(buf[y * stride + pad], 0xAB) << "row " << y;
+  }
+  EXPECT_THROW(x.renderer->render(s.pose, s.translation, s.camera, rs, PixelOrder::RGBA, buf.data(), 161 * 4 - 4),
+               RenderError);
+  Camera empty = s.camera;
+  empty.width = 0;
+  EXPECT_THROW(x.renderer->render(s.pose, s.translation, empty, rs), RenderError);
+}
+
+TEST(MeshRenderer, NoGlObjectsLeakOverAThousandFramesOrRenderers) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  // Mesa hands out names in increasing order and does not reuse them soon, so: nothing created
+  // per frame means the next name moves by one per probe; nothing leaked means every name given
+  // out since the first probe is no longer an object.
+  const GlFunctions& gl = x.context->gl();
+  auto nextNames = [&] {
+    CurrentContext current(*x.context);
+    GLuint b = 0, t = 0;
+    gl.GenBuffers(1, &b);
+    gl.GenTextures(1, &t);
+    gl.DeleteBuffers(1, &b);
+    gl.DeleteTextures(1, &t);
+    return std::make_pair(b, t);
+  };
+  Scene s = makeScene(*x.renderer, 96, 128);
+  RenderSettings rs;
+  x.renderer->render(s.pose, s.translation, s.camera, rs);
+  const int live = x.renderer->liveObjects();
+  const auto before = nextNames();
+  BodyPose pose = s.pose;
+  for (int i = 0; i < 1000; ++i) {
+    pose[18] = Eigen::Vector3d(0, -0.001 * i, 0);
+    rs.mode = static_cast<RenderMode>(i % 6);
+    rs.samples = i % 3 == 0 ? 0 : 4;
+    x.renderer->render(pose, s.translation, s.camera, rs);
+  }
+  rs.samples = 4;  // the first frame's targets again
+  x.renderer->render(pose, s.translation, s.camera, rs);
+  EXPECT_EQ(x.renderer->liveObjects(), live);
+  const auto after = nextNames();
+  EXPECT_EQ(after.first, before.first + 1);
+  EXPECT_EQ(after.second, before.second + 1);
+  // Renderers made and dropped on one context give every object back.
+  for (int i = 0; i < 5; ++i) {
+    MeshRenderer r(*x.context, model(), model().defaultShape());
+    r.render(pose, s.translation, s.camera, rs);
+  }
+  const auto last = nextNames();
+  EXPECT_GT(last.first, after.first + 1);  // the renderers did make objects
+  CurrentContext current(*x.context);
+  for (GLuint n = after.first + 1; n < last.first; ++n) EXPECT_FALSE(gl.IsBuffer(n)) << "buffer " << n;
+  for (GLuint n = after.second + 1; n < last.second; ++n) EXPECT_FALSE(gl.IsTexture(n)) << "texture " << n;
+}
+
+TEST(MeshRenderer, ShapeChangesTheBody) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  const Scene s = makeScene(*x.renderer, 320, 240, restPose());
+  RenderSettings rs;
+  rs.mode = RenderMode::Mask;
+  const int before = cv::countNonZero(alphaAbove(x.renderer->render(s.pose, s.translation, s.camera, rs), 128));
+  x.renderer->setShape(parseShapeParameters(model(), "weight=1,muscle=1"));
+  const int after = cv::countNonZero(alphaAbove(x.renderer->render(s.pose, s.translation, s.camera, rs), 128));
+  EXPECT_GT(after, before * 1.1);
+}
+
+TEST(Camera, ParsesAndRejects) {
+  const Eigen::Matrix3d K = parseIntrinsics("500, 510, 320.5, 240");
+  EXPECT_DOUBLE_EQ(K(0, 0), 500);
+  EXPECT_DOUBLE_EQ(K(1, 1), 510);
+  EXPECT_DOUBLE_EQ(K(0, 2), 320.5);
+  EXPECT_THROW(parseIntrinsics("500,510,320"), std::invalid_argument);
+  EXPECT_THROW(parseIntrinsics("-1,510,320,240"), std::invalid_argument);
+  EXPECT_THROW(parseIntrinsics("500,510,320,x"), std::invalid_argument);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  parseExtrinsics("0,3.14159265358979,0, 0,-1,4", R, t);
+  EXPECT_NEAR(R(0, 0), -1, 1e-9);
+  EXPECT_NEAR(t.z(), 4, 1e-12);
+  EXPECT_THROW(parseExtrinsics("0,0,0,1,2", R, t), std::invalid_argument);
+}
