@@ -28,6 +28,9 @@ struct AtBodyPoseFrame {
 
 inline gsize at_body_pose_buffer_size(int shapes) { return static_cast<gsize>(shapes + 3 * 24 + 3 + 3 * 24) * 4; }
 
+/* The body model elements use unless told: $ACTIONTRANSFER_MODEL, else the one the build made. */
+std::string at_default_body_model_path();
+
 GstCaps* at_body_pose_caps_new(const std::string& model, int shapes, gint fps_n, gint fps_d);
 /* Reads model name, shape count and frame rate from fixed caps. */
 bool at_body_pose_format_from_caps(const GstCaps* caps, std::string& model, int& shapes, gint& fps_n, gint& fps_d);

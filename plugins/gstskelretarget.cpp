@@ -21,6 +21,7 @@
 #include <sstream>
 
 #include "body/model_file.h"
+#include "bodyposestream.h"
 #include "motion/motion_stream.h"
 #include "motion/text_lines.h"
 
@@ -77,7 +78,6 @@ static void reset_temporal_state(GstSkelRetarget* self, const char* why) {
   if (*self->retargeter) (*self->retargeter)->reset();
 }
 
-std::string at_default_body_model_path();  /* gstsmplposegen.cpp */
 
 /* The rest skeleton of a body model (smpl-24 joints of the shaped model), in `layout`. */
 static at::Skeleton model_rest_skeleton(const AtSkelRetargetSettings& s, const at::JointLayout& layout) {

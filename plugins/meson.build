@@ -6,17 +6,18 @@ plugin_sources = files(
   'gstskelretarget.cpp',
   'bodyposestream.cpp',
   'gstsmplposegen.cpp',
+  'gstsmplrender.cpp',
   'plugin.cpp',
 )
 plugin_inc = include_directories('.')
 plugin_static = static_library('gstactiontransfer_static', plugin_sources,
-  dependencies : [actiontransfer_dep, gst_dep, gstbase_dep],
+  dependencies : [actiontransfer_dep, gst_dep, gstbase_dep, gstvideo_dep],
   cpp_args : ['-DPACKAGE_VERSION="' + meson.project_version() + '"', '-DAT_DEFAULT_MODEL="' + default_model + '"',
               '-DAT_DEFAULT_PRIOR="' + default_prior + '"'],
   pic : true)
 plugin_static_dep = declare_dependency(link_whole : plugin_static,
   include_directories : plugin_inc,
-  dependencies : [actiontransfer_dep, gst_dep, gstbase_dep])
+  dependencies : [actiontransfer_dep, gst_dep, gstbase_dep, gstvideo_dep])
 
 plugins_install_dir = gst_dep.get_variable('pluginsdir')
 gst_plugin = shared_module('gstactiontransfer', 'plugin_module.cpp',

@@ -8,6 +8,7 @@
 #include "gstmotionparse.h"
 #include "gstskelretarget.h"
 #include "gstsmplposegen.h"
+#include "gstsmplrender.h"
 
 #ifndef PACKAGE_VERSION
 #define PACKAGE_VERSION "0.1.0"
@@ -47,6 +48,7 @@ gboolean actiontransfer_plugin_init(GstPlugin* plugin) {
   ok &= gst_element_register(plugin, "motionenc", GST_RANK_NONE, AT_TYPE_MOTION_ENC);
   ok &= gst_element_register(plugin, "skelretarget", GST_RANK_NONE, AT_TYPE_SKEL_RETARGET);
   ok &= gst_element_register(plugin, "smplposegen", GST_RANK_NONE, AT_TYPE_SMPL_POSE_GEN);
+  ok &= gst_element_register(plugin, "smplrender", GST_RANK_NONE, AT_TYPE_SMPL_RENDER);
   ok &= gst_type_find_register(plugin, "application/x-bvh", GST_RANK_PRIMARY, bvh_type_find, "bvh", nullptr, nullptr, nullptr);
   ok &= gst_type_find_register(plugin, "application/x-trc", GST_RANK_PRIMARY, trc_type_find, "trc", nullptr, nullptr, nullptr);
   return ok;

@@ -43,7 +43,7 @@ Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eige
     halfDepth = std::max(halfDepth, std::abs(d.dot(front)));
   }
   const double halfHeight = 0.5 * (hi.y() - lo.y());
-  const double margin = 1.12;
+  const double margin = 1.2;
   const double tanHalfH = tanHalf * width / height;
   const double distance = margin * std::max(halfHeight / tanHalf, halfWidth / tanHalfH) + halfDepth;
   const Eigen::Vector3d eye = centre + distance * front;
@@ -87,6 +87,20 @@ void parseExtrinsics(const std::string& text, Eigen::Matrix3d& R, Eigen::Vector3
   const Eigen::Vector3d r(v[0], v[1], v[2]);
   R = r.norm() < 1e-12 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
   t = Eigen::Vector3d(v[3], v[4], v[5]);
+}
+
+}  // namespace at
+
+namespace at {
+
+Camera FollowingCamera::follow(const Eigen::Vector3d& pelvis, double dt) {
+  const double a = dt <= 0 || seconds_ <= 0 ? 1.0 : 1.0 - std::exp(-dt / seconds_);
+  smoothed_ += a * (pelvis - smoothed_);
+  Eigen::Vector3d shift = smoothed_ - anchor_;
+  shift.y() = 0;  // over the floor only: the body may crouch or jump in the frame
+  Camera c = start_;
+  c.t = start_.t - start_.R * shift;
+  return c;
 }
 
 }  // namespace at

@@ -36,3 +36,22 @@ Eigen::Matrix3d parseIntrinsics(const std::string& text);
 void parseExtrinsics(const std::string& text, Eigen::Matrix3d& R, Eigen::Vector3d& t);
 
 }  // namespace at
+
+namespace at {
+
+// A camera that keeps its view and distance but slides over the floor with the body (its pelvis,
+// smoothed with time constant `seconds`), so a walk stays in the middle of the frame.
+class FollowingCamera {
+ public:
+  FollowingCamera(const Camera& start, const Eigen::Vector3d& pelvis, double seconds = 0.15)
+      : start_(start), anchor_(pelvis), smoothed_(pelvis), seconds_(seconds) {}
+  // The camera for a frame `dt` seconds after the previous one (dt <= 0: jump to the pelvis).
+  Camera follow(const Eigen::Vector3d& pelvis, double dt);
+
+ private:
+  Camera start_;
+  Eigen::Vector3d anchor_, smoothed_;
+  double seconds_;
+};
+
+}  // namespace at

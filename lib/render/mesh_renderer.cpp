@@ -3,8 +3,10 @@
 #include <cstring>
 #include <string>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/error.h"
 #include "render/atlas.h"
 
 namespace at {
@@ -461,6 +463,42 @@ cv::Mat MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& transl
   cv::Mat out(camera.height, camera.width, CV_8UC4);
   render(pose, translation, camera, settings, PixelOrder::RGBA, out.data, out.step);
   return out;
+}
+
+}  // namespace at
+
+namespace at {
+
+cv::Mat loadRgbaImage(const std::string& path) {
+  const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (img.empty()) throw InputError(path, 0, "not an image OpenCV can read");
+  cv::Mat rgba;
+  if (img.depth() != CV_8U) throw InputError(path, 0, "only 8-bit images are supported");
+  switch (img.channels()) {
+    case 1: cv::cvtColor(img, rgba, cv::COLOR_GRAY2RGBA); break;
+    case 3: cv::cvtColor(img, rgba, cv::COLOR_BGR2RGBA); break;
+    case 4: cv::cvtColor(img, rgba, cv::COLOR_BGRA2RGBA); break;
+    default: throw InputError(path, 0, "unsupported channel count " + std::to_string(img.channels()));
+  }
+  return rgba;
+}
+
+Background parseBackground(const std::string& text) {
+  Background b;
+  if (text.empty() || text == "transparent") return b;
+  if (text[0] == '#') {
+    const std::string hex = text.substr(1);
+    if ((hex.size() != 6 && hex.size() != 8) || hex.find_first_not_of("0123456789abcdefABCDEF") != std::string::npos)
+      throw std::invalid_argument("background colour '" + text + "' is not #RRGGBB or #RRGGBBAA");
+    b.kind = Background::Kind::Colour;
+    for (size_t i = 0; i < hex.size() / 2; ++i)
+      b.colour[i] = static_cast<std::uint8_t>(std::stoi(hex.substr(2 * i, 2), nullptr, 16));
+    if (hex.size() == 6) b.colour[3] = 255;
+    return b;
+  }
+  b.kind = Background::Kind::Image;
+  b.image = loadRgbaImage(text);
+  return b;
 }
 
 }  // namespace at

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -90,5 +91,16 @@ class MeshRenderer {
   } u_{};
   GLint backgroundSampler_ = -1;
 };
+
+}  // namespace at
+
+namespace at {
+
+// A background from its text: "transparent", "#RRGGBB", "#RRGGBBAA", or an image file (any format
+// OpenCV reads). Throws std::invalid_argument for a malformed colour, InputError naming the file
+// for an image that does not load.
+Background parseBackground(const std::string& text);
+// An image file as RGBA (CV_8UC4); throws InputError naming the file.
+cv::Mat loadRgbaImage(const std::string& path);
 
 }  // namespace at
