@@ -18,6 +18,7 @@
 #include "plugin.h"
 #include "skeleton/bones.h"
 #include "skeletonstream.h"
+#include "gst_helpers.h"
 #include "test_data.h"
 
 using namespace at;
@@ -32,17 +33,6 @@ void pushFile(GstHarness* h, const std::string& path) {
     ASSERT_EQ(gst_harness_push(h, gst_buffer_new_memdup(part.data(), part.size())), GST_FLOW_OK);
   }
   ASSERT_TRUE(gst_harness_push_event(h, gst_event_new_eos()));
-}
-
-std::vector<GstBuffer*> pullAll(GstHarness* h) {
-  std::vector<GstBuffer*> out;
-  while (GstBuffer* b = gst_harness_try_pull(h)) out.push_back(b);
-  return out;
-}
-
-void unrefAll(std::vector<GstBuffer*>& v) {
-  for (auto* b : v) gst_buffer_unref(b);
-  v.clear();
 }
 
 Skeleton skeletonOf(GstBuffer* b, const char* layout) {
@@ -61,33 +51,6 @@ std::string bytesOf(const std::vector<GstBuffer*>& v) {
     gst_buffer_unmap(b, &m);
   }
   return s;
-}
-
-// Runs a gst-launch style description to EOS or error; returns the error message ("" on EOS).
-std::string runLaunch(const std::string& description) {
-  GError* err = nullptr;
-  GstElement* p = gst_parse_launch(description.c_str(), &err);
-  if (!p) {
-    std::string m = err ? err->message : "parse failed";
-    g_clear_error(&err);
-    return m;
-  }
-  gst_element_set_state(p, GST_STATE_PLAYING);
-  GstBus* bus = gst_element_get_bus(p);
-  GstMessage* msg = gst_bus_timed_pop_filtered(bus, 60 * GST_SECOND,
-                                               static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
-  std::string result = msg ? "" : "timeout";
-  if (msg && GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
-    GError* e = nullptr;
-    gst_message_parse_error(msg, &e, nullptr);
-    result = e->message;
-    g_error_free(e);
-  }
-  if (msg) gst_message_unref(msg);
-  gst_object_unref(bus);
-  gst_element_set_state(p, GST_STATE_NULL);
-  gst_object_unref(p);
-  return result;
 }
 
 Eigen::Vector3d feetMid(const Skeleton& s) {

@@ -1,0 +1,47 @@
+// Helpers for the GStreamer tests: draining a harness, running a launch line to its end.
+#pragma once
+
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+
+#include <string>
+#include <vector>
+
+inline std::vector<GstBuffer*> pullAll(GstHarness* h) {
+  std::vector<GstBuffer*> out;
+  while (GstBuffer* b = gst_harness_try_pull(h)) out.push_back(b);
+  return out;
+}
+
+inline void unrefAll(std::vector<GstBuffer*>& v) {
+  for (auto* b : v) gst_buffer_unref(b);
+  v.clear();
+}
+
+// Runs a gst-launch style description to EOS or error; returns the error message ("" on EOS).
+inline std::string runLaunch(const std::string& description) {
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch(description.c_str(), &err);
+  if (!p) {
+    std::string m = err ? err->message : "parse failed";
+    g_clear_error(&err);
+    return m;
+  }
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  GstBus* bus = gst_element_get_bus(p);
+  GstMessage* msg = gst_bus_timed_pop_filtered(bus, 60 * GST_SECOND,
+                                               static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  std::string result = msg ? "" : "timeout";
+  if (msg && GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
+    GError* e = nullptr;
+    gst_message_parse_error(msg, &e, nullptr);
+    result = e->message;
+    g_error_free(e);
+  }
+  if (msg) gst_message_unref(msg);
+  gst_object_unref(bus);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+  return result;
+}
+
