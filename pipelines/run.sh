@@ -12,6 +12,14 @@ export GST_PLUGIN_PATH_1_0=$build/plugins
 export GST_REGISTRY_1_0=$build/pipelines-registry.bin
 export ACTIONTRANSFER_MODEL=${ACTIONTRANSFER_MODEL:-$build/tools/makehuman.atbm}
 export ACTIONTRANSFER_PRIOR=${ACTIONTRANSFER_PRIOR:-$build/tools/pose_prior.json}
+# Frames of a file: motion files through the CLI, videos decoded and counted.
+frames_of() {
+  case "$1" in
+    *.mp4|*.webm|*.mkv)
+      gst-launch-1.0 filesrc location="$1" ! decodebin ! fakesink silent=false -v 2>&1 | grep -c 'last-message = chain' ;;
+    *) "$build/tools/actiontransfer" info "$1" --frames 2>&1 ;;
+  esac
+}
 fail=0
 for f in "$here"/*.launch; do
   name=$(basename "$f" .launch)
@@ -20,7 +28,7 @@ for f in "$here"/*.launch; do
     echo "FAIL $name: gst-launch failed"; cat "$out/$name.log"; fail=1; continue
   fi
   while read -r _ _ file frames; do
-    got=$("$build/tools/actiontransfer" info "$out/$file" --frames 2>&1) || true
+    got=$(frames_of "$out/$file") || true
     if [ "$got" != "$frames" ]; then echo "FAIL $name: $file has '$got' frames, expected $frames"; fail=1
     else echo "ok   $name: $file, $frames frames"; fi
   done < <(grep '^# expect:' "$f")

@@ -12,24 +12,12 @@
 #include "skeleton/layout.h"
 #include "common/error.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
 namespace {
-const BodyModel& model() {
-  static const BodyModel m = [] {
-    const char* path = std::getenv("ACTIONTRANSFER_MODEL");
-    return loadBodyModel(path ? path : "tools/makehuman.atbm");
-  }();
-  return m;
-}
-
-bool haveModel() {
-  const char* path = std::getenv("ACTIONTRANSFER_MODEL");
-  return fileExists(path ? path : "tools/makehuman.atbm");
-}
-#define NEED_MODEL() \
-  if (!haveModel()) GTEST_SKIP() << "no body model (MakeHuman assets missing at build time)"
+const BodyModel& model() { return testModel(); }
 
 double stature(const Vertices& v, int n) {
   return v.topRows(n).col(1).maxCoeff() - v.topRows(n).col(1).minCoeff();

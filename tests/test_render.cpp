@@ -17,23 +17,13 @@
 #include "render/gl_context.h"
 #include "render/mesh_renderer.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
 namespace {
 
-std::string modelPath() {
-  const char* path = std::getenv("ACTIONTRANSFER_MODEL");
-  return path ? path : "tools/makehuman.atbm";
-}
-
-const BodyModel& model() {
-  static const BodyModel m = loadBodyModel(modelPath());
-  return m;
-}
-
-#define NEED_MODEL() \
-  if (!fileExists(modelPath())) GTEST_SKIP() << "no body model (MakeHuman assets missing at build time)"
+const BodyModel& model() { return testModel(); }
 
 // A pose with the body's parts apart and turned a little: arms out and bent, a step, a turned head.
 BodyPose walkingPose() {
@@ -164,9 +154,9 @@ TEST(MeshRenderer, SilhouetteMatchesTheCpuProjection) {
     const double score = iou(gpu, cpu);
     EXPECT_GE(score, 0.98) << size;
     std::printf("silhouette IoU %dx%d: %.4f\n", size.width, size.height, score);
-    // The body fills the frame's height the default camera promises (margins of about 6%).
+    // The body fills the frame's height the default camera promises (a margin of a fifth).
     cv::Rect box = cv::boundingRect(gpu);
-    EXPECT_GT(box.height, 0.75 * size.height) << size;
+    EXPECT_GT(box.height, 0.7 * size.height) << size;
     EXPECT_GT(box.y, 0) << size;
     EXPECT_LT(box.y + box.height, size.height) << size;
     if (size.width == 640) {

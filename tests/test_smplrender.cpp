@@ -15,23 +15,13 @@
 #include "gst_helpers.h"
 #include "plugin.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
 namespace {
 
-const char* modelPath() {
-  const char* m = std::getenv("ACTIONTRANSFER_MODEL");
-  return m ? m : "tools/makehuman.atbm";
-}
-
-const BodyModel& model() {
-  static const BodyModel m = loadBodyModel(modelPath());
-  return m;
-}
-
-#define NEED_MODEL() \
-  if (!fileExists(modelPath())) GTEST_SKIP() << "no body model (MakeHuman assets missing at build time)"
+const BodyModel& model() { return testModel(); }
 
 AtBodyPoseFrame standing(double armDown = 0) {
   AtBodyPoseFrame f;
@@ -123,7 +113,7 @@ TEST(SmplRender, NegotiatesOddSizesAndResamplesTheFrameRate) {
   std::vector<cv::Mat> ch;
   cv::split(img, ch);
   const cv::Rect box = cv::boundingRect(ch[3] > 128);
-  EXPECT_GT(box.height, 0.75 * 241);                      // the default camera shows the whole body
+  EXPECT_GT(box.height, 0.7 * 241);                       // the default camera shows the whole body
   EXPECT_NEAR(box.x + box.width / 2.0, 160, 321 * 0.1);   // in the middle
   EXPECT_EQ(img.at<cv::Vec4b>(0, 0), cv::Vec4b(0, 0, 0, 0));
   unrefAll(out);

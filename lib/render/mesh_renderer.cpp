@@ -105,18 +105,22 @@ struct StaticVertex {
   std::uint8_t pad[3];
 };
 
+// Deletes a shader or program that failed and throws with its info log.
+[[noreturn]] void failWithLog(const char* what, GLuint object, PFNGLGETSHADERINFOLOGPROC getLog,
+                              PFNGLDELETESHADERPROC destroy) {
+  char log[2048] = {0};
+  getLog(object, sizeof log, nullptr, log);
+  destroy(object);
+  throw RenderError(std::string(what) + ": " + log);
+}
+
 GLuint compile(const GlFunctions& gl, GLenum type, const char* source) {
   GLuint s = gl.CreateShader(type);
   gl.ShaderSource(s, 1, &source, nullptr);
   gl.CompileShader(s);
   GLint ok = 0;
   gl.GetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[2048] = {0};
-    gl.GetShaderInfoLog(s, sizeof log, nullptr, log);
-    gl.DeleteShader(s);
-    throw RenderError(std::string("shader compilation failed: ") + log);
-  }
+  if (!ok) failWithLog("shader compilation failed", s, gl.GetShaderInfoLog, gl.DeleteShader);
   return s;
 }
 
@@ -137,12 +141,7 @@ GLuint link(const GlFunctions& gl, const char* vertex, const char* fragment) {
   gl.DeleteShader(fs);
   GLint ok = 0;
   gl.GetProgramiv(p, GL_LINK_STATUS, &ok);
-  if (!ok) {
-    char log[2048] = {0};
-    gl.GetProgramInfoLog(p, sizeof log, nullptr, log);
-    gl.DeleteProgram(p);
-    throw RenderError(std::string("shader link failed: ") + log);
-  }
+  if (!ok) failWithLog("shader link failed", p, gl.GetProgramInfoLog, gl.DeleteProgram);
   return p;
 }
 

@@ -9,3 +9,7 @@ if have_body_model
   benchmark('fit', fit_bench, args : [default_model, default_prior], env : test_env_bench, depends : [body_model, pose_prior],
             timeout : 600)
 endif
+render_bench = executable('render_bench', 'render_bench.cpp', dependencies : plugin_static_dep)
+if have_body_model
+  benchmark('render', render_bench, env : test_env_bench, depends : [body_model, pose_prior], timeout : 1800)
+endif

@@ -1,0 +1,213 @@
+// Benchmark of rendering: the renderer alone on each GL backend (frames/s with read-back, at
+// 640x480 and 1280x720), smplrender in a pipeline, the whole BVH -> H.264 pipeline at 720p, and
+// resident memory over a long looped input.
+// Usage: render_bench [--minutes M] [--skip-memory]   (data: $ACTIONTRANSFER_DATA, model: $ACTIONTRANSFER_MODEL)
+#include <gst/gst.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "body/model_file.h"
+#include "plugin.h"
+#include "render/camera.h"
+#include "render/gl_context.h"
+#include "render/mesh_renderer.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+long residentKiB() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  return -1;
+}
+
+void rendererAlone(const at::BodyModel& m) {
+  for (at::GlBackend b : {at::GlBackend::Egl, at::GlBackend::OSMesa}) {
+    auto context = at::createGlContext(b);
+    at::MeshRenderer r(*context, m, m.defaultShape());
+    std::printf("%s\n", context->description().c_str());
+    for (auto size : {std::make_pair(640, 480), std::make_pair(1280, 720)}) {
+      for (at::RenderMode mode : {at::RenderMode::Texture, at::RenderMode::Iuv}) {
+        at::BodyPose pose = at::restPose();
+        const Eigen::Vector3d translation(0, 0.95, 0);
+        const at::Vertices skin = at::skin(m, r.shapedVertices(), r.restJoints(),
+                                           at::forwardKinematics(m, r.restJoints(), pose, translation), pose);
+        const at::Camera cam = at::cameraFramingBody(size.first, size.second, skin, Eigen::Vector3d::UnitZ());
+        at::RenderSettings s;
+        s.mode = mode;
+        std::vector<std::uint8_t> pixels(static_cast<size_t>(size.first) * size.second * 4);
+        for (int i = 0; i < 5; ++i) r.render(pose, translation, cam, s, at::PixelOrder::RGBA, pixels.data(), size.first * 4);
+        const int frames = 150;
+        const auto t = Clock::now();
+        for (int i = 0; i < frames; ++i) {
+          pose[18] = Eigen::Vector3d(0, -0.01 * i, 0);
+          pose[4] = Eigen::Vector3d(0.005 * i, 0, 0);
+          r.render(pose, translation, cam, s, at::PixelOrder::RGBA, pixels.data(), size.first * 4);
+        }
+        const double sec = since(t);
+        std::printf("  renderer %-6s %-7s %4dx%-4d %6.1f frames/s (%.2f ms per frame, %s)\n", at::glBackendName(b),
+                    at::renderModeName(mode), size.first, size.second, frames / sec, 1000 * sec / frames,
+                    mode == at::RenderMode::Iuv ? "no MSAA" : "4x MSAA");
+      }
+    }
+  }
+}
+
+struct RunResult {
+  guint64 frames = 0;
+  double seconds = 0;
+  long rssStart = -1, rssEnd = -1, rssMax = -1;
+  std::string error;
+};
+
+// Runs a launch line to EOS; counts buffers leaving the element named "probe" and samples the
+// resident memory at every 500th of them.
+RunResult run(const std::string& launch) {
+  RunResult r;
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch(launch.c_str(), &err);
+  if (!p) {
+    r.error = err ? err->message : "parse failed";
+    g_clear_error(&err);
+    return r;
+  }
+  GstElement* probe = gst_bin_get_by_name(GST_BIN(p), "probe");
+  GstPad* pad = gst_element_get_static_pad(probe, "src");
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER,
+                    [](GstPad*, GstPadProbeInfo*, gpointer data) {
+                      auto* rr = static_cast<RunResult*>(data);
+                      if (++rr->frames % 500 == 0) {
+                        const long kib = residentKiB();
+                        if (rr->rssStart < 0) rr->rssStart = kib;
+                        rr->rssEnd = kib;
+                        rr->rssMax = std::max(rr->rssMax, kib);
+                      }
+                      return GST_PAD_PROBE_OK;
+                    },
+                    &r, nullptr);
+  gst_object_unref(pad);
+  gst_object_unref(probe);
+  const auto t = Clock::now();
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  GstBus* bus = gst_element_get_bus(p);
+  GstMessage* m = gst_bus_timed_pop_filtered(bus, GST_CLOCK_TIME_NONE,
+                                             static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  r.seconds = since(t);
+  if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
+    GError* e = nullptr;
+    gst_message_parse_error(m, &e, nullptr);
+    r.error = e->message;
+    g_error_free(e);
+  }
+  gst_message_unref(m);
+  gst_object_unref(bus);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+  return r;
+}
+
+void report(const char* what, const RunResult& r) {
+  if (!r.error.empty()) {
+    std::printf("  %s: error: %s\n", what, r.error.c_str());
+    return;
+  }
+  std::printf("  %-58s %6.1f frames/s (%llu frames in %.1f s)\n", what, r.frames / r.seconds,
+              static_cast<unsigned long long>(r.frames), r.seconds);
+}
+
+// A BVH of the same motion repeated until it lasts `minutes` (the frames of a file, looped).
+std::string loopedBvh(const std::string& source, double minutes, int& frames) {
+  std::ifstream in(source);
+  std::string line, header, motion;
+  bool inMotion = false;
+  double frameTime = 1.0 / 120;
+  int count = 0;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.rfind("MOTION", 0) == 0) {
+      inMotion = true;
+      continue;
+    }
+    if (!inMotion) {
+      header += line + "\n";
+    } else if (line.rfind("Frames:", 0) == 0) {
+    } else if (line.rfind("Frame Time:", 0) == 0) {
+      frameTime = std::atof(line.c_str() + 11);
+    } else if (!line.empty()) {
+      motion += line + "\n";
+      ++count;
+    }
+  }
+  const int loops = std::max(1, static_cast<int>(minutes * 60 / (count * frameTime) + 0.999));
+  frames = loops * count;
+  const std::string path = std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/render_bench_loop.bvh";
+  std::ofstream out(path);
+  out << header << "MOTION\nFrames: " << frames << "\nFrame Time: " << frameTime << "\n";
+  for (int i = 0; i < loops; ++i) out << motion;
+  return path;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures as they come, also into a file
+  double minutes = 10;
+  bool memory = true;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc) minutes = std::atof(argv[++i]);
+    if (!std::strcmp(argv[i], "--skip-memory")) memory = false;
+  }
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  const char* env = std::getenv("ACTIONTRANSFER_MODEL");
+  const std::string modelPath = env ? env : "tools/makehuman.atbm";
+  const char* data = std::getenv("ACTIONTRANSFER_DATA");
+  const std::string walk = std::string(data ? data : "../shared/data") + "/mocap/cmu/131_01.bvh";
+  const at::BodyModel m = at::loadAnyBodyModel(modelPath);
+
+  rendererAlone(m);
+
+  const std::string upstream = "filesrc location=" + walk + " ! motionparse ! skelretarget target-model=default ! smplposegen";
+  std::printf("pipelines (131_01.bvh, 994 poses at 120/s; frames/s = output frames over wall time)\n");
+  report("poses only: ... ! smplposegen ! fakesink",
+         run(upstream + " ! identity name=probe ! fakesink"));
+  for (const char* size : {"width=640,height=480", "width=1280,height=720"}) {
+    report((std::string("smplrender at 120/s, ") + size + " ! fakesink").c_str(),
+           run(upstream + " ! smplrender name=probe ! video/x-raw," + size + ",framerate=120/1 ! fakesink"));
+  }
+  const std::string h264 = " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
+                           "video/x-raw,format=I420 ! x264enc speed-preset=%s ! mp4mux ! filesink location=/dev/null";
+  for (const char* preset : {"medium", "veryfast", "superfast"}) {
+    char line[512];
+    std::snprintf(line, sizeof line, h264.c_str(), preset);
+    report((std::string("BVH -> 1280x720 30/s H.264 (x264 speed-preset=") + preset + ") mp4").c_str(), run(upstream + line));
+  }
+  report("BVH -> 1280x720 30/s VP8 (deadline=1) webm",
+         run(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
+                        "vp8enc deadline=1 cpu-used=8 threads=2 ! webmmux ! filesink location=/dev/null"));
+
+  if (memory) {
+    int frames = 0;
+    const std::string looped = loopedBvh(walk, minutes, frames);
+    std::printf("memory: %.0f minutes of input (%d poses, 131_01 looped) -> 640x480 30/s H.264\n", minutes, frames);
+    const RunResult r = run("filesrc location=" + looped +
+                            " ! motionparse rest-frame=keep ! skelretarget target-model=default ! smplposegen ! smplrender "
+                            "name=probe ! video/x-raw,width=640,height=480,framerate=30/1 ! videoconvert ! "
+                            "video/x-raw,format=I420 ! x264enc speed-preset=superfast ! fakesink");
+    report("looped input, whole pipeline", r);
+    std::printf("  resident memory: %.1f MiB after 500 frames, %.1f MiB at the end, %.1f MiB at most\n", r.rssStart / 1024.0,
+                r.rssEnd / 1024.0, r.rssMax / 1024.0);
+    std::remove(looped.c_str());
+  }
+  return 0;
+}
