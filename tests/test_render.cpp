@@ -263,6 +263,20 @@ TEST(MeshRenderer, BackgroundsTransparentColourAndImage) {
   RenderSettings rs;
   cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
   EXPECT_EQ(img.at<cv::Vec4b>(0, 0), cv::Vec4b(0, 0, 0, 0));
+  // Over transparency the edges carry straight alpha (what compositor expects): a white mask is
+  // white wherever any of it covers the pixel, not grey at its anti-aliased edge.
+  rs.mode = RenderMode::Mask;
+  img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+  int edges = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int xx = 0; xx < img.cols; ++xx) {
+      const cv::Vec4b p = img.at<cv::Vec4b>(y, xx);
+      if (p[3] == 0) continue;
+      edges += p[3] < 255;
+      ASSERT_GE(std::min({p[0], p[1], p[2]}), 250) << xx << "," << y << " alpha " << int(p[3]);
+    }
+  EXPECT_GT(edges, 100);  // anti-aliased edges exist
+  rs.mode = RenderMode::Texture;
   Background colour;
   colour.kind = Background::Kind::Colour;
   colour.colour = {10, 200, 30, 255};

@@ -1,5 +1,6 @@
 #include "render/mesh_renderer.h"
 
+#include <algorithm>
 #include <cstring>
 #include <string>
 
@@ -170,6 +171,17 @@ void uploadTexture(const GlFunctions& gl, GLuint texture, const cv::Mat& rgba, b
   gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, mipmaps ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR);
   if (mipmaps) gl.GenerateMipmap(GL_TEXTURE_2D);
+}
+
+void unpremultiply(std::uint8_t* pixels, int width, int height, std::size_t stride) {
+  for (int y = 0; y < height; ++y) {
+    std::uint8_t* p = pixels + y * stride;
+    for (int x = 0; x < width; ++x, p += 4) {
+      const unsigned a = p[3];
+      if (a == 0 || a == 255) continue;
+      for (int c = 0; c < 3; ++c) p[c] = static_cast<std::uint8_t>(std::min(255u, (p[c] * 255u + a / 2) / a));
+    }
+  }
 }
 
 }  // namespace
@@ -453,6 +465,9 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
                  pixels);
   gl_.PixelStorei(GL_PACK_ROW_LENGTH, 0);
   gl_.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  // Resolving samples over a transparent clear leaves edge colours multiplied by their coverage;
+  // compositors take straight alpha, so divide it out (edge pixels only).
+  if (multisample && bg == Background::Kind::Transparent) unpremultiply(pixels, camera.width, camera.height, stride);
   const GLenum error = gl_.GetError();
   if (error != GL_NO_ERROR) throw RenderError("OpenGL error " + std::to_string(error) + " while rendering");
 }
