@@ -18,6 +18,9 @@ endif
 # tools look for it here unless ACTIONTRANSFER_MODEL or a property says otherwise.
 default_model = meson.project_build_root() / 'tools' / 'makehuman.atbm'
 default_prior = meson.project_build_root() / 'tools' / 'pose_prior.json'
+# The converted pose models (tools/models/meson.build); ACTIONTRANSFER_POSE_MODELS or a property
+# may point elsewhere.
+default_pose_models = meson.project_build_root() / 'tools' / 'models'
 
 subdir('lib')
 if not get_option('fuzz')

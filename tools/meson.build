@@ -35,6 +35,8 @@ if not have_body_model
   body_model = []
 endif
 
+subdir('models')
+
 test_env_bench = environment()
 test_env_bench.set('ACTIONTRANSFER_DATA', data_dir)
 subdir('bench')
