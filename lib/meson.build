@@ -27,9 +27,10 @@ lib_sources = files(
   'body/smpl_npz.cpp',
   'fit/pose_fitter.cpp',
   'fit/pose_prior.cpp',
+  'perception/blazepose.cpp',
 )
 libzip_dep = dependency('libzip')
-opencv_dep = dependency('opencv4')
+opencv_dep = dependency('opencv4')  # core, imgproc, imgcodecs, dnn, ml
 # OpenGL through EGL (Mesa surfaceless/device) or OSMesa; entry points come from each driver.
 egl_dep = dependency('egl')
 osmesa_dep = dependency('osmesa')
