@@ -110,6 +110,28 @@ PoseDetector::PoseDetector(const std::string& path) : net_(loadNet(path)), ancho
 }
 
 std::optional<PoseDetection> PoseDetector::detect(const cv::Mat& rgb, double minScore) {
+  // The detector sees a 224x224 letterbox: in a wide frame a person shrinks to a few dozen
+  // pixels, so square tiles across the frame are searched too, and the best finding wins.
+  std::optional<PoseDetection> best = detectIn(rgb, minScore);
+  const int side = std::min(rgb.cols, rgb.rows), longer = std::max(rgb.cols, rgb.rows);
+  if (longer > 1.3 * side) {
+    const int tiles = (longer + side - 1) / side + 1;
+    for (int t = 0; t < tiles; ++t) {
+      const int offset = (longer - side) * t / (tiles - 1);
+      const cv::Rect r = rgb.cols > rgb.rows ? cv::Rect(offset, 0, side, side) : cv::Rect(0, offset, side, side);
+      auto d = detectIn(rgb(r), minScore);
+      if (!d || (best && best->score >= d->score)) continue;
+      const Eigen::Vector2d shift(r.x, r.y);
+      d->box.x += r.x;
+      d->box.y += r.y;
+      for (auto& k : d->keypoints) k += shift;
+      best = d;
+    }
+  }
+  return best;
+}
+
+std::optional<PoseDetection> PoseDetector::detectIn(const cv::Mat& rgb, double minScore) {
   // Letterbox into 224x224, values in [-1, 1].
   const double scale = static_cast<double>(kDetectorSize) / std::max(rgb.cols, rgb.rows);
   const int w = std::max(1, cvRound(rgb.cols * scale)), h = std::max(1, cvRound(rgb.rows * scale));

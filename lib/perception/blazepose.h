@@ -65,6 +65,7 @@ class PoseDetector {
   std::optional<PoseDetection> detect(const cv::Mat& rgb, double minScore = 0.5);
 
  private:
+  std::optional<PoseDetection> detectIn(const cv::Mat& rgb, double minScore);  // one letterboxed view
   cv::dnn::Net net_;
   std::vector<std::string> outputs_;
   std::vector<Eigen::Vector2d> anchors_;  // normalised centres, in the model's output order

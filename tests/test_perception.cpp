@@ -1,0 +1,203 @@
+// BlazePose through cv::dnn (lib/perception) on real pictures: the COCO skier against its
+// annotation, reference landmarks recorded once from the converted models (and looked at), the
+// person mask against the COCO outline, the Sports2D video tracked frame to frame, and bad files.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "common/error.h"
+#include "perception/blazepose.h"
+#include "perception/one_euro.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+
+std::string modelDir() {
+  const char* d = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  return d ? d : "tools/models";
+}
+
+#define NEED_MODELS()                                                                     \
+  if (!fileExists(modelDir() + "/blazepose-full.pb") || !fileExists(modelDir() + "/blazepose-detector.pb")) \
+  GTEST_SKIP() << "no converted pose models in " << modelDir() << " (scripts/setup fetches them)"
+
+// COCO-17 joints as BlazePose landmarks.
+const int kCocoFromBlazePose[17] = {0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28};
+
+struct Skier {
+  cv::Mat rgb;
+  nlohmann::json annotation;
+};
+
+Skier loadSkier(const std::string& dir) {
+  Skier s;
+  cv::cvtColor(cv::imread(dir + "/000000000785.jpg"), s.rgb, cv::COLOR_BGR2RGB);
+  std::ifstream in(dir + "/000000000785_annotations.json");
+  s.annotation = nlohmann::json::parse(in)["annotations"][0];
+  return s;
+}
+
+// Fraction of the visible annotated joints within `fraction` of the box's longer side.
+double pck(const PoseLandmarks& l, const nlohmann::json& a, double fraction) {
+  const double size = std::max(a["bbox"][2].get<double>(), a["bbox"][3].get<double>());
+  int visible = 0, close = 0;
+  for (int j = 0; j < 17; ++j) {
+    if (a["keypoints"][3 * j + 2].get<int>() == 0) continue;
+    ++visible;
+    const Eigen::Vector2d truth(a["keypoints"][3 * j].get<double>(), a["keypoints"][3 * j + 1].get<double>());
+    close += (l.image[kCocoFromBlazePose[j]].head<2>() - truth).norm() < fraction * size;
+  }
+  return visible ? static_cast<double>(close) / visible : 0;
+}
+
+}  // namespace
+
+TEST(BlazePose, SkierMatchesItsCocoAnnotation) {
+  NEED_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
+  for (BlazePoseVariant v : {BlazePoseVariant::Lite, BlazePoseVariant::Full, BlazePoseVariant::Heavy}) {
+    const BlazePoseFiles files = BlazePoseFiles::in(modelDir(), v);
+    if (!fileExists(files.landmarks)) continue;
+    PoseTrackerOptions o;
+    o.mask = true;
+    PoseTracker tracker(files, o);
+    const PoseLandmarks l = tracker.process(skier.rgb, 0.0);
+    ASSERT_TRUE(l.found) << blazePoseVariantName(v);
+    const double score = pck(l, skier.annotation, 0.1);
+    std::printf("skier PCK@0.1 %s: %.3f\n", blazePoseVariantName(v), score);
+    EXPECT_GE(score, 0.85) << blazePoseVariantName(v);
+  }
+}
+
+TEST(BlazePose, ConvertedFullModelGivesTheRecordedLandmarks) {
+  NEED_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
+  const BlazePoseFiles files = BlazePoseFiles::in(modelDir(), BlazePoseVariant::Full);
+  PoseDetector detector(files.detector);
+  const auto d = detector.detect(skier.rgb);
+  ASSERT_TRUE(d);
+  // Recorded from this conversion (drawn and looked at: hips centre on the pelvis, the second
+  // point above the hat).
+  EXPECT_NEAR(d->score, 0.956, 0.01);
+  EXPECT_NEAR(d->keypoints[0].x(), 423.3, 2.0);
+  EXPECT_NEAR(d->keypoints[0].y(), 235.2, 2.0);
+  EXPECT_NEAR(d->keypoints[1].x(), 364.0, 2.0);
+  EXPECT_NEAR(d->keypoints[1].y(), 32.6, 2.0);
+  PoseLandmarker landmarker(files.landmarks);
+  const PoseLandmarks l = landmarker.run(skier.rgb, d->region(), true);
+  EXPECT_GT(l.poseFlag, 0.99);
+  struct Recorded {
+    int landmark;
+    double x, y;
+  };
+  for (const Recorded& r : {Recorded{0, 365.6, 84.4}, Recorded{23, 430.0, 210.4}, Recorded{24, 401.2, 218.4},
+                            Recorded{27, 484.8, 365.6}, Recorded{28, 399.7, 344.4}}) {
+    EXPECT_NEAR(l.image[r.landmark].x(), r.x, 2.5) << "landmark " << r.landmark;
+    EXPECT_NEAR(l.image[r.landmark].y(), r.y, 2.5) << "landmark " << r.landmark;
+  }
+  // World landmarks: metres around the hips; the skier's legs are about 0.8 m long.
+  const Eigen::Vector3d hips = 0.5 * (l.world[23] + l.world[24]);
+  EXPECT_LT(hips.norm(), 0.05);
+  const double leg = (l.world[23] - l.world[25]).norm() + (l.world[25] - l.world[27]).norm();
+  EXPECT_GT(leg, 0.6);
+  EXPECT_LT(leg, 1.1);
+  // The person mask covers the COCO outline of the skier.
+  cv::Mat truth(skier.rgb.size(), CV_8U, cv::Scalar(0));
+  for (const auto& polygon : skier.annotation["segmentation"]) {
+    std::vector<cv::Point> pts;
+    for (size_t i = 0; i + 1 < polygon.size(); i += 2)
+      pts.emplace_back(cvRound(polygon[i].get<double>()), cvRound(polygon[i + 1].get<double>()));
+    cv::fillPoly(truth, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255));
+  }
+  const cv::Mat mask = l.mask > 0.5;
+  const double iou = static_cast<double>(cv::countNonZero(mask & truth)) / cv::countNonZero(mask | truth);
+  std::printf("skier mask IoU with the COCO outline: %.3f\n", iou);
+  EXPECT_GT(iou, 0.7);
+}
+
+TEST(BlazePose, Sports2dVideoIsTrackedAndSmoothingLowersJitter) {
+  NEED_MODELS();
+  AT_DATA_FILE(video, "video/sports2d/demo.mp4");
+  std::vector<cv::Mat> frames;
+  cv::VideoCapture capture(video);
+  cv::Mat bgr;
+  while (frames.size() < 120 && capture.read(bgr)) {
+    cv::Mat rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    frames.push_back(rgb);
+  }
+  ASSERT_EQ(frames.size(), 120u);
+  double jitter[2] = {0, 0};
+  for (int smooth = 0; smooth < 2; ++smooth) {
+    PoseTrackerOptions o;
+    o.smoothing = smooth == 1;
+    PoseTracker tracker(BlazePoseFiles::in(modelDir(), BlazePoseVariant::Full), o);
+    std::vector<PoseLandmarks> out;
+    int found = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      out.push_back(tracker.process(frames[i], i / 30.0));
+      found += out.back().found;
+    }
+    EXPECT_GE(found, 0.95 * frames.size()) << (smooth ? "smoothed" : "raw");
+    EXPECT_LT(tracker.detections(), 10) << "it tracks rather than detecting every frame";
+    // Jitter: the mean size of the second difference of the torso landmarks, pixels.
+    int n = 0;
+    for (size_t i = 2; i < out.size(); ++i) {
+      if (!out[i].found || !out[i - 1].found || !out[i - 2].found) continue;
+      for (int k : {11, 12, 23, 24}) {
+        jitter[smooth] += (out[i].image[k] - 2 * out[i - 1].image[k] + out[i - 2].image[k]).head<2>().norm();
+        ++n;
+      }
+    }
+    jitter[smooth] /= std::max(1, n);
+  }
+  std::printf("Sports2D torso jitter: %.2f px raw, %.2f px smoothed\n", jitter[0], jitter[1]);
+  EXPECT_LT(jitter[1], 0.9 * jitter[0]);
+}
+
+TEST(BlazePose, MissingAndCorruptModelsNameTheFile) {
+  try {
+    PoseDetector d("/no/such/blazepose-detector.pb");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/no/such/blazepose-detector.pb"), std::string::npos);
+  }
+  const std::string junk = writeTemp("junk.pb", "this is not a graph");
+  try {
+    PoseLandmarker l(junk);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(junk), std::string::npos) << e.what();
+  }
+}
+
+TEST(OneEuro, SmoothsNoiseAndFollowsMoves) {
+  OneEuroFilter still({1.0, 0.0, 1.0});
+  double raw = 0, smoothed = 0, last = 0;
+  for (int i = 0; i < 300; ++i) {
+    const double noise = (i % 2 ? 1.0 : -1.0);
+    const double y = still.filter(10 + noise, i / 30.0);
+    if (i > 30) {
+      raw += 1.0;
+      smoothed += (y - 10) * (y - 10);
+    }
+    last = y;
+  }
+  EXPECT_LT(smoothed, 0.2 * raw);
+  EXPECT_NEAR(last, 10, 0.5);
+  // A fast move with a high beta is followed closely.
+  OneEuroFilter fast({1.0, 5.0, 1.0});
+  double y = 0;
+  for (int i = 0; i < 30; ++i) y = fast.filter(i * 10.0, i / 30.0);
+  EXPECT_GT(y, 290 - 30);
+}
