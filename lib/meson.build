@@ -28,6 +28,8 @@ lib_sources = files(
   'fit/pose_fitter.cpp',
   'fit/pose_prior.cpp',
   'perception/blazepose.cpp',
+  'perception/pose_skeleton.cpp',
+  'render/pose_overlay.cpp',
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')  # core, imgproc, imgcodecs, dnn, ml

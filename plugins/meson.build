@@ -7,13 +7,17 @@ plugin_sources = files(
   'bodyposestream.cpp',
   'gstsmplposegen.cpp',
   'gstsmplrender.cpp',
+  'posemeta.cpp',
+  'gstposeestimate.cpp',
+  'gstskeletonoverlay.cpp',
   'plugin.cpp',
 )
 plugin_inc = include_directories('.')
 plugin_static = static_library('gstactiontransfer_static', plugin_sources,
   dependencies : [actiontransfer_dep, gst_dep, gstbase_dep, gstvideo_dep],
   cpp_args : ['-DPACKAGE_VERSION="' + meson.project_version() + '"', '-DAT_DEFAULT_MODEL="' + default_model + '"',
-              '-DAT_DEFAULT_PRIOR="' + default_prior + '"'],
+              '-DAT_DEFAULT_PRIOR="' + default_prior + '"',
+              '-DAT_DEFAULT_POSE_MODELS="' + default_pose_models + '"'],
   pic : true)
 plugin_static_dep = declare_dependency(link_whole : plugin_static,
   include_directories : plugin_inc,

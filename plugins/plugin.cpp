@@ -6,6 +6,8 @@
 #include "plugin.h"
 #include "gstmotionenc.h"
 #include "gstmotionparse.h"
+#include "gstposeestimate.h"
+#include "gstskeletonoverlay.h"
 #include "gstskelretarget.h"
 #include "gstsmplposegen.h"
 #include "gstsmplrender.h"
@@ -49,6 +51,8 @@ gboolean actiontransfer_plugin_init(GstPlugin* plugin) {
   ok &= gst_element_register(plugin, "skelretarget", GST_RANK_NONE, AT_TYPE_SKEL_RETARGET);
   ok &= gst_element_register(plugin, "smplposegen", GST_RANK_NONE, AT_TYPE_SMPL_POSE_GEN);
   ok &= gst_element_register(plugin, "smplrender", GST_RANK_NONE, AT_TYPE_SMPL_RENDER);
+  ok &= gst_element_register(plugin, "poseestimate", GST_RANK_NONE, AT_TYPE_POSE_ESTIMATE);
+  ok &= gst_element_register(plugin, "skeletonoverlay", GST_RANK_NONE, AT_TYPE_SKELETON_OVERLAY);
   ok &= gst_type_find_register(plugin, "application/x-bvh", GST_RANK_PRIMARY, bvh_type_find, "bvh", nullptr, nullptr, nullptr);
   ok &= gst_type_find_register(plugin, "application/x-trc", GST_RANK_PRIMARY, trc_type_find, "trc", nullptr, nullptr, nullptr);
   return ok;

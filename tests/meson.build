@@ -38,6 +38,10 @@ smplrender_exe = executable('test_smplrender', 'test_smplrender.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep])
 test('smplrender', smplrender_exe, env : test_env, depends : [body_model, pose_prior], timeout : 300)
 
+poseestimate_exe = executable('test_poseestimate', 'test_poseestimate.cpp',
+  dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep, json_dep])
+test('poseestimate', poseestimate_exe, env : test_env, depends : pose_models, timeout : 300)
+
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])

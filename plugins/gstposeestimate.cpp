@@ -1,0 +1,357 @@
+/**
+ * SECTION:element-poseestimate
+ *
+ * Finds a person in video with BlazePose (through OpenCV's DNN module): 33 landmarks in frame
+ * pixels with their visibility, metric 3D world landmarks and, on request, the person mask. It
+ * detects once and then follows the person from frame to frame, detecting again when it is lost,
+ * and smooths the landmarks (One-Euro). What comes out is chosen by caps negotiation on its one
+ * source pad: the same video with an AtPoseMeta on every frame (for skeletonoverlay and
+ * applications), or an application/x-skeleton stream, in world or image space, in any layout.
+ * A frame without a person gives a skeleton of zero confidences with the GAP flag.
+ *
+ * ## Example launch lines
+ * |[
+ * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate ! skelretarget target-model=default ! smplposegen ! smplrender ! videoconvert ! autovideosink
+ * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate ! application/x-skeleton,layout=coco-17,space=image ! filesink location=k.raw
+ * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate mask=true ! skeletonoverlay ! videoconvert ! autovideosink
+ * ]|
+ */
+#include "gstposeestimate.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include "perception/pose_skeleton.h"
+#include "posemeta.h"
+
+GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
+#define GST_CAT_DEFAULT poseestimate_debug
+
+enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE };
+#define DEFAULT_MIN_CONFIDENCE 0.5
+#define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx }"
+
+static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
+    "sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(GST_VIDEO_CAPS_MAKE(VIDEO_FORMATS)));
+static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
+    "src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS(GST_VIDEO_CAPS_MAKE(VIDEO_FORMATS) "; " AT_SKELETON_CAPS));
+
+G_DEFINE_TYPE(GstPoseEstimate, at_pose_estimate, GST_TYPE_ELEMENT);
+
+static GType at_pose_model_get_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(at::BlazePoseVariant::Lite), "BlazePose lite (fastest)", "lite"},
+      {static_cast<gint>(at::BlazePoseVariant::Full), "BlazePose full", "full"},
+      {static_cast<gint>(at::BlazePoseVariant::Heavy), "BlazePose heavy (most accurate)", "heavy"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtPoseModel", values));
+  return type;
+}
+
+static GType at_skeleton_space_get_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {{static_cast<gint>(at::SkeletonSpace::World), "World (metres, +Y up)", "world"},
+                                      {static_cast<gint>(at::SkeletonSpace::Image), "Image (frame pixels)", "image"},
+                                      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtSkeletonSpace", values));
+  return type;
+}
+
+static gint blazepose_layout_value() {
+  const auto& all = at::allJointLayouts();
+  for (size_t i = 0; i < all.size(); ++i)
+    if (all[i]->name == "blazepose-33") return static_cast<gint>(i);
+  return 0;
+}
+
+std::string at_default_pose_model_dir() {
+  const char* env = g_getenv("ACTIONTRANSFER_POSE_MODELS");
+  return env ? env : AT_DEFAULT_POSE_MODELS;
+}
+
+static void reset_temporal_state(GstPoseEstimate* self, const char* why) {
+  GST_DEBUG_OBJECT(self, "reset (%s)", why);
+  if (*self->tracker) (*self->tracker)->reset();
+}
+
+static gboolean start(GstPoseEstimate* self) {
+  const AtPoseEstimateSettings& s = *self->settings;
+  const std::string dir = s.model_dir.empty() ? at_default_pose_model_dir() : s.model_dir;
+  at::PoseTrackerOptions o;
+  o.minDetectionScore = s.min_confidence;
+  o.smoothing = s.smoothing;
+  o.mask = s.mask;
+  try {
+    self->tracker->reset(new at::PoseTracker(at::BlazePoseFiles::in(dir, s.variant), o));
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, NOT_FOUND, ("%s", e.what()), ("model-dir %s", dir.c_str()));
+    return FALSE;
+  }
+  GST_INFO_OBJECT(self, "BlazePose %s from %s", at::blazePoseVariantName(s.variant), dir.c_str());
+  self->frames = self->without_person = 0;
+  return TRUE;
+}
+
+/* Video out when downstream takes our input's caps, a skeleton stream when it takes those. */
+static gboolean negotiate(GstPoseEstimate* self, GstCaps* incaps) {
+  GstCaps* peer = gst_pad_peer_query_caps(self->srcpad, nullptr);
+  GstCaps* skeleton_templ = gst_caps_from_string(AT_SKELETON_CAPS);
+  const bool video_ok = gst_caps_can_intersect(peer, incaps);
+  GstCaps* skeleton = gst_caps_intersect(peer, skeleton_templ);
+  gst_caps_unref(skeleton_templ);
+  gst_caps_unref(peer);
+  GstCaps* out = nullptr;
+  if (video_ok) {
+    self->skeleton_out = FALSE;
+    out = gst_caps_ref(incaps);
+  } else if (!gst_caps_is_empty(skeleton)) {
+    self->skeleton_out = TRUE;
+    skeleton = gst_caps_make_writable(gst_caps_truncate(skeleton));
+    GstStructure* st = gst_caps_get_structure(skeleton, 0);
+    const at::JointLayout& wanted = at_joint_layout_from_enum(self->settings->layout);
+    gst_structure_fixate_field_string(st, "layout", wanted.name.c_str());
+    gst_structure_fixate_field_string(st, "space", self->settings->space == at::SkeletonSpace::World ? "world" : "image");
+    gst_structure_fixate_field_nearest_fraction(st, "framerate", self->video.fps_n, self->video.fps_d);
+    const at::JointLayout& chosen = at::jointLayout(gst_structure_get_string(st, "layout"));
+    gst_structure_set(st, "joints", G_TYPE_INT, chosen.size(), nullptr);
+    out = gst_caps_fixate(gst_caps_ref(skeleton));
+    if (!at_skeleton_format_from_caps(out, *self->out)) {
+      gst_caps_unref(out);
+      out = nullptr;
+    }
+  }
+  gst_caps_unref(skeleton);
+  if (!out) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("downstream takes neither this video nor a skeleton stream"), (nullptr));
+    return FALSE;
+  }
+  GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT, out);
+  const gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(out));
+  gst_caps_unref(out);
+  return ok;
+}
+
+/* The frame as RGB for the models (a view when it already is). */
+static cv::Mat frame_rgb(const GstVideoFrame& f) {
+  const GstVideoFormat fmt = GST_VIDEO_FRAME_FORMAT(&f);
+  const int channels = fmt == GST_VIDEO_FORMAT_RGB || fmt == GST_VIDEO_FORMAT_BGR ? 3 : 4;
+  cv::Mat view(GST_VIDEO_FRAME_HEIGHT(&f), GST_VIDEO_FRAME_WIDTH(&f), CV_8UC(channels), GST_VIDEO_FRAME_PLANE_DATA(&f, 0),
+               GST_VIDEO_FRAME_PLANE_STRIDE(&f, 0));
+  cv::Mat rgb;
+  switch (fmt) {
+    case GST_VIDEO_FORMAT_RGB: return view;
+    case GST_VIDEO_FORMAT_BGR: cv::cvtColor(view, rgb, cv::COLOR_BGR2RGB); break;
+    case GST_VIDEO_FORMAT_RGBA:
+    case GST_VIDEO_FORMAT_RGBx: cv::cvtColor(view, rgb, cv::COLOR_RGBA2RGB); break;
+    default: cv::cvtColor(view, rgb, cv::COLOR_BGRA2RGB); break;
+  }
+  return rgb;
+}
+
+static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
+  auto* self = AT_POSE_ESTIMATE(parent);
+  if (!*self->tracker || GST_VIDEO_INFO_FORMAT(&self->video) == GST_VIDEO_FORMAT_UNKNOWN) {
+    gst_buffer_unref(buf);
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("no video caps before the first buffer"), (nullptr));
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
+  if (GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT) && self->frames > 0) reset_temporal_state(self, "discont");
+  GstVideoFrame frame;
+  if (!gst_video_frame_map(&frame, &self->video, buf, GST_MAP_READ)) {
+    gst_buffer_unref(buf);
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("frame %" G_GUINT64_FORMAT ": cannot map the video frame", self->frames), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  const GstClockTime pts = GST_BUFFER_PTS(buf);
+  const double seconds = GST_CLOCK_TIME_IS_VALID(pts) ? static_cast<double>(pts) / GST_SECOND
+                         : self->video.fps_n > 0 ? static_cast<double>(self->frames) * self->video.fps_d / self->video.fps_n
+                                                 : self->frames / 30.0;
+  at::PoseLandmarks pose;
+  try {
+    pose = (*self->tracker)->process(frame_rgb(frame), seconds);
+  } catch (const std::exception& e) {
+    gst_video_frame_unmap(&frame);
+    gst_buffer_unref(buf);
+    GST_ELEMENT_ERROR(self, LIBRARY, FAILED, ("frame %" G_GUINT64_FORMAT ": %s", self->frames, e.what()), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  gst_video_frame_unmap(&frame);
+  if (!pose.found) {
+    self->without_person++;
+    GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": no person", self->frames);
+  }
+  self->frames++;
+  if (!self->skeleton_out) {
+    buf = gst_buffer_make_writable(buf);
+    at_buffer_add_pose_meta(buf, pose);
+    return gst_pad_push(self->srcpad, buf);
+  }
+  const at::Skeleton s = at::convertLayout(at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence),
+                                           *self->out->layout);
+  GstBuffer* out = at_skeleton_buffer_new(s);
+  gst_buffer_copy_into(out, buf, static_cast<GstBufferCopyFlags>(GST_BUFFER_COPY_TIMESTAMPS | GST_BUFFER_COPY_FLAGS), 0, -1);
+  if (!pose.found) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
+  gst_buffer_unref(buf);
+  return gst_pad_push(self->srcpad, out);
+}
+
+static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
+  auto* self = AT_POSE_ESTIMATE(parent);
+  switch (GST_EVENT_TYPE(event)) {
+    case GST_EVENT_CAPS: {
+      GstCaps* caps;
+      gst_event_parse_caps(event, &caps);
+      GstVideoInfo info;
+      if (!gst_video_info_from_caps(&info, caps)) {
+        gst_event_unref(event);
+        return FALSE;
+      }
+      self->video = info;
+      const gboolean ok = negotiate(self, caps);
+      gst_event_unref(event);
+      return ok;
+    }
+    case GST_EVENT_FLUSH_STOP:
+      reset_temporal_state(self, "flush-stop");
+      return gst_pad_event_default(pad, parent, event);
+    case GST_EVENT_SEGMENT:
+      reset_temporal_state(self, "segment");
+      return gst_pad_event_default(pad, parent, event);
+    case GST_EVENT_EOS:
+      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person, %d detections",
+                      self->frames, self->without_person, *self->tracker ? (*self->tracker)->detections() : 0);
+      return gst_pad_event_default(pad, parent, event);
+    default:
+      return gst_pad_event_default(pad, parent, event);
+  }
+}
+
+/* Upstream may send any of our formats when downstream takes skeletons; otherwise only what
+ * downstream takes (the video passes through). Allocation is downstream's only for video. */
+static gboolean at_pose_estimate_sink_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  auto* self = AT_POSE_ESTIMATE(parent);
+  if (GST_QUERY_TYPE(query) == GST_QUERY_ALLOCATION && self->skeleton_out) return FALSE;
+  if (GST_QUERY_TYPE(query) == GST_QUERY_CAPS) {
+    GstCaps* filter;
+    gst_query_parse_caps(query, &filter);
+    GstCaps* templ = gst_pad_get_pad_template_caps(pad);
+    GstCaps* peer = gst_pad_peer_query_caps(self->srcpad, nullptr);
+    GstCaps* skeleton = gst_caps_from_string(AT_SKELETON_CAPS);
+    GstCaps* allowed = gst_caps_can_intersect(peer, skeleton) ? gst_caps_ref(templ) : gst_caps_intersect(peer, templ);
+    gst_caps_unref(skeleton);
+    gst_caps_unref(peer);
+    gst_caps_unref(templ);
+    GstCaps* result = filter ? gst_caps_intersect_full(filter, allowed, GST_CAPS_INTERSECT_FIRST) : gst_caps_ref(allowed);
+    gst_caps_unref(allowed);
+    gst_query_set_caps_result(query, result);
+    gst_caps_unref(result);
+    return TRUE;
+  }
+  return gst_pad_query_default(pad, parent, query);
+}
+
+static GstStateChangeReturn at_pose_estimate_change_state(GstElement* element, GstStateChange transition) {
+  auto* self = AT_POSE_ESTIMATE(element);
+  if (transition == GST_STATE_CHANGE_READY_TO_PAUSED && !start(self)) return GST_STATE_CHANGE_FAILURE;
+  GstStateChangeReturn ret = GST_ELEMENT_CLASS(at_pose_estimate_parent_class)->change_state(element, transition);
+  if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) {
+    reset_temporal_state(self, "ready");
+    self->tracker->reset();
+    gst_video_info_init(&self->video);
+  }
+  return ret;
+}
+
+static void at_pose_estimate_set_property(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
+  auto* self = AT_POSE_ESTIMATE(object);
+  AtPoseEstimateSettings& s = *self->settings;
+  switch (id) {
+    case PROP_MODEL: s.variant = static_cast<at::BlazePoseVariant>(g_value_get_enum(value)); break;
+    case PROP_MODEL_DIR: s.model_dir = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
+    case PROP_MIN_CONFIDENCE: s.min_confidence = g_value_get_double(value); break;
+    case PROP_SMOOTHING: s.smoothing = g_value_get_boolean(value); break;
+    case PROP_MASK: s.mask = g_value_get_boolean(value); break;
+    case PROP_LAYOUT: s.layout = g_value_get_enum(value); break;
+    case PROP_SPACE: s.space = static_cast<at::SkeletonSpace>(g_value_get_enum(value)); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
+  }
+}
+
+static void at_pose_estimate_get_property(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
+  auto* self = AT_POSE_ESTIMATE(object);
+  const AtPoseEstimateSettings& s = *self->settings;
+  switch (id) {
+    case PROP_MODEL: g_value_set_enum(value, static_cast<gint>(s.variant)); break;
+    case PROP_MODEL_DIR: g_value_set_string(value, s.model_dir.c_str()); break;
+    case PROP_MIN_CONFIDENCE: g_value_set_double(value, s.min_confidence); break;
+    case PROP_SMOOTHING: g_value_set_boolean(value, s.smoothing); break;
+    case PROP_MASK: g_value_set_boolean(value, s.mask); break;
+    case PROP_LAYOUT: g_value_set_enum(value, s.layout); break;
+    case PROP_SPACE: g_value_set_enum(value, static_cast<gint>(s.space)); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
+  }
+}
+
+static void at_pose_estimate_finalize(GObject* object) {
+  auto* self = AT_POSE_ESTIMATE(object);
+  delete self->tracker;
+  delete self->settings;
+  delete self->out;
+  G_OBJECT_CLASS(at_pose_estimate_parent_class)->finalize(object);
+}
+
+static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
+  auto* gobject_class = G_OBJECT_CLASS(klass);
+  auto* element_class = GST_ELEMENT_CLASS(klass);
+  gobject_class->set_property = at_pose_estimate_set_property;
+  gobject_class->get_property = at_pose_estimate_get_property;
+  gobject_class->finalize = at_pose_estimate_finalize;
+  element_class->change_state = at_pose_estimate_change_state;
+  const auto flags = static_cast<GParamFlags>(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
+  g_object_class_install_property(gobject_class, PROP_MODEL,
+      g_param_spec_enum("model", "Model", "BlazePose landmark model", at_pose_model_get_type(),
+                        static_cast<gint>(at::BlazePoseVariant::Full), flags));
+  g_object_class_install_property(gobject_class, PROP_MODEL_DIR,
+      g_param_spec_string("model-dir", "Model folder",
+                          "Folder of the converted models (blazepose-*.pb); empty: ACTIONTRANSFER_POSE_MODELS or the build's",
+                          "", flags));
+  g_object_class_install_property(gobject_class, PROP_MIN_CONFIDENCE,
+      g_param_spec_double("min-confidence", "Minimum confidence",
+                          "Detection score to accept a person, and visibility below which a joint gets confidence 0", 0.0,
+                          1.0, DEFAULT_MIN_CONFIDENCE, flags));
+  g_object_class_install_property(gobject_class, PROP_SMOOTHING,
+      g_param_spec_boolean("smoothing", "Smoothing", "One-Euro filtering of the landmarks over time", TRUE, flags));
+  g_object_class_install_property(gobject_class, PROP_MASK,
+      g_param_spec_boolean("mask", "Mask", "Put the person mask (frame size) into the meta", FALSE, flags));
+  g_object_class_install_property(gobject_class, PROP_LAYOUT,
+      g_param_spec_enum("layout", "Layout", "Joint layout of a skeleton output (when caps leave it open)",
+                        AT_TYPE_JOINT_LAYOUT, blazepose_layout_value(), flags));
+  g_object_class_install_property(gobject_class, PROP_SPACE,
+      g_param_spec_enum("space", "Space", "Space of a skeleton output (when caps leave it open)", at_skeleton_space_get_type(),
+                        static_cast<gint>(at::SkeletonSpace::World), flags));
+  gst_element_class_add_static_pad_template(element_class, &sink_template);
+  gst_element_class_add_static_pad_template(element_class, &src_template);
+  gst_element_class_set_static_metadata(element_class, "Pose estimation", "Filter/Analyzer/Video",
+                                        "Finds a person's 2D and 3D landmarks and mask in video with BlazePose",
+                                        "actiontransfer developers");
+  GST_DEBUG_CATEGORY_INIT(poseestimate_debug, "poseestimate", 0, "BlazePose pose estimation");
+  gst_type_mark_as_plugin_api(at_pose_model_get_type(), static_cast<GstPluginAPIFlags>(0));
+  gst_type_mark_as_plugin_api(at_skeleton_space_get_type(), static_cast<GstPluginAPIFlags>(0));
+}
+
+static void at_pose_estimate_init(GstPoseEstimate* self) {
+  self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
+  gst_pad_set_chain_function(self->sinkpad, at_pose_estimate_chain);
+  gst_pad_set_event_function(self->sinkpad, at_pose_estimate_sink_event);
+  gst_pad_set_query_function(self->sinkpad, at_pose_estimate_sink_query);
+  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
+  self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
+  gst_pad_use_fixed_caps(self->srcpad);
+  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  self->settings = new AtPoseEstimateSettings();
+  self->settings->layout = blazepose_layout_value();
+  self->tracker = new std::unique_ptr<at::PoseTracker>();
+  self->out = new AtSkeletonFormat();
+  gst_video_info_init(&self->video);
+  self->skeleton_out = FALSE;
+}

@@ -1,0 +1,41 @@
+#pragma once
+
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <memory>
+#include <string>
+
+#include "perception/blazepose.h"
+#include "skeletonstream.h"
+
+G_BEGIN_DECLS
+#define AT_TYPE_POSE_ESTIMATE (at_pose_estimate_get_type())
+G_DECLARE_FINAL_TYPE(GstPoseEstimate, at_pose_estimate, AT, POSE_ESTIMATE, GstElement)
+G_END_DECLS
+
+/* Where the converted pose models are unless a property says: $ACTIONTRANSFER_POSE_MODELS, else the build's. */
+std::string at_default_pose_model_dir();
+
+struct AtPoseEstimateSettings {
+  at::BlazePoseVariant variant = at::BlazePoseVariant::Full;
+  std::string model_dir;       // empty: ACTIONTRANSFER_POSE_MODELS or the build's
+  double min_confidence = 0.5;
+  bool smoothing = true;
+  bool mask = false;
+  gint layout = 0;             // AT_TYPE_JOINT_LAYOUT value for the skeleton output
+  at::SkeletonSpace space = at::SkeletonSpace::World;
+};
+
+struct _GstPoseEstimate {
+  GstElement parent;
+  GstPad* sinkpad;
+  GstPad* srcpad;
+  AtPoseEstimateSettings* settings;
+  std::unique_ptr<at::PoseTracker>* tracker;
+  GstVideoInfo video;
+  gboolean skeleton_out;      // negotiated: a skeleton stream instead of the video
+  AtSkeletonFormat* out;
+  guint64 frames;
+  guint64 without_person;
+};

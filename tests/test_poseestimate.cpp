@@ -1,0 +1,185 @@
+// poseestimate and skeletonoverlay: GstHarness and real pipelines on the shared photos and videos,
+// asserting on what leaves the pads.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gst/video/video.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "gst_helpers.h"
+#include "plugin.h"
+#include "posemeta.h"
+#include "skeleton/layout.h"
+#include "skeletonstream.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+
+std::string modelDir() {
+  const char* d = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  return d ? d : "tools/models";
+}
+
+#define NEED_MODELS()                                               \
+  if (!fileExists(modelDir() + "/blazepose-full.pb"))               \
+  GTEST_SKIP() << "no converted pose models in " << modelDir() << " (scripts/setup fetches them)"
+
+GstBuffer* rgbBuffer(const cv::Mat& rgb, int index) {
+  GstBuffer* b = gst_buffer_new_memdup(rgb.data, rgb.total() * 3);
+  GST_BUFFER_PTS(b) = index * GST_SECOND / 30;
+  GST_BUFFER_DURATION(b) = GST_SECOND / 30;
+  return b;
+}
+
+std::string videoCaps(const cv::Mat& rgb) {
+  return "video/x-raw,format=RGB,width=" + std::to_string(rgb.cols) + ",height=" + std::to_string(rgb.rows) +
+         ",framerate=30/1";
+}
+
+cv::Mat skierRgb(nlohmann::json* annotation = nullptr) {
+  const std::string dir = dataDir() + "/images/coco_skier";
+  cv::Mat rgb;
+  cv::cvtColor(cv::imread(dir + "/000000000785.jpg"), rgb, cv::COLOR_BGR2RGB);
+  if (annotation) {
+    std::ifstream in(dir + "/000000000785_annotations.json");
+    *annotation = nlohmann::json::parse(in)["annotations"][0];
+  }
+  return rgb;
+}
+
+}  // namespace
+
+TEST(PoseEstimate, SkierAsCocoImageSkeletonMatchesTheAnnotation) {
+  NEED_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  nlohmann::json a;
+  const cv::Mat rgb = skierRgb(&a);
+  GstHarness* h = gst_harness_new("poseestimate");
+  gst_harness_set_sink_caps_str(h, "application/x-skeleton,layout=coco-17,space=image");
+  gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, 0)), GST_FLOW_OK);
+  GstBuffer* out = gst_harness_pull(h);
+  Skeleton s;
+  std::string why;
+  ASSERT_TRUE(at_skeleton_from_buffer(out, jointLayout("coco-17"), s, why)) << why;
+  EXPECT_FALSE(GST_BUFFER_FLAG_IS_SET(out, GST_BUFFER_FLAG_GAP));
+  EXPECT_EQ(GST_BUFFER_PTS(out), 0u);
+  gst_buffer_unref(out);
+  const double size = std::max(a["bbox"][2].get<double>(), a["bbox"][3].get<double>());
+  int visible = 0, close = 0;
+  for (int j = 0; j < 17; ++j) {
+    if (a["keypoints"][3 * j + 2].get<int>() == 0) continue;
+    ++visible;
+    const Eigen::Vector2d truth(a["keypoints"][3 * j].get<double>(), a["keypoints"][3 * j + 1].get<double>());
+    close += s.confidence[j] > 0 && (s.position[j].head<2>() - truth).norm() < 0.1 * size;
+  }
+  EXPECT_GE(static_cast<double>(close) / visible, 0.85) << close << " of " << visible;
+  gst_harness_teardown(h);
+}
+
+TEST(PoseEstimate, WorldSkeletonStandsUpAndEmptyFramesAreGaps) {
+  NEED_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  const cv::Mat rgb = skierRgb();
+  GstHarness* h = gst_harness_new("poseestimate");
+  gst_harness_set_sink_caps_str(h, "application/x-skeleton,layout=smpl-24");  // space from the property: world
+  gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, 0)), GST_FLOW_OK);
+  const cv::Mat black(rgb.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(black, 1)), GST_FLOW_OK);
+  const JointLayout& smpl = jointLayout("smpl-24");
+  Skeleton s;
+  std::string why;
+  GstBuffer* first = gst_harness_pull(h);
+  ASSERT_TRUE(at_skeleton_from_buffer(first, smpl, s, why)) << why;
+  const auto y = [&](const char* joint) { return s.position[smpl.indexOf(joint)].y(); };
+  EXPECT_GT(y("head"), y("neck"));
+  EXPECT_GT(y("neck"), y("pelvis"));
+  EXPECT_GT(y("pelvis"), y("left_knee"));
+  EXPECT_GT(y("left_knee"), y("left_ankle"));
+  EXPECT_NEAR(y("pelvis"), 0.0, 0.1);  // hips-centred
+  gst_buffer_unref(first);
+  GstBuffer* second = gst_harness_pull(h);
+  ASSERT_TRUE(at_skeleton_from_buffer(second, smpl, s, why)) << why;
+  EXPECT_TRUE(s.empty());
+  EXPECT_TRUE(GST_BUFFER_FLAG_IS_SET(second, GST_BUFFER_FLAG_GAP));
+  gst_buffer_unref(second);
+  gst_harness_teardown(h);
+}
+
+TEST(PoseEstimate, VideoPassesThroughWithThePoseMeta) {
+  NEED_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  const cv::Mat rgb = skierRgb();
+  GstHarness* h = gst_harness_new_parse("poseestimate mask=true ! skeletonoverlay");
+  gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, 0)), GST_FLOW_OK);
+  GstBuffer* out = gst_harness_pull(h);
+  const AtPoseMeta* meta = at_buffer_get_pose_meta(out);
+  ASSERT_TRUE(meta && meta->pose);
+  EXPECT_TRUE(meta->pose->found);
+  EXPECT_EQ(meta->pose->mask.size(), cv::Size(rgb.cols, rgb.rows));
+  // The overlay drew on the frame: pixels changed at the landmarks, not far from them.
+  GstMapInfo m;
+  gst_buffer_map(out, &m, GST_MAP_READ);
+  const cv::Mat drawn(rgb.rows, rgb.cols, CV_8UC3, m.data);
+  const Eigen::Vector3d nose = meta->pose->image[0];
+  const cv::Vec3b a = drawn.at<cv::Vec3b>(cvRound(nose.y()), cvRound(nose.x())), b = rgb.at<cv::Vec3b>(cvRound(nose.y()), cvRound(nose.x()));
+  EXPECT_NE(a, b);
+  EXPECT_EQ(drawn.at<cv::Vec3b>(5, 5), rgb.at<cv::Vec3b>(5, 5));
+  std::system("mkdir -p test-output");
+  cv::Mat bgr;
+  cv::cvtColor(drawn, bgr, cv::COLOR_RGB2BGR);
+  cv::imwrite("test-output/poseestimate_skier_overlay.png", bgr);
+  gst_buffer_unmap(out, &m);
+  gst_buffer_unref(out);
+  gst_harness_teardown(h);
+}
+
+TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
+  NEED_MODELS();
+  AT_DATA_FILE(video, "video/sports2d/demo.mp4");
+  const std::string json = writeTemp("sports2d.json", "");
+  ASSERT_EQ(runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! motionenc ! "
+                      "filesink location=" + json),
+            "");
+  const auto doc = nlohmann::json::parse(readText(json));
+  ASSERT_EQ(doc["frames"].size(), 230u);
+  EXPECT_EQ(doc["layout"], "blazepose-33");
+  int withPerson = 0;
+  for (const auto& f : doc["frames"]) {
+    double sum = 0;
+    for (const auto& j : f) sum += j[3].get<double>();
+    withPerson += sum > 0;
+  }
+  EXPECT_GE(withPerson, 0.95 * 230) << withPerson;
+  // The product's job from video: retarget, fit the body, render it.
+  const char* model = std::getenv("ACTIONTRANSFER_MODEL");
+  if (!model || !fileExists(model)) return;
+  EXPECT_EQ(runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! "
+                      "skelretarget target-model=default ! smplposegen ! smplrender ! "
+                      "video/x-raw,width=160,height=120 ! fakesink"),
+            "");
+}
+
+TEST(PoseEstimate, MissingModelsFailNamingTheFile) {
+  AT_DATA_FILE(video, "video/sports2d/demo.mp4");
+  const std::string error = runLaunch("filesrc location=" + video +
+                                      " ! decodebin ! videoconvert ! poseestimate model-dir=/no/models ! fakesink");
+  EXPECT_NE(error.find("/no/models/blazepose-detector.pb"), std::string::npos) << error;
+}
+
+int main(int argc, char** argv) {
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
