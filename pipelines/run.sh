@@ -12,6 +12,7 @@ export GST_PLUGIN_PATH_1_0=$build/plugins
 export GST_REGISTRY_1_0=$build/pipelines-registry.bin
 export ACTIONTRANSFER_MODEL=${ACTIONTRANSFER_MODEL:-$build/tools/makehuman.atbm}
 export ACTIONTRANSFER_PRIOR=${ACTIONTRANSFER_PRIOR:-$build/tools/pose_prior.json}
+export ACTIONTRANSFER_POSE_MODELS=${ACTIONTRANSFER_POSE_MODELS:-$build/tools/models}
 # Frames of a file: motion files through the CLI, videos decoded and counted.
 frames_of() {
   case "$1" in
