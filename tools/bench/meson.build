@@ -13,3 +13,10 @@ render_bench = executable('render_bench', 'render_bench.cpp', dependencies : plu
 if have_body_model
   benchmark('render', render_bench, env : test_env_bench, depends : [body_model, pose_prior], timeout : 1800)
 endif
+pose_bench = executable('pose_bench', 'pose_bench.cpp', dependencies : plugin_static_dep)
+if have_pose_models
+  pose_bench_env = environment()
+  pose_bench_env.set('ACTIONTRANSFER_DATA', data_dir)
+  pose_bench_env.set('ACTIONTRANSFER_POSE_MODELS', default_pose_models)
+  benchmark('pose', pose_bench, env : pose_bench_env, depends : pose_models, timeout : 900)
+endif

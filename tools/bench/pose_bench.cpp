@@ -1,0 +1,117 @@
+// Benchmark of pose estimation: milliseconds per call of the detector and of each landmark model
+// (lite, full, heavy) through cv::dnn, the tracker per frame on the Sports2D video, and the
+// whole video -> skeleton stream pipeline in frames/s.
+// Usage: pose_bench   (models: $ACTIONTRANSFER_POSE_MODELS, data: $ACTIONTRANSFER_DATA)
+#include <gst/gst.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "perception/blazepose.h"
+#include "plugin.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+template <typename F>
+void time(const char* what, F&& f, int runs = 20) {
+  f();  // warm-up
+  std::vector<double> ms;
+  for (int i = 0; i < runs; ++i) {
+    const auto t = Clock::now();
+    f();
+    ms.push_back(1000 * since(t));
+  }
+  std::sort(ms.begin(), ms.end());
+  double mean = 0;
+  for (double m : ms) mean += m / ms.size();
+  std::printf("  %-40s best %6.1f ms, median %6.1f ms, mean %6.1f ms\n", what, ms.front(), ms[ms.size() / 2], mean);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  const char* m = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  const std::string dir = m ? m : "tools/models";
+  const char* d = std::getenv("ACTIONTRANSFER_DATA");
+  const std::string video = std::string(d ? d : "../shared/data") + "/video/sports2d/demo.mp4";
+  std::printf("cv::dnn, %d threads\n", cv::getNumThreads());
+
+  std::vector<cv::Mat> frames;
+  cv::VideoCapture capture(video);
+  cv::Mat bgr;
+  while (capture.read(bgr)) {
+    cv::Mat rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    frames.push_back(rgb);
+  }
+  if (frames.empty()) {
+    std::fprintf(stderr, "pose_bench: cannot read %s\n", video.c_str());
+    return 1;
+  }
+  std::printf("models (Sports2D frame, 1768x994)\n");
+  at::PoseDetector detector(dir + "/blazepose-detector.pb");
+  const cv::Mat& frame = frames[0];
+  const cv::Mat square = frame(cv::Rect(0, 0, frame.rows, frame.rows)).clone();
+  time("detector, one 224x224 view", [&] { detector.detect(square); });
+  time("detector, wide frame (full + 3 tiles)", [&] { detector.detect(frame); });
+  const auto found = detector.detect(frame);
+  if (!found) return 1;
+  for (auto v : {at::BlazePoseVariant::Lite, at::BlazePoseVariant::Full, at::BlazePoseVariant::Heavy}) {
+    at::PoseLandmarker landmarker(at::BlazePoseFiles::in(dir, v).landmarks);
+    time((std::string("landmarks ") + at::blazePoseVariantName(v)).c_str(), [&] { landmarker.run(frame, found->region()); });
+    time((std::string("landmarks ") + at::blazePoseVariantName(v) + " + mask at frame size").c_str(),
+         [&] { landmarker.run(frame, found->region(), true); });
+  }
+
+  std::printf("tracking the Sports2D video (%zu frames, decoded beforehand)\n", frames.size());
+  for (auto v : {at::BlazePoseVariant::Lite, at::BlazePoseVariant::Full, at::BlazePoseVariant::Heavy}) {
+    at::PoseTracker tracker(at::BlazePoseFiles::in(dir, v));
+    const auto t = Clock::now();
+    int withPerson = 0;
+    for (size_t i = 0; i < frames.size(); ++i) withPerson += tracker.process(frames[i], i / 30.0).found;
+    const double s = since(t);
+    std::printf("  %-6s %6.1f ms per frame (%.1f frames/s), person in %d of %zu frames, %d detections\n",
+                at::blazePoseVariantName(v), 1000 * s / frames.size(), frames.size() / s, withPerson, frames.size(),
+                tracker.detections());
+  }
+
+  std::printf("pipelines on the Sports2D video (decoding included)\n");
+  const std::string source = "filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate model=";
+  const std::pair<const char*, std::string> lines[] = {
+      {"lite", " ! application/x-skeleton,space=image ! fakesink"},
+      {"full", " ! application/x-skeleton,space=image ! fakesink"},
+      {"full", " ! skelretarget target-model=default ! smplposegen ! smplrender ! video/x-raw,width=640,height=480 ! "
+               "queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! "
+               "mp4mux ! filesink location=/dev/null"}};
+  for (const auto& [variant, rest] : lines) {
+    const std::string launch = source + variant + rest;
+    GstElement* p = gst_parse_launch(launch.c_str(), nullptr);
+    const auto t = Clock::now();
+    gst_element_set_state(p, GST_STATE_PLAYING);
+    GstBus* bus = gst_element_get_bus(p);
+    GstMessage* msg = gst_bus_timed_pop_filtered(bus, GST_CLOCK_TIME_NONE,
+                                                 static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+    const double s = since(t);
+    std::printf("  poseestimate model=%s%s\n    %s: %.1f frames/s (%zu frames in %.1f s)\n", variant, rest.c_str(),
+                GST_MESSAGE_TYPE(msg) == GST_MESSAGE_EOS ? "ok" : "ERROR", frames.size() / s, frames.size(), s);
+    gst_message_unref(msg);
+    gst_object_unref(bus);
+    gst_element_set_state(p, GST_STATE_NULL);
+    gst_object_unref(p);
+  }
+  return 0;
+}
