@@ -165,6 +165,24 @@ TEST(BlazePose, Sports2dVideoIsTrackedAndSmoothingLowersJitter) {
   EXPECT_LT(jitter[1], 0.9 * jitter[0]);
 }
 
+TEST(BlazePose, Pose2SimCamerasFindTheMan) {
+  NEED_MODELS();
+  AT_DATA_FILE(first, "multiview/pose2sim_single/videos/cam01.mp4");
+  for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    cv::VideoCapture capture(dataDir() + "/multiview/pose2sim_single/videos/" + cam + ".mp4");
+    PoseTracker tracker(BlazePoseFiles::in(modelDir(), BlazePoseVariant::Lite));
+    cv::Mat bgr, rgb;
+    int frames = 0, found = 0;
+    while (frames < 40 && capture.read(bgr)) {
+      cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+      found += tracker.process(rgb, frames / 60.0).found;
+      ++frames;
+    }
+    ASSERT_EQ(frames, 40) << cam;
+    EXPECT_GE(found, 38) << cam;
+  }
+}
+
 TEST(BlazePose, MissingAndCorruptModelsNameTheFile) {
   try {
     PoseDetector d("/no/such/blazepose-detector.pb");
