@@ -30,6 +30,7 @@ lib_sources = files(
   'perception/blazepose.cpp',
   'perception/pose_skeleton.cpp',
   'render/pose_overlay.cpp',
+  'texture/uv_texture.cpp',
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')  # core, imgproc, imgcodecs, dnn, ml

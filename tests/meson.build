@@ -22,6 +22,8 @@ test('render', render_exe, env : test_env, depends : body_model, timeout : 300)
 test_env.set('ACTIONTRANSFER_POSE_MODELS', default_pose_models)
 perception_exe = executable('test_perception', 'test_perception.cpp', dependencies : [actiontransfer_dep, gtest_dep, json_dep])
 test('perception', perception_exe, env : test_env, depends : pose_models, timeout : 300)
+texture_exe = executable('test_texture', 'test_texture.cpp', dependencies : [actiontransfer_dep, gtest_dep])
+test('texture', texture_exe, env : test_env, depends : body_model, timeout : 300)
 fit_exe = executable('test_fit', 'test_fit.cpp', dependencies : [actiontransfer_dep, gtest_dep])
 test('fit', fit_exe, env : test_env, depends : [body_model, pose_prior], timeout : 300)
 

@@ -23,7 +23,7 @@ Eigen::Vector3d bodyFacing(const BodyPose& pose) {
 }
 
 Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eigen::Vector3d& facing,
-                         double verticalFovDegrees) {
+                         double verticalFovDegrees, double elevationDegrees) {
   Camera c;
   c.width = width;
   c.height = height;
@@ -46,9 +46,11 @@ Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eige
   const double margin = 1.2;
   const double tanHalfH = tanHalf * width / height;
   const double distance = margin * std::max(halfHeight / tanHalf, halfWidth / tanHalfH) + halfDepth;
-  const Eigen::Vector3d eye = centre + distance * front;
+  const double e = elevationDegrees * M_PI / 180.0;
+  const Eigen::Vector3d toEye = std::cos(e) * front + std::sin(e) * up;
+  const Eigen::Vector3d eye = centre + distance * toEye;
   // Rows: camera x (right in the image), y (down), z (forward, towards the body).
-  const Eigen::Vector3d z = -front, y = -up, x = y.cross(z);
+  const Eigen::Vector3d z = -toEye, x = z.cross(up).normalized(), y = z.cross(x);
   c.R.row(0) = x.transpose();
   c.R.row(1) = y.transpose();
   c.R.row(2) = z.transpose();

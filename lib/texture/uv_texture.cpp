@@ -1,0 +1,258 @@
+#include "texture/uv_texture.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <tuple>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+
+namespace at {
+
+int UvTexelMap::texels() const {
+  return static_cast<int>(std::count_if(triangle.begin(), triangle.end(), [](int t) { return t >= 0; }));
+}
+
+namespace {
+
+// Calls f(x, y, barycentric) for every pixel centre (x + 0.5, y + 0.5) inside triangle abc.
+template <typename F>
+void rasterize(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c, int width, int height, F&& f) {
+  const double area = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+  if (std::abs(area) < 1e-12) return;
+  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+  for (int y = y0; y <= y1; ++y)
+    for (int x = x0; x <= x1; ++x) {
+      const Eigen::Vector2d p(x + 0.5, y + 0.5);
+      const double wa = ((b - p).x() * (c - p).y() - (b - p).y() * (c - p).x()) / area;
+      const double wb = ((c - p).x() * (a - p).y() - (c - p).y() * (a - p).x()) / area;
+      const double wc = 1.0 - wa - wb;
+      if (wa < -1e-9 || wb < -1e-9 || wc < -1e-9) continue;
+      f(x, y, Eigen::Vector3f(static_cast<float>(wa), static_cast<float>(wb), static_cast<float>(wc)));
+    }
+}
+
+Eigen::Vector3d skinPoint(const BodyModel& m, const Vertices& skin, int triangle, const Eigen::Vector3f& w) {
+  const Eigen::Vector3i& t = m.uvTriangles[triangle];
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) p += w[k] * skin.row(m.uvVertexSource[t[k]]).transpose().cast<double>();
+  return p;
+}
+
+}  // namespace
+
+UvTexelMap buildUvTexelMap(const BodyModel& m, int size) {
+  UvTexelMap map;
+  map.size = size;
+  map.triangle.assign(static_cast<size_t>(size) * size, -1);
+  map.weights.assign(static_cast<size_t>(size) * size, Eigen::Vector3f::Zero());
+  map.area.assign(static_cast<size_t>(size) * size, 0.0f);
+  for (int t = 0; t < static_cast<int>(m.uvTriangles.size()); ++t) {
+    Eigen::Vector2d corner[3];
+    Eigen::Vector3f p[3];
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector2f& uv = m.uvs[m.uvTriangles[t][k]];
+      corner[k] = Eigen::Vector2d(uv.x() * size, (1.0 - uv.y()) * size);
+      p[k] = m.templateVertices.row(m.uvVertexSource[m.uvTriangles[t][k]]).transpose();
+    }
+    const double texels = 0.5 * std::abs((corner[1] - corner[0]).x() * (corner[2] - corner[0]).y() -
+                                         (corner[1] - corner[0]).y() * (corner[2] - corner[0]).x());
+    const float perTexel = texels > 0 ? static_cast<float>(0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm() / texels) : 0.0f;
+    rasterize(corner[0], corner[1], corner[2], size, size, [&](int x, int y, const Eigen::Vector3f& w) {
+      map.triangle[static_cast<size_t>(y) * size + x] = t;
+      map.weights[static_cast<size_t>(y) * size + x] = w;
+      map.area[static_cast<size_t>(y) * size + x] = perTexel;
+    });
+  }
+  return map;
+}
+
+cv::Mat depthBuffer(const BodyModel& m, const Vertices& skin, const Camera& camera) {
+  cv::Mat depth(camera.height, camera.width, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  std::vector<Eigen::Vector3d> projected(m.skinVertices);  // pixel x, y (centres at +0.5), camera z
+  for (int i = 0; i < m.skinVertices; ++i) {
+    const Eigen::Vector3d c = camera.toCamera(skin.row(i).transpose().cast<double>());
+    const Eigen::Vector3d p = camera.K * c;
+    projected[i] = Eigen::Vector3d(p.x() / p.z() + 0.5, p.y() / p.z() + 0.5, c.z());
+  }
+  for (const auto& t : m.triangles) {
+    const Eigen::Vector3d &a = projected[t[0]], &b = projected[t[1]], &c = projected[t[2]];
+    if (a.z() <= 0 || b.z() <= 0 || c.z() <= 0) continue;
+    rasterize(a.head<2>(), b.head<2>(), c.head<2>(), camera.width, camera.height, [&](int x, int y, const Eigen::Vector3f& w) {
+      const float z = static_cast<float>(w[0] * a.z() + w[1] * b.z() + w[2] * c.z());
+      float& d = depth.at<float>(y, x);
+      d = std::min(d, z);
+    });
+  }
+  return depth;
+}
+
+ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureView& view) {
+  const int n = map.size;
+  ViewSamples s{cv::Mat(n, n, CV_32FC3, cv::Scalar(0, 0, 0)), cv::Mat(n, n, CV_32F, cv::Scalar(0))};
+  const cv::Mat depth = depthBuffer(m, view.skin, view.camera);
+  // Pixels near the person's outline mix body and background: keep away from it.
+  cv::Mat usable;
+  if (!view.personMask.empty()) cv::erode(view.personMask > 0, usable, cv::Mat(), cv::Point(-1, -1), 1);
+  const Eigen::Vector3d eye = view.camera.centre();
+  cv::Mat photo;
+  view.rgb.convertTo(photo, CV_32FC3);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const int t = map.triangle[static_cast<size_t>(y) * n + x];
+      if (t < 0) continue;
+      const Eigen::Vector3d p = skinPoint(m, view.skin, t, map.weights[static_cast<size_t>(y) * n + x]);
+      const Eigen::Vector3i& tri = m.uvTriangles[t];
+      const Eigen::Vector3d a = view.skin.row(m.uvVertexSource[tri[0]]).transpose().cast<double>();
+      const Eigen::Vector3d b = view.skin.row(m.uvVertexSource[tri[1]]).transpose().cast<double>();
+      const Eigen::Vector3d c = view.skin.row(m.uvVertexSource[tri[2]]).transpose().cast<double>();
+      const Eigen::Vector3d normal = (b - a).cross(c - a).normalized();
+      const double facing = normal.dot((eye - p).normalized());
+      if (!(facing > 0.05)) continue;
+      const Eigen::Vector3d cam = view.camera.toCamera(p);
+      if (cam.z() <= 0) continue;
+      const Eigen::Vector2d px = view.camera.project(p);
+      const int ix = static_cast<int>(std::floor(px.x() + 0.5)), iy = static_cast<int>(std::floor(px.y() + 0.5));
+      if (ix < 1 || iy < 1 || ix >= view.rgb.cols - 1 || iy >= view.rgb.rows - 1) continue;
+      if (cam.z() > depth.at<float>(iy, ix) + 0.005 + 0.002 * cam.z()) continue;  // behind nearer skin
+      if (!usable.empty() && !usable.at<std::uint8_t>(iy, ix)) continue;
+      cv::Mat patch;
+      cv::getRectSubPix(photo, cv::Size(1, 1), cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y())), patch);
+      s.colour.at<cv::Vec3f>(y, x) = patch.at<cv::Vec3f>(0, 0);
+      s.weight.at<float>(y, x) = static_cast<float>(facing * facing);
+    }
+  return s;
+}
+
+std::vector<int> buildMirrorTexels(const BodyModel& m, const UvTexelMap& map) {
+  // Mirror vertex of each skin vertex: the nearest vertex to (-x, y, z), on a coarse grid.
+  const int n = m.skinVertices;
+  const auto key = [](const Eigen::Vector3f& p) {
+    return std::make_tuple(static_cast<int>(std::floor(p.x() / 0.01f)), static_cast<int>(std::floor(p.y() / 0.01f)),
+                           static_cast<int>(std::floor(p.z() / 0.01f)));
+  };
+  std::map<std::tuple<int, int, int>, std::vector<int>> grid;
+  for (int i = 0; i < n; ++i) grid[key(m.templateVertices.row(i).transpose())].push_back(i);
+  std::vector<int> mirrorVertex(n, -1);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3f q = m.templateVertices.row(i).transpose();
+    q.x() = -q.x();
+    const auto [kx, ky, kz] = key(q);
+    float best = 0.003f;  // within 3 mm
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto it = grid.find({kx + dx, ky + dy, kz + dz});
+          if (it == grid.end()) continue;
+          for (int j : it->second) {
+            const float d = (m.templateVertices.row(j).transpose() - q).norm();
+            if (d < best) best = d, mirrorVertex[i] = j;
+          }
+        }
+  }
+  // Render triangles by their skin vertices, to find each triangle's mirror image.
+  std::map<std::array<int, 3>, int> bySkin;
+  for (int t = 0; t < static_cast<int>(m.uvTriangles.size()); ++t) {
+    std::array<int, 3> k{m.uvVertexSource[m.uvTriangles[t][0]], m.uvVertexSource[m.uvTriangles[t][1]],
+                         m.uvVertexSource[m.uvTriangles[t][2]]};
+    std::sort(k.begin(), k.end());
+    bySkin[k] = t;
+  }
+  std::vector<int> triangleMirror(m.uvTriangles.size(), -1);
+  for (int t = 0; t < static_cast<int>(m.uvTriangles.size()); ++t) {
+    std::array<int, 3> k;
+    bool ok = true;
+    for (int c = 0; c < 3; ++c) ok &= (k[c] = mirrorVertex[m.uvVertexSource[m.uvTriangles[t][c]]]) >= 0;
+    if (!ok) continue;
+    std::sort(k.begin(), k.end());
+    auto it = bySkin.find(k);
+    if (it != bySkin.end()) triangleMirror[t] = it->second;
+  }
+  std::vector<int> mirror(map.triangle.size(), -1);
+  for (size_t i = 0; i < map.triangle.size(); ++i) {
+    const int t = map.triangle[i];
+    if (t < 0 || triangleMirror[t] < 0) continue;
+    const int u = triangleMirror[t];
+    // The same barycentric weights, on the mirrored triangle's corners matched by mirrored vertex.
+    Eigen::Vector2f uv = Eigen::Vector2f::Zero();
+    for (int c = 0; c < 3; ++c) {
+      const int mirrored = mirrorVertex[m.uvVertexSource[m.uvTriangles[t][c]]];
+      for (int d = 0; d < 3; ++d)
+        if (m.uvVertexSource[m.uvTriangles[u][d]] == mirrored) uv += map.weights[i][c] * m.uvs[m.uvTriangles[u][d]];
+    }
+    const int x = std::min(map.size - 1, std::max(0, static_cast<int>(uv.x() * map.size)));
+    const int y = std::min(map.size - 1, std::max(0, static_cast<int>((1.0f - uv.y()) * map.size)));
+    mirror[i] = y * map.size + x;
+  }
+  return mirror;
+}
+
+FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views, const std::vector<int>& mirror,
+                       bool inpaint) {
+  const int n = map.size;
+  FusedTexture f;
+  cv::Mat sum(n, n, CV_32FC3, cv::Scalar(0, 0, 0)), total(n, n, CV_32F, cv::Scalar(0));
+  cv::Mat best(n, n, CV_32F, cv::Scalar(0));
+  for (const auto& v : views) best = cv::max(best, v.weight);
+  for (const auto& v : views)
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) {
+        const float w = v.weight.at<float>(y, x);
+        if (w <= 0 || w < 0.5f * best.at<float>(y, x)) continue;
+        sum.at<cv::Vec3f>(y, x) += w * v.colour.at<cv::Vec3f>(y, x);
+        total.at<float>(y, x) += w;
+      }
+  f.atlas = cv::Mat(n, n, CV_8UC3, cv::Scalar(128, 128, 128));
+  f.seen = cv::Mat(n, n, CV_8U, cv::Scalar(0));
+  cv::Mat body(n, n, CV_8U, cv::Scalar(0));
+  int seen = 0;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      if (map.triangle[static_cast<size_t>(y) * n + x] >= 0) body.at<std::uint8_t>(y, x) = 255;
+      const float w = total.at<float>(y, x);
+      if (w <= 0) continue;
+      const cv::Vec3f c = sum.at<cv::Vec3f>(y, x) / w;
+      f.atlas.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<std::uint8_t>(c[0]), cv::saturate_cast<std::uint8_t>(c[1]),
+                                              cv::saturate_cast<std::uint8_t>(c[2]));
+      f.seen.at<std::uint8_t>(y, x) = 255;
+      ++seen;
+    }
+  const int texels = cv::countNonZero(body);
+  f.coverage = texels ? static_cast<double>(seen) / texels : 0;
+  // The paper's strong fill: a texel nobody saw takes its mirror's colour when that was seen.
+  f.mirrored = cv::Mat(n, n, CV_8U, cv::Scalar(0));
+  int mirrored = 0;
+  if (!mirror.empty())
+    for (int i = 0; i < n * n; ++i) {
+      const int j = mirror[i];
+      if (j < 0 || f.seen.data[i] || !f.seen.data[j]) continue;
+      f.atlas.at<cv::Vec3b>(i / n, i % n) = f.atlas.at<cv::Vec3b>(j / n, j % n);
+      f.mirrored.data[i] = 255;
+      ++mirrored;
+    }
+  f.mirroredCoverage = texels ? static_cast<double>(seen + mirrored) / texels : 0;
+  double area = 0, seenArea = 0, mirroredArea = 0;
+  for (int i = 0; i < n * n; ++i) {
+    area += map.area[i];
+    if (f.seen.data[i]) seenArea += map.area[i];
+    if (f.mirrored.data[i]) mirroredArea += map.area[i];
+  }
+  f.areaCoverage = area > 0 ? seenArea / area : 0;
+  f.mirroredAreaCoverage = area > 0 ? (seenArea + mirroredArea) / area : 0;
+  if (inpaint && seen > 0) {
+    // Unseen body texels and a margin around the islands (for filtering across seams).
+    cv::Mat grown;
+    cv::dilate(body, grown, cv::Mat(), cv::Point(-1, -1), 3);
+    cv::Mat missing = grown & ~(f.seen | f.mirrored);
+    cv::inpaint(f.atlas, missing, f.atlas, 3, cv::INPAINT_TELEA);
+  }
+  return f;
+}
+
+}  // namespace at

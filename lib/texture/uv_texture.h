@@ -1,0 +1,65 @@
+// The paper's UV-space texture step (DESIGN.md "Texture"): for each photo, the fitted mesh tells
+// every texel of the atlas which 3D point it is, whether the camera sees it (depth test), and how
+// squarely it faces the camera; the photo is sampled there where the person mask agrees. Views
+// are fused by those weights (the best-facing views of each texel, averaged), and what no view
+// saw is filled in UV space. Atlas convention as everywhere: row 0 at v = 1.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "body/body_model.h"
+#include "render/camera.h"
+
+namespace at {
+
+// Which render triangle, and where in it, each texel of a size x size atlas lies (-1: none).
+struct UvTexelMap {
+  int size = 0;
+  std::vector<int> triangle;              // per texel, row-major
+  std::vector<Eigen::Vector3f> weights;   // barycentric weights of the triangle's corners
+  std::vector<float> area;                // per texel, the rest-pose skin area it covers (m^2)
+  int texels() const;                     // texels on the body
+};
+UvTexelMap buildUvTexelMap(const BodyModel& m, int size);
+
+// For each texel, the texel at the mirror image of its surface point (left <-> right, x -> -x in
+// the rest pose), or -1; MakeHuman's mesh is symmetric, so every body texel has one.
+std::vector<int> buildMirrorTexels(const BodyModel& m, const UvTexelMap& map);
+
+struct TextureView {
+  cv::Mat rgb;          // the photo, CV_8UC3 RGB
+  Camera camera;        // of the photo
+  Vertices skin;        // the fitted, posed skin vertices (world)
+  cv::Mat personMask;   // CV_8U, non-zero on the person; empty: every pixel may be used
+};
+
+struct ViewSamples {
+  cv::Mat colour;  // CV_32FC3, RGB 0..255
+  cv::Mat weight;  // CV_32F, 0 where the view does not see the texel
+};
+
+// Camera-space depth of the nearest skin surface per photo pixel (+inf where there is none).
+cv::Mat depthBuffer(const BodyModel& m, const Vertices& skin, const Camera& camera);
+
+ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureView& view);
+
+struct FusedTexture {
+  cv::Mat atlas;      // CV_8UC3 RGB
+  cv::Mat seen;       // CV_8U, 255 where a view saw the texel
+  cv::Mat mirrored;   // CV_8U, 255 where the texel took its mirror texel's colour
+  double coverage = 0;          // seen texels / body texels
+  double mirroredCoverage = 0;  // (seen + mirrored) / body texels
+  // The same as fractions of the skin's area (texels weighed by the surface they cover: the
+  // UV layout gives the face, mouth and ears far more texels per square metre than the body).
+  double areaCoverage = 0, mirroredAreaCoverage = 0;
+};
+// Per texel, the views weighing at least half the best one's, averaged by weight; unseen texels
+// whose mirror was seen take its colour (`mirror` from buildMirrorTexels; empty: no mirror fill);
+// the rest inpainted (OpenCV Telea), islands grown a few texels for seams.
+FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views,
+                       const std::vector<int>& mirror = {}, bool inpaint = true);
+
+}  // namespace at

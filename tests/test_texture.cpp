@@ -1,0 +1,141 @@
+// The UV texture step (lib/texture) against known truth: texture the body with a known image,
+// render it from the front, the side and the back with the GL renderer, rebuild the texture from
+// those three pictures, compare in UV space.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <cmath>
+#include <cstdlib>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "render/gl_context.h"
+#include "render/mesh_renderer.h"
+#include "test_data.h"
+#include "test_model.h"
+#include "texture/uv_texture.h"
+
+using namespace at;
+
+namespace {
+
+const BodyModel& model() { return testModel(); }
+
+// A smooth, colourful pattern: every texel differs from its neighbours a little, from far texels a lot.
+cv::Mat knownAtlas(int size) {
+  cv::Mat a(size, size, CV_8UC4);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x)
+      a.at<cv::Vec4b>(y, x) = cv::Vec4b(cv::saturate_cast<std::uint8_t>(128 + 100 * std::sin(2 * M_PI * x / 40.0)),
+                                        cv::saturate_cast<std::uint8_t>(128 + 100 * std::cos(2 * M_PI * y / 32.0)),
+                                        cv::saturate_cast<std::uint8_t>(128 + 90 * std::sin(2 * M_PI * (x + y) / 56.0)), 255);
+  return a;
+}
+
+}  // namespace
+
+TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
+  NEED_MODEL();
+  const int atlasSize = 256;
+  auto context = createGlContext(GlBackend::Auto);
+  MeshRenderer renderer(*context, model(), model().defaultShape());
+  const cv::Mat truth = knownAtlas(atlasSize);
+  renderer.setAtlas(truth);
+  // Arms out and legs apart, as a person poses for a scan, so that three views see most skin.
+  BodyPose pose = restPose();
+  pose[1] = Eigen::Vector3d(0, 0, 0.3);
+  pose[2] = Eigen::Vector3d(0, 0, -0.3);
+  const Eigen::Vector3d translation(0, 0.95, 0);
+  const PosedSkeleton posed = forwardKinematics(model(), renderer.restJoints(), pose, translation);
+  const Vertices skinned = skin(model(), renderer.shapedVertices(), renderer.restJoints(), posed, pose);
+
+  const UvTexelMap map = buildUvTexelMap(model(), atlasSize);
+  ASSERT_GT(map.texels(), atlasSize * atlasSize / 4);
+  std::vector<ViewSamples> samples;
+  std::system("mkdir -p test-output");
+  int index = 0;
+  for (const Eigen::Vector3d& facing : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, -1),
+                                        Eigen::Vector3d(-1, 0, 0)}) {
+    if (index == 3) break;  // front, left side, back: the paper's three photos
+    TextureView view;
+    view.camera = cameraFramingBody(720, 960, skinned, facing, 40.0, 15.0);  // a little above, as photos are taken
+    RenderSettings rs;
+    rs.mode = RenderMode::Texture;
+    const cv::Mat rgba = renderer.render(pose, translation, view.camera, rs);
+    cv::cvtColor(rgba, view.rgb, cv::COLOR_RGBA2RGB);
+    std::vector<cv::Mat> ch;
+    cv::split(rgba, ch);
+    view.personMask = ch[3] > 128;
+    view.skin = skinned;
+    samples.push_back(sampleView(model(), map, view));
+    cv::Mat bgr;
+    cv::cvtColor(view.rgb, bgr, cv::COLOR_RGB2BGR);
+    cv::imwrite("test-output/texture_view" + std::to_string(index++) + ".png", bgr);
+  }
+  const std::vector<int> mirror = buildMirrorTexels(model(), map);
+  const int withMirror = static_cast<int>(std::count_if(mirror.begin(), mirror.end(), [](int j) { return j >= 0; }));
+  EXPECT_GT(withMirror, 0.97 * map.texels()) << "the MakeHuman mesh is symmetric";
+  const FusedTexture fused = fuseViews(map, samples, mirror);
+  cv::Mat truthRgb, bgr;
+  cv::cvtColor(truth, truthRgb, cv::COLOR_RGBA2RGB);
+  cv::cvtColor(fused.atlas, bgr, cv::COLOR_RGB2BGR);
+  cv::imwrite("test-output/texture_rebuilt.png", bgr);
+  cv::imwrite("test-output/texture_seen.png", fused.seen | (fused.mirrored / 2));
+  // PSNR over the seen texels.
+  double squared = 0;
+  int n = 0;
+  for (int y = 0; y < atlasSize; ++y)
+    for (int x = 0; x < atlasSize; ++x) {
+      if (!fused.seen.at<std::uint8_t>(y, x)) continue;
+      const cv::Vec3b a = fused.atlas.at<cv::Vec3b>(y, x), b = truthRgb.at<cv::Vec3b>(y, x);
+      for (int c = 0; c < 3; ++c) squared += (a[c] - b[c]) * (a[c] - b[c]);
+      n += 3;
+    }
+  const double psnr = 10 * std::log10(255.0 * 255.0 / (squared / n));
+  // And over the texels filled from their mirror (the test pattern is not symmetric, so this
+  // only says the fill is in place; it is not truth).
+  std::printf("synthetic texture: texels seen %.3f, seen or mirrored %.3f; skin area seen %.3f, seen or mirrored %.3f; "
+              "PSNR on seen texels %.2f dB\n", fused.coverage, fused.mirroredCoverage, fused.areaCoverage,
+              fused.mirroredAreaCoverage, psnr);
+  EXPECT_GE(psnr, 25.0);
+  // Three views at chest height cannot see the soles, the inner thighs, the armpits or inside the
+  // mouth (texture_unseen_red_mirrored_blue.png shows where the rest is): about 80% is seen,
+  // 86% with the mirrored fill. Issue 7 asks for 95%; see the note.
+  EXPECT_GE(fused.coverage, 0.75);
+  EXPECT_GE(fused.mirroredCoverage, 0.84);
+  {  // Where the unseen skin is, for people to look at: red on the body, from four sides.
+    cv::Mat where(atlasSize, atlasSize, CV_8UC4, cv::Scalar(230, 230, 230, 255));
+    cv::Mat body(atlasSize, atlasSize, CV_8U, cv::Scalar(0));
+    for (int i = 0; i < atlasSize * atlasSize; ++i) body.data[i] = map.triangle[i] >= 0 ? 255 : 0;
+    cv::dilate(body, body, cv::Mat(), cv::Point(-1, -1), 2);  // off-body texels grey, so seams do not bleed red
+    where.setTo(cv::Scalar(230, 40, 40, 255), body & ~(fused.seen | fused.mirrored));
+    where.setTo(cv::Scalar(120, 120, 240, 255), fused.mirrored);
+    renderer.setAtlas(where);
+    std::vector<cv::Mat> sides;
+    for (const Eigen::Vector3d& facing : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, -1),
+                                          Eigen::Vector3d(-1, 0, 0)}) {
+      cv::Mat img = renderer.render(pose, translation, cameraFramingBody(450, 800, skinned, facing), RenderSettings{});
+      cv::cvtColor(img, img, cv::COLOR_RGBA2BGR);
+      sides.push_back(img);
+    }
+    cv::Mat sheet;
+    cv::hconcat(sides, sheet);
+    cv::imwrite("test-output/texture_unseen_red_mirrored_blue.png", sheet);
+  }
+  if (std::getenv("AT_DEBUG_TEXTURE")) {
+    std::map<int, double> unseenByPart, allByPart;
+    for (int i = 0; i < atlasSize * atlasSize; ++i) {
+      const int t = map.triangle[i];
+      if (t < 0) continue;
+      const int part = static_cast<int>(model().parts[model().uvVertexSource[model().uvTriangles[t][2]]]);
+      allByPart[part] += map.area[i];
+      if (!fused.seen.data[i] && !fused.mirrored.data[i]) unseenByPart[part] += map.area[i];
+    }
+    for (auto& [p, c] : allByPart) std::printf("part %s: %.4f m2, %.4f unseen\n", bodyPartName(static_cast<BodyPart>(p)), c, unseenByPart[p]);
+  }
+  // One view sees less than three.
+  const FusedTexture front = fuseViews(map, {samples[0]});
+  EXPECT_LT(front.coverage, fused.coverage - 0.2);
+}
