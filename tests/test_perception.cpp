@@ -15,19 +15,12 @@
 #include "perception/blazepose.h"
 #include "perception/one_euro.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
 namespace {
 
-std::string modelDir() {
-  const char* d = std::getenv("ACTIONTRANSFER_POSE_MODELS");
-  return d ? d : "tools/models";
-}
-
-#define NEED_MODELS()                                                                     \
-  if (!fileExists(modelDir() + "/blazepose-full.pb") || !fileExists(modelDir() + "/blazepose-detector.pb")) \
-  GTEST_SKIP() << "no converted pose models in " << modelDir() << " (scripts/setup fetches them)"
 
 // COCO-17 joints as BlazePose landmarks.
 const int kCocoFromBlazePose[17] = {0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28};
@@ -61,11 +54,11 @@ double pck(const PoseLandmarks& l, const nlohmann::json& a, double fraction) {
 }  // namespace
 
 TEST(BlazePose, SkierMatchesItsCocoAnnotation) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
   for (BlazePoseVariant v : {BlazePoseVariant::Lite, BlazePoseVariant::Full, BlazePoseVariant::Heavy}) {
-    const BlazePoseFiles files = BlazePoseFiles::in(modelDir(), v);
+    const BlazePoseFiles files = BlazePoseFiles::in(testPoseModelDir(), v);
     if (!fileExists(files.landmarks)) continue;
     PoseTrackerOptions o;
     o.mask = true;
@@ -79,10 +72,10 @@ TEST(BlazePose, SkierMatchesItsCocoAnnotation) {
 }
 
 TEST(BlazePose, ConvertedFullModelGivesTheRecordedLandmarks) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
-  const BlazePoseFiles files = BlazePoseFiles::in(modelDir(), BlazePoseVariant::Full);
+  const BlazePoseFiles files = BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full);
   PoseDetector detector(files.detector);
   const auto d = detector.detect(skier.rgb);
   ASSERT_TRUE(d);
@@ -126,7 +119,7 @@ TEST(BlazePose, ConvertedFullModelGivesTheRecordedLandmarks) {
 }
 
 TEST(BlazePose, Sports2dVideoIsTrackedAndSmoothingLowersJitter) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(video, "video/sports2d/demo.mp4");
   std::vector<cv::Mat> frames;
   cv::VideoCapture capture(video);
@@ -141,7 +134,7 @@ TEST(BlazePose, Sports2dVideoIsTrackedAndSmoothingLowersJitter) {
   for (int smooth = 0; smooth < 2; ++smooth) {
     PoseTrackerOptions o;
     o.smoothing = smooth == 1;
-    PoseTracker tracker(BlazePoseFiles::in(modelDir(), BlazePoseVariant::Full), o);
+    PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
     std::vector<PoseLandmarks> out;
     int found = 0;
     for (size_t i = 0; i < frames.size(); ++i) {
@@ -166,11 +159,11 @@ TEST(BlazePose, Sports2dVideoIsTrackedAndSmoothingLowersJitter) {
 }
 
 TEST(BlazePose, Pose2SimCamerasFindTheMan) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(first, "multiview/pose2sim_single/videos/cam01.mp4");
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
     cv::VideoCapture capture(dataDir() + "/multiview/pose2sim_single/videos/" + cam + ".mp4");
-    PoseTracker tracker(BlazePoseFiles::in(modelDir(), BlazePoseVariant::Lite));
+    PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Lite));
     cv::Mat bgr, rgb;
     int frames = 0, found = 0;
     while (frames < 40 && capture.read(bgr)) {

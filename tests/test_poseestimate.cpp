@@ -18,19 +18,12 @@
 #include "skeleton/layout.h"
 #include "skeletonstream.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
 namespace {
 
-std::string modelDir() {
-  const char* d = std::getenv("ACTIONTRANSFER_POSE_MODELS");
-  return d ? d : "tools/models";
-}
-
-#define NEED_MODELS()                                               \
-  if (!fileExists(modelDir() + "/blazepose-full.pb"))               \
-  GTEST_SKIP() << "no converted pose models in " << modelDir() << " (scripts/setup fetches them)"
 
 GstBuffer* rgbBuffer(const cv::Mat& rgb, int index) {
   GstBuffer* b = gst_buffer_new_memdup(rgb.data, rgb.total() * 3);
@@ -58,7 +51,7 @@ cv::Mat skierRgb(nlohmann::json* annotation = nullptr) {
 }  // namespace
 
 TEST(PoseEstimate, SkierAsCocoImageSkeletonMatchesTheAnnotation) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   nlohmann::json a;
   const cv::Mat rgb = skierRgb(&a);
@@ -86,7 +79,7 @@ TEST(PoseEstimate, SkierAsCocoImageSkeletonMatchesTheAnnotation) {
 }
 
 TEST(PoseEstimate, WorldSkeletonStandsUpAndEmptyFramesAreGaps) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   const cv::Mat rgb = skierRgb();
   GstHarness* h = gst_harness_new("poseestimate");
@@ -116,7 +109,7 @@ TEST(PoseEstimate, WorldSkeletonStandsUpAndEmptyFramesAreGaps) {
 }
 
 TEST(PoseEstimate, VideoPassesThroughWithThePoseMeta) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   const cv::Mat rgb = skierRgb();
   GstHarness* h = gst_harness_new_parse("poseestimate mask=true ! skeletonoverlay");
@@ -145,7 +138,7 @@ TEST(PoseEstimate, VideoPassesThroughWithThePoseMeta) {
 }
 
 TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
-  NEED_MODELS();
+  NEED_POSE_MODELS();
   AT_DATA_FILE(video, "video/sports2d/demo.mp4");
   const std::string json = writeTemp("sports2d.json", "");
   ASSERT_EQ(runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! motionenc ! "
