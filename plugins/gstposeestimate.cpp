@@ -317,7 +317,8 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
                           "", flags));
   g_object_class_install_property(gobject_class, PROP_MIN_CONFIDENCE,
       g_param_spec_double("min-confidence", "Minimum confidence",
-                          "Detection score to accept a person, and visibility below which a joint gets confidence 0", 0.0,
+                          "Detection score to accept a person, and visibility below which an image-space joint gets "
+                          "confidence 0 (world joints keep their place)", 0.0,
                           1.0, DEFAULT_MIN_CONFIDENCE, flags));
   g_object_class_install_property(gobject_class, PROP_SMOOTHING,
       g_param_spec_boolean("smoothing", "Smoothing", "One-Euro filtering of the landmarks over time", TRUE, flags));

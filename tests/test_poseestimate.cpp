@@ -154,6 +154,20 @@ TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
     withPerson += sum > 0;
   }
   EXPECT_GE(withPerson, 0.95 * 230) << withPerson;
+  // Retargeted onto the body model's skeleton, every frame with a person stays one (hidden feet
+  // included: skelretarget needs both ankles).
+  const std::string retargeted = writeTemp("sports2d_retargeted.json", "");
+  ASSERT_EQ(runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! skelretarget ! "
+                      "motionenc ! filesink location=" + retargeted),
+            "");
+  int retargetedWithPerson = 0;
+  const auto retargetedDoc = nlohmann::json::parse(readText(retargeted));
+  for (const auto& f : retargetedDoc["frames"]) {
+    double sum = 0;
+    for (const auto& j : f) sum += j[3].get<double>();
+    retargetedWithPerson += sum > 0;
+  }
+  EXPECT_EQ(retargetedWithPerson, withPerson);
   // The product's job from video: retarget, fit the body, render it.
   const char* model = std::getenv("ACTIONTRANSFER_MODEL");
   if (!model || !fileExists(model)) return;

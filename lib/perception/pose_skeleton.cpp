@@ -1,5 +1,7 @@
 #include "perception/pose_skeleton.h"
 
+#include <algorithm>
+
 #include "skeleton/layout.h"
 
 namespace at {
@@ -18,7 +20,9 @@ Skeleton skeletonFromPose(const PoseLandmarks& pose, SkeletonSpace space, double
     const Eigen::Vector3d& w = pose.world[i];
     s.position[i] = space == SkeletonSpace::World ? Eigen::Vector3d(w.x(), -w.y(), -w.z()) : pose.image[i];
     const double v = std::min(pose.visibility[i], pose.presence[i]);
-    s.confidence[i] = v >= minVisibility ? v : 0.0;
+    // In 3D the model places every joint, hidden ones too (a foot behind grass is still where a
+    // foot would be): world joints stay known, with their visibility as a low confidence.
+    s.confidence[i] = v >= minVisibility ? v : space == SkeletonSpace::World ? std::max(0.05, v) : 0.0;
   }
   return s;
 }

@@ -1,7 +1,9 @@
 // BlazePose results as our skeletons (blazepose-33 layout): image space in frame pixels, or
 // world space in metres turned into our axes (+Y up, right-handed: BlazePose's y down and z
-// away from the camera both flip), hips-centred. A landmark less visible than `minVisibility`
-// gets confidence 0; a frame without a person is an empty skeleton.
+// away from the camera both flip), hips-centred. In image space a landmark less visible than
+// `minVisibility` gets confidence 0; in world space it keeps its place (the model puts hidden
+// joints where they must be) with a confidence of at least 0.05. A frame without a person is an
+// empty skeleton.
 #pragma once
 
 #include <array>
