@@ -31,16 +31,19 @@ lib_sources = files(
   'perception/pose_skeleton.cpp',
   'render/pose_overlay.cpp',
   'texture/uv_texture.cpp',
+  'target/calibration.cpp',
+  'target/target_profile.cpp',
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')  # core, imgproc, imgcodecs, dnn, ml
 # OpenGL through EGL (Mesa surfaceless/device) or OSMesa; entry points come from each driver.
 egl_dep = dependency('egl')
 osmesa_dep = dependency('osmesa')
+toml_dep = dependency('tomlplusplus')  # camera calibration files
 lib_inc = include_directories('.')
 actiontransfer_lib = static_library('actiontransfer', lib_sources,
   include_directories : lib_inc,
-  dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep, egl_dep, osmesa_dep],
+  dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep, egl_dep, osmesa_dep, toml_dep],
   pic : true)
 actiontransfer_dep = declare_dependency(link_with : actiontransfer_lib,
   include_directories : lib_inc,

@@ -12,6 +12,7 @@ lib_tests = {
   'bvh' : 'test_bvh.cpp',
   'trc_json' : 'test_trc_json.cpp',
   'retarget' : 'test_retarget.cpp',
+  'target' : 'test_target.cpp',
 }
 test_env.set('ACTIONTRANSFER_MODEL', default_model)
 test_env.set('ACTIONTRANSFER_PRIOR', default_prior)

@@ -1,0 +1,26 @@
+// Camera calibration files in the OpenCV / Pose2Sim TOML form: one table per camera with
+// `size` [w, h], `matrix` (K), `distortions`, `rotation` (Rodrigues, world to camera),
+// `translation` (metres), `fisheye`. Other tables (Pose2Sim's [metadata]) are skipped.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "render/camera.h"
+
+namespace at {
+
+struct CalibratedCamera {
+  std::string name;
+  Camera camera;
+  std::vector<double> distortion;  // OpenCV's k1, k2, p1, p2[, k3...]
+  bool fisheye = false;
+};
+
+// Throws InputError naming the file and the camera or key that is wrong.
+std::vector<CalibratedCamera> readCalibration(const std::string& path);
+// The camera of that name; throws InputError listing the names there are.
+const CalibratedCamera& calibratedCamera(const std::vector<CalibratedCamera>& cameras, const std::string& name,
+                                         const std::string& source);
+
+}  // namespace at

@@ -1,0 +1,118 @@
+#include "target/target_profile.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "common/error.h"
+
+namespace at {
+
+namespace {
+
+using nlohmann::json;
+
+json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+Eigen::Vector3d vec3(const json& j, const std::string& file, const std::string& what) {
+  if (!j.is_array() || j.size() != 3) throw InputError(file, 0, what + " must be [x, y, z]");
+  return Eigen::Vector3d(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
+}
+
+json cameraJson(const Camera& c) {
+  json K = json::array(), R = json::array();
+  for (int r = 0; r < 3; ++r) {
+    K.push_back({c.K(r, 0), c.K(r, 1), c.K(r, 2)});
+    R.push_back({c.R(r, 0), c.R(r, 1), c.R(r, 2)});
+  }
+  return {{"size", {c.width, c.height}}, {"K", K}, {"R", R}, {"t", vec(c.t)}};
+}
+
+Camera cameraFrom(const json& j, const std::string& file, const std::string& where) {
+  Camera c;
+  const auto& size = j.at("size");
+  c.width = size.at(0).get<int>();
+  c.height = size.at(1).get<int>();
+  if (c.width < 1 || c.height < 1) throw InputError(file, 0, where + ": camera size must be positive");
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) {
+      c.K(r, k) = j.at("K").at(r).at(k).get<double>();
+      c.R(r, k) = j.at("R").at(r).at(k).get<double>();
+    }
+  c.t = vec3(j.at("t"), file, where + ": t");
+  if ((c.R * c.R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4 || c.R.determinant() < 0)
+    throw InputError(file, 0, where + ": R is not a rotation");
+  return c;
+}
+
+}  // namespace
+
+void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  json views = json::array();
+  for (const auto& v : p.views) {
+    json pose = json::array();
+    for (const auto& r : v.pose) pose.push_back(vec(r));
+    views.push_back({{"name", v.name}, {"photo", v.photo}, {"camera", cameraJson(v.camera)}, {"rotations", pose},
+                     {"translation", vec(v.translation)}});
+  }
+  const json doc = {{"format", "actiontransfer.target"},
+                    {"version", 1},
+                    {"body_model", p.bodyModel},
+                    {"shape", p.shape},
+                    {"bone_lengths", p.boneLengths},
+                    {"views", views},
+                    {"main_view", p.mainView},
+                    {"floor_anchor", vec(p.floorAnchor)},
+                    {"texture", p.texture},
+                    {"background", p.background}};
+  const std::string file = dir + "/profile.json";
+  std::ofstream out(file);
+  if (!out) throw InputError(file, 0, "cannot write");
+  out << doc.dump(1) << "\n";
+}
+
+TargetProfile loadTargetProfile(const std::string& dir) {
+  const std::string file = dir + "/profile.json";
+  std::ifstream in(file);
+  if (!in) throw InputError(file, 0, "no target profile here (actiontransfer target makes one)");
+  json doc;
+  try {
+    doc = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw InputError(file, 0, std::string("not JSON: ") + e.what());
+  }
+  if (doc.value("format", "") != "actiontransfer.target") throw InputError(file, 0, "not an actiontransfer target profile");
+  TargetProfile p;
+  try {
+    p.bodyModel = doc.at("body_model").get<std::string>();
+    p.shape = doc.at("shape").get<std::vector<double>>();
+    p.boneLengths = doc.value("bone_lengths", std::map<std::string, double>{});
+    int index = 0;
+    for (const auto& v : doc.at("views")) {
+      const std::string where = "views[" + std::to_string(index++) + "]";
+      TargetView view;
+      view.name = v.value("name", "");
+      view.photo = v.value("photo", "");
+      view.camera = cameraFrom(v.at("camera"), file, where);
+      const auto& rotations = v.at("rotations");
+      if (rotations.size() != kBodyJoints) throw InputError(file, 0, where + ": rotations must have 24 joints");
+      for (int j = 0; j < kBodyJoints; ++j) view.pose[j] = vec3(rotations[j], file, where + ": rotation");
+      view.translation = vec3(v.at("translation"), file, where + ": translation");
+      p.views.push_back(view);
+    }
+    p.mainView = doc.value("main_view", 0);
+    if (p.views.empty() || p.mainView < 0 || p.mainView >= static_cast<int>(p.views.size()))
+      throw InputError(file, 0, "main_view " + std::to_string(p.mainView) + " is not one of the views");
+    p.floorAnchor = vec3(doc.at("floor_anchor"), file, "floor_anchor");
+    p.texture = doc.value("texture", "texture.png");
+    p.background = doc.value("background", "background.png");
+  } catch (const json::exception& e) {
+    throw InputError(file, 0, std::string("malformed profile: ") + e.what());
+  }
+  return p;
+}
+
+}  // namespace at

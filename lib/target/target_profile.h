@@ -1,0 +1,42 @@
+// A target profile: what the target step learns about a person from their photos, in a folder
+// (`person.target/`): profile.json (body model, shape, bone lengths, per-view camera and fitted
+// pose, the main view, where the person stood), texture.png (the UV atlas), background.png (the
+// main photo without the person). The elements and the tool read it with `target=PATH`.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "body/body_model.h"
+#include "render/camera.h"
+
+namespace at {
+
+struct TargetView {
+  std::string name;       // the photo's name (a calibrated camera's name when there is one)
+  std::string photo;      // the photo's file, as given
+  Camera camera;
+  BodyPose pose = restPose();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+};
+
+struct TargetProfile {
+  std::string bodyModel;                     // the BodyModel's name (e.g. makehuman-hm08)
+  std::vector<double> shape;                 // its shape parameters, in its order
+  std::map<std::string, double> boneLengths; // smpl-24 joint name -> length of the bone ending there (metres)
+  std::vector<TargetView> views;
+  int mainView = 0;                          // whose camera and background the output uses
+  Eigen::Vector3d floorAnchor = Eigen::Vector3d::Zero();  // between the feet where the target stood (world)
+  std::string texture = "texture.png";       // relative to the profile folder
+  std::string background = "background.png";
+};
+
+// Writes DIR/profile.json (making DIR); the images are the caller's to write.
+void saveTargetProfile(const TargetProfile& p, const std::string& dir);
+// Reads DIR/profile.json; throws InputError naming the file and the field that is wrong.
+TargetProfile loadTargetProfile(const std::string& dir);
+
+}  // namespace at
