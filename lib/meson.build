@@ -27,6 +27,7 @@ lib_sources = files(
   'body/smpl_npz.cpp',
   'fit/pose_fitter.cpp',
   'fit/pose_prior.cpp',
+  'fit/view_fit.cpp',
   'perception/blazepose.cpp',
   'perception/pose_skeleton.cpp',
   'render/pose_overlay.cpp',

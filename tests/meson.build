@@ -25,6 +25,8 @@ perception_exe = executable('test_perception', 'test_perception.cpp', dependenci
 test('perception', perception_exe, env : test_env, depends : pose_models, timeout : 300)
 texture_exe = executable('test_texture', 'test_texture.cpp', dependencies : [actiontransfer_dep, gtest_dep])
 test('texture', texture_exe, env : test_env, depends : body_model, timeout : 300)
+view_fit_exe = executable('test_view_fit', 'test_view_fit.cpp', dependencies : [actiontransfer_dep, gtest_dep])
+test('view_fit', view_fit_exe, env : test_env, depends : [body_model, pose_prior, pose_models], timeout : 300)
 fit_exe = executable('test_fit', 'test_fit.cpp', dependencies : [actiontransfer_dep, gtest_dep])
 test('fit', fit_exe, env : test_env, depends : [body_model, pose_prior], timeout : 300)
 

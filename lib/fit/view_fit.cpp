@@ -1,0 +1,126 @@
+#include "fit/view_fit.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <Eigen/Geometry>
+#include <opencv2/calib3d.hpp>
+
+#include "fit/pose_fitter.h"
+#include "perception/pose_skeleton.h"
+#include "skeleton/layout.h"
+#include "skeleton/retarget.h"
+
+namespace at {
+
+namespace {
+
+// smpl-24 joints and the BlazePose landmarks at the same places (limbs and hips).
+const std::array<std::pair<int, int>, 12> kJointLandmarks = {{{1, 23}, {2, 24}, {4, 25}, {5, 26}, {7, 27}, {8, 28},
+                                                               {16, 11}, {17, 12}, {18, 13}, {19, 14}, {20, 15}, {21, 16}}};
+
+struct Pnp {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+};
+
+Pnp solvePnp(const JointPositions& joints, const PoseLandmarks& l, const Eigen::Matrix3d& K, double minVisibility,
+             int& used) {
+  std::vector<cv::Point3d> object;
+  std::vector<cv::Point2d> image;
+  for (const auto& [joint, landmark] : kJointLandmarks) {
+    if (std::min(l.visibility[landmark], l.presence[landmark]) < minVisibility) continue;
+    object.emplace_back(joints[joint].x(), joints[joint].y(), joints[joint].z());
+    image.emplace_back(l.image[landmark].x(), l.image[landmark].y());
+  }
+  used = static_cast<int>(object.size());
+  if (used < 6) throw std::runtime_error("too few visible body joints (" + std::to_string(used) + " of 12) to place the camera");
+  cv::Mat k(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) k.at<double>(r, c) = K(r, c);
+  cv::Mat rvec, tvec;
+  cv::solvePnP(object, image, k, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_EPNP);
+  cv::solvePnP(object, image, k, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
+  Pnp p;
+  const Eigen::Vector3d r(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
+  p.R = r.norm() < 1e-12 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
+  p.t = Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
+  return p;
+}
+
+}  // namespace
+
+ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& l, int width, int height,
+                const std::optional<Camera>& known, const ViewFitOptions& options) {
+  if (!l.found) throw std::runtime_error("no person in the photo");
+  PoseFitOptions fo;
+  fo.prior = options.prior;
+  fo.temporalWeight = 0;
+  PoseFitter fitter(m, shape, fo);
+  // World landmarks on the model's bones, feet midpoint at the origin.
+  const Skeleton world = convertLayout(skeletonFromPose(l, SkeletonSpace::World, options.minVisibility), jointLayout("smpl-24"));
+  RetargetOptions ro;
+  ro.footLock = false;
+  ro.targetBranches = true;
+  ro.startPoint = Eigen::Vector2d::Zero();
+  Retargeter retargeter(fitter.restSkeleton(), ro);
+  const Skeleton target = retargeter.process(world, 0.0);
+  if (target.empty()) throw std::runtime_error("the person's feet are not found: the body cannot stand");
+  PoseFit fit = fitter.fit(target);
+
+  ViewFit out;
+  Camera& cam = out.camera;
+  cam.width = width;
+  cam.height = height;
+  if (known) {
+    cam.K = known->K;
+  } else {
+    const double f = 0.5 * height / std::tan(options.verticalFovDegrees * M_PI / 360.0);
+    cam.K << f, 0, 0.5 * (width - 1), 0, f, 0.5 * (height - 1), 0, 0, 1;
+  }
+  for (int pass = 0; pass <= options.refinements; ++pass) {
+    const Pnp p = solvePnp(fit.joints, l, cam.K, options.minVisibility, out.jointsUsed);
+    cam.R = p.R;
+    cam.t = p.t;
+    if (pass == options.refinements) break;
+    // The image joints in this camera pull the pose (eq. 10).
+    ImageJoints image;
+    image.K = cam.K;
+    image.R = cam.R;
+    image.t = cam.t;
+    for (const auto& [joint, landmark] : kJointLandmarks) {
+      image.pixels[joint] = l.image[landmark].head<2>();
+      image.confidence[joint] = std::min(l.visibility[landmark], l.presence[landmark]) >= options.minVisibility ? 1.0 : 0.0;
+    }
+    fitter.reset();
+    fit = fitter.fit(target, &image);
+  }
+  out.pose = fit.pose;
+  out.translation = fit.translation;
+  // Reprojection error of the joints used.
+  double sum = 0;
+  int n = 0;
+  for (const auto& [joint, landmark] : kJointLandmarks) {
+    if (std::min(l.visibility[landmark], l.presence[landmark]) < options.minVisibility) continue;
+    sum += (cam.project(fit.joints[joint]) - l.image[landmark].head<2>()).squaredNorm();
+    ++n;
+  }
+  out.reprojectionRms = n ? std::sqrt(sum / n) : 0;
+  if (known) {
+    // The body is where the known camera says: world_from_body = known^-1 * camera_from_body.
+    const Eigen::Matrix3d Rw = known->R.transpose() * cam.R;
+    const Eigen::Vector3d tw = known->R.transpose() * (cam.t - known->t);
+    const JointPositions& rest = fitter.restJoints();
+    const double angle = out.pose[0].norm();
+    const Eigen::Matrix3d root = angle < 1e-12 ? Eigen::Matrix3d::Identity()
+                                               : Eigen::AngleAxisd(angle, out.pose[0] / angle).toRotationMatrix();
+    const Eigen::AngleAxisd placed(Rw * root);
+    out.pose[0] = placed.angle() * placed.axis();
+    out.translation = Rw * (rest[0] + out.translation) + tw - rest[0];
+    cam.R = known->R;
+    cam.t = known->t;
+  }
+  return out;
+}
+
+}  // namespace at

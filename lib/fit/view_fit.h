@@ -1,0 +1,39 @@
+// A photo -> the body's pose and the camera (the first half of the target step, DESIGN.md
+// "Fitting"): BlazePose's world landmarks, put on the model's bones, give the pose (3D joint
+// fit with the prior); the image landmarks then give the camera by PnP against the model's
+// joints, and the pose is refined with the image joints (eq. 10) in that camera. With a known
+// camera (a calibration) the body is placed in that camera's world; without one, the body
+// stands at the origin and the camera is found, with a default field of view.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "body/body_model.h"
+#include "perception/blazepose.h"
+#include "render/camera.h"
+
+namespace at {
+
+struct PosePrior;
+
+struct ViewFitOptions {
+  double verticalFovDegrees = 50.0;  // without a known camera (a phone's main camera, upright)
+  const PosePrior* prior = nullptr;
+  double minVisibility = 0.5;        // image landmarks used for the camera and the refinement
+  int refinements = 2;
+};
+
+struct ViewFit {
+  BodyPose pose = restPose();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  Camera camera;
+  double reprojectionRms = 0;  // pixels, over the body joints used
+  int jointsUsed = 0;
+};
+
+// Throws std::runtime_error when the photo has no person or too few visible joints.
+ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& pose, int width, int height,
+                const std::optional<Camera>& known = std::nullopt, const ViewFitOptions& options = {});
+
+}  // namespace at

@@ -1,0 +1,90 @@
+// A photo -> pose and camera (lib/fit/view_fit) on the COCO skier: the fitted body, drawn
+// through the fitted camera, lies on the person (joints and silhouette); with a known camera the
+// same body lands in that camera's world.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "fit/pose_prior.h"
+#include "fit/view_fit.h"
+#include "perception/blazepose.h"
+#include "render/gl_context.h"
+#include "render/mesh_renderer.h"
+#include "test_data.h"
+#include "test_model.h"
+
+using namespace at;
+
+TEST(ViewFit, SkierPoseAndCameraLieOnThePhoto) {
+  NEED_MODEL();
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  cv::Mat bgr = cv::imread(image), rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  PoseTrackerOptions to;
+  to.mask = true;
+  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), to);
+  const PoseLandmarks l = tracker.process(rgb, 0);
+  ASSERT_TRUE(l.found);
+  const BodyModel& m = testModel();
+  const char* priorPath = std::getenv("ACTIONTRANSFER_PRIOR");
+  std::unique_ptr<PosePrior> prior;
+  if (priorPath && fileExists(priorPath)) prior = std::make_unique<PosePrior>(loadPosePrior(priorPath));
+  ViewFitOptions o;
+  o.prior = prior.get();
+  const ViewFit fit = fitView(m, m.defaultShape(), l, rgb.cols, rgb.rows, std::nullopt, o);
+  std::printf("skier view fit: %d joints, reprojection RMS %.1f px, camera %.2f m away\n", fit.jointsUsed,
+              fit.reprojectionRms, fit.camera.toCamera(fit.translation + Eigen::Vector3d(0, 0.9, 0)).z());
+  EXPECT_GE(fit.jointsUsed, 10);
+  EXPECT_LT(fit.reprojectionRms, 15.0);  // the person is about 350 px tall
+
+  auto context = createGlContext(GlBackend::Auto);
+  MeshRenderer renderer(*context, m, m.defaultShape());
+  RenderSettings rs;
+  rs.mode = RenderMode::Mask;
+  const cv::Mat mask = renderer.render(fit.pose, fit.translation, fit.camera, rs);
+  std::vector<cv::Mat> ch;
+  cv::split(mask, ch);
+  const cv::Mat model = ch[3] > 128, person = l.mask > 0.5;
+  const double iou = static_cast<double>(cv::countNonZero(model & person)) / cv::countNonZero(model | person);
+  std::printf("skier view fit: silhouette IoU with the person mask %.3f\n", iou);
+  EXPECT_GT(iou, 0.55);
+  // A picture for people: the fitted body's parts over the photo.
+  rs.mode = RenderMode::Parts;
+  const cv::Mat parts = renderer.render(fit.pose, fit.translation, fit.camera, rs);
+  cv::Mat overlay = bgr.clone();
+  for (int y = 0; y < overlay.rows; ++y)
+    for (int x = 0; x < overlay.cols; ++x) {
+      const cv::Vec4b p = parts.at<cv::Vec4b>(y, x);
+      if (p[3] < 128) continue;
+      cv::Vec3b& o3 = overlay.at<cv::Vec3b>(y, x);
+      o3 = cv::Vec3b((o3[0] + p[2]) / 2, (o3[1] + p[1]) / 2, (o3[2] + p[0]) / 2);
+    }
+  std::system("mkdir -p test-output");
+  cv::imwrite("test-output/view_fit_skier.jpg", overlay);
+
+  // A known camera somewhere else in its own world: the body moves into that world and looks the
+  // same through it.
+  Camera known = fit.camera;
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  known.R = fit.camera.R * turn.transpose();  // the world turned by `turn` and shifted
+  known.t = fit.camera.t - known.R * Eigen::Vector3d(1.0, 0.0, -2.0);
+  const ViewFit placed = fitView(m, m.defaultShape(), l, rgb.cols, rgb.rows, known, o);
+  rs.mode = RenderMode::Mask;
+  const cv::Mat again = renderer.render(placed.pose, placed.translation, placed.camera, rs);
+  cv::split(again, ch);
+  const cv::Mat model2 = ch[3] > 128;
+  const double same = static_cast<double>(cv::countNonZero(model & model2)) / cv::countNonZero(model | model2);
+  EXPECT_GT(same, 0.9) << "the body seen through the known camera";
+  EXPECT_GT((placed.translation - fit.translation).norm(), 0.5) << "and it moved into the known world";
+}
+
+TEST(ViewFit, NoPersonIsAClearError) {
+  NEED_MODEL();
+  PoseLandmarks none;
+  EXPECT_THROW(fitView(testModel(), testModel().defaultShape(), none, 640, 480), std::runtime_error);
+}
