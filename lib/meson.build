@@ -34,6 +34,7 @@ lib_sources = files(
   'texture/uv_texture.cpp',
   'target/calibration.cpp',
   'target/target_profile.cpp',
+  'target/target_builder.cpp',
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')  # core, imgproc, imgcodecs, dnn, ml

@@ -50,4 +50,4 @@ test('poseestimate', poseestimate_exe, env : test_env, depends : pose_models, ti
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
-test('cli', cli_exe, env : test_env, depends : [actiontransfer_exe, body_model], timeout : 300)
+test('cli', cli_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models], timeout : 300)

@@ -5,7 +5,12 @@
 #include <sstream>
 #include <sys/wait.h>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
 #include "motion/motion_stream.h"
+#include "target/calibration.h"
+#include "target/target_profile.h"
 #include "skeleton/bones.h"
 #include "test_data.h"
 
@@ -172,4 +177,41 @@ TEST(Cli, ModelErrors) {
   r = run("model build --makehuman /no/such/dir -o " + writeTemp("m.atbm", ""));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("/no/such/dir"), std::string::npos) << r.output;
+}
+
+TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
+  AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
+  const char* poseModels = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  if (!poseModels || !fileExists(std::string(poseModels) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  // Frame 0 of two of the calibrated videos, as photos named after their cameras.
+  const std::string dir = writeTemp("p2s", "") + ".d";
+  std::system(("mkdir -p " + dir).c_str());
+  for (const char* cam : {"cam01", "cam02"}) {
+    cv::VideoCapture video(dataDir() + "/multiview/pose2sim_single/videos/" + cam + ".mp4");
+    cv::Mat frame;
+    ASSERT_TRUE(video.read(frame)) << cam;
+    cv::imwrite(dir + "/" + cam + ".png", frame);
+  }
+  Result r = run("target " + dir + "/cam01.png " + dir + "/cam02.png --calibration " + calibration + " --atlas 512 -o " + dir +
+                 "/man.target");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 views"), std::string::npos) << r.output;
+  const at::TargetProfile p = at::loadTargetProfile(dir + "/man.target");
+  ASSERT_EQ(p.views.size(), 2u);
+  EXPECT_EQ(p.views[1].name, "cam02");
+  const auto cams = at::readCalibration(calibration);
+  EXPECT_NEAR((p.views[1].camera.R - at::calibratedCamera(cams, "cam02", calibration).camera.R).norm(), 0, 1e-9);
+  // Both views put the man at the same place in the lab (one body, two calibrated cameras).
+  EXPECT_LT((p.views[0].translation - p.views[1].translation).norm(), 0.3);
+  const cv::Mat texture = cv::imread(dir + "/man.target/texture.png");
+  EXPECT_EQ(texture.cols, 512);
+  EXPECT_FALSE(cv::imread(dir + "/man.target/background.png").empty());
+  EXPECT_FALSE(cv::imread(dir + "/man.target/fit_cam01.jpg").empty());
+  // A photo without a person is an error that names it.
+  cv::imwrite(dir + "/empty.png", cv::Mat(480, 640, CV_8UC3, cv::Scalar(40, 40, 40)));
+  r = run("target " + dir + "/empty.png -o " + dir + "/none.target");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("empty.png: no person"), std::string::npos) << r.output;
+  r = run("target -o " + dir + "/x.target");
+  EXPECT_EQ(r.code, 2);
 }

@@ -39,6 +39,7 @@ const char* kUsage =
     "  info FILE  what a motion file holds: format, frames, rate, scale, joint mapping\n"
     "  preview    draw motion files side by side into a PNG, to look at\n"
     "  model      the body model: build it from MakeHuman assets, print it, export meshes\n"
+    "  target     photos of a person -> a target profile (pose, camera, UV texture, background)\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -516,6 +517,22 @@ int cmdLayouts() {
 
 }  // namespace
 
+int cmdTarget(int argc, char** argv);  // cmd_target.cpp
+const char* targetUsage();
+
+// Usage mistakes exit 2, bad input 1, each with its message.
+int runReportingErrors(int (*command)(int, char**), int argc, char** argv) {
+  try {
+    return command(argc, argv);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "actiontransfer: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "actiontransfer: %s\n", e.what());
+    return 1;
+  }
+}
+
 int main(int argc, char** argv) {
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
@@ -526,6 +543,7 @@ int main(int argc, char** argv) {
     if (argc > 2 && std::string(argv[2]) == "retarget") std::fputs(kRetargetUsage, stdout);
     else if (argc > 2 && std::string(argv[2]) == "preview") std::fputs(kPreviewUsage, stdout);
     else if (argc > 2 && std::string(argv[2]) == "model") std::fputs(kModelUsage, stdout);
+    else if (argc > 2 && std::string(argv[2]) == "target") std::fputs(targetUsage(), stdout);
     else std::fputs(kUsage, stdout);
     return 0;
   }
@@ -536,6 +554,7 @@ int main(int argc, char** argv) {
   if (cmd == "info") return cmdInfo(argc, argv);
   if (cmd == "preview") return cmdPreview(argc, argv);
   if (cmd == "model") return cmdModel(argc, argv);
+  if (cmd == "target") return runReportingErrors(cmdTarget, argc, argv);
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }

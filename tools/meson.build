@@ -4,9 +4,10 @@ if makehuman_dir == ''
   makehuman_dir = data_dir / 'makehuman' / 'makehuman' / 'data'
 endif
 
-actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp',
+actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp', 'cmd_target.cpp',
   dependencies : plugin_static_dep,
-  cpp_args : ['-DAT_DEFAULT_MODEL="' + default_model + '"'],
+  cpp_args : ['-DAT_DEFAULT_MODEL="' + default_model + '"', '-DAT_DEFAULT_PRIOR="' + default_prior + '"',
+              '-DAT_DEFAULT_POSE_MODELS="' + default_pose_models + '"'],
   install : true)
 
 fs = import('fs')

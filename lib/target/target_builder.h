@@ -1,0 +1,51 @@
+// The target step (the paper's shape generation and "Texture Rendering", issue 7): photos of one
+// person -> a target profile. Per photo: BlazePose landmarks and mask, the body's pose and the
+// camera (fit/view_fit), the photo sampled into UV space (texture/uv_texture); the views fused
+// into one texture with the mirrored fill; the main photo with the person inpainted away as the
+// background plate; a fit overlay per photo for people to check.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "body/body_model.h"
+#include "perception/blazepose.h"
+#include "target/calibration.h"
+#include "target/target_profile.h"
+
+namespace at {
+
+struct PosePrior;
+class GlContext;
+
+struct TargetPhoto {
+  std::string path;
+  std::optional<CalibratedCamera> camera;  // from a calibration file, when there is one
+};
+
+struct TargetBuildOptions {
+  std::string poseModelDir;
+  BlazePoseVariant variant = BlazePoseVariant::Full;
+  const PosePrior* prior = nullptr;
+  int atlasSize = 1024;
+  GlContext* overlayContext = nullptr;  // draws the fit overlays when given
+};
+
+struct TargetBuild {
+  TargetProfile profile;
+  cv::Mat texture;                 // RGB, atlasSize^2
+  cv::Mat background;              // RGB, the main photo without the person
+  std::vector<cv::Mat> overlays;   // BGR, per photo (empty without an overlay context)
+  double coverage = 0, mirroredCoverage = 0;
+  std::vector<std::string> warnings;
+};
+
+// Throws InputError naming the photo that is unreadable or shows no person.
+TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& photos, const TargetBuildOptions& options);
+// profile.json, texture.png, background.png and fit_<view>.jpg into `dir`.
+void writeTarget(const TargetBuild& build, const std::string& dir);
+
+}  // namespace at

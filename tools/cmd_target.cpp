@@ -1,0 +1,133 @@
+// actiontransfer target PHOTO... -o person.target: the target step from photos (lib/target).
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "body/model_file.h"
+#include "common/error.h"
+#include "fit/pose_prior.h"
+#include "render/gl_context.h"
+#include "target/target_builder.h"
+
+namespace {
+
+const char* kTargetUsage =
+    "Usage: actiontransfer target PHOTO... -o DIR.target [--calibration FILE [--cameras NAME,...]] [OPTIONS]\n"
+    "\n"
+    "Builds a target profile from photos of one person (1 to 8; front, side and back are best):\n"
+    "BlazePose finds the person, the body model is fitted to each photo (pose and camera), the\n"
+    "photos are fused into the body's UV texture, and the first photo without the person becomes\n"
+    "the background. Writes DIR/profile.json, texture.png, background.png and fit_<photo>.jpg.\n"
+    "\n"
+    "Options:\n"
+    "  -o DIR               the profile folder to write\n"
+    "  --calibration FILE   OpenCV/Pose2Sim TOML: photos take the camera named by their file stem\n"
+    "                       (cam01.jpg -> [cam01]), or the names given by --cameras, in order\n"
+    "  --cameras A,B,...    camera names for the photos\n"
+    "  --pose-model NAME    lite, full (default) or heavy\n"
+    "  --atlas N            texture size in texels (default 1024)\n"
+    "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
+    "\n"
+    "Example:\n"
+    "  actiontransfer target front.jpg side.jpg back.jpg -o me.target\n"
+    "  actiontransfer target cam01.png cam02.png --calibration Calib.toml -o man.target\n";
+
+std::string env(const char* name, const char* fallback) {
+  const char* v = std::getenv(name);
+  return v ? v : fallback;
+}
+
+std::vector<std::string> splitNames(const std::string& s) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= s.size()) {
+    const size_t comma = s.find(',', start);
+    const std::string item = s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (!item.empty()) out.push_back(item);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
+int cmdTarget(int argc, char** argv) {
+  std::vector<std::string> photos, cameraNames;
+  std::string out, calibration, model = env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL), variant = "full";
+  int atlas = 1024;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(kTargetUsage, stdout);
+      return 0;
+    } else if (a == "-o") {
+      out = value();
+    } else if (a == "--calibration") {
+      calibration = value();
+    } else if (a == "--cameras") {
+      cameraNames = splitNames(value());
+    } else if (a == "--pose-model") {
+      variant = value();
+    } else if (a == "--atlas") {
+      atlas = std::stoi(value());
+    } else if (a == "--model") {
+      model = value();
+    } else if (!a.empty() && a[0] == '-') {
+      throw std::invalid_argument("unknown option " + a);
+    } else {
+      photos.push_back(a);
+    }
+  }
+  if (photos.empty() || out.empty()) throw std::invalid_argument("target needs photos and -o DIR (actiontransfer help target)");
+  if (photos.size() > 8) throw std::invalid_argument("at most 8 photos");
+  if (atlas < 64 || atlas > 4096) throw std::invalid_argument("--atlas must be 64..4096");
+  if (!cameraNames.empty() && cameraNames.size() != photos.size())
+    throw std::invalid_argument("--cameras names " + std::to_string(cameraNames.size()) + " cameras for " +
+                                std::to_string(photos.size()) + " photos");
+  at::TargetBuildOptions o;
+  o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
+  o.variant = variant == "lite" ? at::BlazePoseVariant::Lite : variant == "heavy" ? at::BlazePoseVariant::Heavy
+                                                                                  : at::BlazePoseVariant::Full;
+  if (variant != "lite" && variant != "full" && variant != "heavy") throw std::invalid_argument("--pose-model: lite, full or heavy");
+  o.atlasSize = atlas;
+  const at::BodyModel m = at::loadAnyBodyModel(model);
+  std::unique_ptr<at::PosePrior> prior;
+  const std::string priorPath = env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR);
+  if (std::filesystem::exists(priorPath)) prior = std::make_unique<at::PosePrior>(at::loadPosePrior(priorPath));
+  o.prior = prior.get();
+  std::unique_ptr<at::GlContext> context;
+  try {
+    context = at::createGlContext(at::GlBackend::Auto);
+    o.overlayContext = context.get();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "actiontransfer: no fit overlays (%s)\n", e.what());
+  }
+  std::vector<at::TargetPhoto> list;
+  std::vector<at::CalibratedCamera> cameras;
+  if (!calibration.empty()) cameras = at::readCalibration(calibration);
+  for (size_t i = 0; i < photos.size(); ++i) {
+    at::TargetPhoto p;
+    p.path = photos[i];
+    if (!cameras.empty()) {
+      const std::string name = cameraNames.empty() ? std::filesystem::path(photos[i]).stem().string() : cameraNames[i];
+      p.camera = at::calibratedCamera(cameras, name, calibration);
+    }
+    list.push_back(p);
+  }
+  const at::TargetBuild b = at::buildTarget(m, list, o);
+  for (const auto& w : b.warnings) std::fprintf(stderr, "actiontransfer: warning: %s\n", w.c_str());
+  at::writeTarget(b, out);
+  std::printf("%s: %zu views, texture %dx%d (seen %.0f%%, with the mirrored fill %.0f%%)\n", out.c_str(),
+              b.profile.views.size(), b.texture.cols, b.texture.rows, 100 * b.coverage, 100 * b.mirroredCoverage);
+  return 0;
+}
+
+const char* targetUsage() { return kTargetUsage; }
