@@ -22,6 +22,7 @@
 
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "target/target_profile.h"
 #include "motion/motion_stream.h"
 #include "motion/text_lines.h"
 
@@ -42,6 +43,7 @@ enum {
   PROP_CONTACT_SPEED,
   PROP_BLEND_FRAMES,
   PROP_SMOOTHING,
+  PROP_TARGET,
 };
 
 #define DEFAULT_ROOT at::RetargetRoot::LeftFoot
@@ -280,6 +282,26 @@ static void at_skel_retarget_set_property(GObject* object, guint id, const GValu
       validate_settings(self);
       break;
     }
+    case PROP_TARGET: {
+      const std::string dir = g_value_get_string(value) ? g_value_get_string(value) : "";
+      if (dir.empty()) {
+        s.target.clear();
+        break;
+      }
+      try {
+        const at::TargetProfile p = at::loadTargetProfile(dir);
+        s.target = dir;
+        s.target_model = "default";
+        s.target_shape = p.shapeText();
+        s.start_point = Eigen::Vector2d(p.floorAnchor.x(), p.floorAnchor.z());
+        s.start_position = std::to_string(p.floorAnchor.x()) + "," + std::to_string(p.floorAnchor.z());
+        validate_settings(self);
+      } catch (const std::exception& e) {
+        GST_WARNING_OBJECT(self, "target %s: %s", dir.c_str(), e.what());
+        g_warning("skelretarget: %s", e.what());
+      }
+      break;
+    }
     case PROP_TARGET_FRAME:
       s.target_frame = g_value_get_int(value);
       validate_settings(self);
@@ -329,6 +351,7 @@ static void at_skel_retarget_get_property(GObject* object, guint id, GValue* val
     case PROP_TARGET_SKELETON: g_value_set_string(value, s.target_skeleton.empty() ? nullptr : s.target_skeleton.c_str()); break;
     case PROP_TARGET_FRAME: g_value_set_int(value, s.target_frame); break;
     case PROP_TARGET_MODEL: g_value_set_string(value, s.target_model.empty() ? nullptr : s.target_model.c_str()); break;
+    case PROP_TARGET: g_value_set_string(value, s.target.empty() ? nullptr : s.target.c_str()); break;
     case PROP_TARGET_SHAPE: g_value_set_string(value, s.target_shape.empty() ? nullptr : s.target_shape.c_str()); break;
     case PROP_BONE_LENGTHS: g_value_set_string(value, s.bone_lengths.empty() ? nullptr : s.bone_lengths.c_str()); break;
     case PROP_ROOT: g_value_set_enum(value, static_cast<gint>(s.options.root)); break;
@@ -362,6 +385,10 @@ static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
   gobject_class->finalize = at_skel_retarget_finalize;
 
   const auto flags = static_cast<GParamFlags>(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
+  g_object_class_install_property(gobject_class, PROP_TARGET,
+      g_param_spec_string("target", "Target profile",
+                          "Target profile folder (actiontransfer target): its body's bones and shape, and the feet start "
+                          "where the target stood", nullptr, flags));
   g_object_class_install_property(gobject_class, PROP_TARGET_SKELETON,
       g_param_spec_string("target-skeleton", "Target skeleton",
                           "Motion file (BVH, TRC, JSON) whose skeleton gives the target's bone lengths", nullptr, flags));

@@ -27,6 +27,7 @@ struct AtSkelRetargetSettings {
   std::string target_model;    // a body model file: its rest skeleton is the target
   std::string target_shape;    // shape parameters for target-model
   std::string start_position;  // "x,z" or empty
+  std::string target;          // a target profile folder (sets target-model, target-shape, start-position)
   std::optional<Eigen::Vector2d> start_point;
   at::RetargetOptions options;
   std::string error;           // why the last property value was refused

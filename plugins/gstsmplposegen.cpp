@@ -16,11 +16,12 @@
 
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "target/target_profile.h"
 
 GST_DEBUG_CATEGORY_STATIC(smplposegen_debug);
 #define GST_CAT_DEFAULT smplposegen_debug
 
-enum { PROP_0, PROP_MODEL, PROP_SHAPE, PROP_TEMPORAL_WEIGHT, PROP_PRIOR, PROP_PRIOR_WEIGHT };
+enum { PROP_0, PROP_MODEL, PROP_SHAPE, PROP_TEMPORAL_WEIGHT, PROP_PRIOR, PROP_PRIOR_WEIGHT, PROP_TARGET };
 #define DEFAULT_TEMPORAL_WEIGHT 0.05
 #define DEFAULT_PRIOR_WEIGHT 1e-5
 
@@ -167,6 +168,17 @@ static void at_smpl_pose_gen_set_property(GObject* object, guint id, const GValu
     case PROP_TEMPORAL_WEIGHT: self->settings->temporal_weight = g_value_get_double(value); break;
     case PROP_PRIOR: self->settings->prior = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
     case PROP_PRIOR_WEIGHT: self->settings->prior_weight = g_value_get_double(value); break;
+    case PROP_TARGET: {
+      const std::string dir = g_value_get_string(value) ? g_value_get_string(value) : "";
+      try {
+        if (!dir.empty()) self->settings->shape = at::loadTargetProfile(dir).shapeText();
+        self->settings->target = dir;
+      } catch (const std::exception& e) {
+        GST_WARNING_OBJECT(self, "target %s: %s", dir.c_str(), e.what());
+        g_warning("smplposegen: %s", e.what());
+      }
+      break;
+    }
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -179,6 +191,7 @@ static void at_smpl_pose_gen_get_property(GObject* object, guint id, GValue* val
     case PROP_TEMPORAL_WEIGHT: g_value_set_double(value, self->settings->temporal_weight); break;
     case PROP_PRIOR: g_value_set_string(value, self->settings->prior.c_str()); break;
     case PROP_PRIOR_WEIGHT: g_value_set_double(value, self->settings->prior_weight); break;
+    case PROP_TARGET: g_value_set_string(value, self->settings->target.c_str()); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -218,6 +231,9 @@ static void at_smpl_pose_gen_class_init(GstSmplPoseGenClass* klass) {
   g_object_class_install_property(gobject_class, PROP_PRIOR_WEIGHT,
       g_param_spec_double("prior-weight", "Prior weight", "Weight of the pose prior (the paper's lambda_theta)", 0.0, 1.0,
                           DEFAULT_PRIOR_WEIGHT, flags));
+  g_object_class_install_property(gobject_class, PROP_TARGET,
+      g_param_spec_string("target", "Target profile", "Target profile folder (actiontransfer target): its body's shape", "",
+                          flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Skeleton to body pose", "Filter/Skeleton",
@@ -233,7 +249,7 @@ static void at_smpl_pose_gen_init(GstSmplPoseGen* self) {
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
-  self->settings = new AtSmplPoseGenSettings{"", "", DEFAULT_TEMPORAL_WEIGHT, "", DEFAULT_PRIOR_WEIGHT};
+  self->settings = new AtSmplPoseGenSettings{"", "", DEFAULT_TEMPORAL_WEIGHT, "", DEFAULT_PRIOR_WEIGHT, ""};
   self->prior = new std::unique_ptr<at::PosePrior>();
   self->model = new std::unique_ptr<at::BodyModel>();
   self->shape = new std::vector<double>();

@@ -21,6 +21,7 @@ struct AtSmplPoseGenSettings {
   double temporal_weight;
   std::string prior;        // pose prior file; empty: the built one if there is one; "none": off
   double prior_weight;
+  std::string target;       // a target profile folder: its shape
 };
 
 struct _GstSmplPoseGen {

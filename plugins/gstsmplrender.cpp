@@ -19,13 +19,14 @@
 
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "target/target_profile.h"
 
 GST_DEBUG_CATEGORY_STATIC(smplrender_debug);
 #define GST_CAT_DEFAULT smplrender_debug
 
 enum {
   PROP_0, PROP_BACKEND, PROP_MODE, PROP_MODEL, PROP_TEXTURE, PROP_BACKGROUND, PROP_INTRINSICS, PROP_EXTRINSICS,
-  PROP_CAMERA_FOV, PROP_FOLLOW, PROP_SAMPLES, PROP_DEPTH_NEAR, PROP_DEPTH_FAR
+  PROP_CAMERA_FOV, PROP_FOLLOW, PROP_SAMPLES, PROP_DEPTH_NEAR, PROP_DEPTH_FAR, PROP_TARGET
 };
 #define DEFAULT_WIDTH 640
 #define DEFAULT_HEIGHT 480
@@ -95,6 +96,14 @@ static gboolean start(GstSmplRender* self) {
   try {
     st.atlas = s.texture.empty() ? cv::Mat() : at::loadRgbaImage(s.texture);
     st.background = at::parseBackground(s.background);
+    st.target_camera.reset();
+    if (!s.target.empty()) {
+      /* The target's texture, plate and main camera, unless properties say otherwise. */
+      const at::TargetProfile p = at::loadTargetProfile(s.target);
+      if (s.texture.empty()) st.atlas = at::loadRgbaImage(s.target + "/" + p.texture);
+      if (s.background == "transparent") st.background = at::parseBackground(s.target + "/" + p.background);
+      st.target_camera = p.views[p.mainView].camera;
+    }
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, READ, ("%s", e.what()), (nullptr));
     return FALSE;
@@ -135,8 +144,8 @@ static gboolean negotiate(GstSmplRender* self) {
   caps = gst_caps_truncate(caps);
   caps = gst_caps_make_writable(caps);
   GstStructure* s = gst_caps_get_structure(caps, 0);
-  gst_structure_fixate_field_nearest_int(s, "width", DEFAULT_WIDTH);
-  gst_structure_fixate_field_nearest_int(s, "height", DEFAULT_HEIGHT);
+  gst_structure_fixate_field_nearest_int(s, "width", st.target_camera ? st.target_camera->width : DEFAULT_WIDTH);
+  gst_structure_fixate_field_nearest_int(s, "height", st.target_camera ? st.target_camera->height : DEFAULT_HEIGHT);
   const bool rated = st.in_fps_n > 0;
   gst_structure_fixate_field_nearest_fraction(s, "framerate", rated ? st.in_fps_n : DEFAULT_FPS_N, rated ? st.in_fps_d : 1);
   gst_structure_fixate_field_string(s, "format", "RGBA");
@@ -214,12 +223,24 @@ static void choose_camera(GstSmplRender* self, const AtBodyPoseFrame& f) {
   const at::PosedSkeleton posed = at::forwardKinematics(*st.model, st.renderer->restJoints(), f.rotations, f.translation);
   const at::Vertices skin = at::skin(*st.model, st.renderer->shapedVertices(), st.renderer->restJoints(), posed, f.rotations);
   at::Camera c = at::cameraFramingBody(st.video.width, st.video.height, skin, at::bodyFacing(f.rotations), s.fov);
+  if (st.target_camera) {
+    /* The target's photo camera, its intrinsics scaled to the negotiated frame. */
+    const at::Camera& t = *st.target_camera;
+    c = t;
+    c.width = st.video.width;
+    c.height = st.video.height;
+    const double sx = static_cast<double>(c.width) / t.width, sy = static_cast<double>(c.height) / t.height;
+    c.K.row(0) *= sx;
+    c.K.row(1) *= sy;
+    c.K(0, 2) = (t.K(0, 2) + 0.5) * sx - 0.5;
+    c.K(1, 2) = (t.K(1, 2) + 0.5) * sy - 0.5;
+  }
   if (!s.intrinsics.empty()) c.K = at::parseIntrinsics(s.intrinsics);  // validated when set
   if (!s.extrinsics.empty()) at::parseExtrinsics(s.extrinsics, c.R, c.t);
   st.camera = c;
   st.view = c;
   st.follower.reset();
-  if (s.follow && s.extrinsics.empty()) st.follower.emplace(c, f.joints[0]);
+  if (s.follow && s.extrinsics.empty() && !st.target_camera) st.follower.emplace(c, f.joints[0]);
   const double z = c.toCamera(posed.joints[0]).z();
   st.render.depthNear = s.depth_near > 0 ? s.depth_near : std::max(0.05, z - 1.0);
   st.render.depthFar = s.depth_far > 0 ? s.depth_far : z + 1.0;
@@ -426,6 +447,17 @@ static void at_smpl_render_set_property(GObject* object, guint id, const GValue*
       break;
     case PROP_DEPTH_NEAR: s.depth_near = g_value_get_double(value); break;
     case PROP_DEPTH_FAR: s.depth_far = g_value_get_double(value); break;
+    case PROP_TARGET: {
+      const std::string dir = text();
+      try {
+        if (!dir.empty()) at::loadTargetProfile(dir);  // checked now, loaded at start
+        s.target = dir;
+      } catch (const std::exception& e) {
+        GST_WARNING_OBJECT(self, "%s: ignored", e.what());
+        g_warning("smplrender: %s", e.what());
+      }
+      break;
+    }
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -446,6 +478,7 @@ static void at_smpl_render_get_property(GObject* object, guint id, GValue* value
     case PROP_SAMPLES: g_value_set_int(value, s.samples); break;
     case PROP_DEPTH_NEAR: g_value_set_double(value, s.depth_near); break;
     case PROP_DEPTH_FAR: g_value_set_double(value, s.depth_far); break;
+    case PROP_TARGET: g_value_set_string(value, s.target.c_str()); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -506,6 +539,11 @@ static void at_smpl_render_class_init(GstSmplRenderClass* klass) {
   g_object_class_install_property(gobject_class, PROP_DEPTH_FAR,
       g_param_spec_double("depth-far", "Depth far", "Depth mode: distance drawn darkest, metres (0: 1 m behind the body)",
                           0.0, 1000.0, 0.0, flags));
+  g_object_class_install_property(gobject_class, PROP_TARGET,
+      g_param_spec_string("target", "Target profile",
+                          "Target profile folder (actiontransfer target): its texture, its photo's camera and frame size, "
+                          "and the photo without the person as background (unless texture, intrinsics, extrinsics or "
+                          "background say otherwise)", "", flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Body pose renderer", "Filter/Converter/Video",

@@ -29,6 +29,7 @@ struct AtSmplRenderSettings {
   bool follow = true;       // the default camera slides with the body
   int samples = 4;
   double depth_near = 0.0, depth_far = 0.0;  // 0: around the first frame's body
+  std::string target;      // a target profile folder: texture, background plate, main camera
 };
 
 /* Everything that lives from READY->PAUSED to PAUSED->READY; the GL part only on the streaming
@@ -39,6 +40,7 @@ struct AtSmplRenderState {
   at::Background background;
   std::unique_ptr<at::GlContext> context;
   std::unique_ptr<at::MeshRenderer> renderer;
+  std::optional<at::Camera> target_camera;   // the target profile's main camera
   std::optional<at::Camera> camera;          // chosen at the first frame
   std::optional<at::FollowingCamera> follower;
   at::Camera view;                            // this frame's

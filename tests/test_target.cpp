@@ -32,6 +32,12 @@ TEST(Calibration, ReadsThePose2SimCameras) {
     EXPECT_GT(d, 2.0) << cam.name;
     EXPECT_LT(d, 6.0) << cam.name;
   }
+  // Turned Y-up, the cameras look at the same pixels: a lab point and its Y-up image agree.
+  auto turned = cameras;
+  calibrationToYUp(turned);
+  const Eigen::Vector3d lab(0.3, -0.2, 1.0), ours(lab.y(), lab.z(), lab.x());
+  EXPECT_NEAR((cameras[0].camera.project(lab) - turned[0].camera.project(ours)).norm(), 0, 1e-9);
+  EXPECT_GT(turned[0].camera.centre().y(), 0.5) << "cameras stand above the floor";
   try {
     calibratedCamera(cameras, "cam09", toml);
     FAIL();

@@ -27,6 +27,8 @@ const char* kTargetUsage =
     "  --calibration FILE   OpenCV/Pose2Sim TOML: photos take the camera named by their file stem\n"
     "                       (cam01.jpg -> [cam01]), or the names given by --cameras, in order\n"
     "  --cameras A,B,...    camera names for the photos\n"
+    "  --calibration-up AX  the calibration world's up axis: z (a lab floor, Pose2Sim; default), or y;\n"
+    "                       a Z-up world is turned Y-up as OpenSim TRC files are (x=Y, y=Z, z=X)\n"
     "  --pose-model NAME    lite, full (default) or heavy\n"
     "  --atlas N            texture size in texels (default 1024)\n"
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
@@ -59,6 +61,7 @@ int cmdTarget(int argc, char** argv) {
   std::vector<std::string> photos, cameraNames;
   std::string out, calibration, model = env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL), variant = "full";
   int atlas = 1024;
+  bool zUp = true;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -72,6 +75,10 @@ int cmdTarget(int argc, char** argv) {
       out = value();
     } else if (a == "--calibration") {
       calibration = value();
+    } else if (a == "--calibration-up") {
+      const std::string up = value();
+      if (up != "y" && up != "z") throw std::invalid_argument("--calibration-up: y or z");
+      zUp = up == "z";
     } else if (a == "--cameras") {
       cameraNames = splitNames(value());
     } else if (a == "--pose-model") {
@@ -112,7 +119,10 @@ int cmdTarget(int argc, char** argv) {
   }
   std::vector<at::TargetPhoto> list;
   std::vector<at::CalibratedCamera> cameras;
-  if (!calibration.empty()) cameras = at::readCalibration(calibration);
+  if (!calibration.empty()) {
+    cameras = at::readCalibration(calibration);
+    if (zUp) at::calibrationToYUp(cameras);
+  }
   for (size_t i = 0; i < photos.size(); ++i) {
     at::TargetPhoto p;
     p.path = photos[i];

@@ -63,6 +63,13 @@ std::vector<CalibratedCamera> readCalibration(const std::string& path) {
   return cameras;
 }
 
+void calibrationToYUp(std::vector<CalibratedCamera>& cameras) {
+  // X_lab = M X_ours with X_lab = z, Y_lab = x, Z_lab = y.
+  Eigen::Matrix3d M;
+  M << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  for (auto& c : cameras) c.camera.R = c.camera.R * M;
+}
+
 const CalibratedCamera& calibratedCamera(const std::vector<CalibratedCamera>& cameras, const std::string& name,
                                          const std::string& source) {
   std::string names;

@@ -19,6 +19,11 @@ struct CalibratedCamera {
 
 // Throws InputError naming the file and the camera or key that is wrong.
 std::vector<CalibratedCamera> readCalibration(const std::string& path);
+
+// Cameras of a Z-up calibration (a lab frame, floor at Z = 0: Pose2Sim, most rigs) re-expressed in
+// our Y-up world the way OpenSim and Pose2Sim's TRC files do: x = Y_lab, y = Z_lab, z = X_lab,
+// so that motion read from such a TRC is in the cameras' world.
+void calibrationToYUp(std::vector<CalibratedCamera>& cameras);
 // The camera of that name; throws InputError listing the names there are.
 const CalibratedCamera& calibratedCamera(const std::vector<CalibratedCamera>& cameras, const std::string& name,
                                          const std::string& source);

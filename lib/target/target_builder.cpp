@@ -43,6 +43,7 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
   TargetProfile& p = b.profile;
   p.bodyModel = m.name;
   p.shape = m.defaultShape();
+  for (const auto& sp : m.shapeParameters) p.shapeNames.push_back(sp.name);
   const Vertices shaped = shapedVertices(m, p.shape);
   const JointPositions rest = regressJoints(m, shaped);
   {

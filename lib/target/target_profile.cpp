@@ -49,6 +49,13 @@ Camera cameraFrom(const json& j, const std::string& file, const std::string& whe
 
 }  // namespace
 
+std::string TargetProfile::shapeText() const {
+  std::string text;
+  for (size_t i = 0; i < shape.size() && i < shapeNames.size(); ++i)
+    text += (text.empty() ? "" : ",") + shapeNames[i] + "=" + std::to_string(shape[i]);
+  return text;
+}
+
 void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
   std::filesystem::create_directories(dir);
   json views = json::array();
@@ -62,6 +69,7 @@ void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
                     {"version", 1},
                     {"body_model", p.bodyModel},
                     {"shape", p.shape},
+                    {"shape_names", p.shapeNames},
                     {"bone_lengths", p.boneLengths},
                     {"views", views},
                     {"main_view", p.mainView},
@@ -89,6 +97,9 @@ TargetProfile loadTargetProfile(const std::string& dir) {
   try {
     p.bodyModel = doc.at("body_model").get<std::string>();
     p.shape = doc.at("shape").get<std::vector<double>>();
+    p.shapeNames = doc.value("shape_names", std::vector<std::string>{});
+    if (!p.shapeNames.empty() && p.shapeNames.size() != p.shape.size())
+      throw InputError(file, 0, "shape_names and shape differ in length");
     p.boneLengths = doc.value("bone_lengths", std::map<std::string, double>{});
     int index = 0;
     for (const auto& v : doc.at("views")) {

@@ -26,6 +26,9 @@ struct TargetView {
 struct TargetProfile {
   std::string bodyModel;                     // the BodyModel's name (e.g. makehuman-hm08)
   std::vector<double> shape;                 // its shape parameters, in its order
+  std::vector<std::string> shapeNames;       // their names
+  // "gender=0.5,age=0.5,..." as the elements' shape properties take it.
+  std::string shapeText() const;
   std::map<std::string, double> boneLengths; // smpl-24 joint name -> length of the bone ending there (metres)
   std::vector<TargetView> views;
   int mainView = 0;                          // whose camera and background the output uses
