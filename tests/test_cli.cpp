@@ -199,7 +199,8 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   const at::TargetProfile p = at::loadTargetProfile(dir + "/man.target");
   ASSERT_EQ(p.views.size(), 2u);
   EXPECT_EQ(p.views[1].name, "cam02");
-  const auto cams = at::readCalibration(calibration);
+  auto cams = at::readCalibration(calibration);
+  at::calibrationToYUp(cams);  // the lab is Z-up; profiles are in our Y-up world
   EXPECT_NEAR((p.views[1].camera.R - at::calibratedCamera(cams, "cam02", calibration).camera.R).norm(), 0, 1e-9);
   // Both views put the man at the same place in the lab (one body, two calibrated cameras).
   EXPECT_LT((p.views[0].translation - p.views[1].translation).norm(), 0.3);
@@ -207,6 +208,21 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   EXPECT_EQ(texture.cols, 512);
   EXPECT_FALSE(cv::imread(dir + "/man.target/background.png").empty());
   EXPECT_FALSE(cv::imread(dir + "/man.target/fit_cam01.jpg").empty());
+  // The one-shot job: the man walks the CMU walk in cam01's view, over his lab without him.
+  r = run("transfer --target " + dir + "/man.target --motion " + dataDir() + "/mocap/cmu/02_01.bvh --size 136x240 -o " + dir +
+          "/walk.webm");
+  ASSERT_EQ(r.code, 0) << r.output;
+  cv::VideoCapture played(dir + "/walk.webm");
+  int frames = 0;
+  cv::Mat f;
+  while (played.read(f)) {
+    EXPECT_EQ(f.cols, 136);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 86);  // 343 poses at 120/s -> 30/s
+  r = run("transfer --target " + dir + "/none.target --motion x.bvh -o y.mp4");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("profile.json"), std::string::npos) << r.output;
   // A photo without a person is an error that names it.
   cv::imwrite(dir + "/empty.png", cv::Mat(480, 640, CV_8UC3, cv::Scalar(40, 40, 40)));
   r = run("target " + dir + "/empty.png -o " + dir + "/none.target");
