@@ -14,6 +14,7 @@
 #include "common/error.h"
 #include "perception/blazepose.h"
 #include "perception/one_euro.h"
+#include "coco_pck.h"
 #include "test_data.h"
 #include "test_model.h"
 
@@ -38,17 +39,11 @@ Skier loadSkier(const std::string& dir) {
   return s;
 }
 
-// Fraction of the visible annotated joints within `fraction` of the box's longer side.
 double pck(const PoseLandmarks& l, const nlohmann::json& a, double fraction) {
-  const double size = std::max(a["bbox"][2].get<double>(), a["bbox"][3].get<double>());
-  int visible = 0, close = 0;
-  for (int j = 0; j < 17; ++j) {
-    if (a["keypoints"][3 * j + 2].get<int>() == 0) continue;
-    ++visible;
-    const Eigen::Vector2d truth(a["keypoints"][3 * j].get<double>(), a["keypoints"][3 * j + 1].get<double>());
-    close += (l.image[kCocoFromBlazePose[j]].head<2>() - truth).norm() < fraction * size;
-  }
-  return visible ? static_cast<double>(close) / visible : 0;
+  std::array<Eigen::Vector2d, 17> points;
+  std::array<bool, 17> found;
+  for (int j = 0; j < 17; ++j) points[j] = l.image[kCocoFromBlazePose[j]].head<2>(), found[j] = true;
+  return cocoPck(a, points, found, fraction);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "coco_pck.h"
 #include "gst_helpers.h"
 #include "plugin.h"
 #include "posemeta.h"
@@ -66,15 +67,10 @@ TEST(PoseEstimate, SkierAsCocoImageSkeletonMatchesTheAnnotation) {
   EXPECT_FALSE(GST_BUFFER_FLAG_IS_SET(out, GST_BUFFER_FLAG_GAP));
   EXPECT_EQ(GST_BUFFER_PTS(out), 0u);
   gst_buffer_unref(out);
-  const double size = std::max(a["bbox"][2].get<double>(), a["bbox"][3].get<double>());
-  int visible = 0, close = 0;
-  for (int j = 0; j < 17; ++j) {
-    if (a["keypoints"][3 * j + 2].get<int>() == 0) continue;
-    ++visible;
-    const Eigen::Vector2d truth(a["keypoints"][3 * j].get<double>(), a["keypoints"][3 * j + 1].get<double>());
-    close += s.confidence[j] > 0 && (s.position[j].head<2>() - truth).norm() < 0.1 * size;
-  }
-  EXPECT_GE(static_cast<double>(close) / visible, 0.85) << close << " of " << visible;
+  std::array<Eigen::Vector2d, 17> points;
+  std::array<bool, 17> found;
+  for (int j = 0; j < 17; ++j) points[j] = s.position[j].head<2>(), found[j] = s.confidence[j] > 0;
+  EXPECT_GE(cocoPck(a, points, found, 0.1), 0.85);
   gst_harness_teardown(h);
 }
 
