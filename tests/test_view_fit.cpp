@@ -14,6 +14,7 @@
 #include "perception/blazepose.h"
 #include "render/gl_context.h"
 #include "render/mesh_renderer.h"
+#include "target/target_builder.h"
 #include "test_data.h"
 #include "test_model.h"
 
@@ -54,16 +55,7 @@ TEST(ViewFit, SkierPoseAndCameraLieOnThePhoto) {
   std::printf("skier view fit: silhouette IoU with the person mask %.3f\n", iou);
   EXPECT_GT(iou, 0.55);
   // A picture for people: the fitted body's parts over the photo.
-  rs.mode = RenderMode::Parts;
-  const cv::Mat parts = renderer.render(fit.pose, fit.translation, fit.camera, rs);
-  cv::Mat overlay = bgr.clone();
-  for (int y = 0; y < overlay.rows; ++y)
-    for (int x = 0; x < overlay.cols; ++x) {
-      const cv::Vec4b p = parts.at<cv::Vec4b>(y, x);
-      if (p[3] < 128) continue;
-      cv::Vec3b& o3 = overlay.at<cv::Vec3b>(y, x);
-      o3 = cv::Vec3b((o3[0] + p[2]) / 2, (o3[1] + p[1]) / 2, (o3[2] + p[0]) / 2);
-    }
+  const cv::Mat overlay = fitOverlay(renderer, fit, rgb);
   std::system("mkdir -p test-output");
   cv::imwrite("test-output/view_fit_skier.jpg", overlay);
 

@@ -3,10 +3,12 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "body/model_file.h"
+#include "cli.h"
 #include "common/error.h"
 #include "fit/pose_prior.h"
 #include "render/gl_context.h"
@@ -44,66 +46,38 @@ std::string env(const char* name, const char* fallback) {
 
 std::vector<std::string> splitNames(const std::string& s) {
   std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= s.size()) {
-    const size_t comma = s.find(',', start);
-    const std::string item = s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+  std::string item;
+  for (std::istringstream in(s); std::getline(in, item, ',');)
     if (!item.empty()) out.push_back(item);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
   return out;
 }
 
 }  // namespace
 
 int cmdTarget(int argc, char** argv) {
-  std::vector<std::string> photos, cameraNames;
-  std::string out, calibration, model = env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL), variant = "full";
-  int atlas = 1024;
-  bool zUp = true;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::fputs(kTargetUsage, stdout);
-      return 0;
-    } else if (a == "-o") {
-      out = value();
-    } else if (a == "--calibration") {
-      calibration = value();
-    } else if (a == "--calibration-up") {
-      const std::string up = value();
-      if (up != "y" && up != "z") throw std::invalid_argument("--calibration-up: y or z");
-      zUp = up == "z";
-    } else if (a == "--cameras") {
-      cameraNames = splitNames(value());
-    } else if (a == "--pose-model") {
-      variant = value();
-    } else if (a == "--atlas") {
-      atlas = std::stoi(value());
-    } else if (a == "--model") {
-      model = value();
-    } else if (!a.empty() && a[0] == '-') {
-      throw std::invalid_argument("unknown option " + a);
-    } else {
-      photos.push_back(a);
-    }
-  }
-  if (photos.empty() || out.empty()) throw std::invalid_argument("target needs photos and -o DIR (actiontransfer help target)");
-  if (photos.size() > 8) throw std::invalid_argument("at most 8 photos");
-  if (atlas < 64 || atlas > 4096) throw std::invalid_argument("--atlas must be 64..4096");
+  const Args a = parseArgs(argc, argv, 2,
+                           {"--output", "--calibration", "--calibration-up", "--cameras", "--pose-model", "--atlas", "--model"},
+                           {}, kTargetUsage, true);
+  const std::vector<std::string>& photos = a.positional;
+  const std::vector<std::string> cameraNames = splitNames(a.get("--cameras"));
+  const std::string out = a.outputs.empty() ? "" : a.outputs.back(), calibration = a.get("--calibration");
+  const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), variant = a.get("--pose-model", "full");
+  const std::string up = a.get("--calibration-up", "z");
+  if (up != "y" && up != "z") usageError("--calibration-up: y or z", kTargetUsage);
+  const bool zUp = up == "z";
+  const int atlas = std::atoi(a.get("--atlas", "1024").c_str());
+  if (photos.empty() || out.empty()) usageError("target needs photos and -o DIR", kTargetUsage);
+  if (photos.size() > 8) usageError("at most 8 photos", kTargetUsage);
+  if (atlas < 64 || atlas > 4096) usageError("--atlas must be 64..4096", kTargetUsage);
   if (!cameraNames.empty() && cameraNames.size() != photos.size())
-    throw std::invalid_argument("--cameras names " + std::to_string(cameraNames.size()) + " cameras for " +
-                                std::to_string(photos.size()) + " photos");
+    usageError("--cameras names " + std::to_string(cameraNames.size()) + " cameras for " + std::to_string(photos.size()) +
+                   " photos",
+               kTargetUsage);
   at::TargetBuildOptions o;
   o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.variant = variant == "lite" ? at::BlazePoseVariant::Lite : variant == "heavy" ? at::BlazePoseVariant::Heavy
                                                                                   : at::BlazePoseVariant::Full;
-  if (variant != "lite" && variant != "full" && variant != "heavy") throw std::invalid_argument("--pose-model: lite, full or heavy");
+  if (variant != "lite" && variant != "full" && variant != "heavy") usageError("--pose-model: lite, full or heavy", kTargetUsage);
   o.atlasSize = atlas;
   const at::BodyModel m = at::loadAnyBodyModel(model);
   std::unique_ptr<at::PosePrior> prior;

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <string>
 
+#include "cli.h"
 #include "target/target_profile.h"
 
 namespace {
@@ -40,36 +41,13 @@ std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 }  // namespace
 
 int cmdTransfer(int argc, char** argv) {
-  std::string target, motion, out, background = "plate", size;
-  int fps = 30;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::fputs(kTransferUsage, stdout);
-      return 0;
-    } else if (a == "--target") {
-      target = value();
-    } else if (a == "--motion") {
-      motion = value();
-    } else if (a == "-o") {
-      out = value();
-    } else if (a == "--background") {
-      background = value();
-    } else if (a == "--size") {
-      size = value();
-    } else if (a == "--fps") {
-      fps = std::stoi(value());
-    } else {
-      throw std::invalid_argument("unknown option " + a + " (actiontransfer help transfer)");
-    }
-  }
-  if (target.empty() || motion.empty() || out.empty())
-    throw std::invalid_argument("transfer needs --target, --motion and -o (actiontransfer help transfer)");
-  if (fps < 1 || fps > 240) throw std::invalid_argument("--fps must be 1..240");
+  const Args a = parseArgs(argc, argv, 2, {"--target", "--motion", "--output", "--background", "--size", "--fps"}, {},
+                           kTransferUsage);
+  const std::string target = a.get("--target"), motion = a.get("--motion"), background = a.get("--background", "plate");
+  const std::string out = a.outputs.empty() ? "" : a.outputs.back(), size = a.get("--size");
+  const int fps = std::atoi(a.get("--fps", "30").c_str());
+  if (target.empty() || motion.empty() || out.empty()) usageError("transfer needs --target, --motion and -o", kTransferUsage);
+  if (fps < 1 || fps > 240) usageError("--fps must be 1..240", kTransferUsage);
   at::loadTargetProfile(target);  // a clear error before anything runs
   if (!std::filesystem::exists(motion)) throw std::runtime_error(motion + ": no such file");
 
@@ -84,7 +62,7 @@ int cmdTransfer(int argc, char** argv) {
   std::string caps = "video/x-raw,framerate=" + std::to_string(fps) + "/1";
   if (!size.empty()) {
     const auto x = size.find('x');
-    if (x == std::string::npos) throw std::invalid_argument("--size wants WxH");
+    if (x == std::string::npos) usageError("--size wants WxH", kTransferUsage);
     caps += ",width=" + std::to_string(std::stoi(size.substr(0, x))) + ",height=" + std::to_string(std::stoi(size.substr(x + 1)));
   }
   line += " ! " + caps + " ! queue max-size-buffers=4 ! videoconvert";
@@ -96,7 +74,7 @@ int cmdTransfer(int argc, char** argv) {
   else if (out.find('%') != std::string::npos && endsWith(out, ".png"))
     line += " ! video/x-raw,format=RGBA ! pngenc ! multifilesink location=" + inQuotes(out);
   else
-    throw std::invalid_argument("-o: .mp4, .webm, .mkv, or a PNG pattern with %d");
+    usageError("-o: .mp4, .webm, .mkv, or a PNG pattern with %d", kTransferUsage);
 
   GError* err = nullptr;
   GstElement* pipeline = gst_parse_launch(line.c_str(), &err);
@@ -108,51 +86,27 @@ int cmdTransfer(int argc, char** argv) {
   GstElement* render = gst_bin_get_by_name(GST_BIN(pipeline), "render");
   GstPad* pad = gst_element_get_static_pad(render, "src");
   guint64 frames = 0;
-  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER,
-                    [](GstPad*, GstPadProbeInfo*, gpointer n) {
-                      ++*static_cast<guint64*>(n);
-                      return GST_PAD_PROBE_OK;
-                    },
-                    &frames, nullptr);
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, countBuffer, &frames, nullptr);
   gst_object_unref(pad);
   const auto start = std::chrono::steady_clock::now();
-  gst_element_set_state(pipeline, GST_STATE_PLAYING);
-  GstBus* bus = gst_element_get_bus(pipeline);
-  int status = 0;
-  for (bool done = false; !done;) {
-    GstMessage* m = gst_bus_timed_pop_filtered(bus, 500 * GST_MSECOND,
-                                               static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  // Progress: frames so far, speed, and what is left by the source's position and duration.
+  const bool ok = runPipeline(pipeline, [&] {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    // Progress: frames so far, speed, and what is left by the source's position and duration.
     gint64 position = -1, duration = -1;
     gst_element_query_position(render, GST_FORMAT_TIME, &position);
     gst_element_query_duration(pipeline, GST_FORMAT_TIME, &duration);
-    const double fpsNow = seconds > 0 ? frames / seconds : 0;
+    const double speed = seconds > 0 ? frames / seconds : 0;
+    std::fprintf(stderr, "\r%6llu frames  %5.1f fps", static_cast<unsigned long long>(frames), speed);
     if (duration > 0 && position > 0)
-      std::fprintf(stderr, "\r%6llu frames  %5.1f fps  %3.0f%%  %4.0f s left ", static_cast<unsigned long long>(frames),
-                   fpsNow, 100.0 * position / duration, seconds * (static_cast<double>(duration) / position - 1));
-    else
-      std::fprintf(stderr, "\r%6llu frames  %5.1f fps ", static_cast<unsigned long long>(frames), fpsNow);
-    if (!m) continue;
-    if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
-      GError* e = nullptr;
-      gchar* debug = nullptr;
-      gst_message_parse_error(m, &e, &debug);
-      std::fprintf(stderr, "\nactiontransfer: %s\n", e->message);
-      g_error_free(e);
-      g_free(debug);
-      status = 1;
-    }
-    gst_message_unref(m);
-    done = true;
-  }
+      std::fprintf(stderr, "  %3.0f%%  %4.0f s left ", 100.0 * position / duration,
+                   seconds * (static_cast<double>(duration) / position - 1));
+  });
   std::fprintf(stderr, "\n");
-  gst_object_unref(bus);
   gst_object_unref(render);
-  gst_element_set_state(pipeline, GST_STATE_NULL);
   gst_object_unref(pipeline);
-  if (status == 0) std::printf("%s: %llu frames\n", out.c_str(), static_cast<unsigned long long>(frames));
-  return status;
+  if (!ok) return 1;
+  std::printf("%s: %llu frames\n", out.c_str(), static_cast<unsigned long long>(frames));
+  return 0;
 }
 
 const char* transferUsage() { return kTransferUsage; }

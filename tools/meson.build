@@ -4,7 +4,7 @@ if makehuman_dir == ''
   makehuman_dir = data_dir / 'makehuman' / 'makehuman' / 'data'
 endif
 
-actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp', 'cmd_target.cpp', 'cmd_transfer.cpp',
+actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp', 'cli.cpp', 'cmd_target.cpp', 'cmd_transfer.cpp',
   dependencies : plugin_static_dep,
   cpp_args : ['-DAT_DEFAULT_MODEL="' + default_model + '"', '-DAT_DEFAULT_PRIOR="' + default_prior + '"',
               '-DAT_DEFAULT_POSE_MODELS="' + default_pose_models + '"'],

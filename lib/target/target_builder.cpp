@@ -1,6 +1,7 @@
 #include "target/target_builder.h"
 
 #include <filesystem>
+#include <memory>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -15,11 +16,7 @@
 
 namespace at {
 
-namespace {
-
-cv::Mat overlayOf(GlContext& context, const BodyModel& m, const std::vector<double>& shape, const ViewFit& fit,
-                  const cv::Mat& rgb) {
-  MeshRenderer renderer(context, m, shape);
+cv::Mat fitOverlay(MeshRenderer& renderer, const ViewFit& fit, const cv::Mat& rgb) {
   RenderSettings rs;
   rs.mode = RenderMode::Parts;
   const cv::Mat parts = renderer.render(fit.pose, fit.translation, fit.camera, rs);
@@ -34,8 +31,6 @@ cv::Mat overlayOf(GlContext& context, const BodyModel& m, const std::vector<doub
     }
   return out;
 }
-
-}  // namespace
 
 TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& photos, const TargetBuildOptions& options) {
   if (photos.empty()) throw InputError("", 0, "no photos of the target");
@@ -61,6 +56,8 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
   to.smoothing = false;
   PoseTracker tracker(BlazePoseFiles::in(options.poseModelDir, options.variant), to);
   cv::Mat mainMask;
+  std::unique_ptr<MeshRenderer> overlayRenderer;  // one for all photos
+  if (options.overlayContext) overlayRenderer = std::make_unique<MeshRenderer>(*options.overlayContext, m, p.shape);
   for (size_t i = 0; i < photos.size(); ++i) {
     const TargetPhoto& photo = photos[i];
     const cv::Mat bgr = cv::imread(photo.path, cv::IMREAD_COLOR);
@@ -108,7 +105,7 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
       cv::dilate(mainMask, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
       cv::inpaint(rgb, hole, b.background, 7, cv::INPAINT_TELEA);
     }
-    if (options.overlayContext) b.overlays.push_back(overlayOf(*options.overlayContext, m, p.shape, fit, rgb));
+    if (overlayRenderer) b.overlays.push_back(fitOverlay(*overlayRenderer, fit, rgb));
   }
   const FusedTexture fused = fuseViews(map, samples, mirror);
   b.texture = fused.atlas;

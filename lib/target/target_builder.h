@@ -19,7 +19,9 @@
 namespace at {
 
 struct PosePrior;
+struct ViewFit;
 class GlContext;
+class MeshRenderer;
 
 struct TargetPhoto {
   std::string path;
@@ -45,6 +47,9 @@ struct TargetBuild {
 
 // Throws InputError naming the photo that is unreadable or shows no person.
 TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& photos, const TargetBuildOptions& options);
+// The fitted body's part colours half over the photo (RGB in, BGR out), for people to check a fit.
+cv::Mat fitOverlay(MeshRenderer& renderer, const ViewFit& fit, const cv::Mat& rgb);
+
 // profile.json, texture.png, background.png and fit_<view>.jpg into `dir`.
 void writeTarget(const TargetBuild& build, const std::string& dir);
 

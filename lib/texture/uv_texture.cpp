@@ -38,6 +38,15 @@ void rasterize(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::
     }
 }
 
+// The photo's colour at a sub-pixel position (pixel centres at integers; inside by a pixel).
+cv::Vec3f bilinear(const cv::Mat& photo, const Eigen::Vector2d& p) {
+  const int x = static_cast<int>(std::floor(p.x())), y = static_cast<int>(std::floor(p.y()));
+  const float fx = static_cast<float>(p.x() - x), fy = static_cast<float>(p.y() - y);
+  const cv::Vec3f* r0 = photo.ptr<cv::Vec3f>(y) + x;
+  const cv::Vec3f* r1 = photo.ptr<cv::Vec3f>(y + 1) + x;
+  return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
 Eigen::Vector3d skinPoint(const BodyModel& m, const Vertices& skin, int triangle, const Eigen::Vector3f& w) {
   const Eigen::Vector3i& t = m.uvTriangles[triangle];
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
@@ -122,9 +131,7 @@ ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureV
       if (ix < 1 || iy < 1 || ix >= view.rgb.cols - 1 || iy >= view.rgb.rows - 1) continue;
       if (cam.z() > depth.at<float>(iy, ix) + 0.005 + 0.002 * cam.z()) continue;  // behind nearer skin
       if (!usable.empty() && !usable.at<std::uint8_t>(iy, ix)) continue;
-      cv::Mat patch;
-      cv::getRectSubPix(photo, cv::Size(1, 1), cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y())), patch);
-      s.colour.at<cv::Vec3f>(y, x) = patch.at<cv::Vec3f>(0, 0);
+      s.colour.at<cv::Vec3f>(y, x) = bilinear(photo, px);
       s.weight.at<float>(y, x) = static_cast<float>(facing * facing);
     }
   return s;

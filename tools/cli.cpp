@@ -1,0 +1,88 @@
+#include "cli.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+
+[[noreturn]] void usageError(const std::string& what, const char* usage) {
+  std::fprintf(stderr, "actiontransfer: %s\n\n%s", what.c_str(), usage);
+  std::exit(2);
+}
+
+Args parseArgs(int argc, char** argv, int first, const std::vector<std::string>& withValue,
+               const std::vector<std::string>& flags, const char* usage, bool positional) {
+  Args a;
+  for (int i = first; i < argc; ++i) {
+    std::string k = argv[i];
+    if (k == "-h" || k == "--help") {
+      std::fputs(usage, stdout);
+      std::exit(0);
+    }
+    if (k == "-o") k = "--output";
+    if (k == "-q") k = "--quiet";
+    std::string v;
+    if (auto eq = k.find('='); k.rfind("--", 0) == 0 && eq != std::string::npos) {
+      v = k.substr(eq + 1);
+      k = k.substr(0, eq);
+      if (std::find(withValue.begin(), withValue.end(), k) == withValue.end()) usageError("unknown option " + k, usage);
+    } else if (std::find(withValue.begin(), withValue.end(), k) != withValue.end()) {
+      if (i + 1 >= argc) usageError(k + " needs a value", usage);
+      v = argv[++i];
+    } else if (std::find(flags.begin(), flags.end(), k) != flags.end()) {
+      a.values[k] = "1";
+      continue;
+    } else if (positional && !k.empty() && k[0] != '-') {
+      a.positional.push_back(k);
+      continue;
+    } else {
+      usageError("unknown argument '" + k + "'", usage);
+    }
+    if (k == "--output") a.outputs.push_back(v);
+    else a.values[k] = v;
+  }
+  return a;
+}
+
+// Runs to EOS or the first error; prints the error with its details.
+bool runPipeline(GstElement* pipeline, const std::function<void()>& tick) {
+  if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) {
+    // The reason is on the bus.
+  }
+  GstBus* bus = gst_element_get_bus(pipeline);
+  bool ok = false;
+  while (true) {
+    GstMessage* msg = gst_bus_timed_pop_filtered(bus, tick ? 500 * GST_MSECOND : GST_CLOCK_TIME_NONE,
+                                                 static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR | GST_MESSAGE_WARNING));
+    if (tick) tick();
+    if (!msg) continue;
+    if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_WARNING) {
+      GError* err = nullptr;
+      gst_message_parse_warning(msg, &err, nullptr);
+      std::fprintf(stderr, "actiontransfer: warning: %s\n", err->message);
+      g_error_free(err);
+      gst_message_unref(msg);
+      continue;
+    }
+    if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
+      GError* err = nullptr;
+      gchar* dbg = nullptr;
+      gst_message_parse_error(msg, &err, &dbg);
+      std::fprintf(stderr, "actiontransfer: error: %s\n", err->message);
+      if (g_getenv("ACTIONTRANSFER_DEBUG") && dbg) std::fprintf(stderr, "  (%s)\n", dbg);
+      g_error_free(err);
+      g_free(dbg);
+    } else {
+      ok = true;
+    }
+    gst_message_unref(msg);
+    break;
+  }
+  gst_object_unref(bus);
+  gst_element_set_state(pipeline, GST_STATE_NULL);
+  return ok;
+}
+
+GstPadProbeReturn countBuffer(GstPad*, GstPadProbeInfo*, gpointer data) {
+  ++*static_cast<guint64*>(data);
+  return GST_PAD_PROBE_OK;
+}

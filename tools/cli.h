@@ -1,0 +1,31 @@
+// What the actiontransfer subcommands share: option parsing and running a pipeline.
+#pragma once
+
+#include <gst/gst.h>
+
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+struct Args {
+  std::map<std::string, std::string> values;
+  std::vector<std::string> outputs;     // every -o / --output, in order
+  std::vector<std::string> positional;  // arguments without a dash, where the command takes them
+  bool flag(const std::string& k) const { return values.count(k) > 0; }
+  std::string get(const std::string& k, const std::string& d = "") const {
+    auto it = values.find(k);
+    return it == values.end() ? d : it->second;
+  }
+};
+
+// Prints the problem and the usage, exits with status 2.
+[[noreturn]] void usageError(const std::string& what, const char* usage);
+// -h/--help print `usage` and exit 0; -o is --output, -q is --quiet; "--key=value" works too.
+Args parseArgs(int argc, char** argv, int first, const std::vector<std::string>& withValue,
+               const std::vector<std::string>& flags, const char* usage, bool positional = false);
+// Runs to EOS or the first error (printed with its details); warnings are printed and go on.
+// `tick`, when given, is called about twice a second (progress lines).
+bool runPipeline(GstElement* pipeline, const std::function<void()>& tick = {});
+// A pad probe counting buffers into the guint64 `data` points at.
+GstPadProbeReturn countBuffer(GstPad*, GstPadProbeInfo*, gpointer data);
