@@ -35,6 +35,7 @@ lib_sources = files(
   'target/calibration.cpp',
   'target/target_profile.cpp',
   'target/target_builder.cpp',
+  'eval/image_metrics.cpp',
 )
 libzip_dep = dependency('libzip')
 opencv_dep = dependency('opencv4')  # core, imgproc, imgcodecs, dnn, ml

@@ -13,6 +13,7 @@ lib_tests = {
   'trc_json' : 'test_trc_json.cpp',
   'retarget' : 'test_retarget.cpp',
   'target' : 'test_target.cpp',
+  'eval' : 'test_eval.cpp',
 }
 test_env.set('ACTIONTRANSFER_MODEL', default_model)
 test_env.set('ACTIONTRANSFER_PRIOR', default_prior)

@@ -220,6 +220,37 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
     ++frames;
   }
   EXPECT_EQ(frames, 86);  // 343 poses at 120/s -> 30/s
+  // Self-reenactment in the third camera, a few frames: one line per measure and method.
+  const std::string p2s = dataDir() + "/multiview/pose2sim_single";
+  r = run("eval --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +
+          " --calibration " + calibration + " --camera cam03 --video " + p2s + "/videos/cam03.mp4 --frames 1-3 --save-frames " +
+          dir + "/eval");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("frames   3"), std::string::npos) << r.output;
+  for (const char* line : {"brenner  texture", "ssim     full  render", "ssim     full  reference", "ssim     full  warp",
+                           "psnr     full  render", "psnr     box   warp", "ssim     box   render"})
+    EXPECT_NE(r.output.find(line), std::string::npos) << line << "\n" << r.output;
+  // The render lands on the man over his room: the whole frame agrees closely, the box less so.
+  const double ssimFull = std::stod(r.output.substr(r.output.find("ssim     full  render") + 26));
+  const double psnrFull = std::stod(r.output.substr(r.output.find("psnr     full  render") + 26));
+  EXPECT_GT(ssimFull, 0.8) << r.output;
+  EXPECT_GT(psnrFull, 18.0) << r.output;
+  const cv::Mat rendered = cv::imread(dir + "/eval/render_0002.png", cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(rendered.type(), CV_8UC4);
+  EXPECT_EQ(rendered.size(), cv::Size(1088, 1920));
+  double alphaMin, alphaMax;
+  cv::Mat alpha;
+  cv::extractChannel(rendered, alpha, 3);
+  cv::minMaxLoc(alpha, &alphaMin, &alphaMax);
+  EXPECT_EQ(alphaMin, 0);    // transparent around the body
+  EXPECT_EQ(alphaMax, 255);  // the body
+  EXPECT_FALSE(cv::imread(dir + "/eval/compare_0003.jpg").empty());
+  r = run("eval --target " + dir + "/man.target --motion x.trc");
+  EXPECT_EQ(r.code, 2) << r.output;
+  r = run("eval --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +
+          " --calibration " + calibration + " --camera cam09 --video " + p2s + "/videos/cam03.mp4");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("cam09"), std::string::npos) << r.output;
   r = run("transfer --target " + dir + "/none.target --motion x.bvh -o y.mp4");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("profile.json"), std::string::npos) << r.output;

@@ -42,6 +42,7 @@ const char* kUsage =
     "  model      the body model: build it from MakeHuman assets, print it, export meshes\n"
     "  target     photos of a person -> a target profile (pose, camera, UV texture, background)\n"
     "  transfer   a target profile + a motion file or video -> a video of the target moving\n"
+    "  eval       measure a target: texture sharpness; self-reenactment against real frames\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -437,6 +438,8 @@ int cmdTarget(int argc, char** argv);  // cmd_target.cpp
 const char* targetUsage();
 int cmdTransfer(int argc, char** argv);  // cmd_transfer.cpp
 const char* transferUsage();
+int cmdEval(int argc, char** argv);  // cmd_eval.cpp
+const char* evalUsage();
 
 // Usage mistakes exit 2, bad input 1, each with its message.
 int runReportingErrors(int (*command)(int, char**), int argc, char** argv) {
@@ -463,6 +466,7 @@ int main(int argc, char** argv) {
     else if (argc > 2 && std::string(argv[2]) == "model") std::fputs(kModelUsage, stdout);
     else if (argc > 2 && std::string(argv[2]) == "target") std::fputs(targetUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "transfer") std::fputs(transferUsage(), stdout);
+    else if (argc > 2 && std::string(argv[2]) == "eval") std::fputs(evalUsage(), stdout);
     else std::fputs(kUsage, stdout);
     return 0;
   }
@@ -475,6 +479,7 @@ int main(int argc, char** argv) {
   if (cmd == "model") return cmdModel(argc, argv);
   if (cmd == "target") return runReportingErrors(cmdTarget, argc, argv);
   if (cmd == "transfer") return runReportingErrors(cmdTransfer, argc, argv);
+  if (cmd == "eval") return runReportingErrors(cmdEval, argc, argv);
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }

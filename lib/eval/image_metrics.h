@@ -1,0 +1,34 @@
+// The paper's evaluation measures (Table 1, Figure 7): SSIM and PSNR between a generated frame
+// and the real one (OpenCV's quality module), over the whole frame or a box around the person,
+// and the Brenner gradient, a sharpness measure of a texture. And the 2D baseline the paper's
+// rivals amount to: the reference photo warped piecewise-affinely by keypoints.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace at {
+
+struct FrameScores {
+  double ssim = 0;  // mean over channels, 0..1
+  double psnr = 0;  // dB, mean over channels (capped at 100 for identical images)
+};
+// `a` and `b` of one size and type (8-bit, 1 or 3 channels); `box` empty: the whole frame.
+FrameScores compareFrames(const cv::Mat& a, const cv::Mat& b, const cv::Rect& box = {});
+
+// Mean of (I(x+2, y) - I(x, y))^2 over pairs of grey levels (0..255) that both lie where
+// `mask` is non-zero (empty mask: everywhere): the Brenner focus measure, higher is sharper.
+double brennerGradient(const cv::Mat& image, const cv::Mat& mask = {});
+
+// The box around points (NaN points skipped), grown by `margin` of its height on every side and
+// clipped to size; empty when no point is finite.
+cv::Rect boxAround(const std::vector<cv::Point2f>& points, cv::Size size, double margin = 0.15);
+
+// Warps `image` so that `from[i]` moves to `to[i]`: a Delaunay triangulation of `from` plus the
+// frame's corners, edge middles and a grid outside the person's box (which stay put), each
+// triangle mapped by its own affine transform. Points not finite in either list are left out.
+cv::Mat piecewiseAffineWarp(const cv::Mat& image, const std::vector<cv::Point2f>& from,
+                            const std::vector<cv::Point2f>& to);
+
+}  // namespace at

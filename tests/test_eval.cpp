@@ -1,0 +1,97 @@
+// The evaluation measures: SSIM/PSNR agree with what they measure, the box restricts them, the
+// Brenner gradient ranks sharp above blurred, and the keypoint warp moves what it should.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "eval/image_metrics.h"
+
+namespace {
+
+cv::Mat noiseImage(int w, int h, int seed) {
+  cv::Mat m(h, w, CV_8UC3);
+  cv::RNG rng(seed);
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(m, m, cv::Size(5, 5), 1.5);
+  return m;
+}
+
+TEST(Eval, IdenticalFramesScorePerfectly) {
+  const cv::Mat a = noiseImage(120, 90, 1);
+  const at::FrameScores s = at::compareFrames(a, a);
+  EXPECT_NEAR(s.ssim, 1.0, 1e-9);
+  EXPECT_EQ(s.psnr, 100.0);
+}
+
+TEST(Eval, PsnrFollowsTheMeanSquaredError) {
+  const cv::Mat a(64, 64, CV_8UC3, cv::Scalar(100, 100, 100));
+  const cv::Mat b(64, 64, CV_8UC3, cv::Scalar(110, 110, 110));  // MSE 100 on every channel
+  EXPECT_NEAR(at::compareFrames(a, b).psnr, 10 * std::log10(255.0 * 255.0 / 100.0), 1e-6);
+}
+
+TEST(Eval, MoreNoiseScoresLower) {
+  const cv::Mat a = noiseImage(160, 120, 2);
+  cv::Mat little = a.clone(), much = a.clone(), n(a.size(), CV_16SC3);
+  cv::RNG rng(3);
+  rng.fill(n, cv::RNG::NORMAL, 0, 5);
+  cv::add(a, n, little, cv::noArray(), CV_8UC3);
+  rng.fill(n, cv::RNG::NORMAL, 0, 30);
+  cv::add(a, n, much, cv::noArray(), CV_8UC3);
+  const at::FrameScores sl = at::compareFrames(a, little), sm = at::compareFrames(a, much);
+  EXPECT_GT(sl.ssim, sm.ssim);
+  EXPECT_GT(sl.psnr, sm.psnr + 10);
+  EXPECT_LT(sm.ssim, 0.9);
+}
+
+TEST(Eval, TheBoxLimitsTheComparison) {
+  const cv::Mat a = noiseImage(200, 200, 4);
+  cv::Mat b = a.clone();
+  b(cv::Rect(0, 0, 80, 80)).setTo(cv::Scalar(0, 0, 0));  // damage outside the box only
+  const cv::Rect box(100, 100, 90, 90);
+  EXPECT_EQ(at::compareFrames(a, b, box).psnr, 100.0);
+  EXPECT_LT(at::compareFrames(a, b).psnr, 30.0);
+  EXPECT_THROW(at::compareFrames(a, b, cv::Rect(0, 0, 5, 5)), std::invalid_argument);
+  EXPECT_THROW(at::compareFrames(a, b(cv::Rect(0, 0, 100, 100)).clone()), std::invalid_argument);
+}
+
+TEST(Eval, BrennerRanksSharpAboveBlurred) {
+  const cv::Mat sharp = noiseImage(128, 128, 5);
+  cv::Mat blurred;
+  cv::GaussianBlur(sharp, blurred, cv::Size(9, 9), 3);
+  EXPECT_GT(at::brennerGradient(sharp), 3 * at::brennerGradient(blurred));
+  // Only pairs inside the mask count: a flat masked region scores 0 whatever lies outside.
+  cv::Mat half = sharp.clone();
+  half(cv::Rect(0, 0, 64, 128)).setTo(cv::Scalar(50, 50, 50));
+  cv::Mat mask = cv::Mat::zeros(128, 128, CV_8U);
+  mask(cv::Rect(0, 0, 64, 128)).setTo(255);
+  EXPECT_EQ(at::brennerGradient(half, mask), 0.0);
+  EXPECT_GT(at::brennerGradient(half), 0.0);
+}
+
+TEST(Eval, BoxAroundPoints) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const cv::Rect r = at::boxAround({{100, 100}, {nan, 5}, {200, 300}}, cv::Size(1000, 1000), 0.1);
+  EXPECT_EQ(r, cv::Rect(cv::Point(80, 80), cv::Point(220, 320)));
+  EXPECT_EQ(at::boxAround({{50, 50}, {900, 990}}, cv::Size(400, 400), 0.5), cv::Rect(0, 0, 400, 400));
+  EXPECT_TRUE(at::boxAround({{nan, nan}}, cv::Size(10, 10)).empty());
+}
+
+TEST(Eval, PiecewiseWarpMovesTheBodyAndKeepsTheRoom) {
+  // A bright square around the keypoints; the keypoints move 20 px right.
+  cv::Mat image(300, 300, CV_8UC3, cv::Scalar(20, 20, 20));
+  image(cv::Rect(120, 120, 40, 40)).setTo(cv::Scalar(250, 250, 250));
+  image(cv::Rect(10, 280, 10, 10)).setTo(cv::Scalar(0, 0, 255));  // a mark in a corner of the room
+  const std::vector<cv::Point2f> from = {{110, 110}, {170, 110}, {170, 170}, {110, 170}, {140, 140}};
+  std::vector<cv::Point2f> to = from;
+  for (auto& p : to) p.x += 20;
+  const cv::Mat out = at::piecewiseAffineWarp(image, from, to);
+  EXPECT_EQ(out.at<cv::Vec3b>(140, 160), cv::Vec3b(250, 250, 250));  // the square's middle moved
+  EXPECT_EQ(out.at<cv::Vec3b>(140, 125), cv::Vec3b(20, 20, 20));    // its old left edge is dark now
+  EXPECT_EQ(out.at<cv::Vec3b>(285, 15), cv::Vec3b(0, 0, 255));      // the room stayed
+  // Identity keypoints give the image back.
+  EXPECT_EQ(cv::norm(at::piecewiseAffineWarp(image, from, from), image, cv::NORM_INF), 0.0);
+}
+
+}  // namespace

@@ -1,0 +1,319 @@
+// actiontransfer eval: the paper's measures on real data (DESIGN.md "Quality"). Self-reenactment:
+// a target built from some calibrated cameras, driven by the person's own 3D keypoints, rendered
+// into another calibrated camera and compared with its real frames, frame by frame, with SSIM
+// and PSNR over the whole frame and inside the person's box, against two baselines made from
+// that camera's reference frame (frame 0): the frame itself, unchanged, and the frame warped
+// piecewise-affinely by the projected keypoints. And the Brenner gradient of the target's texture.
+#include <gst/app/gstappsink.h>
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <cmath>
+#include <limits>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+
+#include "body/model_file.h"
+#include "cli.h"
+#include "common/error.h"
+#include "eval/image_metrics.h"
+#include "motion/motion_stream.h"
+#include "perception/blazepose.h"
+#include "target/calibration.h"
+#include "target/target_profile.h"
+#include "texture/uv_texture.h"
+
+namespace {
+
+const char* kEvalUsage =
+    "Usage: actiontransfer eval --target DIR [--motion TRC --calibration TOML --camera NAME --video REAL.mp4] [OPTIONS]\n"
+    "\n"
+    "Measures a target profile. Always: the Brenner gradient (sharpness) of its texture. With a\n"
+    "motion, a calibration, a camera and that camera's real video: self-reenactment, the target\n"
+    "driven by the motion (kept where it is, no re-anchoring), rendered into the camera over its\n"
+    "frame 0 without the person, compared with the real frames by SSIM and PSNR over the whole\n"
+    "frame and inside the person's box (the projected keypoints, grown 15%), against two baselines\n"
+    "from frame 0: the frame unchanged ('reference') and its person warped piecewise-affinely by\n"
+    "the projected keypoints over the plate ('warp'). Motion row i is video frame i. Prints one\n"
+    "line per measure and method.\n"
+    "\n"
+    "Options:\n"
+    "  --target DIR         the target profile (actiontransfer target)\n"
+    "  --motion TRC         the person's own 3D keypoints, in the calibration's world\n"
+    "  --calibration TOML   OpenCV/Pose2Sim calibration\n"
+    "  --calibration-up AX  z (default; Pose2Sim's lab, turned Y-up as its TRC is) or y\n"
+    "  --camera NAME        the calibration's camera that filmed --video\n"
+    "  --video FILE         the real video of that camera\n"
+    "  --frames A-B         frames to compare (default 1 to the last)\n"
+    "  --save-frames DIR    write the rendered frames there (RGBA PNG, render_NNNN.png by frame), the\n"
+    "                       plate, and compare_NNNN.jpg (real | render over the plate | warp)\n"
+    "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
+    "\n"
+    "Example (Pose2Sim: appearance from cam01+cam02 frame 0, judged in cam03):\n"
+    "  actiontransfer eval --target man.target --motion S00_P00_T01_BalancingTrial_0-100.trc \\\n"
+    "      --calibration Calib_cams01-03.toml --camera cam03 --video cam03.mp4 --save-frames out/eval\n";
+
+std::string env(const char* name, const char* fallback) {
+  const char* v = std::getenv(name);
+  return v ? v : fallback;
+}
+
+std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
+
+// A pipeline ending in an appsink, pulled frame by frame (so two run side by side, in step).
+class FramePuller {
+ public:
+  explicit FramePuller(const std::string& line) {
+    GError* err = nullptr;
+    pipeline_ = gst_parse_launch((line + " ! appsink name=sink sync=false max-buffers=2").c_str(), &err);
+    if (!pipeline_) {
+      const std::string m = err ? err->message : "cannot build the pipeline";
+      g_clear_error(&err);
+      throw std::runtime_error(m);
+    }
+    sink_ = gst_bin_get_by_name(GST_BIN(pipeline_), "sink");
+    gst_element_set_state(pipeline_, GST_STATE_PLAYING);
+  }
+  ~FramePuller() {
+    gst_element_set_state(pipeline_, GST_STATE_NULL);
+    gst_object_unref(sink_);
+    gst_object_unref(pipeline_);
+  }
+  FramePuller(const FramePuller&) = delete;
+  FramePuller& operator=(const FramePuller&) = delete;
+  // The next frame (a copy; 3 or 4 channels as the caps say); false at the end. Throws on errors.
+  bool pull(cv::Mat& out) {
+    GstSample* sample = gst_app_sink_pull_sample(GST_APP_SINK(sink_));
+    if (!sample) {
+      throwBusError();
+      return false;
+    }
+    GstVideoInfo info;
+    gst_video_info_from_caps(&info, gst_sample_get_caps(sample));
+    GstBuffer* buffer = gst_sample_get_buffer(sample);
+    GstMapInfo map;
+    gst_buffer_map(buffer, &map, GST_MAP_READ);
+    const int channels = GST_VIDEO_INFO_N_COMPONENTS(&info);
+    cv::Mat(GST_VIDEO_INFO_HEIGHT(&info), GST_VIDEO_INFO_WIDTH(&info), CV_8UC(channels), map.data,
+            GST_VIDEO_INFO_PLANE_STRIDE(&info, 0))
+        .copyTo(out);
+    gst_buffer_unmap(buffer, &map);
+    gst_sample_unref(sample);
+    return true;
+  }
+
+ private:
+  void throwBusError() {
+    GstBus* bus = gst_element_get_bus(pipeline_);
+    GstMessage* msg = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+    gst_object_unref(bus);
+    if (!msg) return;
+    GError* err = nullptr;
+    gst_message_parse_error(msg, &err, nullptr);
+    const std::string m = err->message;
+    g_error_free(err);
+    gst_message_unref(msg);
+    throw std::runtime_error(m);
+  }
+  GstElement* pipeline_ = nullptr;
+  GstElement* sink_ = nullptr;
+};
+
+std::vector<cv::Point2f> project(const at::Camera& c, const at::Skeleton& s) {
+  std::vector<cv::Point2f> out;
+  for (int j = 0; j < s.size(); ++j) {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    if (!s.valid(j)) {
+      out.emplace_back(nan, nan);
+      continue;
+    }
+    const Eigen::Vector2d p = c.project(s.position[j]);
+    out.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  }
+  return out;
+}
+
+// The render (straight alpha) over the plate.
+cv::Mat over(const cv::Mat& rgba, const cv::Mat& rgb) {
+  cv::Mat out = rgb.clone();
+  for (int y = 0; y < out.rows; ++y)
+    for (int x = 0; x < out.cols; ++x) {
+      const cv::Vec4b p = rgba.at<cv::Vec4b>(y, x);
+      if (!p[3]) continue;
+      cv::Vec3b& o = out.at<cv::Vec3b>(y, x);
+      for (int c = 0; c < 3; ++c) o[c] = static_cast<uchar>((p[c] * p[3] + o[c] * (255 - p[3]) + 127) / 255);
+    }
+  return out;
+}
+
+struct Sums {
+  double ssimFull = 0, psnrFull = 0, ssimBox = 0, psnrBox = 0;
+  void add(const cv::Mat& ours, const cv::Mat& real, const cv::Rect& box) {
+    const at::FrameScores f = at::compareFrames(ours, real), b = at::compareFrames(ours, real, box);
+    ssimFull += f.ssim, psnrFull += f.psnr, ssimBox += b.ssim, psnrBox += b.psnr;
+  }
+};
+
+void textureMeasures(const std::string& target, const at::TargetProfile& p, const std::string& modelPath) {
+  const cv::Mat bgr = cv::imread(target + "/" + p.texture, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw at::InputError(target + "/" + p.texture, 0, "not an image OpenCV can read");
+  if (bgr.cols != bgr.rows) throw at::InputError(target + "/" + p.texture, 0, "the texture is not square");
+  const at::BodyModel m = at::loadAnyBodyModel(modelPath);
+  const at::UvTexelMap map = at::buildUvTexelMap(m, bgr.cols);
+  cv::Mat body(bgr.rows, bgr.cols, CV_8U);
+  for (int i = 0; i < bgr.rows * bgr.cols; ++i) body.data[i] = map.triangle[i] >= 0 ? 255 : 0;
+  cv::erode(body, body, cv::Mat());  // pairs across an island's edge are the layout, not the texture
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  std::printf("brenner  texture  %.2f  (%zu views)\n", at::brennerGradient(rgb, body), p.views.size());
+}
+
+}  // namespace
+
+int cmdEval(int argc, char** argv) {
+  const Args a = parseArgs(argc, argv, 2,
+                           {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
+                            "--save-frames", "--model"},
+                           {}, kEvalUsage);
+  const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
+  const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
+  const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), up = a.get("--calibration-up", "z");
+  if (target.empty()) usageError("eval needs --target", kEvalUsage);
+  if (up != "y" && up != "z") usageError("--calibration-up: y or z", kEvalUsage);
+  const bool reenact = !motion.empty() || !calibration.empty() || !cameraName.empty() || !video.empty();
+  if (reenact && (motion.empty() || calibration.empty() || cameraName.empty() || video.empty()))
+    usageError("self-reenactment needs --motion, --calibration, --camera and --video together", kEvalUsage);
+  int first = 1, last = -1;
+  if (a.flag("--frames")) {
+    const std::string f = a.get("--frames");
+    if (std::sscanf(f.c_str(), "%d-%d", &first, &last) != 2 || first < 1 || last < first)
+      usageError("--frames wants A-B with 1 <= A <= B (frame 0 is the reference)", kEvalUsage);
+  }
+  const at::TargetProfile profile = at::loadTargetProfile(target);
+  textureMeasures(target, profile, model);
+  if (!reenact) return 0;
+  for (const std::string& f : {motion, video})
+    if (!std::filesystem::exists(f)) throw std::runtime_error(f + ": no such file");
+
+  std::vector<at::CalibratedCamera> cameras = at::readCalibration(calibration);
+  if (up == "z") at::calibrationToYUp(cameras);
+  at::Camera camera = at::calibratedCamera(cameras, cameraName, calibration).camera;
+  const at::SkeletonSequence keypoints = at::readMotionFile(motion);
+
+  // The real frames, and frame 0 as the reference.
+  FramePuller real("filesrc location=" + inQuotes(video) + " ! decodebin ! videoconvert ! video/x-raw,format=RGB");
+  cv::Mat reference;
+  if (!real.pull(reference)) throw at::InputError(video, 0, "no video frames");
+  // The calibration may say another width than the file (Pose2Sim's re-encoded cam01/02 are 8 px
+  // narrower); the projection holds as it is, so the render takes the file's size and the K.
+  camera.width = reference.cols;
+  camera.height = reference.rows;
+  cv::Mat rvec, R;
+  cv::eigen2cv(camera.R, R);
+  cv::Rodrigues(R, rvec);
+  char intrinsics[128], extrinsics[192];
+  std::snprintf(intrinsics, sizeof intrinsics, "%.6f,%.6f,%.6f,%.6f", camera.K(0, 0), camera.K(1, 1), camera.K(0, 2), camera.K(1, 2));
+  std::snprintf(extrinsics, sizeof extrinsics, "%.9f,%.9f,%.9f,%.9f,%.9f,%.9f", rvec.at<double>(0), rvec.at<double>(1),
+                rvec.at<double>(2), camera.t.x(), camera.t.y(), camera.t.z());
+  const int fps = std::max(1, static_cast<int>(std::lround(keypoints.fps)));
+  // The target keeps the motion's own place (start-position empty: no re-anchoring).
+  const std::string line = "filesrc location=" + inQuotes(motion) + " ! motionparse ! skelretarget target=" + inQuotes(target) +
+                           " start-position=\"\" ! smplposegen target=" + inQuotes(target) + " ! smplrender model=" +
+                           inQuotes(model) + " texture=" + inQuotes(target + "/" + profile.texture) +
+                           " background=transparent intrinsics=" + intrinsics + " extrinsics=" + extrinsics +
+                           " ! video/x-raw,format=RGBA,width=" + std::to_string(camera.width) + ",height=" +
+                           std::to_string(camera.height) + ",framerate=" + std::to_string(fps) + "/1";
+  FramePuller rendered(line);
+  cv::Mat render0;
+  if (!rendered.pull(render0)) throw at::InputError(motion, 0, "the motion gave no frames");
+
+  // The plate: frame 0 without the person (BlazePose's mask and the rendered body, grown).
+  cv::Mat hole, person;
+  cv::extractChannel(render0, hole, 3);
+  hole = hole > 0;
+  person = hole.clone();
+  try {
+    at::PoseTrackerOptions to;
+    to.mask = true;
+    to.smoothing = false;
+    at::PoseTracker tracker(at::BlazePoseFiles::in(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS), at::BlazePoseVariant::Full), to);
+    const at::PoseLandmarks l = tracker.process(reference, 0.0);
+    if (l.found) {
+      person = l.mask > 0.5;
+      hole |= person;
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "actiontransfer: warning: the plate uses the rendered body only (%s)\n", e.what());
+  }
+  cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
+  cv::Mat plate;
+  cv::inpaint(reference, hole, plate, 7, cv::INPAINT_TELEA);
+  if (!save.empty()) {
+    std::filesystem::create_directories(save);
+    cv::Mat bgr;
+    cv::cvtColor(plate, bgr, cv::COLOR_RGB2BGR);
+    cv::imwrite(save + "/plate.png", bgr);
+  }
+
+  const std::vector<cv::Point2f> keypoints0 = project(camera, keypoints.frames.at(0));
+  Sums ours, copy, warp;
+  int compared = 0;
+  double boxArea = 0;
+  cv::Mat frame, render;
+  for (int i = 1; real.pull(frame) && rendered.pull(render); ++i) {
+    if (i < first) continue;
+    if (last >= 0 && i > last) break;
+    if (i >= static_cast<int>(keypoints.frames.size())) break;
+    if (render.size() != frame.size()) throw at::InputError(video, i, "the video changes size");
+    const std::vector<cv::Point2f> k = project(camera, keypoints.frames[i]);
+    const cv::Rect box = at::boxAround(k, frame.size());
+    if (box.width < 11 || box.height < 11) throw at::InputError(motion, i + 1, "the person is outside camera " + cameraName);
+    const cv::Mat composed = over(render, plate);
+    // The 2D baseline: the reference's person warped by the keypoints, over the same plate.
+    cv::Mat warped = plate.clone();
+    at::piecewiseAffineWarp(reference, keypoints0, k).copyTo(warped, at::piecewiseAffineWarp(person, keypoints0, k));
+    ours.add(composed, frame, box);
+    copy.add(reference, frame, box);
+    warp.add(warped, frame, box);
+    boxArea += box.area();
+    if (!save.empty()) {
+      char name[64];
+      std::snprintf(name, sizeof name, "/render_%04d.png", i);
+      cv::Mat bgra;
+      cv::cvtColor(render, bgra, cv::COLOR_RGBA2BGRA);
+      cv::imwrite(save + name, bgra);
+      // Real | render over the plate | warp baseline, the box drawn, at a quarter size: to look at.
+      cv::Mat sheet;
+      cv::hconcat(std::vector<cv::Mat>{frame, composed, warped}, sheet);
+      for (int p = 0; p < 3; ++p) cv::rectangle(sheet, box + cv::Point(p * frame.cols, 0), cv::Scalar(255, 255, 0), 3);
+      cv::resize(sheet, sheet, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+      cv::cvtColor(sheet, sheet, cv::COLOR_RGB2BGR);
+      std::snprintf(name, sizeof name, "/compare_%04d.jpg", i);
+      cv::imwrite(save + name, sheet);
+    }
+    ++compared;
+    std::fprintf(stderr, "\r%4d frames", compared);
+  }
+  std::fprintf(stderr, "\n");
+  if (!compared) throw at::InputError(video, first, "no frames to compare");
+  std::printf("frames   %d  (from %d, camera %s, %dx%d, box %.0f%% of the frame)\n", compared, first, cameraName.c_str(),
+              frame.cols, frame.rows, 100.0 * boxArea / compared / (frame.cols * frame.rows));
+  const std::pair<const char*, const Sums*> methods[] = {{"render", &ours}, {"reference", &copy}, {"warp", &warp}};
+  for (const auto& [name, s] : methods) std::printf("ssim     full  %-9s  %.4f\n", name, s->ssimFull / compared);
+  for (const auto& [name, s] : methods) std::printf("psnr     full  %-9s  %.2f\n", name, s->psnrFull / compared);
+  for (const auto& [name, s] : methods) std::printf("ssim     box   %-9s  %.4f\n", name, s->ssimBox / compared);
+  for (const auto& [name, s] : methods) std::printf("psnr     box   %-9s  %.2f\n", name, s->psnrBox / compared);
+  return 0;
+}
+
+const char* evalUsage() { return kEvalUsage; }
