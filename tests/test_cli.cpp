@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "motion/motion_stream.h"
@@ -261,4 +262,21 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   EXPECT_NE(r.output.find("empty.png: no person"), std::string::npos) << r.output;
   r = run("target -o " + dir + "/x.target");
   EXPECT_EQ(r.code, 2);
+  // Two people: the target is built from the likelier one, with a warning saying so. A person
+  // small in a large photo: a warning about the texture.
+  const cv::Mat skier = cv::imread(dataDir() + "/images/coco_skier/000000000785.jpg");
+  cv::Mat two, tiny(1600, 1600, CV_8UC3, cv::Scalar(90, 90, 90)), small;
+  cv::hconcat(skier, skier, two);
+  cv::imwrite(dir + "/two.png", two);
+  r = run("target " + dir + "/two.png --atlas 256 -o " + dir + "/two.target");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("two.png: 2 people in the photo"), std::string::npos) << r.output;
+  cv::resize(skier, small, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  small.copyTo(tiny(cv::Rect(600, 600, small.cols, small.rows)));
+  cv::imwrite(dir + "/tiny.png", tiny);
+  r = run("target " + dir + "/tiny.png --atlas 256 -o " + dir + "/tiny.target");
+  EXPECT_NE(r.output.find("tiny.png"), std::string::npos) << r.output;
+  if (r.code == 0) {
+    EXPECT_NE(r.output.find("small in the photo"), std::string::npos) << r.output;
+  }
 }

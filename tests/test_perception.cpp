@@ -207,3 +207,22 @@ TEST(OneEuro, SmoothsNoiseAndFollowsMoves) {
   for (int i = 0; i < 30; ++i) y = fast.filter(i * 10.0, i / 30.0);
   EXPECT_GT(y, 290 - 30);
 }
+
+TEST(BlazePose, DetectorCountsThePeople) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  PoseDetector detector(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full).detector);
+  // The skier is alone.
+  const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
+  const auto alone = detector.detectAll(skier.rgb);
+  ASSERT_EQ(alone.size(), 1u);
+  EXPECT_EQ(alone[0].score, detector.detect(skier.rgb)->score);  // detect() is the best of them
+  // Two skiers side by side are two people, left and right.
+  cv::Mat two;
+  cv::hconcat(skier.rgb, skier.rgb, two);
+  const auto both = detector.detectAll(two);
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_NEAR(std::abs(both[0].box.x - both[1].box.x), skier.rgb.cols, 0.1 * skier.rgb.cols);
+  EXPECT_LE(both[1].score, both[0].score);
+  EXPECT_TRUE(detector.detectAll(cv::Mat(480, 640, CV_8UC3, cv::Scalar(40, 40, 40))).empty());
+}

@@ -110,28 +110,55 @@ PoseDetector::PoseDetector(const std::string& path) : net_(loadNet(path)), ancho
 }
 
 std::optional<PoseDetection> PoseDetector::detect(const cv::Mat& rgb, double minScore) {
+  std::vector<PoseDetection> all = detectAll(rgb, minScore);
+  if (all.empty()) return std::nullopt;
+  return all.front();
+}
+
+namespace {
+// Intersection over the smaller box: the full view and a tile give one person boxes of unlike
+// sizes, one inside the other, whose union-based overlap is small.
+double overlap(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double i = (a & b).area(), smaller = std::min(a.area(), b.area());
+  return smaller > 0 ? i / smaller : 0.0;
+}
+// Best first; a detection overlapping a better one by more than `limit` is the same person.
+void suppressNonMaxima(std::vector<PoseDetection>& d, double limit = 0.5) {
+  std::sort(d.begin(), d.end(), [](const PoseDetection& a, const PoseDetection& b) { return a.score > b.score; });
+  std::vector<PoseDetection> kept;
+  for (const PoseDetection& c : d) {
+    bool same = false;
+    for (const PoseDetection& k : kept) same = same || overlap(c.box, k.box) > limit;
+    if (!same) kept.push_back(c);
+  }
+  d = std::move(kept);
+}
+}  // namespace
+
+std::vector<PoseDetection> PoseDetector::detectAll(const cv::Mat& rgb, double minScore) {
   // The detector sees a 224x224 letterbox: in a wide frame a person shrinks to a few dozen
-  // pixels, so square tiles across the frame are searched too, and the best finding wins.
-  std::optional<PoseDetection> best = detectIn(rgb, minScore);
+  // pixels, so square tiles across the frame are searched too.
+  std::vector<PoseDetection> all = detectIn(rgb, minScore);
   const int side = std::min(rgb.cols, rgb.rows), longer = std::max(rgb.cols, rgb.rows);
   if (longer > 1.3 * side) {
     const int tiles = (longer + side - 1) / side + 1;
     for (int t = 0; t < tiles; ++t) {
       const int offset = (longer - side) * t / (tiles - 1);
       const cv::Rect r = rgb.cols > rgb.rows ? cv::Rect(offset, 0, side, side) : cv::Rect(0, offset, side, side);
-      auto d = detectIn(rgb(r), minScore);
-      if (!d || (best && best->score >= d->score)) continue;
-      const Eigen::Vector2d shift(r.x, r.y);
-      d->box.x += r.x;
-      d->box.y += r.y;
-      for (auto& k : d->keypoints) k += shift;
-      best = d;
+      for (PoseDetection d : detectIn(rgb(r), minScore)) {
+        const Eigen::Vector2d shift(r.x, r.y);
+        d.box.x += r.x;
+        d.box.y += r.y;
+        for (auto& k : d.keypoints) k += shift;
+        all.push_back(d);
+      }
     }
   }
-  return best;
+  suppressNonMaxima(all);
+  return all;
 }
 
-std::optional<PoseDetection> PoseDetector::detectIn(const cv::Mat& rgb, double minScore) {
+std::vector<PoseDetection> PoseDetector::detectIn(const cv::Mat& rgb, double minScore) {
   // Letterbox into 224x224, values in [-1, 1].
   const double scale = static_cast<double>(kDetectorSize) / std::max(rgb.cols, rgb.rows);
   const int w = std::max(1, cvRound(rgb.cols * scale)), h = std::max(1, cvRound(rgb.rows * scale));
@@ -141,39 +168,38 @@ std::optional<PoseDetection> PoseDetector::detectIn(const cv::Mat& rgb, double m
   net_.setInput(cv::dnn::blobFromImage(square, 2.0 / 255, cv::Size(), cv::Scalar(127.5, 127.5, 127.5), false, false));
   std::vector<cv::Mat> out;
   net_.forward(out, outputs_);
+  std::vector<PoseDetection> found;
+  int total = 0;
+  for (int s = 0; s < 3; ++s) total += out[s].size[1] * out[s].size[2] * out[s].size[3];
+  if (total != static_cast<int>(anchors_.size())) return found;
+  auto toFrame = [&](double nx, double ny) {
+    return Eigen::Vector2d((nx * kDetectorSize - left) / scale, (ny * kDetectorSize - top) / scale);
+  };
   // Outputs are NCHW: channel a*K + k of cell (y, x) is value k of anchor (y*W + x)*A + a.
-  struct Best {
-    double raw = -1e30;
-    int scaleIndex = -1, y = 0, x = 0, a = 0, anchor = -1;
-  } best;
+  const double minRaw = std::log(minScore / (1.0 - std::min(minScore, 1.0 - 1e-9)));
   int base = 0;
   for (int s = 0; s < 3; ++s) {
     const cv::Mat& cls = out[s];
+    const cv::Mat& reg = out[3 + s];
     const int A = cls.size[1], H = cls.size[2], W = cls.size[3];
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x)
         for (int a = 0; a < A; ++a) {
           const float raw = cls.ptr<float>(0, a, y)[x];
-          if (raw > best.raw) best = {raw, s, y, x, a, base + (y * W + x) * A + a};
+          if (!(raw >= minRaw)) continue;
+          auto value = [&](int k) { return reg.ptr<float>(0, a * 12 + k, y)[x] / kDetectorSize; };
+          const Eigen::Vector2d anchor = anchors_[base + (y * W + x) * A + a];
+          PoseDetection d;
+          d.score = sigmoid(std::min(100.0, std::max(-100.0, static_cast<double>(raw))));
+          const Eigen::Vector2d c = toFrame(anchor.x() + value(0), anchor.y() + value(1));
+          const double bw = value(2) * kDetectorSize / scale, bh = value(3) * kDetectorSize / scale;
+          d.box = cv::Rect2d(c.x() - bw / 2, c.y() - bh / 2, bw, bh);
+          for (int k = 0; k < 4; ++k) d.keypoints[k] = toFrame(anchor.x() + value(4 + 2 * k), anchor.y() + value(5 + 2 * k));
+          found.push_back(d);
         }
     base += H * W * A;
   }
-  if (best.anchor < 0 || base != static_cast<int>(anchors_.size())) return std::nullopt;
-  const double score = sigmoid(std::min(100.0, std::max(-100.0, best.raw)));
-  if (score < minScore) return std::nullopt;
-  const cv::Mat& reg = out[3 + best.scaleIndex];
-  auto value = [&](int k) { return reg.ptr<float>(0, best.a * 12 + k, best.y)[best.x] / kDetectorSize; };
-  const Eigen::Vector2d anchor = anchors_[best.anchor];
-  auto toFrame = [&](double nx, double ny) {
-    return Eigen::Vector2d((nx * kDetectorSize - left) / scale, (ny * kDetectorSize - top) / scale);
-  };
-  PoseDetection d;
-  d.score = score;
-  const Eigen::Vector2d c = toFrame(anchor.x() + value(0), anchor.y() + value(1));
-  const double bw = value(2) * kDetectorSize / scale, bh = value(3) * kDetectorSize / scale;
-  d.box = cv::Rect2d(c.x() - bw / 2, c.y() - bh / 2, bw, bh);
-  for (int k = 0; k < 4; ++k) d.keypoints[k] = toFrame(anchor.x() + value(4 + 2 * k), anchor.y() + value(5 + 2 * k));
-  return d;
+  return found;
 }
 
 PoseLandmarker::PoseLandmarker(const std::string& path) : net_(loadNet(path)) {

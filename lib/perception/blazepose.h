@@ -63,9 +63,11 @@ class PoseDetector {
   explicit PoseDetector(const std::string& path);  // throws InputError naming the file
   // The most likely person (non-maximum suppression keeps the best), or nothing below `minScore`.
   std::optional<PoseDetection> detect(const cv::Mat& rgb, double minScore = 0.5);
+  // Every person at `minScore` or more, best first (overlapping boxes are one person).
+  std::vector<PoseDetection> detectAll(const cv::Mat& rgb, double minScore = 0.5);
 
  private:
-  std::optional<PoseDetection> detectIn(const cv::Mat& rgb, double minScore);  // one letterboxed view
+  std::vector<PoseDetection> detectIn(const cv::Mat& rgb, double minScore);  // one letterboxed view
   cv::dnn::Net net_;
   std::vector<std::string> outputs_;
   std::vector<Eigen::Vector2d> anchors_;  // normalised centres, in the model's output order

@@ -1,6 +1,7 @@
 #include "target/target_builder.h"
 
 #include <filesystem>
+#include <limits>
 #include <memory>
 
 #include <opencv2/imgcodecs.hpp>
@@ -32,13 +33,58 @@ cv::Mat fitOverlay(MeshRenderer& renderer, const ViewFit& fit, const cv::Mat& rg
   return out;
 }
 
-TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& photos, const TargetBuildOptions& options) {
-  if (photos.empty()) throw InputError("", 0, "no photos of the target");
-  TargetBuild b;
-  TargetProfile& p = b.profile;
+struct TargetBuilder::Impl {
+  const BodyModel& m;
+  TargetBuildOptions options;
+  TargetBuild build;
+  struct Fitted {
+    TargetViewInput input;
+    ViewFit fit;
+  };
+  std::vector<Fitted> fitted;
+  Impl(const BodyModel& model, const TargetBuildOptions& o) : m(model), options(o) {}
+};
+
+TargetBuilder::TargetBuilder(const BodyModel& m, const TargetBuildOptions& options) : impl_(std::make_unique<Impl>(m, options)) {
+  TargetProfile& p = impl_->build.profile;
   p.bodyModel = m.name;
   p.shape = m.defaultShape();
   for (const auto& sp : m.shapeParameters) p.shapeNames.push_back(sp.name);
+}
+
+TargetBuilder::~TargetBuilder() = default;
+
+int TargetBuilder::views() const { return static_cast<int>(impl_->fitted.size()); }
+
+void TargetBuilder::addView(const TargetViewInput& in) {
+  TargetBuild& b = impl_->build;
+  const PoseLandmarks& l = in.landmarks;
+  if (in.rgb.empty() || in.rgb.type() != CV_8UC3) throw InputError(in.photo, 0, "not an RGB image");
+  if (!l.found) throw InputError(in.photo, 0, "no person found in the photo");
+  if (impl_->fitted.size() >= 8) throw InputError(in.photo, 0, "at most 8 photos make a target");
+  if (in.people > 1)
+    b.warnings.push_back(in.photo + ": " + std::to_string(in.people) +
+                         " people in the photo; the target is the most likely one, the others may mark the texture");
+  if (l.region.size < 0.25 * std::max(in.rgb.cols, in.rgb.rows))
+    b.warnings.push_back(in.photo + ": the person is small in the photo; the texture will be coarse");
+  ViewFitOptions vo;
+  vo.prior = impl_->options.prior;
+  Impl::Fitted f{in, {}};
+  try {
+    f.fit = fitView(impl_->m, b.profile.shape, l, in.rgb.cols, in.rgb.rows, in.camera, vo);
+  } catch (const std::exception& e) {
+    throw InputError(in.photo, 0, e.what());
+  }
+  if (f.fit.reprojectionRms > 0.05 * l.region.size)
+    b.warnings.push_back(in.photo + ": the body fits the landmarks loosely (" + std::to_string(f.fit.reprojectionRms) + " px)");
+  impl_->fitted.push_back(std::move(f));
+}
+
+TargetBuild TargetBuilder::finish() {
+  if (impl_->fitted.empty()) throw InputError("", 0, "no photos of the target");
+  const BodyModel& m = impl_->m;
+  TargetBuild b = impl_->build;
+  TargetProfile& p = b.profile;
   const Vertices shaped = shapedVertices(m, p.shape);
   const JointPositions rest = regressJoints(m, shaped);
   {
@@ -48,64 +94,39 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
     for (int j = 0; j < restSkeleton.size(); ++j)
       if (lengths.known[j]) p.boneLengths[restSkeleton.layout->joints[j]] = lengths.length[j];
   }
-  const UvTexelMap map = buildUvTexelMap(m, options.atlasSize);
+  const UvTexelMap map = buildUvTexelMap(m, impl_->options.atlasSize);
   const std::vector<int> mirror = buildMirrorTexels(m, map);
   std::vector<ViewSamples> samples;
-  PoseTrackerOptions to;
-  to.mask = true;
-  to.smoothing = false;
-  PoseTracker tracker(BlazePoseFiles::in(options.poseModelDir, options.variant), to);
-  cv::Mat mainMask;
   std::unique_ptr<MeshRenderer> overlayRenderer;  // one for all photos
-  if (options.overlayContext) overlayRenderer = std::make_unique<MeshRenderer>(*options.overlayContext, m, p.shape);
-  for (size_t i = 0; i < photos.size(); ++i) {
-    const TargetPhoto& photo = photos[i];
-    const cv::Mat bgr = cv::imread(photo.path, cv::IMREAD_COLOR);
-    if (bgr.empty()) throw InputError(photo.path, 0, "not an image OpenCV can read");
-    cv::Mat rgb;
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    tracker.reset();  // every photo on its own
-    const PoseLandmarks l = tracker.process(rgb, 0.0);
-    if (!l.found) throw InputError(photo.path, 0, "no person found in the photo");
-    if (l.region.size < 0.25 * std::max(rgb.cols, rgb.rows))
-      b.warnings.push_back(photo.path + ": the person is small in the photo; the texture will be coarse");
-    ViewFitOptions vo;
-    vo.prior = options.prior;
-    std::optional<Camera> known;
-    if (photo.camera) known = photo.camera->camera;
-    ViewFit fit;
-    try {
-      fit = fitView(m, p.shape, l, rgb.cols, rgb.rows, known, vo);
-    } catch (const std::exception& e) {
-      throw InputError(photo.path, 0, e.what());
-    }
-    if (fit.reprojectionRms > 0.05 * l.region.size)
-      b.warnings.push_back(photo.path + ": the body fits the landmarks loosely (" + std::to_string(fit.reprojectionRms) + " px)");
+  if (impl_->options.overlayContext) overlayRenderer = std::make_unique<MeshRenderer>(*impl_->options.overlayContext, m, p.shape);
+  for (size_t i = 0; i < impl_->fitted.size(); ++i) {
+    const TargetViewInput& in = impl_->fitted[i].input;
+    const ViewFit& fit = impl_->fitted[i].fit;
     TargetView view;
-    view.name = photo.camera ? photo.camera->name : std::filesystem::path(photo.path).stem().string();
-    view.photo = photo.path;
+    view.name = in.name;
+    view.photo = in.photo;
     view.camera = fit.camera;
     view.pose = fit.pose;
     view.translation = fit.translation;
     p.views.push_back(view);
     TextureView tv;
-    tv.rgb = rgb;
+    tv.rgb = in.rgb;
     tv.camera = fit.camera;
     const PosedSkeleton posed = forwardKinematics(m, rest, fit.pose, fit.translation);
     tv.skin = skin(m, shaped, rest, posed, fit.pose);
-    tv.personMask = l.mask > 0.5;
+    if (!in.landmarks.mask.empty()) tv.personMask = in.landmarks.mask > 0.5;
     samples.push_back(sampleView(m, map, tv));
     if (i == 0) {
-      mainMask = tv.personMask;
       // Where the target stood: between the ankles, on the lowest skin point.
       const Eigen::Vector3d feet = 0.5 * (posed.joints[7] + posed.joints[8]);
       p.floorAnchor = Eigen::Vector3d(feet.x(), tv.skin.col(1).minCoeff(), feet.z());
-      // The plate: the person (and a margin) inpainted away.
-      cv::Mat hole;
-      cv::dilate(mainMask, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
-      cv::inpaint(rgb, hole, b.background, 7, cv::INPAINT_TELEA);
+      // The plate: the person (and a margin) inpainted away; without a mask, the fitted body's.
+      cv::Mat hole = tv.personMask;
+      if (hole.empty()) hole = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
+      cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
+      cv::inpaint(in.rgb, hole, b.background, 7, cv::INPAINT_TELEA);
     }
-    if (overlayRenderer) b.overlays.push_back(fitOverlay(*overlayRenderer, fit, rgb));
+    if (overlayRenderer) b.overlays.push_back(fitOverlay(*overlayRenderer, fit, in.rgb));
   }
   const FusedTexture fused = fuseViews(map, samples, mirror);
   b.texture = fused.atlas;
@@ -113,6 +134,30 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
   b.mirroredCoverage = fused.mirroredCoverage;
   p.mainView = 0;
   return b;
+}
+
+TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& photos, const TargetBuildOptions& options) {
+  if (photos.empty()) throw InputError("", 0, "no photos of the target");
+  TargetBuilder builder(m, options);
+  PoseTrackerOptions to;
+  to.mask = true;
+  to.smoothing = false;
+  PoseTracker tracker(BlazePoseFiles::in(options.poseModelDir, options.variant), to);
+  PoseDetector people(BlazePoseFiles::in(options.poseModelDir, options.variant).detector);
+  for (const TargetPhoto& photo : photos) {
+    const cv::Mat bgr = cv::imread(photo.path, cv::IMREAD_COLOR);
+    if (bgr.empty()) throw InputError(photo.path, 0, "not an image OpenCV can read");
+    TargetViewInput in;
+    in.photo = photo.path;
+    in.name = photo.camera ? photo.camera->name : std::filesystem::path(photo.path).stem().string();
+    cv::cvtColor(bgr, in.rgb, cv::COLOR_BGR2RGB);
+    tracker.reset();  // every photo on its own
+    in.landmarks = tracker.process(in.rgb, 0.0);
+    in.people = static_cast<int>(people.detectAll(in.rgb).size());
+    if (photo.camera) in.camera = photo.camera->camera;
+    builder.addView(in);
+  }
+  return builder.finish();
 }
 
 void writeTarget(const TargetBuild& b, const std::string& dir) {

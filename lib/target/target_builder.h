@@ -5,6 +5,7 @@
 // background plate; a fit overlay per photo for people to check.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,7 +46,37 @@ struct TargetBuild {
   std::vector<std::string> warnings;
 };
 
-// Throws InputError naming the photo that is unreadable or shows no person.
+// One photo as the perception step saw it.
+struct TargetViewInput {
+  std::string name;                // the view's name (a calibrated camera's, or the photo's stem)
+  std::string photo;               // where it came from, for messages and the profile
+  cv::Mat rgb;                     // CV_8UC3
+  PoseLandmarks landmarks;         // with the person mask (an empty mask: every pixel may be used)
+  std::optional<Camera> camera;    // from a calibration, when there is one
+  int people = 1;                  // people the detector saw (more than one: a warning)
+};
+
+// The target step one photo at a time (for the uvtexturefuse element and the tool alike):
+// addView fits the body and the camera to each photo; finish fuses the texture and the plate.
+class TargetBuilder {
+ public:
+  TargetBuilder(const BodyModel& m, const TargetBuildOptions& options);
+  ~TargetBuilder();
+  TargetBuilder(const TargetBuilder&) = delete;
+  TargetBuilder& operator=(const TargetBuilder&) = delete;
+  // Throws InputError naming the photo when it shows no person or the body cannot be fitted.
+  void addView(const TargetViewInput& view);
+  int views() const;
+  // Throws InputError when no view was added.
+  TargetBuild finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The whole step from image files (BlazePose run here, each photo on its own). Throws
+// InputError naming the photo that is unreadable or shows no person.
 TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& photos, const TargetBuildOptions& options);
 // The fitted body's part colours half over the photo (RGB in, BGR out), for people to check a fit.
 cv::Mat fitOverlay(MeshRenderer& renderer, const ViewFit& fit, const cv::Mat& rgb);
