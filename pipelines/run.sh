@@ -16,7 +16,7 @@ export ACTIONTRANSFER_POSE_MODELS=${ACTIONTRANSFER_POSE_MODELS:-$build/tools/mod
 # Frames of a file: motion files through the CLI, videos decoded and counted.
 frames_of() {
   case "$1" in
-    *.mp4|*.webm|*.mkv)
+    *.mp4|*.webm|*.mkv|*.png)
       gst-launch-1.0 filesrc location="$1" ! decodebin ! fakesink silent=false -v 2>&1 | grep -c 'last-message = chain' ;;
     *) "$build/tools/actiontransfer" info "$1" --frames 2>&1 ;;
   esac

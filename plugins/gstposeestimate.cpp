@@ -26,7 +26,7 @@
 GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 #define GST_CAT_DEFAULT poseestimate_debug
 
-enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE };
+enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE, PROP_TRACKING };
 #define DEFAULT_MIN_CONFIDENCE 0.5
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx }"
 
@@ -168,6 +168,7 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
                                                  : self->frames / 30.0;
   at::PoseLandmarks pose;
   try {
+    if (!self->settings->tracking) (*self->tracker)->reset();
     pose = (*self->tracker)->process(frame_rgb(frame), seconds);
   } catch (const std::exception& e) {
     gst_video_frame_unmap(&frame);
@@ -270,6 +271,7 @@ static void at_pose_estimate_set_property(GObject* object, guint id, const GValu
     case PROP_MODEL_DIR: s.model_dir = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
     case PROP_MIN_CONFIDENCE: s.min_confidence = g_value_get_double(value); break;
     case PROP_SMOOTHING: s.smoothing = g_value_get_boolean(value); break;
+    case PROP_TRACKING: s.tracking = g_value_get_boolean(value); break;
     case PROP_MASK: s.mask = g_value_get_boolean(value); break;
     case PROP_LAYOUT: s.layout = g_value_get_enum(value); break;
     case PROP_SPACE: s.space = static_cast<at::SkeletonSpace>(g_value_get_enum(value)); break;
@@ -285,6 +287,7 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
     case PROP_MODEL_DIR: g_value_set_string(value, s.model_dir.c_str()); break;
     case PROP_MIN_CONFIDENCE: g_value_set_double(value, s.min_confidence); break;
     case PROP_SMOOTHING: g_value_set_boolean(value, s.smoothing); break;
+    case PROP_TRACKING: g_value_set_boolean(value, s.tracking); break;
     case PROP_MASK: g_value_set_boolean(value, s.mask); break;
     case PROP_LAYOUT: g_value_set_enum(value, s.layout); break;
     case PROP_SPACE: g_value_set_enum(value, static_cast<gint>(s.space)); break;
@@ -322,6 +325,10 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
                           1.0, DEFAULT_MIN_CONFIDENCE, flags));
   g_object_class_install_property(gobject_class, PROP_SMOOTHING,
       g_param_spec_boolean("smoothing", "Smoothing", "One-Euro filtering of the landmarks over time", TRUE, flags));
+  g_object_class_install_property(gobject_class, PROP_TRACKING,
+      g_param_spec_boolean("tracking", "Tracking",
+                           "Follow the person from frame to frame; off: every frame on its own (photos, e.g. before "
+                           "uvtexturefuse)", TRUE, flags));
   g_object_class_install_property(gobject_class, PROP_MASK,
       g_param_spec_boolean("mask", "Mask", "Put the person mask (frame size) into the meta", FALSE, flags));
   g_object_class_install_property(gobject_class, PROP_LAYOUT,

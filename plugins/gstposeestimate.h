@@ -22,6 +22,7 @@ struct AtPoseEstimateSettings {
   std::string model_dir;       // empty: ACTIONTRANSFER_POSE_MODELS or the build's
   double min_confidence = 0.5;
   bool smoothing = true;
+  bool tracking = true;        // false: each frame detected afresh (photos)
   bool mask = false;
   gint layout = 0;             // AT_TYPE_JOINT_LAYOUT value for the skeleton output
   at::SkeletonSpace space = at::SkeletonSpace::World;

@@ -10,6 +10,7 @@ plugin_sources = files(
   'posemeta.cpp',
   'gstposeestimate.cpp',
   'gstskeletonoverlay.cpp',
+  'gstuvtexturefuse.cpp',
   'plugin.cpp',
 )
 plugin_inc = include_directories('.')

@@ -8,6 +8,7 @@
 #include "gstmotionparse.h"
 #include "gstposeestimate.h"
 #include "gstskeletonoverlay.h"
+#include "gstuvtexturefuse.h"
 #include "gstskelretarget.h"
 #include "gstsmplposegen.h"
 #include "gstsmplrender.h"
@@ -53,6 +54,7 @@ gboolean actiontransfer_plugin_init(GstPlugin* plugin) {
   ok &= gst_element_register(plugin, "smplrender", GST_RANK_NONE, AT_TYPE_SMPL_RENDER);
   ok &= gst_element_register(plugin, "poseestimate", GST_RANK_NONE, AT_TYPE_POSE_ESTIMATE);
   ok &= gst_element_register(plugin, "skeletonoverlay", GST_RANK_NONE, AT_TYPE_SKELETON_OVERLAY);
+  ok &= gst_element_register(plugin, "uvtexturefuse", GST_RANK_NONE, AT_TYPE_UV_TEXTURE_FUSE);
   ok &= gst_type_find_register(plugin, "application/x-bvh", GST_RANK_PRIMARY, bvh_type_find, "bvh", nullptr, nullptr, nullptr);
   ok &= gst_type_find_register(plugin, "application/x-trc", GST_RANK_PRIMARY, trc_type_find, "trc", nullptr, nullptr, nullptr);
   return ok;

@@ -54,6 +54,8 @@ TargetBuilder::TargetBuilder(const BodyModel& m, const TargetBuildOptions& optio
 
 TargetBuilder::~TargetBuilder() = default;
 
+void TargetBuilder::setOverlayContext(GlContext* context) { impl_->options.overlayContext = context; }
+
 int TargetBuilder::views() const { return static_cast<int>(impl_->fitted.size()); }
 
 void TargetBuilder::addView(const TargetViewInput& in) {

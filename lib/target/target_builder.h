@@ -67,6 +67,8 @@ class TargetBuilder {
   // Throws InputError naming the photo when it shows no person or the body cannot be fitted.
   void addView(const TargetViewInput& view);
   int views() const;
+  // Where finish() draws the fit overlays (a context made on the caller's thread); null: none.
+  void setOverlayContext(GlContext* context);
   // Throws InputError when no view was added.
   TargetBuild finish();
 

@@ -1,0 +1,189 @@
+// uvtexturefuse: photos with poseestimate's meta in, one atlas frame and a target profile out at
+// EOS; the same result as the library's target step on the same frames; frames without a
+// person are skipped with a warning; nothing usable is an error; properties are checked.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gst/video/video.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "body/model_file.h"
+#include "fit/pose_prior.h"
+#include "gst_helpers.h"
+#include "plugin.h"
+#include "target/calibration.h"
+#include "target/target_builder.h"
+#include "target/target_profile.h"
+#include "test_data.h"
+#include "test_model.h"
+
+namespace {
+
+const char* kCalibration = "multiview/pose2sim_single/calibration/Calib_cams01-03.toml";
+
+cv::Mat firstFrame(const std::string& cam) {
+  cv::VideoCapture video(dataDir() + "/multiview/pose2sim_single/videos/" + cam + ".mp4");
+  cv::Mat bgr, rgb;
+  if (!video.read(bgr)) return {};
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+GstBuffer* rgbBuffer(const cv::Mat& rgb, int index) {
+  GstBuffer* b = gst_buffer_new_memdup(rgb.data, rgb.total() * 3);  // widths here keep rows 4-byte aligned
+  GST_BUFFER_PTS(b) = index * GST_SECOND;
+  GST_BUFFER_DURATION(b) = GST_SECOND;
+  return b;
+}
+
+std::string videoCaps(const cv::Mat& rgb) {
+  return "video/x-raw,format=RGB,width=" + std::to_string(rgb.cols) + ",height=" + std::to_string(rgb.rows) + ",framerate=1/1";
+}
+
+// Messages of one type the harness's element posted, as text.
+std::vector<std::string> busMessages(GstHarness* h, GstMessageType type) {
+  std::vector<std::string> out;
+  GstBus* bus = gst_element_get_bus(h->element);
+  if (!bus) return out;
+  while (GstMessage* m = gst_bus_pop_filtered(bus, type)) {
+    GError* e = nullptr;
+    if (type == GST_MESSAGE_WARNING) gst_message_parse_warning(m, &e, nullptr);
+    else gst_message_parse_error(m, &e, nullptr);
+    out.push_back(e->message);
+    g_error_free(e);
+    gst_message_unref(m);
+  }
+  gst_object_unref(bus);
+  return out;
+}
+
+GstHarness* fuseHarness(const std::string& properties) {
+  GstHarness* h = gst_harness_new_parse(("poseestimate tracking=false mask=true ! uvtexturefuse " + properties).c_str());
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  gst_object_unref(bus);
+  return h;
+}
+
+TEST(UvTextureFuse, TwoCalibratedPhotosGiveTheAtlasAndAProfile) {
+  NEED_MODEL();
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(calibration, kCalibration);
+  const cv::Mat cam01 = firstFrame("cam01"), cam02 = firstFrame("cam02");
+  ASSERT_FALSE(cam01.empty());
+  ASSERT_FALSE(cam02.empty());
+  const std::string dir = "test-output/uvtexturefuse.target";
+  std::system(("rm -rf " + dir).c_str());
+  GstHarness* h = fuseHarness("atlas-size=256 calibration=" + calibration + " cameras=cam01,cam02 location=" + dir);
+  gst_harness_set_src_caps_str(h, videoCaps(cam01).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(cam01, 0)), GST_FLOW_OK);
+  // A frame without a person in between: skipped, with a warning naming it.
+  const cv::Mat empty(cam01.rows, cam01.cols, CV_8UC3, cv::Scalar(40, 40, 40));
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(empty, 1)), GST_FLOW_OK);
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(cam02, 2)), GST_FLOW_OK);
+  EXPECT_EQ(gst_harness_try_pull(h), nullptr);  // nothing before EOS
+  ASSERT_TRUE(gst_harness_push_event(h, gst_event_new_eos()));
+  std::vector<GstBuffer*> out = pullAll(h);
+  ASSERT_EQ(out.size(), 1u);
+  GstCaps* caps = gst_pad_get_current_caps(h->sinkpad);
+  GstVideoInfo info;
+  ASSERT_TRUE(gst_video_info_from_caps(&info, caps));
+  gst_caps_unref(caps);
+  EXPECT_EQ(GST_VIDEO_INFO_FORMAT(&info), GST_VIDEO_FORMAT_RGB);
+  EXPECT_EQ(GST_VIDEO_INFO_WIDTH(&info), 256);
+  EXPECT_EQ(GST_VIDEO_INFO_HEIGHT(&info), 256);
+  GstVideoFrame frame;
+  ASSERT_TRUE(gst_video_frame_map(&frame, &info, out[0], GST_MAP_READ));
+  const cv::Mat atlas = cv::Mat(256, 256, CV_8UC3, GST_VIDEO_FRAME_PLANE_DATA(&frame, 0), GST_VIDEO_FRAME_PLANE_STRIDE(&frame, 0)).clone();
+  gst_video_frame_unmap(&frame);
+  unrefAll(out);
+  const std::vector<std::string> warnings = busMessages(h, GST_MESSAGE_WARNING);
+  bool skipped = false;
+  for (const auto& w : warnings) skipped = skipped || w.find("frame 1: no person") != std::string::npos;
+  EXPECT_TRUE(skipped);
+  gst_harness_teardown(h);
+
+  // The profile: two views named after their cameras, one man in one place, the atlas written.
+  const at::TargetProfile p = at::loadTargetProfile(dir);
+  ASSERT_EQ(p.views.size(), 2u);
+  EXPECT_EQ(p.views[0].name, "cam01");
+  EXPECT_EQ(p.views[1].name, "cam02");
+  EXPECT_LT((p.views[0].translation - p.views[1].translation).norm(), 0.3);
+  cv::Mat written = cv::imread(dir + "/texture.png");
+  cv::cvtColor(written, written, cv::COLOR_BGR2RGB);
+  EXPECT_EQ(cv::norm(written, atlas, cv::NORM_INF), 0.0);
+  EXPECT_FALSE(cv::imread(dir + "/background.png").empty());
+  EXPECT_FALSE(cv::imread(dir + "/fit_cam02.jpg").empty());
+
+  // The library's target step on the same frames gives the same texture.
+  const at::BodyModel& m = testModel();
+  const at::PosePrior prior = at::loadPosePrior(std::getenv("ACTIONTRANSFER_PRIOR"));
+  at::TargetBuildOptions o;
+  o.prior = &prior;
+  o.atlasSize = 256;
+  at::TargetBuilder builder(m, o);
+  at::PoseTrackerOptions to;
+  to.mask = true;
+  at::PoseTracker tracker(at::BlazePoseFiles::in(testPoseModelDir(), at::BlazePoseVariant::Full), to);
+  auto cams = at::readCalibration(calibration);
+  at::calibrationToYUp(cams);
+  for (const auto& [name, rgb] : {std::make_pair("cam01", cam01), std::make_pair("cam02", cam02)}) {
+    at::TargetViewInput in;
+    in.name = in.photo = name;
+    in.rgb = rgb;
+    tracker.reset();
+    in.landmarks = tracker.process(rgb, 0.0);
+    in.camera = at::calibratedCamera(cams, name, calibration).camera;
+    builder.addView(in);
+  }
+  const at::TargetBuild b = builder.finish();
+  cv::Mat d;
+  cv::absdiff(b.texture, atlas, d);
+  EXPECT_LT(cv::mean(d)[0], 0.5);
+}
+
+TEST(UvTextureFuse, NoUsablePhotoIsAnError) {
+  NEED_MODEL();
+  NEED_POSE_MODELS();
+  GstHarness* h = fuseHarness("atlas-size=128");
+  const cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(40, 40, 40));
+  gst_harness_set_src_caps_str(h, videoCaps(empty).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(empty, 0)), GST_FLOW_OK);
+  gst_harness_push_event(h, gst_event_new_eos());
+  EXPECT_EQ(gst_harness_try_pull(h), nullptr);
+  const std::vector<std::string> errors = busMessages(h, GST_MESSAGE_ERROR);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_NE(errors[0].find("no usable photo"), std::string::npos) << errors[0];
+  gst_harness_teardown(h);
+}
+
+TEST(UvTextureFuse, PropertiesAreChecked) {
+  GstElement* e = gst_element_factory_make("uvtexturefuse", nullptr);
+  ASSERT_NE(e, nullptr);
+  g_object_set(e, "calibration", "/no/such/calibration.toml", "calibration-up", "x", nullptr);
+  gchar* calibration = nullptr;
+  gchar* up = nullptr;
+  g_object_get(e, "calibration", &calibration, "calibration-up", &up, nullptr);
+  EXPECT_STREQ(calibration, "");  // refused
+  EXPECT_STREQ(up, "z");
+  g_free(calibration);
+  g_free(up);
+  GParamSpecInt* size = G_PARAM_SPEC_INT(g_object_class_find_property(G_OBJECT_GET_CLASS(e), "atlas-size"));
+  EXPECT_EQ(size->minimum, 64);
+  EXPECT_EQ(size->maximum, 4096);
+  gst_object_unref(e);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
