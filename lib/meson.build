@@ -28,6 +28,7 @@ lib_sources = files(
   'fit/pose_fitter.cpp',
   'fit/pose_prior.cpp',
   'fit/view_fit.cpp',
+  'fit/shape_fit.cpp',
   'perception/blazepose.cpp',
   'perception/pose_skeleton.cpp',
   'render/pose_overlay.cpp',

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fit/pose_prior.h"
+#include "fit/shape_fit.h"
 #include "fit/view_fit.h"
 #include "perception/blazepose.h"
 #include "render/gl_context.h"
@@ -79,4 +80,67 @@ TEST(ViewFit, NoPersonIsAClearError) {
   NEED_MODEL();
   PoseLandmarks none;
   EXPECT_THROW(fitView(testModel(), testModel().defaultShape(), none, 640, 480), std::runtime_error);
+}
+
+namespace {
+
+// A body of a known shape seen by two cameras (front and side, as calibrated cameras would be):
+// its silhouettes and projected joints, the data fitShape takes from photos.
+std::vector<ShapeFitView> syntheticViews(const BodyModel& m, const std::vector<double>& shape, const BodyPose& pose) {
+  const Vertices shaped = shapedVertices(m, shape);
+  const JointPositions rest = regressJoints(m, shaped);
+  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
+  const PosedSkeleton posed = forwardKinematics(m, rest, pose, translation);
+  const Vertices skinned = skin(m, shaped, rest, posed, pose);
+  std::vector<ShapeFitView> views;
+  for (double yaw : {0.0, 80.0}) {
+    const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
+    ShapeFitView v;
+    v.camera = cameraFramingBody(480, 640, skinned, facing, 45);
+    v.pose = pose;
+    v.translation = translation;
+    v.mask = bodySilhouette(m, skinned, v.camera);
+    for (int j = 0; j < kBodyJoints; ++j) {
+      v.joints[j] = v.camera.project(posed.joints[j]);
+      v.confidence[j] = 1;
+    }
+    views.push_back(v);
+  }
+  return views;
+}
+
+}  // namespace
+
+TEST(ShapeFit, RecoversAKnownBodyFromTwoCalibratedViews) {
+  NEED_MODEL();
+  const BodyModel& m = testModel();
+  const std::vector<double> truth = parseShapeParameters(m, "height=0.7,weight=0.7,gender=0.9");
+  BodyPose pose = restPose();
+  pose[16] = Eigen::Vector3d(0, 0, -1.0);  // arms down a little, away from the body
+  pose[17] = Eigen::Vector3d(0, 0, 1.0);
+  std::vector<ShapeFitView> views = syntheticViews(m, truth, pose);
+  ShapeFitOptions o;
+  o.sharedPlacement = true;
+  const ShapeFit fit = fitShape(m, m.defaultShape(), views, o);
+  std::printf("shape fit: IoU %.3f -> %.3f in %d evaluations; shape", fit.iouBefore, fit.iouAfter, fit.evaluations);
+  for (size_t k = 0; k < 6; ++k) std::printf(" %s %.2f (%.2f)", m.shapeParameters[k].name.c_str(), fit.shape[k], truth[k]);
+  std::printf("\n");
+  EXPECT_LT(fit.iouBefore, 0.85);
+  EXPECT_GT(fit.iouAfter, 0.93);
+  EXPECT_LT(fit.objectiveAfter, fit.objectiveBefore);
+  // The body's size comes back: stature within 2 cm of the truth's.
+  auto stature = [&](const std::vector<double>& s) {
+    const Vertices v = shapedVertices(m, s);
+    return v.topRows(m.skinVertices).col(1).maxCoeff() - v.topRows(m.skinVertices).col(1).minCoeff();
+  };
+  std::printf("stature: truth %.3f, start %.3f, fitted %.3f m\n", stature(truth), stature(m.defaultShape()), stature(fit.shape));
+  EXPECT_NEAR(stature(fit.shape), stature(truth), 0.02);
+  EXPECT_GT(std::abs(stature(m.defaultShape()) - stature(truth)), 0.05);
+  // The body stands where it stood.
+  EXPECT_LT((fit.translations[0] - views[0].translation).norm(), 0.05);
+  // Already at the truth, the fit stays there (the IoU is that of the reduced comparison size).
+  o.maxEvaluations = 120;
+  const ShapeFit again = fitShape(m, truth, views, o);
+  EXPECT_GE(again.iouAfter, again.iouBefore - 0.005);
+  EXPECT_NEAR(stature(again.shape), stature(truth), 0.01);
 }

@@ -109,6 +109,9 @@ int cmdTarget(int argc, char** argv) {
   const at::TargetBuild b = at::buildTarget(m, list, o);
   for (const auto& w : b.warnings) std::fprintf(stderr, "actiontransfer: warning: %s\n", w.c_str());
   at::writeTarget(b, out);
+  if (b.silhouetteIouAfter > 0)
+    std::printf("shape fitted to the silhouettes: IoU %.3f with the average body, %.3f fitted\n", b.silhouetteIouBefore,
+                b.silhouetteIouAfter);
   std::printf("%s: %zu views, texture %dx%d (seen %.0f%%, with the mirrored fill %.0f%%)\n", out.c_str(),
               b.profile.views.size(), b.texture.cols, b.texture.rows, 100 * b.coverage, 100 * b.mirroredCoverage);
   return 0;

@@ -50,6 +50,15 @@ Pnp solvePnp(const JointPositions& joints, const PoseLandmarks& l, const Eigen::
 
 }  // namespace
 
+void imageJointTargets(const PoseLandmarks& l, double minVisibility, std::array<Eigen::Vector2d, kBodyJoints>& pixels,
+                       std::array<double, kBodyJoints>& confidence) {
+  for (int j = 0; j < kBodyJoints; ++j) pixels[j].setZero(), confidence[j] = 0;
+  for (const auto& [joint, landmark] : kJointLandmarks) {
+    pixels[joint] = l.image[landmark].head<2>();
+    confidence[joint] = std::min(l.visibility[landmark], l.presence[landmark]) >= minVisibility ? 1.0 : 0.0;
+  }
+}
+
 ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& l, int width, int height,
                 const std::optional<Camera>& known, const ViewFitOptions& options) {
   if (!l.found) throw std::runtime_error("no person in the photo");
@@ -88,10 +97,7 @@ ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const Pose
     image.K = cam.K;
     image.R = cam.R;
     image.t = cam.t;
-    for (const auto& [joint, landmark] : kJointLandmarks) {
-      image.pixels[joint] = l.image[landmark].head<2>();
-      image.confidence[joint] = std::min(l.visibility[landmark], l.presence[landmark]) >= options.minVisibility ? 1.0 : 0.0;
-    }
+    imageJointTargets(l, options.minVisibility, image.pixels, image.confidence);
     fitter.reset();
     fit = fitter.fit(target, &image);
   }

@@ -6,6 +6,7 @@
 // stands at the origin and the camera is found, with a default field of view.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <vector>
 
@@ -31,6 +32,11 @@ struct ViewFit {
   double reprojectionRms = 0;  // pixels, over the body joints used
   int jointsUsed = 0;
 };
+
+// The smpl-24 joints BlazePose sees directly (hips, knees, ankles, shoulders, elbows, wrists):
+// their image positions and 1 where the landmark is visible enough, else 0 (other joints: 0).
+void imageJointTargets(const PoseLandmarks& l, double minVisibility, std::array<Eigen::Vector2d, kBodyJoints>& pixels,
+                       std::array<double, kBodyJoints>& confidence);
 
 // Throws std::runtime_error when the photo has no person or too few visible joints.
 ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& pose, int width, int height,

@@ -13,6 +13,7 @@
 #include "render/mesh_renderer.h"
 #include "skeleton/bones.h"
 #include "fit/pose_fitter.h"
+#include "fit/shape_fit.h"
 #include "texture/uv_texture.h"
 
 namespace at {
@@ -82,11 +83,44 @@ void TargetBuilder::addView(const TargetViewInput& in) {
   impl_->fitted.push_back(std::move(f));
 }
 
+// One shape for every photo (silhouettes and joints), then each photo's pose and camera again
+// with that body.
+void TargetBuilder::fitTheShape(TargetBuild& b) {
+  std::vector<ShapeFitView> views;
+  for (const Impl::Fitted& f : impl_->fitted) {
+    if (f.input.landmarks.mask.empty()) return;  // no silhouettes: keep the average body
+    ShapeFitView v;
+    v.camera = f.fit.camera;
+    v.pose = f.fit.pose;
+    v.translation = f.fit.translation;
+    v.mask = f.input.landmarks.mask > 0.5;
+    imageJointTargets(f.input.landmarks, 0.5, v.joints, v.confidence);
+    views.push_back(v);
+  }
+  ShapeFitOptions so;
+  so.sharedPlacement = impl_->fitted.size() > 1;
+  for (const Impl::Fitted& f : impl_->fitted) so.sharedPlacement = so.sharedPlacement && f.input.camera.has_value();
+  const ShapeFit s = fitShape(impl_->m, b.profile.shape, views, so);
+  b.silhouetteIouBefore = s.iouBefore;
+  b.silhouetteIouAfter = s.iouAfter;
+  b.profile.shape = s.shape;
+  ViewFitOptions vo;
+  vo.prior = impl_->options.prior;
+  for (Impl::Fitted& f : impl_->fitted) {
+    try {
+      f.fit = fitView(impl_->m, s.shape, f.input.landmarks, f.input.rgb.cols, f.input.rgb.rows, f.input.camera, vo);
+    } catch (const std::exception& e) {
+      throw InputError(f.input.photo, 0, e.what());
+    }
+  }
+}
+
 TargetBuild TargetBuilder::finish() {
   if (impl_->fitted.empty()) throw InputError("", 0, "no photos of the target");
   const BodyModel& m = impl_->m;
   TargetBuild b = impl_->build;
   TargetProfile& p = b.profile;
+  if (impl_->options.fitShape) fitTheShape(b);
   const Vertices shaped = shapedVertices(m, p.shape);
   const JointPositions rest = regressJoints(m, shaped);
   {

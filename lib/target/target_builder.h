@@ -35,6 +35,7 @@ struct TargetBuildOptions {
   const PosePrior* prior = nullptr;
   int atlasSize = 1024;
   GlContext* overlayContext = nullptr;  // draws the fit overlays when given
+  bool fitShape = true;                 // one body shape for all photos (else the average body)
 };
 
 struct TargetBuild {
@@ -43,6 +44,7 @@ struct TargetBuild {
   cv::Mat background;              // RGB, the main photo without the person
   std::vector<cv::Mat> overlays;   // BGR, per photo (empty without an overlay context)
   double coverage = 0, mirroredCoverage = 0;
+  double silhouetteIouBefore = 0, silhouetteIouAfter = 0;  // mean over the photos, average body vs fitted shape
   std::vector<std::string> warnings;
 };
 
@@ -73,6 +75,7 @@ class TargetBuilder {
   TargetBuild finish();
 
  private:
+  void fitTheShape(TargetBuild& b);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
