@@ -246,6 +246,25 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   EXPECT_EQ(alphaMin, 0);    // transparent around the body
   EXPECT_EQ(alphaMax, 255);  // the body
   EXPECT_FALSE(cv::imread(dir + "/eval/compare_0003.jpg").empty());
+  // The one-shot form on a short clip: photos and a video of someone moving -> a playable video
+  // (the profile kept beside it).
+  r = run("transfer " + dir + "/cam01.png " + dir + "/cam02.png --calibration " + calibration + " --atlas 256 --motion " + p2s +
+          "/videos/cam03.mp4 --size 136x240 -o " + dir + "/oneshot.mp4");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NO_THROW(at::loadTargetProfile(dir + "/oneshot.target"));
+  cv::VideoCapture oneshot(dir + "/oneshot.mp4");
+  frames = 0;
+  while (oneshot.read(f)) ++frames;
+  EXPECT_EQ(frames, 50);  // 100 frames at 60/s -> 30/s
+  // In a calibrated camera: the man's own keypoints render in cam03's frame size.
+  r = run("transfer --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +
+          " --calibration " + calibration + " --camera cam03 --size 272x480 -o " + dir + "/cam03_%03d.png");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const cv::Mat cam03 = cv::imread(dir + "/cam03_010.png", cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(cam03.size(), cv::Size(272, 480));
+  r = run("transfer --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +
+          " --camera cam03 -o " + dir + "/x.mp4");
+  EXPECT_EQ(r.code, 2) << r.output;  // a camera needs its calibration
   r = run("eval --target " + dir + "/man.target --motion x.trc");
   EXPECT_EQ(r.code, 2) << r.output;
   r = run("eval --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +

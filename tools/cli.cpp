@@ -1,5 +1,9 @@
 #include "cli.h"
 
+#include <Eigen/Geometry>
+
+#include "render/camera.h"
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -85,4 +89,18 @@ bool runPipeline(GstElement* pipeline, const std::function<void()>& tick) {
 GstPadProbeReturn countBuffer(GstPad*, GstPadProbeInfo*, gpointer data) {
   ++*static_cast<guint64*>(data);
   return GST_PAD_PROBE_OK;
+}
+
+std::string cameraIntrinsics(const at::Camera& c) {
+  char text[128];
+  std::snprintf(text, sizeof text, "%.6f,%.6f,%.6f,%.6f", c.K(0, 0), c.K(1, 1), c.K(0, 2), c.K(1, 2));
+  return text;
+}
+
+std::string cameraExtrinsics(const at::Camera& c) {
+  const Eigen::AngleAxisd r(c.R);
+  const Eigen::Vector3d v = r.angle() * r.axis();
+  char text[192];
+  std::snprintf(text, sizeof text, "%.9f,%.9f,%.9f,%.9f,%.9f,%.9f", v.x(), v.y(), v.z(), c.t.x(), c.t.y(), c.t.z());
+  return text;
 }

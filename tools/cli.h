@@ -27,5 +27,16 @@ Args parseArgs(int argc, char** argv, int first, const std::vector<std::string>&
 // Runs to EOS or the first error (printed with its details); warnings are printed and go on.
 // `tick`, when given, is called about twice a second (progress lines).
 bool runPipeline(GstElement* pipeline, const std::function<void()>& tick = {});
+// The target step from `target`'s options (cmd_target.cpp), for `target` and the one-shot `transfer`.
+void makeTarget(const std::vector<std::string>& photos, const Args& a, const std::string& out, const char* usage);
+const std::vector<std::string>& targetOptions();  // the options makeTarget reads that take a value
+
+namespace at {
+struct Camera;
+}
+// smplrender's intrinsics ("fx,fy,cx,cy") and extrinsics ("rx,ry,rz,tx,ty,tz", Rodrigues) of a camera.
+std::string cameraIntrinsics(const at::Camera& c);
+std::string cameraExtrinsics(const at::Camera& c);
+
 // A pad probe counting buffers into the guint64 `data` points at.
 GstPadProbeReturn countBuffer(GstPad*, GstPadProbeInfo*, gpointer data);

@@ -17,8 +17,6 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
@@ -218,13 +216,7 @@ int cmdEval(int argc, char** argv) {
   // narrower); the projection holds as it is, so the render takes the file's size and the K.
   camera.width = reference.cols;
   camera.height = reference.rows;
-  cv::Mat rvec, R;
-  cv::eigen2cv(camera.R, R);
-  cv::Rodrigues(R, rvec);
-  char intrinsics[128], extrinsics[192];
-  std::snprintf(intrinsics, sizeof intrinsics, "%.6f,%.6f,%.6f,%.6f", camera.K(0, 0), camera.K(1, 1), camera.K(0, 2), camera.K(1, 2));
-  std::snprintf(extrinsics, sizeof extrinsics, "%.9f,%.9f,%.9f,%.9f,%.9f,%.9f", rvec.at<double>(0), rvec.at<double>(1),
-                rvec.at<double>(2), camera.t.x(), camera.t.y(), camera.t.z());
+  const std::string intrinsics = cameraIntrinsics(camera), extrinsics = cameraExtrinsics(camera);
   const int fps = std::max(1, static_cast<int>(std::lround(keypoints.fps)));
   // The target keeps the motion's own place (start-position empty: no re-anchoring).
   const std::string line = "filesrc location=" + inQuotes(motion) + " ! motionparse ! skelretarget target=" + inQuotes(target) +

@@ -20,9 +20,9 @@ const char* kTargetUsage =
     "Usage: actiontransfer target PHOTO... -o DIR.target [--calibration FILE [--cameras NAME,...]] [OPTIONS]\n"
     "\n"
     "Builds a target profile from photos of one person (1 to 8; front, side and back are best):\n"
-    "BlazePose finds the person, the body model is fitted to each photo (pose and camera), the\n"
-    "photos are fused into the body's UV texture, and the first photo without the person becomes\n"
-    "the background. Writes DIR/profile.json, texture.png, background.png and fit_<photo>.jpg.\n"
+    "BlazePose finds the person, the body model is fitted to each photo (pose and camera), one body\n"
+    "shape is fitted to all the silhouettes, the photos are fused into the body's UV texture, and\n"
+    "the first photo without the person becomes the background. Writes DIR/profile.json, texture.png, background.png and fit_<photo>.jpg.\n"
     "\n"
     "Options:\n"
     "  -o DIR               the profile folder to write\n"
@@ -34,6 +34,7 @@ const char* kTargetUsage =
     "  --pose-model NAME    lite, full (default) or heavy\n"
     "  --atlas N            texture size in texels (default 1024)\n"
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
+    "  --no-shape           keep the average body (no shape fit to the silhouettes)\n"
     "\n"
     "Example:\n"
     "  actiontransfer target front.jpg side.jpg back.jpg -o me.target\n"
@@ -54,31 +55,29 @@ std::vector<std::string> splitNames(const std::string& s) {
 
 }  // namespace
 
-int cmdTarget(int argc, char** argv) {
-  const Args a = parseArgs(argc, argv, 2,
-                           {"--output", "--calibration", "--calibration-up", "--cameras", "--pose-model", "--atlas", "--model"},
-                           {}, kTargetUsage, true);
-  const std::vector<std::string>& photos = a.positional;
+// The target step from the command line's options (shared by `target` and the one-shot `transfer`).
+void makeTarget(const std::vector<std::string>& photos, const Args& a, const std::string& out, const char* usage) {
   const std::vector<std::string> cameraNames = splitNames(a.get("--cameras"));
-  const std::string out = a.outputs.empty() ? "" : a.outputs.back(), calibration = a.get("--calibration");
+  const std::string calibration = a.get("--calibration");
   const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), variant = a.get("--pose-model", "full");
   const std::string up = a.get("--calibration-up", "z");
-  if (up != "y" && up != "z") usageError("--calibration-up: y or z", kTargetUsage);
+  if (up != "y" && up != "z") usageError("--calibration-up: y or z", usage);
   const bool zUp = up == "z";
   const int atlas = std::atoi(a.get("--atlas", "1024").c_str());
-  if (photos.empty() || out.empty()) usageError("target needs photos and -o DIR", kTargetUsage);
-  if (photos.size() > 8) usageError("at most 8 photos", kTargetUsage);
-  if (atlas < 64 || atlas > 4096) usageError("--atlas must be 64..4096", kTargetUsage);
+  if (photos.empty() || out.empty()) usageError("the target step needs photos and a profile folder", usage);
+  if (photos.size() > 8) usageError("at most 8 photos", usage);
+  if (atlas < 64 || atlas > 4096) usageError("--atlas must be 64..4096", usage);
   if (!cameraNames.empty() && cameraNames.size() != photos.size())
     usageError("--cameras names " + std::to_string(cameraNames.size()) + " cameras for " + std::to_string(photos.size()) +
                    " photos",
-               kTargetUsage);
+               usage);
+  if (variant != "lite" && variant != "full" && variant != "heavy") usageError("--pose-model: lite, full or heavy", usage);
   at::TargetBuildOptions o;
   o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.variant = variant == "lite" ? at::BlazePoseVariant::Lite : variant == "heavy" ? at::BlazePoseVariant::Heavy
                                                                                   : at::BlazePoseVariant::Full;
-  if (variant != "lite" && variant != "full" && variant != "heavy") usageError("--pose-model: lite, full or heavy", kTargetUsage);
   o.atlasSize = atlas;
+  o.fitShape = !a.flag("--no-shape");
   const at::BodyModel m = at::loadAnyBodyModel(model);
   std::unique_ptr<at::PosePrior> prior;
   const std::string priorPath = env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR);
@@ -114,6 +113,19 @@ int cmdTarget(int argc, char** argv) {
                 b.silhouetteIouAfter);
   std::printf("%s: %zu views, texture %dx%d (seen %.0f%%, with the mirrored fill %.0f%%)\n", out.c_str(),
               b.profile.views.size(), b.texture.cols, b.texture.rows, 100 * b.coverage, 100 * b.mirroredCoverage);
+}
+
+const std::vector<std::string>& targetOptions() {
+  static const std::vector<std::string> options = {"--calibration", "--calibration-up", "--cameras", "--pose-model", "--atlas",
+                                                   "--model"};
+  return options;
+}
+
+int cmdTarget(int argc, char** argv) {
+  std::vector<std::string> withValue = targetOptions();
+  withValue.push_back("--output");
+  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape"}, kTargetUsage, true);
+  makeTarget(a.positional, a, a.outputs.empty() ? "" : a.outputs.back(), kTargetUsage);
   return 0;
 }
 

@@ -1,5 +1,7 @@
 #include "texture/uv_texture.h"
 
+#include "render/atlas.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -82,33 +84,70 @@ UvTexelMap buildUvTexelMap(const BodyModel& m, int size) {
   return map;
 }
 
-cv::Mat depthBuffer(const BodyModel& m, const Vertices& skin, const Camera& camera) {
+cv::Mat depthBuffer(const BodyModel& m, const Vertices& skin, const Camera& camera, cv::Mat* parts) {
   cv::Mat depth(camera.height, camera.width, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  if (parts) *parts = cv::Mat(camera.height, camera.width, CV_8U, cv::Scalar(255));
   std::vector<Eigen::Vector3d> projected(m.skinVertices);  // pixel x, y (centres at +0.5), camera z
   for (int i = 0; i < m.skinVertices; ++i) {
     const Eigen::Vector3d c = camera.toCamera(skin.row(i).transpose().cast<double>());
     const Eigen::Vector3d p = camera.K * c;
     projected[i] = Eigen::Vector3d(p.x() / p.z() + 0.5, p.y() / p.z() + 0.5, c.z());
   }
-  for (const auto& t : m.triangles) {
+  for (size_t i = 0; i < m.triangles.size(); ++i) {
+    const Eigen::Vector3i& t = m.triangles[i];
     const Eigen::Vector3d &a = projected[t[0]], &b = projected[t[1]], &c = projected[t[2]];
     if (a.z() <= 0 || b.z() <= 0 || c.z() <= 0) continue;
+    const std::uint8_t part = parts ? static_cast<std::uint8_t>(triangleBodyPart(m, static_cast<int>(i))) : 0;
     rasterize(a.head<2>(), b.head<2>(), c.head<2>(), camera.width, camera.height, [&](int x, int y, const Eigen::Vector3f& w) {
       const float z = static_cast<float>(w[0] * a.z() + w[1] * b.z() + w[2] * c.z());
       float& d = depth.at<float>(y, x);
-      d = std::min(d, z);
+      if (z < d) {
+        d = z;
+        if (parts) parts->at<std::uint8_t>(y, x) = part;
+      }
     });
   }
   return depth;
 }
 
+DepthEdges depthEdgeDistance(const cv::Mat& depth, const cv::Mat& parts) {
+  cv::Mat notOutline(depth.size(), CV_8U, cv::Scalar(255)), notStep(depth.size(), CV_8U, cv::Scalar(255));
+  const float inf = std::numeric_limits<float>::infinity();
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const float d = depth.at<float>(y, x);
+      if (d == inf) continue;
+      if (x == 0 || y == 0 || x + 1 == depth.cols || y + 1 == depth.rows) {
+        notOutline.at<std::uint8_t>(y, x) = 0;
+        continue;
+      }
+      for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+        const float n = depth.at<float>(y + dy, x + dx);
+        if (n == inf) notOutline.at<std::uint8_t>(y, x) = 0;
+        else if (std::abs(n - d) > 0.04f && parts.at<std::uint8_t>(y + dy, x + dx) != parts.at<std::uint8_t>(y, x))
+          notStep.at<std::uint8_t>(y, x) = 0;
+      }
+    }
+  DepthEdges e;
+  cv::distanceTransform(notOutline, e.outline, cv::DIST_L2, 3);
+  cv::distanceTransform(notStep, e.partStep, cv::DIST_L2, 3);
+  return e;
+}
+
 ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureView& view) {
   const int n = map.size;
   ViewSamples s{cv::Mat(n, n, CV_32FC3, cv::Scalar(0, 0, 0)), cv::Mat(n, n, CV_32F, cv::Scalar(0))};
-  const cv::Mat depth = depthBuffer(m, view.skin, view.camera);
+  cv::Mat parts;
+  const cv::Mat depth = depthBuffer(m, view.skin, view.camera, &parts);
   // Pixels near the person's outline mix body and background: keep away from it.
   cv::Mat usable;
   if (!view.personMask.empty()) cv::erode(view.personMask > 0, usable, cv::Mat(), cv::Point(-1, -1), 1);
+  // The semantic rule: near the body's own outline and where one part passes in front of another
+  // (a depth step between parts; not the nose over the cheek), a fit a few pixels off samples the
+  // wrong thing (background, the other part).
+  const DepthEdges edges = depthEdgeDistance(depth, parts);
+  const cv::Rect body = cv::boundingRect(depth < std::numeric_limits<float>::infinity());
+  const double margin = std::max(1.5, 0.004 * body.height);  // ~7 px on a 1920-px-high full-body photo
   const Eigen::Vector3d eye = view.camera.centre();
   cv::Mat photo;
   view.rgb.convertTo(photo, CV_32FC3);
@@ -131,8 +170,12 @@ ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureV
       if (ix < 1 || iy < 1 || ix >= view.rgb.cols - 1 || iy >= view.rgb.rows - 1) continue;
       if (cam.z() > depth.at<float>(iy, ix) + 0.005 + 0.002 * cam.z()) continue;  // behind nearer skin
       if (!usable.empty() && !usable.at<std::uint8_t>(iy, ix)) continue;
+      // Where one part covers another a sample is kept out; by the outline, where only a grazing
+      // view may see the skin at all, it weighs less (the eroded person mask keeps the background out).
+      const float step = edges.partStep.at<float>(iy, ix), outline = edges.outline.at<float>(iy, ix);
+      if (step < margin) continue;
       s.colour.at<cv::Vec3f>(y, x) = bilinear(photo, px);
-      s.weight.at<float>(y, x) = static_cast<float>(facing * facing);
+      s.weight.at<float>(y, x) = static_cast<float>(facing * facing * std::min(1.0, std::min(step, outline) / (3 * margin)));
     }
   return s;
 }

@@ -41,8 +41,17 @@ struct ViewSamples {
   cv::Mat weight;  // CV_32F, 0 where the view does not see the texel
 };
 
-// Camera-space depth of the nearest skin surface per photo pixel (+inf where there is none).
-cv::Mat depthBuffer(const BodyModel& m, const Vertices& skin, const Camera& camera);
+// Camera-space depth of the nearest skin surface per photo pixel (+inf where there is none);
+// `parts`, when given, gets that surface's BodyPart per pixel (CV_8U, 255 where there is none).
+cv::Mat depthBuffer(const BodyModel& m, const Vertices& skin, const Camera& camera, cv::Mat* parts = nullptr);
+
+// Per pixel, the distance in pixels to the body's outline or to a step of more than 4 cm between
+// two parts (one in front of the other) in a depth buffer and its part map: the semantic rule
+// keeps samples a margin away from those edges.
+struct DepthEdges {
+  cv::Mat outline, partStep;  // CV_32F distances, pixels
+};
+DepthEdges depthEdgeDistance(const cv::Mat& depth, const cv::Mat& parts);
 
 ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureView& view);
 
