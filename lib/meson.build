@@ -36,6 +36,7 @@ lib_sources = files(
   'target/calibration.cpp',
   'target/target_profile.cpp',
   'target/target_builder.cpp',
+  'target/photo_exif.cpp',
   'eval/image_metrics.cpp',
 )
 libzip_dep = dependency('libzip')
@@ -44,11 +45,12 @@ opencv_dep = dependency('opencv4')  # core, imgproc, imgcodecs, dnn, ml
 egl_dep = dependency('egl')
 osmesa_dep = dependency('osmesa')
 toml_dep = dependency('tomlplusplus')  # camera calibration files
+exif_dep = dependency('libexif')  # photos' focal lengths
 lib_inc = include_directories('.')
 actiontransfer_lib = static_library('actiontransfer', lib_sources,
   include_directories : lib_inc,
-  dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep, egl_dep, osmesa_dep, toml_dep],
+  dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep, egl_dep, osmesa_dep, toml_dep, exif_dep],
   pic : true)
 actiontransfer_dep = declare_dependency(link_with : actiontransfer_lib,
   include_directories : lib_inc,
-  dependencies : [eigen_dep, opencv_dep])
+  dependencies : [eigen_dep, opencv_dep, exif_dep])

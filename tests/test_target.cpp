@@ -2,13 +2,20 @@
 // and errors that name the file and what is wrong.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <vector>
+
+#include <libexif/exif-data.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <Eigen/Geometry>
 
 #include "common/error.h"
 #include "target/calibration.h"
 #include "target/target_profile.h"
+#include "target/photo_exif.h"
 #include "test_data.h"
 
 using namespace at;
@@ -105,4 +112,52 @@ TEST(TargetProfile, RoundTripsAndRejectsBrokenFiles) {
   }
   EXPECT_THROW(loadTargetProfile("/no/such.target"), InputError);
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+// A JPEG with an EXIF block holding the given 35 mm equivalent focal length (libexif writes it,
+// as a camera would, in an APP1 segment after the start of image).
+std::string jpegWithFocal35(const std::string& name, int width, int height, int focal35) {
+  ExifData* exif = exif_data_new();
+  exif_data_set_byte_order(exif, EXIF_BYTE_ORDER_INTEL);
+  ExifEntry* e = exif_entry_new();
+  exif_content_add_entry(exif->ifd[EXIF_IFD_EXIF], e);
+  exif_entry_initialize(e, EXIF_TAG_FOCAL_LENGTH_IN_35MM_FILM);
+  exif_set_short(e->data, EXIF_BYTE_ORDER_INTEL, static_cast<ExifShort>(focal35));
+  exif_entry_unref(e);
+  unsigned char* block = nullptr;
+  unsigned int size = 0;
+  exif_data_save_data(exif, &block, &size);
+  exif_data_unref(exif);
+  std::vector<unsigned char> jpeg;
+  cv::imencode(".jpg", cv::Mat(height, width, CV_8UC3, cv::Scalar(90, 120, 150)), jpeg);
+  std::vector<unsigned char> out(jpeg.begin(), jpeg.begin() + 2);  // SOI
+  out.push_back(0xFF);
+  out.push_back(0xE1);
+  out.push_back(static_cast<unsigned char>((size + 2) >> 8));
+  out.push_back(static_cast<unsigned char>((size + 2) & 0xFF));
+  out.insert(out.end(), block, block + size);
+  out.insert(out.end(), jpeg.begin() + 2, jpeg.end());
+  free(block);
+  const std::string path = writeTemp(name, std::string(out.begin(), out.end()));
+  return path;
+}
+
+}  // namespace
+
+TEST(PhotoExif, FocalLengthFromThe35mmEquivalent) {
+  // A phone's 26 mm equivalent on a 3000x4000 portrait photo: 26 / 43.27 of the 5000 px diagonal.
+  const std::string photo = jpegWithFocal35("exif26.jpg", 300, 400, 26);
+  const auto f = at::exifFocalPixels(photo, 3000, 4000);
+  ASSERT_TRUE(f.has_value());
+  EXPECT_NEAR(*f, 26.0 * 5000.0 / std::hypot(36.0, 24.0), 0.5);
+  EXPECT_NEAR(*at::exifFocalPixels(photo, 4000, 3000), *f, 1e-9);  // either orientation
+  EXPECT_FALSE(at::exifFocalPixels(jpegWithFocal35("exif1.jpg", 300, 400, 1), 300, 400));  // implausible
+  std::vector<unsigned char> plain;
+  cv::imencode(".jpg", cv::Mat(40, 30, CV_8UC3, cv::Scalar(1, 2, 3)), plain);
+  EXPECT_FALSE(at::exifFocalPixelsFromData(plain.data(), plain.size(), 30, 40));
+  EXPECT_FALSE(at::exifFocalPixels("/no/such/photo.jpg", 30, 40));
+  const std::string junk(1000, '\xff');
+  EXPECT_FALSE(at::exifFocalPixelsFromData(reinterpret_cast<const unsigned char*>(junk.data()), junk.size(), 30, 40));
 }

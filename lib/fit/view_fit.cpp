@@ -84,7 +84,8 @@ ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const Pose
   if (known) {
     cam.K = known->K;
   } else {
-    const double f = 0.5 * height / std::tan(options.verticalFovDegrees * M_PI / 360.0);
+    const double f = options.focalPixels > 0 ? options.focalPixels
+                                             : 0.5 * height / std::tan(options.verticalFovDegrees * M_PI / 360.0);
     cam.K << f, 0, 0.5 * (width - 1), 0, f, 0.5 * (height - 1), 0, 0, 1;
   }
   for (int pass = 0; pass <= options.refinements; ++pass) {

@@ -20,6 +20,7 @@ struct PosePrior;
 
 struct ViewFitOptions {
   double verticalFovDegrees = 50.0;  // without a known camera (a phone's main camera, upright)
+  double focalPixels = 0;            // > 0: the focal length without a known camera (from EXIF)
   const PosePrior* prior = nullptr;
   double minVisibility = 0.5;        // image landmarks used for the camera and the refinement
   int refinements = 2;

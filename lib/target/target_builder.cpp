@@ -14,6 +14,7 @@
 #include "skeleton/bones.h"
 #include "fit/pose_fitter.h"
 #include "fit/shape_fit.h"
+#include "target/photo_exif.h"
 #include "texture/uv_texture.h"
 
 namespace at {
@@ -72,6 +73,7 @@ void TargetBuilder::addView(const TargetViewInput& in) {
     b.warnings.push_back(in.photo + ": the person is small in the photo; the texture will be coarse");
   ViewFitOptions vo;
   vo.prior = impl_->options.prior;
+  vo.focalPixels = in.focalPixels;
   Impl::Fitted f{in, {}};
   try {
     f.fit = fitView(impl_->m, b.profile.shape, l, in.rgb.cols, in.rgb.rows, in.camera, vo);
@@ -104,9 +106,10 @@ void TargetBuilder::fitTheShape(TargetBuild& b) {
   b.silhouetteIouBefore = s.iouBefore;
   b.silhouetteIouAfter = s.iouAfter;
   b.profile.shape = s.shape;
-  ViewFitOptions vo;
-  vo.prior = impl_->options.prior;
   for (Impl::Fitted& f : impl_->fitted) {
+    ViewFitOptions vo;
+    vo.prior = impl_->options.prior;
+    vo.focalPixels = f.input.focalPixels;
     try {
       f.fit = fitView(impl_->m, s.shape, f.input.landmarks, f.input.rgb.cols, f.input.rgb.rows, f.input.camera, vo);
     } catch (const std::exception& e) {
@@ -191,6 +194,7 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
     in.landmarks = tracker.process(in.rgb, 0.0);
     in.people = static_cast<int>(people.detectAll(in.rgb).size());
     if (photo.camera) in.camera = photo.camera->camera;
+    else if (const auto f = exifFocalPixels(photo.path, in.rgb.cols, in.rgb.rows)) in.focalPixels = *f;
     builder.addView(in);
   }
   return builder.finish();

@@ -56,6 +56,7 @@ struct TargetViewInput {
   PoseLandmarks landmarks;         // with the person mask (an empty mask: every pixel may be used)
   std::optional<Camera> camera;    // from a calibration, when there is one
   int people = 1;                  // people the detector saw (more than one: a warning)
+  double focalPixels = 0;          // without a camera: the photo's focal length when known (EXIF)
 };
 
 // The target step one photo at a time (for the uvtexturefuse element and the tool alike):
