@@ -95,3 +95,15 @@ TEST(Eval, PiecewiseWarpMovesTheBodyAndKeepsTheRoom) {
 }
 
 }  // namespace
+
+TEST(Eval, TheComparerAgreesWithTheOneShotComparison) {
+  const cv::Mat real = noiseImage(150, 110, 7), other = noiseImage(150, 110, 8);
+  const cv::Rect box(20, 30, 60, 50);
+  for (const cv::Rect& r : {cv::Rect(), box}) {
+    const at::FrameComparer c(real, r);
+    const at::FrameScores a = c.compare(other), b = at::compareFrames(real, other, r);
+    EXPECT_NEAR(a.ssim, b.ssim, 1e-9);
+    EXPECT_NEAR(a.psnr, b.psnr, 1e-9);
+    EXPECT_EQ(c.compare(real).psnr, 100.0);
+  }
+}

@@ -156,8 +156,8 @@ cv::Mat over(const cv::Mat& rgba, const cv::Mat& rgb) {
 
 struct Sums {
   double ssimFull = 0, psnrFull = 0, ssimBox = 0, psnrBox = 0;
-  void add(const cv::Mat& ours, const cv::Mat& real, const cv::Rect& box) {
-    const at::FrameScores f = at::compareFrames(ours, real), b = at::compareFrames(ours, real, box);
+  void add(const at::FrameComparer& full, const at::FrameComparer& box, const cv::Mat& candidate) {
+    const at::FrameScores f = full.compare(candidate), b = box.compare(candidate);
     ssimFull += f.ssim, psnrFull += f.psnr, ssimBox += b.ssim, psnrBox += b.psnr;
   }
 };
@@ -274,9 +274,10 @@ int cmdEval(int argc, char** argv) {
     // The 2D baseline: the reference's person warped by the keypoints, over the same plate.
     cv::Mat warped = plate.clone();
     at::piecewiseAffineWarp(reference, keypoints0, k).copyTo(warped, at::piecewiseAffineWarp(person, keypoints0, k));
-    ours.add(composed, frame, box);
-    copy.add(reference, frame, box);
-    warp.add(warped, frame, box);
+    const at::FrameComparer full(frame), inBox(frame, box);  // the real frame's statistics once for the three
+    ours.add(full, inBox, composed);
+    copy.add(full, inBox, reference);
+    warp.add(full, inBox, warped);
     boxArea += box.area();
     if (!save.empty()) {
       char name[64];

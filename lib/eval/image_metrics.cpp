@@ -9,22 +9,43 @@
 
 namespace at {
 
-FrameScores compareFrames(const cv::Mat& a, const cv::Mat& b, const cv::Rect& box) {
-  if (a.size() != b.size() || a.type() != b.type()) throw std::invalid_argument("compareFrames: images differ in size or type");
+namespace {
+cv::Rect clippedBox(const cv::Mat& a, const cv::Rect& box) {
   const cv::Rect r = box.empty() ? cv::Rect(0, 0, a.cols, a.rows) : (box & cv::Rect(0, 0, a.cols, a.rows));
   if (r.width < 11 || r.height < 11) throw std::invalid_argument("compareFrames: the box is smaller than SSIM's window");
-  const cv::Mat ra = a(r), rb = b(r);
+  return r;
+}
+
+FrameScores scores(const cv::Scalar& ssim, const cv::Scalar& mse, int channels) {
   FrameScores s;
-  const cv::Scalar ssim = cv::quality::QualitySSIM::compute(ra, rb, cv::noArray());
-  const cv::Scalar mse = cv::quality::QualityMSE::compute(ra, rb, cv::noArray());
   double meanMse = 0;
-  for (int c = 0; c < a.channels(); ++c) {
-    s.ssim += ssim[c] / a.channels();
-    meanMse += mse[c] / a.channels();
+  for (int c = 0; c < channels; ++c) {
+    s.ssim += ssim[c] / channels;
+    meanMse += mse[c] / channels;
   }
   // PSNR of the mean squared error over all channels, as the paper's tables (and skimage) do.
   s.psnr = meanMse <= 1e-10 ? 100.0 : std::min(100.0, 10.0 * std::log10(255.0 * 255.0 / meanMse));
   return s;
+}
+}  // namespace
+
+FrameScores compareFrames(const cv::Mat& a, const cv::Mat& b, const cv::Rect& box) {
+  if (a.size() != b.size() || a.type() != b.type()) throw std::invalid_argument("compareFrames: images differ in size or type");
+  const cv::Rect r = clippedBox(a, box);
+  const cv::Mat ra = a(r), rb = b(r);
+  return scores(cv::quality::QualitySSIM::compute(ra, rb, cv::noArray()), cv::quality::QualityMSE::compute(ra, rb, cv::noArray()),
+                a.channels());
+}
+
+FrameComparer::FrameComparer(const cv::Mat& real, const cv::Rect& box) : real_(real), box_(clippedBox(real, box)) {
+  ssim_ = cv::quality::QualitySSIM::create(real_(box_));
+}
+
+FrameScores FrameComparer::compare(const cv::Mat& candidate) const {
+  if (candidate.size() != real_.size() || candidate.type() != real_.type())
+    throw std::invalid_argument("compareFrames: images differ in size or type");
+  const cv::Mat c = candidate(box_);
+  return scores(ssim_->compute(c), cv::quality::QualityMSE::compute(real_(box_), c, cv::noArray()), real_.channels());
 }
 
 double brennerGradient(const cv::Mat& image, const cv::Mat& mask) {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/quality/qualityssim.hpp>
 
 namespace at {
 
@@ -16,6 +17,18 @@ struct FrameScores {
 };
 // `a` and `b` of one size and type (8-bit, 1 or 3 channels); `box` empty: the whole frame.
 FrameScores compareFrames(const cv::Mat& a, const cv::Mat& b, const cv::Rect& box = {});
+
+// Several candidates against one real frame: the real frame's SSIM statistics are computed once.
+class FrameComparer {
+ public:
+  FrameComparer(const cv::Mat& real, const cv::Rect& box = {});
+  FrameScores compare(const cv::Mat& candidate) const;
+
+ private:
+  cv::Mat real_;
+  cv::Rect box_;
+  cv::Ptr<cv::quality::QualitySSIM> ssim_;
+};
 
 // Mean of (I(x+2, y) - I(x, y))^2 over pairs of grey levels (0..255) that both lie where
 // `mask` is non-zero (empty mask: everywhere): the Brenner focus measure, higher is sharper.

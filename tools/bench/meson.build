@@ -20,3 +20,12 @@ if have_pose_models
   pose_bench_env.set('ACTIONTRANSFER_POSE_MODELS', default_pose_models)
   benchmark('pose', pose_bench, env : pose_bench_env, depends : pose_models, timeout : 900)
 endif
+target_bench = executable('target_bench', 'target_bench.cpp', dependencies : plugin_static_dep)
+if have_body_model and have_pose_models
+  target_bench_env = environment()
+  target_bench_env.set('ACTIONTRANSFER_DATA', data_dir)
+  target_bench_env.set('ACTIONTRANSFER_MODEL', default_model)
+  target_bench_env.set('ACTIONTRANSFER_PRIOR', default_prior)
+  target_bench_env.set('ACTIONTRANSFER_POSE_MODELS', default_pose_models)
+  benchmark('target', target_bench, env : target_bench_env, depends : [body_model, pose_prior, pose_models], timeout : 900)
+endif

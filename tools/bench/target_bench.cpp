@@ -1,0 +1,171 @@
+// Benchmark of the target step and of transfer: seconds to build a profile from 3 photos (frame 0
+// of the three calibrated Pose2Sim cameras; with the calibration and without it), split into
+// pose estimation, body fits, shape fit + texture; the texture's Brenner gradient against the
+// number of views (1, 2, 3); and frames/s of the transfer pipeline with that profile (CMU walk
+// -> the main photo's camera, at two output sizes).
+// Usage: target_bench   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_MODEL, _PRIOR, _POSE_MODELS)
+#include <gst/gst.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "body/model_file.h"
+#include "eval/image_metrics.h"
+#include "fit/pose_prior.h"
+#include "plugin.h"
+#include "target/calibration.h"
+#include "target/target_builder.h"
+#include "texture/uv_texture.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string env(const char* name, const std::string& fallback) {
+  const char* v = std::getenv(name);
+  return v ? v : fallback;
+}
+
+struct Photo {
+  std::string name;
+  cv::Mat rgb;
+};
+
+at::TargetBuild build(const at::BodyModel& m, const std::vector<Photo>& photos, const std::vector<at::CalibratedCamera>* cams,
+                      const at::TargetBuildOptions& o, bool report) {
+  const auto start = Clock::now();
+  at::PoseTrackerOptions to;
+  to.mask = true;
+  to.smoothing = false;
+  at::PoseTracker tracker(at::BlazePoseFiles::in(o.poseModelDir, o.variant), to);
+  at::TargetBuilder builder(m, o);
+  double perception = 0, fits = 0;
+  for (const Photo& p : photos) {
+    at::TargetViewInput in;
+    in.name = in.photo = p.name;
+    in.rgb = p.rgb;
+    auto t = Clock::now();
+    tracker.reset();
+    in.landmarks = tracker.process(p.rgb, 0.0);
+    perception += since(t);
+    if (cams) in.camera = at::calibratedCamera(*cams, p.name, "calibration").camera;
+    t = Clock::now();
+    builder.addView(in);
+    fits += since(t);
+  }
+  const auto t = Clock::now();
+  at::TargetBuild b = builder.finish();
+  const double finish = since(t);
+  if (report)
+    std::printf("  %zu photos%s: %.2f s (BlazePose %.2f s, body fits %.2f s, shape fit + refits + texture %.2f s); "
+                "silhouette IoU %.3f -> %.3f, seen %.0f%%\n",
+                photos.size(), cams ? ", calibrated" : "", since(start), perception, fits, finish, b.silhouetteIouBefore,
+                b.silhouetteIouAfter, 100 * b.coverage);
+  return b;
+}
+
+double brenner(const at::BodyModel& m, const cv::Mat& texture) {
+  const at::UvTexelMap map = at::buildUvTexelMap(m, texture.cols);
+  cv::Mat body(texture.rows, texture.cols, CV_8U);
+  for (int i = 0; i < texture.rows * texture.cols; ++i) body.data[i] = map.triangle[i] >= 0 ? 255 : 0;
+  cv::erode(body, body, cv::Mat());
+  return at::brennerGradient(texture, body);
+}
+
+double pipelineFps(const std::string& line, guint64& frames) {
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch(line.c_str(), &err);
+  if (!p) {
+    std::fprintf(stderr, "pipeline: %s\n", err ? err->message : "?");
+    g_clear_error(&err);
+    return 0;
+  }
+  const auto start = Clock::now();
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  GstBus* bus = gst_element_get_bus(p);
+  GstMessage* msg = gst_bus_timed_pop_filtered(bus, GST_CLOCK_TIME_NONE, static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  const double seconds = since(start);
+  if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) std::fprintf(stderr, "pipeline failed\n");
+  gst_message_unref(msg);
+  gst_object_unref(bus);
+  GstElement* sink = gst_bin_get_by_name(GST_BIN(p), "sink");
+  GstStructure* stats = nullptr;
+  g_object_get(sink, "stats", &stats, nullptr);
+  frames = 0;
+  gst_structure_get_uint64(stats, "rendered", &frames);
+  gst_structure_free(stats);
+  gst_object_unref(sink);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+  return frames / seconds;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  const std::string data = env("ACTIONTRANSFER_DATA", "../shared/data");
+  const std::string p2s = data + "/multiview/pose2sim_single";
+  const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml";
+  std::vector<Photo> photos;
+  for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    cv::VideoCapture video(p2s + "/videos/" + cam + ".mp4");
+    cv::Mat bgr;
+    if (!video.read(bgr)) {
+      std::fprintf(stderr, "target_bench: cannot read %s/videos/%s.mp4\n", p2s.c_str(), cam);
+      return 1;
+    }
+    Photo p{cam, {}};
+    cv::cvtColor(bgr, p.rgb, cv::COLOR_BGR2RGB);
+    photos.push_back(p);
+  }
+  const at::BodyModel m = at::loadAnyBodyModel(env("ACTIONTRANSFER_MODEL", ""));
+  const at::PosePrior prior = at::loadPosePrior(env("ACTIONTRANSFER_PRIOR", ""));
+  std::vector<at::CalibratedCamera> cams = at::readCalibration(calibration);
+  at::calibrationToYUp(cams);
+  at::TargetBuildOptions o;
+  o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", "");
+  o.prior = &prior;
+  std::printf("target profile from frame 0 of Pose2Sim cam01..03 (1080x1920), atlas 1024 (target < 20 s):\n");
+  build(m, photos, &cams, o, true);  // warm-up included in the figure: a user runs it once
+  build(m, photos, &cams, o, true);
+  build(m, photos, nullptr, o, true);
+  o.fitShape = false;
+  std::printf("  without the shape fit:\n");
+  build(m, photos, &cams, o, true);
+  o.fitShape = true;
+
+  std::printf("texture sharpness (Brenner gradient on the body's texels) against the number of views:\n");
+  for (size_t n = 1; n <= photos.size(); ++n) {
+    const std::vector<Photo> some(photos.begin(), photos.begin() + n);
+    const at::TargetBuild b = build(m, some, &cams, o, false);
+    std::printf("  %zu view%s: Brenner %.1f, seen %.0f%%, with the mirrored fill %.0f%%\n", n, n > 1 ? "s" : " ",
+                brenner(m, b.texture), 100 * b.coverage, 100 * b.mirroredCoverage);
+  }
+
+  // Transfer with a profile: the CMU walk rendered in the main photo's camera over the plate.
+  const at::TargetBuild b = build(m, {photos[0], photos[1]}, &cams, o, false);
+  const std::string dir = (std::filesystem::temp_directory_path() / "target_bench.target").string();
+  at::writeTarget(b, dir);
+  std::printf("transfer (131_01.bvh, 120 Hz -> 30 fps, into cam01's view over the plate), whole pipeline to fakesink:\n");
+  for (const char* size : {"width=540,height=960", "width=1080,height=1920"}) {
+    guint64 frames = 0;
+    const double fps = pipelineFps("filesrc location=" + data + "/mocap/cmu/131_01.bvh ! motionparse ! skelretarget target=" + dir +
+                                       " ! smplposegen target=" + dir + " ! smplrender target=" + dir + " ! video/x-raw," + size +
+                                       ",framerate=30/1 ! fakesink name=sink sync=false",
+                                   frames);
+    std::printf("  %s: %llu frames, %.1f fps\n", size, static_cast<unsigned long long>(frames), fps);
+  }
+  return 0;
+}
