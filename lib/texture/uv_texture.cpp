@@ -243,6 +243,44 @@ std::vector<int> buildMirrorTexels(const BodyModel& m, const UvTexelMap& map) {
   return mirror;
 }
 
+cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known) {
+  // Pull: premultiplied colour and weight averaged down a pyramid; push: every level's holes take
+  // the coarser level's colour, up to the full size.
+  std::vector<cv::Mat> colour(1), weight(1);
+  rgb.convertTo(colour[0], CV_32FC3);
+  known.convertTo(weight[0], CV_32F, 1.0 / 255);
+  cv::Mat w3;
+  cv::merge(std::vector<cv::Mat>{weight[0], weight[0], weight[0]}, w3);
+  colour[0] = colour[0].mul(w3);
+  while (colour.back().cols > 1 && colour.back().rows > 1) {
+    const cv::Size half((colour.back().cols + 1) / 2, (colour.back().rows + 1) / 2);
+    cv::Mat c, w;
+    cv::resize(colour.back(), c, half, 0, 0, cv::INTER_AREA);
+    cv::resize(weight.back(), w, half, 0, 0, cv::INTER_AREA);
+    colour.push_back(c);
+    weight.push_back(w);
+  }
+  cv::Mat result;
+  for (int l = static_cast<int>(colour.size()) - 1; l >= 0; --l) {
+    cv::Mat level(colour[l].size(), CV_32FC3, cv::Scalar(0, 0, 0));
+    cv::Mat up;
+    if (!result.empty()) cv::resize(result, up, colour[l].size(), 0, 0, cv::INTER_LINEAR);
+    for (int y = 0; y < level.rows; ++y)
+      for (int x = 0; x < level.cols; ++x) {
+        const float w = weight[l].at<float>(y, x);
+        const cv::Vec3f own = w > 1e-6f ? colour[l].at<cv::Vec3f>(y, x) / w : cv::Vec3f(128, 128, 128);
+        // Partly known texels (coarse levels) blend their own mean with the coarser fill.
+        const float a = up.empty() ? 1.0f : std::min(1.0f, w);
+        level.at<cv::Vec3f>(y, x) = up.empty() ? own : a * own + (1 - a) * up.at<cv::Vec3f>(y, x);
+      }
+    result = level;
+  }
+  cv::Mat out;
+  result.convertTo(out, CV_8UC3);
+  rgb.copyTo(out, known);
+  return out;
+}
+
 FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views, const std::vector<int>& mirror,
                        bool inpaint) {
   const int n = map.size;
@@ -296,11 +334,14 @@ FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& vi
   f.areaCoverage = area > 0 ? seenArea / area : 0;
   f.mirroredAreaCoverage = area > 0 ? (seenArea + mirroredArea) / area : 0;
   if (inpaint && seen > 0) {
-    // Unseen body texels and a margin around the islands (for filtering across seams).
+    // What nobody saw, and a margin around the islands (for filtering across seams), filled from
+    // the known texels only (pull-push over a pyramid): large unseen regions take their seen
+    // surroundings' colours instead of the atlas background's grey, as inpainting would give.
     cv::Mat grown;
     cv::dilate(body, grown, cv::Mat(), cv::Point(-1, -1), 3);
-    cv::Mat missing = grown & ~(f.seen | f.mirrored);
-    cv::inpaint(f.atlas, missing, f.atlas, 3, cv::INPAINT_TELEA);
+    const cv::Mat known = f.seen | f.mirrored;
+    const cv::Mat filled = pullPushFill(f.atlas, known);
+    filled.copyTo(f.atlas, grown & ~known);
   }
   return f;
 }

@@ -5,6 +5,7 @@
 // saw is filled in UV space. Atlas convention as everywhere: row 0 at v = 1.
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -67,7 +68,11 @@ struct FusedTexture {
 };
 // Per texel, the views weighing at least half the best one's, averaged by weight; unseen texels
 // whose mirror was seen take its colour (`mirror` from buildMirrorTexels; empty: no mirror fill);
-// the rest inpainted (OpenCV Telea), islands grown a few texels for seams.
+// the rest filled from the known texels (pullPushFill), islands grown a few texels for seams.
+// Every texel not `known` (CV_8U) gets a smooth fill from the known ones only: a weighted pyramid
+// averaged down and filled back up (pull-push). Known texels keep their colour.
+cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known);
+
 FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views,
                        const std::vector<int>& mirror = {}, bool inpaint = true);
 
