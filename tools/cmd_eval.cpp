@@ -12,6 +12,7 @@
 #include <limits>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,7 +44,8 @@ const char* kEvalUsage =
     "frame and inside the person's box (the projected keypoints, grown 15%), against two baselines\n"
     "from frame 0: the frame unchanged ('reference') and its person warped piecewise-affinely by\n"
     "the projected keypoints over the plate ('warp'). Motion row i is video frame i. Prints one\n"
-    "line per measure and method.\n"
+    "line per measure and method, and the rendered body's silhouette IoU with the person BlazePose\n"
+    "finds in each real frame.\n"
     "\n"
     "Options:\n"
     "  --target DIR         the target profile (actiontransfer target)\n"
@@ -229,8 +231,9 @@ int cmdEval(int argc, char** argv) {
   cv::Mat render0;
   if (!rendered.pull(render0)) throw at::InputError(motion, 0, "the motion gave no frames");
 
-  // The plate: frame 0 without the person (BlazePose's mask and the rendered body, grown).
+  // The plate: frame 0 without the person (BlazePose's mask, else the rendered body; grown).
   cv::Mat hole, person;
+  std::unique_ptr<at::PoseTracker> tracker;  // also finds the person in every real frame (silhouette IoU)
   cv::extractChannel(render0, hole, 3);
   hole = hole > 0;
   person = hole.clone();
@@ -238,11 +241,12 @@ int cmdEval(int argc, char** argv) {
     at::PoseTrackerOptions to;
     to.mask = true;
     to.smoothing = false;
-    at::PoseTracker tracker(at::BlazePoseFiles::in(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS), at::BlazePoseVariant::Full), to);
-    const at::PoseLandmarks l = tracker.process(reference, 0.0);
-    if (l.found) {
+    tracker = std::make_unique<at::PoseTracker>(
+        at::BlazePoseFiles::in(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS), at::BlazePoseVariant::Full), to);
+    const at::PoseLandmarks l = tracker->process(reference, 0.0);
+    if (l.found) {  // the real person only, so the plate (and the baselines) do not depend on the target
       person = l.mask > 0.5;
-      hole |= person;
+      hole = person.clone();
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "actiontransfer: warning: the plate uses the rendered body only (%s)\n", e.what());
@@ -259,8 +263,8 @@ int cmdEval(int argc, char** argv) {
 
   const std::vector<cv::Point2f> keypoints0 = project(camera, keypoints.frames.at(0));
   Sums ours, copy, warp;
-  int compared = 0;
-  double boxArea = 0;
+  int compared = 0, iouFrames = 0;
+  double boxArea = 0, iouSum = 0;
   cv::Mat frame, render;
   for (int i = 1; real.pull(frame) && rendered.pull(render); ++i) {
     if (i < first) continue;
@@ -279,6 +283,16 @@ int cmdEval(int argc, char** argv) {
     copy.add(full, inBox, reference);
     warp.add(full, inBox, warped);
     boxArea += box.area();
+    if (tracker) {  // how well the rendered body covers the real one: IoU with BlazePose's person mask
+      const at::PoseLandmarks l = tracker->process(frame, i / static_cast<double>(fps));
+      if (l.found) {
+        cv::Mat alpha;
+        cv::extractChannel(render, alpha, 3);
+        const cv::Mat body = alpha > 127, real = l.mask > 0.5;
+        iouSum += static_cast<double>(cv::countNonZero(body & real)) / std::max(1, cv::countNonZero(body | real));
+        ++iouFrames;
+      }
+    }
     if (!save.empty()) {
       char name[64];
       std::snprintf(name, sizeof name, "/render_%04d.png", i);
@@ -306,6 +320,7 @@ int cmdEval(int argc, char** argv) {
   for (const auto& [name, s] : methods) std::printf("psnr     full  %-9s  %.2f\n", name, s->psnrFull / compared);
   for (const auto& [name, s] : methods) std::printf("ssim     box   %-9s  %.4f\n", name, s->ssimBox / compared);
   for (const auto& [name, s] : methods) std::printf("psnr     box   %-9s  %.2f\n", name, s->psnrBox / compared);
+  if (iouFrames) std::printf("iou      body  render     %.4f  (silhouette against BlazePose's mask, %d frames)\n", iouSum / iouFrames, iouFrames);
   return 0;
 }
 
