@@ -60,9 +60,11 @@ static gboolean start(GstUvTextureFuse* self) {
     st.prior.reset();
     if (g_file_test(prior.c_str(), G_FILE_TEST_EXISTS)) st.prior = std::make_unique<at::PosePrior>(at::loadPosePrior(prior));
     st.camera_names = split_names(s.cameras);
+    st.cameras.clear();
     if (!s.calibration.empty()) {
-      std::vector<at::CalibratedCamera> cams = at::readCalibration(s.calibration);  // checked now, not at EOS
-      for (const auto& name : st.camera_names) at::calibratedCamera(cams, name, s.calibration);
+      st.cameras = at::readCalibration(s.calibration);  // checked now, not at EOS
+      if (s.z_up) at::calibrationToYUp(st.cameras);
+      for (const auto& name : st.camera_names) at::calibratedCamera(st.cameras, name, s.calibration);
     }
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, READ, ("%s", e.what()), (nullptr));
@@ -137,9 +139,7 @@ static GstFlowReturn at_uv_texture_fuse_chain(GstPad*, GstObject* parent, GstBuf
     if (!s.calibration.empty()) {
       if (view >= static_cast<int>(st.camera_names.size()))
         throw std::runtime_error("a calibration is set but `cameras` names no camera for this view");
-      std::vector<at::CalibratedCamera> cams = at::readCalibration(s.calibration);
-      if (s.z_up) at::calibrationToYUp(cams);
-      in.camera = at::calibratedCamera(cams, in.name, s.calibration).camera;
+      in.camera = at::calibratedCamera(st.cameras, in.name, s.calibration).camera;
     }
     st.builder->addView(in);
   } catch (const std::exception& e) {

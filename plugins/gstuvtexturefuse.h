@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "target/calibration.h"
+
 G_BEGIN_DECLS
 #define AT_TYPE_UV_TEXTURE_FUSE (at_uv_texture_fuse_get_type())
 G_DECLARE_FINAL_TYPE(GstUvTextureFuse, at_uv_texture_fuse, AT, UV_TEXTURE_FUSE, GstElement)
@@ -33,6 +35,7 @@ struct AtUvTextureFuseState {
   std::unique_ptr<at::PosePrior> prior;
   std::unique_ptr<at::TargetBuilder> builder;
   std::vector<std::string> camera_names;
+  std::vector<at::CalibratedCamera> cameras;  // the calibration's, Y-up
   GstVideoInfo video;
   guint64 frames = 0;
   bool warned_no_mask = false;
