@@ -22,6 +22,7 @@
 
 #include "perception/pose_skeleton.h"
 #include "posemeta.h"
+#include "videoframe.h"
 
 GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 #define GST_CAT_DEFAULT poseestimate_debug
@@ -131,23 +132,6 @@ static gboolean negotiate(GstPoseEstimate* self, GstCaps* incaps) {
   return ok;
 }
 
-/* The frame as RGB for the models (a view when it already is). */
-static cv::Mat frame_rgb(const GstVideoFrame& f) {
-  const GstVideoFormat fmt = GST_VIDEO_FRAME_FORMAT(&f);
-  const int channels = fmt == GST_VIDEO_FORMAT_RGB || fmt == GST_VIDEO_FORMAT_BGR ? 3 : 4;
-  cv::Mat view(GST_VIDEO_FRAME_HEIGHT(&f), GST_VIDEO_FRAME_WIDTH(&f), CV_8UC(channels), GST_VIDEO_FRAME_PLANE_DATA(&f, 0),
-               GST_VIDEO_FRAME_PLANE_STRIDE(&f, 0));
-  cv::Mat rgb;
-  switch (fmt) {
-    case GST_VIDEO_FORMAT_RGB: return view;
-    case GST_VIDEO_FORMAT_BGR: cv::cvtColor(view, rgb, cv::COLOR_BGR2RGB); break;
-    case GST_VIDEO_FORMAT_RGBA:
-    case GST_VIDEO_FORMAT_RGBx: cv::cvtColor(view, rgb, cv::COLOR_RGBA2RGB); break;
-    default: cv::cvtColor(view, rgb, cv::COLOR_BGRA2RGB); break;
-  }
-  return rgb;
-}
-
 static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
   auto* self = AT_POSE_ESTIMATE(parent);
   if (!*self->tracker || GST_VIDEO_INFO_FORMAT(&self->video) == GST_VIDEO_FORMAT_UNKNOWN) {
@@ -169,7 +153,7 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   at::PoseLandmarks pose;
   try {
     if (!self->settings->tracking) (*self->tracker)->reset();
-    pose = (*self->tracker)->process(frame_rgb(frame), seconds);
+    pose = (*self->tracker)->process(at_video_frame_rgb(frame), seconds);
   } catch (const std::exception& e) {
     gst_video_frame_unmap(&frame);
     gst_buffer_unref(buf);

@@ -225,15 +225,7 @@ static void choose_camera(GstSmplRender* self, const AtBodyPoseFrame& f) {
   at::Camera c = at::cameraFramingBody(st.video.width, st.video.height, skin, at::bodyFacing(f.rotations), s.fov);
   if (st.target_camera) {
     /* The target's photo camera, its intrinsics scaled to the negotiated frame. */
-    const at::Camera& t = *st.target_camera;
-    c = t;
-    c.width = st.video.width;
-    c.height = st.video.height;
-    const double sx = static_cast<double>(c.width) / t.width, sy = static_cast<double>(c.height) / t.height;
-    c.K.row(0) *= sx;
-    c.K.row(1) *= sy;
-    c.K(0, 2) = (t.K(0, 2) + 0.5) * sx - 0.5;
-    c.K(1, 2) = (t.K(1, 2) + 0.5) * sy - 0.5;
+    c = at::resizedCamera(*st.target_camera, st.video.width, st.video.height);
   }
   if (!s.intrinsics.empty()) c.K = at::parseIntrinsics(s.intrinsics);  // validated when set
   if (!s.extrinsics.empty()) at::parseExtrinsics(s.extrinsics, c.R, c.t);

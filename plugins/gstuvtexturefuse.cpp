@@ -15,14 +15,14 @@
  */
 #include "gstuvtexturefuse.h"
 
-#include <sstream>
-
 #include <opencv2/imgproc.hpp>
 
 #include "body/model_file.h"
 #include "bodyposestream.h"
 #include "fit/pose_prior.h"
+#include "motion/text_lines.h"
 #include "posemeta.h"
+#include "videoframe.h"
 #include "render/gl_context.h"
 #include "target/calibration.h"
 #include "target/target_builder.h"
@@ -41,14 +41,6 @@ static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
 
 G_DEFINE_TYPE(GstUvTextureFuse, at_uv_texture_fuse, GST_TYPE_ELEMENT);
 
-static std::vector<std::string> split_names(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  for (std::istringstream in(s); std::getline(in, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 static gboolean start(GstUvTextureFuse* self) {
   const AtUvTextureFuseSettings& s = *self->settings;
   AtUvTextureFuseState& st = *self->state;
@@ -59,7 +51,7 @@ static gboolean start(GstUvTextureFuse* self) {
     const std::string prior = env ? env : AT_DEFAULT_PRIOR;
     st.prior.reset();
     if (g_file_test(prior.c_str(), G_FILE_TEST_EXISTS)) st.prior = std::make_unique<at::PosePrior>(at::loadPosePrior(prior));
-    st.camera_names = split_names(s.cameras);
+    st.camera_names = at::splitList(s.cameras);
     st.cameras.clear();
     if (!s.calibration.empty()) {
       st.cameras = at::readCalibration(s.calibration);  // checked now, not at EOS
@@ -87,22 +79,6 @@ static void stop(GstUvTextureFuse* self) {
   gst_video_info_init(&st.video);
 }
 
-static cv::Mat frame_rgb(const GstVideoFrame& f) {
-  const GstVideoFormat fmt = GST_VIDEO_FRAME_FORMAT(&f);
-  const int channels = fmt == GST_VIDEO_FORMAT_RGB || fmt == GST_VIDEO_FORMAT_BGR ? 3 : 4;
-  const cv::Mat view(GST_VIDEO_FRAME_HEIGHT(&f), GST_VIDEO_FRAME_WIDTH(&f), CV_8UC(channels), GST_VIDEO_FRAME_PLANE_DATA(&f, 0),
-                     GST_VIDEO_FRAME_PLANE_STRIDE(&f, 0));
-  const bool bgr = fmt == GST_VIDEO_FORMAT_BGR || fmt == GST_VIDEO_FORMAT_BGRA || fmt == GST_VIDEO_FORMAT_BGRx;
-  cv::Mat rgb;
-  if (channels == 3) {
-    if (bgr) cv::cvtColor(view, rgb, cv::COLOR_BGR2RGB);
-    else rgb = view.clone();
-  } else {
-    cv::cvtColor(view, rgb, bgr ? cv::COLOR_BGRA2RGB : cv::COLOR_RGBA2RGB);
-  }
-  return rgb;
-}
-
 static GstFlowReturn at_uv_texture_fuse_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
   auto* self = AT_UV_TEXTURE_FUSE(parent);
   AtUvTextureFuseState& st = *self->state;
@@ -123,7 +99,7 @@ static GstFlowReturn at_uv_texture_fuse_chain(GstPad*, GstObject* parent, GstBuf
     return GST_FLOW_ERROR;
   }
   at::TargetViewInput in;
-  in.rgb = frame_rgb(frame);
+  in.rgb = at_video_frame_rgb(frame).clone();  // kept past the unmap
   gst_video_frame_unmap(&frame);
   in.landmarks = *meta->pose;
   gst_buffer_unref(buf);

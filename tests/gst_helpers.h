@@ -7,6 +7,21 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
+// An RGB image (rows 4-byte aligned, as GStreamer's RGB stride wants) as frame `index` at `fps`.
+inline GstBuffer* rgbBuffer(const cv::Mat& rgb, int index, int fps = 30) {
+  GstBuffer* b = gst_buffer_new_memdup(rgb.data, rgb.total() * 3);
+  GST_BUFFER_PTS(b) = index * GST_SECOND / fps;
+  GST_BUFFER_DURATION(b) = GST_SECOND / fps;
+  return b;
+}
+
+inline std::string videoCaps(const cv::Mat& rgb, int fps = 30) {
+  return "video/x-raw,format=RGB,width=" + std::to_string(rgb.cols) + ",height=" + std::to_string(rgb.rows) + ",framerate=" +
+         std::to_string(fps) + "/1";
+}
+
 inline std::vector<GstBuffer*> pullAll(GstHarness* h) {
   std::vector<GstBuffer*> out;
   while (GstBuffer* b = gst_harness_try_pull(h)) out.push_back(b);

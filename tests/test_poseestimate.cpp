@@ -26,18 +26,6 @@ using namespace at;
 namespace {
 
 
-GstBuffer* rgbBuffer(const cv::Mat& rgb, int index) {
-  GstBuffer* b = gst_buffer_new_memdup(rgb.data, rgb.total() * 3);
-  GST_BUFFER_PTS(b) = index * GST_SECOND / 30;
-  GST_BUFFER_DURATION(b) = GST_SECOND / 30;
-  return b;
-}
-
-std::string videoCaps(const cv::Mat& rgb) {
-  return "video/x-raw,format=RGB,width=" + std::to_string(rgb.cols) + ",height=" + std::to_string(rgb.rows) +
-         ",framerate=30/1";
-}
-
 cv::Mat skierRgb(nlohmann::json* annotation = nullptr) {
   const std::string dir = dataDir() + "/images/coco_skier";
   cv::Mat rgb;

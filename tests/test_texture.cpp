@@ -108,8 +108,7 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   EXPECT_GE(fused.mirroredCoverage, 0.84);
   {  // Where the unseen skin is, for people to look at: red on the body, from four sides.
     cv::Mat where(atlasSize, atlasSize, CV_8UC4, cv::Scalar(230, 230, 230, 255));
-    cv::Mat body(atlasSize, atlasSize, CV_8U, cv::Scalar(0));
-    for (int i = 0; i < atlasSize * atlasSize; ++i) body.data[i] = map.triangle[i] >= 0 ? 255 : 0;
+    cv::Mat body = map.bodyMask();
     cv::dilate(body, body, cv::Mat(), cv::Point(-1, -1), 2);  // off-body texels grey, so seams do not bleed red
     where.setTo(cv::Scalar(230, 40, 40, 255), body & ~(fused.seen | fused.mirrored));
     where.setTo(cv::Scalar(120, 120, 240, 255), fused.mirrored);

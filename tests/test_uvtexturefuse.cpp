@@ -34,17 +34,6 @@ cv::Mat firstFrame(const std::string& cam) {
   return rgb;
 }
 
-GstBuffer* rgbBuffer(const cv::Mat& rgb, int index) {
-  GstBuffer* b = gst_buffer_new_memdup(rgb.data, rgb.total() * 3);  // widths here keep rows 4-byte aligned
-  GST_BUFFER_PTS(b) = index * GST_SECOND;
-  GST_BUFFER_DURATION(b) = GST_SECOND;
-  return b;
-}
-
-std::string videoCaps(const cv::Mat& rgb) {
-  return "video/x-raw,format=RGB,width=" + std::to_string(rgb.cols) + ",height=" + std::to_string(rgb.rows) + ",framerate=1/1";
-}
-
 // Messages of one type the harness's element posted, as text.
 std::vector<std::string> busMessages(GstHarness* h, GstMessageType type) {
   std::vector<std::string> out;
@@ -80,12 +69,12 @@ TEST(UvTextureFuse, TwoCalibratedPhotosGiveTheAtlasAndAProfile) {
   const std::string dir = "test-output/uvtexturefuse.target";
   std::system(("rm -rf " + dir).c_str());
   GstHarness* h = fuseHarness("atlas-size=256 calibration=" + calibration + " cameras=cam01,cam02 location=" + dir);
-  gst_harness_set_src_caps_str(h, videoCaps(cam01).c_str());
-  ASSERT_EQ(gst_harness_push(h, rgbBuffer(cam01, 0)), GST_FLOW_OK);
+  gst_harness_set_src_caps_str(h, videoCaps(cam01, 1).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(cam01, 0, 1)), GST_FLOW_OK);
   // A frame without a person in between: skipped, with a warning naming it.
   const cv::Mat empty(cam01.rows, cam01.cols, CV_8UC3, cv::Scalar(40, 40, 40));
-  ASSERT_EQ(gst_harness_push(h, rgbBuffer(empty, 1)), GST_FLOW_OK);
-  ASSERT_EQ(gst_harness_push(h, rgbBuffer(cam02, 2)), GST_FLOW_OK);
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(empty, 1, 1)), GST_FLOW_OK);
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(cam02, 2, 1)), GST_FLOW_OK);
   EXPECT_EQ(gst_harness_try_pull(h), nullptr);  // nothing before EOS
   ASSERT_TRUE(gst_harness_push_event(h, gst_event_new_eos()));
   std::vector<GstBuffer*> out = pullAll(h);
@@ -152,8 +141,8 @@ TEST(UvTextureFuse, NoUsablePhotoIsAnError) {
   NEED_POSE_MODELS();
   GstHarness* h = fuseHarness("atlas-size=128");
   const cv::Mat empty(480, 640, CV_8UC3, cv::Scalar(40, 40, 40));
-  gst_harness_set_src_caps_str(h, videoCaps(empty).c_str());
-  ASSERT_EQ(gst_harness_push(h, rgbBuffer(empty, 0)), GST_FLOW_OK);
+  gst_harness_set_src_caps_str(h, videoCaps(empty, 1).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(empty, 0, 1)), GST_FLOW_OK);
   gst_harness_push_event(h, gst_event_new_eos());
   EXPECT_EQ(gst_harness_try_pull(h), nullptr);
   const std::vector<std::string> errors = busMessages(h, GST_MESSAGE_ERROR);

@@ -8,6 +8,11 @@
 #include <cstdio>
 #include <cstdlib>
 
+std::string env(const char* name, const char* fallback) {
+  const char* v = std::getenv(name);
+  return v ? v : fallback;
+}
+
 [[noreturn]] void usageError(const std::string& what, const char* usage) {
   std::fprintf(stderr, "actiontransfer: %s\n\n%s", what.c_str(), usage);
   std::exit(2);

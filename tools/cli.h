@@ -19,6 +19,9 @@ struct Args {
   }
 };
 
+// The environment variable's value, or `fallback` when it is not set.
+std::string env(const char* name, const char* fallback);
+
 // Prints the problem and the usage, exits with status 2.
 [[noreturn]] void usageError(const std::string& what, const char* usage);
 // -h/--help print `usage` and exit 0; -o is --output, -q is --quiet; "--key=value" works too.

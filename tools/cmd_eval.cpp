@@ -63,11 +63,6 @@ const char* kEvalUsage =
     "  actiontransfer eval --target man.target --motion S00_P00_T01_BalancingTrial_0-100.trc \\\n"
     "      --calibration Calib_cams01-03.toml --camera cam03 --video cam03.mp4 --save-frames out/eval\n";
 
-std::string env(const char* name, const char* fallback) {
-  const char* v = std::getenv(name);
-  return v ? v : fallback;
-}
-
 std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 // A pipeline ending in an appsink, pulled frame by frame (so two run side by side, in step).
@@ -169,13 +164,9 @@ void textureMeasures(const std::string& target, const at::TargetProfile& p, cons
   if (bgr.empty()) throw at::InputError(target + "/" + p.texture, 0, "not an image OpenCV can read");
   if (bgr.cols != bgr.rows) throw at::InputError(target + "/" + p.texture, 0, "the texture is not square");
   const at::BodyModel m = at::loadAnyBodyModel(modelPath);
-  const at::UvTexelMap map = at::buildUvTexelMap(m, bgr.cols);
-  cv::Mat body(bgr.rows, bgr.cols, CV_8U);
-  for (int i = 0; i < bgr.rows * bgr.cols; ++i) body.data[i] = map.triangle[i] >= 0 ? 255 : 0;
-  cv::erode(body, body, cv::Mat());  // pairs across an island's edge are the layout, not the texture
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  std::printf("brenner  texture  %.2f  (%zu views)\n", at::brennerGradient(rgb, body), p.views.size());
+  std::printf("brenner  texture  %.2f  (%zu views)\n", at::textureBrenner(rgb, at::buildUvTexelMap(m, rgb.cols)), p.views.size());
 }
 
 }  // namespace

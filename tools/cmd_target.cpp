@@ -3,7 +3,6 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -11,6 +10,7 @@
 #include "cli.h"
 #include "common/error.h"
 #include "fit/pose_prior.h"
+#include "motion/text_lines.h"
 #include "render/gl_context.h"
 #include "target/target_builder.h"
 
@@ -40,24 +40,11 @@ const char* kTargetUsage =
     "  actiontransfer target front.jpg side.jpg back.jpg -o me.target\n"
     "  actiontransfer target cam01.png cam02.png --calibration Calib.toml -o man.target\n";
 
-std::string env(const char* name, const char* fallback) {
-  const char* v = std::getenv(name);
-  return v ? v : fallback;
-}
-
-std::vector<std::string> splitNames(const std::string& s) {
-  std::vector<std::string> out;
-  std::string item;
-  for (std::istringstream in(s); std::getline(in, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 }  // namespace
 
 // The target step from the command line's options (shared by `target` and the one-shot `transfer`).
 void makeTarget(const std::vector<std::string>& photos, const Args& a, const std::string& out, const char* usage) {
-  const std::vector<std::string> cameraNames = splitNames(a.get("--cameras"));
+  const std::vector<std::string> cameraNames = at::splitList(a.get("--cameras"));
   const std::string calibration = a.get("--calibration");
   const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), variant = a.get("--pose-model", "full");
   const std::string up = a.get("--calibration-up", "z");

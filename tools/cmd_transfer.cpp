@@ -101,10 +101,7 @@ int cmdTransfer(int argc, char** argv) {
   }
   if (camera) {
     if (width) {  // the calibrated camera's intrinsics scaled to the asked size
-      const double sx = static_cast<double>(width) / camera->width, sy = static_cast<double>(height) / camera->height;
-      camera->K(0, 0) *= sx, camera->K(1, 1) *= sy;
-      camera->K(0, 2) = (camera->K(0, 2) + 0.5) * sx - 0.5;
-      camera->K(1, 2) = (camera->K(1, 2) + 0.5) * sy - 0.5;
+      camera = at::resizedCamera(*camera, width, height);
     } else {
       width = camera->width, height = camera->height;
     }

@@ -7,6 +7,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/quality.hpp>
 
+#include "texture/uv_texture.h"
+
 namespace at {
 
 namespace {
@@ -67,6 +69,13 @@ double brennerGradient(const cv::Mat& image, const cv::Mat& mask) {
     }
   }
   return count ? sum / count : 0.0;
+}
+
+double textureBrenner(const cv::Mat& texture, const UvTexelMap& map) {
+  if (texture.rows != map.size || texture.cols != map.size) throw std::invalid_argument("textureBrenner: the texel map's size differs");
+  cv::Mat body;
+  cv::erode(map.bodyMask(), body, cv::Mat());
+  return brennerGradient(texture, body);
 }
 
 cv::Rect boxAround(const std::vector<cv::Point2f>& points, cv::Size size, double margin) {

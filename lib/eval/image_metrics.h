@@ -11,6 +11,8 @@
 
 namespace at {
 
+struct UvTexelMap;
+
 struct FrameScores {
   double ssim = 0;  // mean over channels, 0..1
   double psnr = 0;  // dB, mean over channels (capped at 100 for identical images)
@@ -33,6 +35,10 @@ class FrameComparer {
 // Mean of (I(x+2, y) - I(x, y))^2 over pairs of grey levels (0..255) that both lie where
 // `mask` is non-zero (empty mask: everywhere): the Brenner focus measure, higher is sharper.
 double brennerGradient(const cv::Mat& image, const cv::Mat& mask = {});
+
+// The Brenner gradient of a UV texture (RGB) over its body texels, an island's edge left out
+// (pairs across it are the layout, not the texture). `map` of the texture's size.
+double textureBrenner(const cv::Mat& texture, const UvTexelMap& map);
 
 // The box around points (NaN points skipped), grown by `margin` of its height on every side and
 // clipped to size; empty when no point is finite.

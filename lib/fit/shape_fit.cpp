@@ -13,15 +13,8 @@ namespace at {
 namespace {
 
 Camera scaled(const Camera& c, double s) {
-  Camera out = c;
-  out.width = std::max(1, static_cast<int>(std::lround(c.width * s)));
-  out.height = std::max(1, static_cast<int>(std::lround(c.height * s)));
-  out.K.row(0) *= s;
-  out.K.row(1) *= s;
-  out.K(0, 2) = (c.K(0, 2) + 0.5) * s - 0.5;
-  out.K(1, 2) = (c.K(1, 2) + 0.5) * s - 0.5;
-  out.K(2, 2) = 1;
-  return out;
+  return resizedCamera(c, std::max(1, static_cast<int>(std::lround(c.width * s))),
+                       std::max(1, static_cast<int>(std::lround(c.height * s))));
 }
 
 // The image joints' reprojection (robust beyond `huber` pixels) as a function of the body's

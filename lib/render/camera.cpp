@@ -9,6 +9,19 @@
 
 namespace at {
 
+Camera resizedCamera(const Camera& c, int width, int height) {
+  Camera out = c;
+  out.width = width;
+  out.height = height;
+  const double sx = static_cast<double>(width) / c.width, sy = static_cast<double>(height) / c.height;
+  out.K(0, 0) *= sx;
+  out.K(0, 1) *= sx;
+  out.K(1, 1) *= sy;
+  out.K(0, 2) = (c.K(0, 2) + 0.5) * sx - 0.5;
+  out.K(1, 2) = (c.K(1, 2) + 0.5) * sy - 0.5;
+  return out;
+}
+
 Eigen::Vector2d Camera::project(const Eigen::Vector3d& world) const {
   const Eigen::Vector3d p = K * toCamera(world);
   return p.head<2>() / p.z();

@@ -31,6 +31,10 @@ Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eige
 // The direction a pose's body faces: the root rotation applied to the model's front (+Z).
 Eigen::Vector3d bodyFacing(const BodyPose& pose);
 
+// The same camera for an image of another size: focal lengths and principal point scaled per axis
+// (pixel centres kept: (c + 0.5) * s - 0.5).
+Camera resizedCamera(const Camera& c, int width, int height);
+
 // "fx,fy,cx,cy" -> K. Throws std::invalid_argument on a malformed or non-positive focal length.
 Eigen::Matrix3d parseIntrinsics(const std::string& text);
 // "rx,ry,rz,tx,ty,tz" (Rodrigues rotation vector, translation in metres) -> R, t.

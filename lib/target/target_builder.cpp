@@ -96,7 +96,7 @@ void TargetBuilder::fitTheShape(TargetBuild& b) {
     v.pose = f.fit.pose;
     v.translation = f.fit.translation;
     v.mask = f.input.landmarks.mask > 0.5;
-    imageJointTargets(f.input.landmarks, 0.5, v.joints, v.confidence);
+    imageJointTargets(f.input.landmarks, ViewFitOptions{}.minVisibility, v.joints, v.confidence);
     views.push_back(v);
   }
   ShapeFitOptions so;

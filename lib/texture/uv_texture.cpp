@@ -14,6 +14,12 @@
 
 namespace at {
 
+cv::Mat UvTexelMap::bodyMask() const {
+  cv::Mat body(size, size, CV_8U);
+  for (int i = 0; i < size * size; ++i) body.data[i] = triangle[i] >= 0 ? 255 : 0;
+  return body;
+}
+
 int UvTexelMap::texels() const {
   return static_cast<int>(std::count_if(triangle.begin(), triangle.end(), [](int t) { return t >= 0; }));
 }
@@ -298,11 +304,10 @@ FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& vi
       }
   f.atlas = cv::Mat(n, n, CV_8UC3, cv::Scalar(128, 128, 128));
   f.seen = cv::Mat(n, n, CV_8U, cv::Scalar(0));
-  cv::Mat body(n, n, CV_8U, cv::Scalar(0));
+  const cv::Mat body = map.bodyMask();
   int seen = 0;
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
-      if (map.triangle[static_cast<size_t>(y) * n + x] >= 0) body.at<std::uint8_t>(y, x) = 255;
       const float w = total.at<float>(y, x);
       if (w <= 0) continue;
       const cv::Vec3f c = sum.at<cv::Vec3f>(y, x) / w;

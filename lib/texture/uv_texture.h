@@ -23,6 +23,7 @@ struct UvTexelMap {
   std::vector<Eigen::Vector3f> weights;   // barycentric weights of the triangle's corners
   std::vector<float> area;                // per texel, the rest-pose skin area it covers (m^2)
   int texels() const;                     // texels on the body
+  cv::Mat bodyMask() const;               // CV_8U, 255 on the body's texels
 };
 UvTexelMap buildUvTexelMap(const BodyModel& m, int size);
 

@@ -74,14 +74,6 @@ at::TargetBuild build(const at::BodyModel& m, const std::vector<Photo>& photos, 
   return b;
 }
 
-double brenner(const at::BodyModel& m, const cv::Mat& texture) {
-  const at::UvTexelMap map = at::buildUvTexelMap(m, texture.cols);
-  cv::Mat body(texture.rows, texture.cols, CV_8U);
-  for (int i = 0; i < texture.rows * texture.cols; ++i) body.data[i] = map.triangle[i] >= 0 ? 255 : 0;
-  cv::erode(body, body, cv::Mat());
-  return at::brennerGradient(texture, body);
-}
-
 double pipelineFps(const std::string& line, guint64& frames) {
   GError* err = nullptr;
   GstElement* p = gst_parse_launch(line.c_str(), &err);
@@ -151,7 +143,7 @@ int main(int argc, char** argv) {
     const std::vector<Photo> some(photos.begin(), photos.begin() + n);
     const at::TargetBuild b = build(m, some, &cams, o, false);
     std::printf("  %zu view%s: Brenner %.1f, seen %.0f%%, with the mirrored fill %.0f%%\n", n, n > 1 ? "s" : " ",
-                brenner(m, b.texture), 100 * b.coverage, 100 * b.mirroredCoverage);
+                at::textureBrenner(b.texture, at::buildUvTexelMap(m, b.texture.cols)), 100 * b.coverage, 100 * b.mirroredCoverage);
   }
 
   // Transfer with a profile: the CMU walk rendered in the main photo's camera over the plate.
