@@ -99,6 +99,8 @@ class ShapeObjective : public cv::MinProblemSolver::Function {
       const ShapeParameter& p = m_.shapeParameters[index_[k]];
       const double outside = std::max(0.0, p.minimum - x[k]) + std::max(0.0, x[k] - p.maximum);
       const double d = (std::clamp(x[k], p.minimum, p.maximum) - start_[index_[k]]) / options_.priorSigma;
+      // The prior in the silhouette's units (comparison-size pixels): a sigma away costs 0.02 px;
+      // beyond the range a steep wall, as Nelder-Mead takes no bounds.
       e += 0.02 * d * d + 100 * outside * outside;
     }
     Terms t = evaluate(shapeOf(x));
