@@ -63,6 +63,6 @@ gboolean actiontransfer_plugin_init(GstPlugin* plugin) {
 gboolean actiontransfer_register_static(void) {
   return gst_plugin_register_static(GST_VERSION_MAJOR, GST_VERSION_MINOR, "actiontransfer",
                                     "Motion transfer onto a target person through a 3D body model",
-                                    actiontransfer_plugin_init, PACKAGE_VERSION, "MIT", "actiontransfer", "actiontransfer",
+                                    actiontransfer_plugin_init, PACKAGE_VERSION, "MIT/X11", "actiontransfer", "actiontransfer",
                                     "https://example.invalid/actiontransfer");
 }

@@ -56,3 +56,18 @@ test('cli', cli_exe, env : test_env, depends : [actiontransfer_exe, body_model, 
 uvtexturefuse_exe = executable('test_uvtexturefuse', 'test_uvtexturefuse.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep])
 test('uvtexturefuse', uvtexturefuse_exe, env : test_env, depends : [body_model, pose_prior, pose_models], timeout : 300)
+
+# Every Debian package the project uses is in scripts/debian-packages (elements, decoders of the
+# test media, the built files' libraries), and the check itself catches one that is not.
+packages_env = environment()
+packages_env.set('ACTIONTRANSFER_DATA', data_dir)
+test('packages', find_program('../scripts/check-packages'), args : [meson.project_build_root()], env : packages_env,
+  depends : [actiontransfer_exe, gst_plugin, cli_exe], timeout : 300, priority : -10)
+test('check_packages', find_program('test_check_packages.sh'), args : [meson.project_build_root()], env : packages_env,
+  depends : [actiontransfer_exe, gst_plugin], timeout : 300)
+
+cli_bad_input_exe = executable('test_cli_bad_input', 'test_cli_bad_input.cpp',
+  dependencies : [gtest_dep],
+  cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
+test('cli_bad_input', cli_bad_input_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models],
+  timeout : 300)

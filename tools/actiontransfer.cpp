@@ -3,6 +3,7 @@
 #include <gst/gst.h>
 
 #include <cctype>
+#include <cerrno>
 #include <cstdio>
 #include <algorithm>
 #include <cstring>
@@ -74,10 +75,12 @@ const char* kRetargetUsage =
     "  actiontransfer retarget --motion dance.bvh --layout h36m-17 --no-foot-lock -o dance_h36m.json\n";
 
 
-GstElement* make(const char* factory, GstElement* bin) {
-  GstElement* e = gst_element_factory_make(factory, nullptr);
+GstElement* make(const char* factory, GstElement* bin, const char* name = nullptr) {
+  GstElement* e = gst_element_factory_make(factory, name);
   if (!e) {
-    std::fprintf(stderr, "actiontransfer: GStreamer element '%s' is missing (install gstreamer1.0-plugins-base)\n", factory);
+    const std::string package = debianPackageOfElement(factory);
+    std::fprintf(stderr, "actiontransfer: error: the GStreamer element %s is not installed%s%s\n", factory,
+                 package.empty() ? "" : ": install ", package.c_str());
     std::exit(1);
   }
   gst_bin_add(GST_BIN(bin), e);
@@ -111,7 +114,7 @@ int cmdRetarget(int argc, char** argv) {
   }
 
   GstElement* pipeline = gst_pipeline_new("retarget");
-  GstElement* src = make("filesrc", pipeline);
+  GstElement* src = make("filesrc", pipeline, "input");
   GstElement* parse = make("motionparse", pipeline);
   GstElement* retarget = make("skelretarget", pipeline);
   GstElement* tee = make("tee", pipeline);
@@ -146,9 +149,14 @@ int cmdRetarget(int argc, char** argv) {
   gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, countBuffer, &frames, nullptr);
   gst_object_unref(pad);
 
-  const bool ok = runPipeline(pipeline);
+  try {
+    runPipeline(pipeline, {a.get("--motion"), a.outputs.size() == 1 ? a.outputs[0] : ""}, frames);
+  } catch (const PipelineFailure& e) {
+    std::fprintf(stderr, "actiontransfer: error: %s\n", e.what());
+    gst_object_unref(pipeline);
+    return 1;
+  }
   gst_object_unref(pipeline);
-  if (!ok) return 1;
   if (!a.flag("--quiet"))
     for (const auto& o : a.outputs) std::printf("wrote %s (%" G_GUINT64_FORMAT " frames)\n", o.c_str(), frames);
   return 0;
@@ -445,13 +453,28 @@ const char* evalUsage();
 int runReportingErrors(int (*command)(int, char**), int argc, char** argv) {
   try {
     return command(argc, argv);
+  } catch (const PipelineFailure& e) {
+    endProgressLine();
+    std::fprintf(stderr, "actiontransfer: error: %s\n", e.what());
+    return 1;
   } catch (const std::invalid_argument& e) {
+    endProgressLine();
     std::fprintf(stderr, "actiontransfer: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {
+    endProgressLine();
     std::fprintf(stderr, "actiontransfer: %s\n", e.what());
     return 1;
   }
+}
+
+// A result that could not be printed (stdout on a full disk, /dev/full) is a failure too.
+int flushed(int status) {
+  if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+    std::fprintf(stderr, "actiontransfer: error: cannot write the results to standard output (%s)\n", std::strerror(errno));
+    return 1;
+  }
+  return status;
 }
 
 int main(int argc, char** argv) {
@@ -477,9 +500,9 @@ int main(int argc, char** argv) {
   if (cmd == "info") return cmdInfo(argc, argv);
   if (cmd == "preview") return cmdPreview(argc, argv);
   if (cmd == "model") return cmdModel(argc, argv);
-  if (cmd == "target") return runReportingErrors(cmdTarget, argc, argv);
-  if (cmd == "transfer") return runReportingErrors(cmdTransfer, argc, argv);
-  if (cmd == "eval") return runReportingErrors(cmdEval, argc, argv);
+  if (cmd == "target") return flushed(runReportingErrors(cmdTarget, argc, argv));
+  if (cmd == "transfer") return flushed(runReportingErrors(cmdTransfer, argc, argv));
+  if (cmd == "eval") return flushed(runReportingErrors(cmdEval, argc, argv));
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }

@@ -52,45 +52,6 @@ Args parseArgs(int argc, char** argv, int first, const std::vector<std::string>&
   return a;
 }
 
-// Runs to EOS or the first error; prints the error with its details.
-bool runPipeline(GstElement* pipeline, const std::function<void()>& tick) {
-  if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) {
-    // The reason is on the bus.
-  }
-  GstBus* bus = gst_element_get_bus(pipeline);
-  bool ok = false;
-  while (true) {
-    GstMessage* msg = gst_bus_timed_pop_filtered(bus, tick ? 500 * GST_MSECOND : GST_CLOCK_TIME_NONE,
-                                                 static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR | GST_MESSAGE_WARNING));
-    if (tick) tick();
-    if (!msg) continue;
-    if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_WARNING) {
-      GError* err = nullptr;
-      gst_message_parse_warning(msg, &err, nullptr);
-      std::fprintf(stderr, "actiontransfer: warning: %s\n", err->message);
-      g_error_free(err);
-      gst_message_unref(msg);
-      continue;
-    }
-    if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
-      GError* err = nullptr;
-      gchar* dbg = nullptr;
-      gst_message_parse_error(msg, &err, &dbg);
-      std::fprintf(stderr, "actiontransfer: error: %s\n", err->message);
-      if (g_getenv("ACTIONTRANSFER_DEBUG") && dbg) std::fprintf(stderr, "  (%s)\n", dbg);
-      g_error_free(err);
-      g_free(dbg);
-    } else {
-      ok = true;
-    }
-    gst_message_unref(msg);
-    break;
-  }
-  gst_object_unref(bus);
-  gst_element_set_state(pipeline, GST_STATE_NULL);
-  return ok;
-}
-
 GstPadProbeReturn countBuffer(GstPad*, GstPadProbeInfo*, gpointer data) {
   ++*static_cast<guint64*>(data);
   return GST_PAD_PROBE_OK;

@@ -3,6 +3,8 @@
 
 #include <gst/gst.h>
 
+#include "pipeline_watch.h"
+
 #include <functional>
 #include <map>
 #include <string>
@@ -27,9 +29,6 @@ std::string env(const char* name, const char* fallback);
 // -h/--help print `usage` and exit 0; -o is --output, -q is --quiet; "--key=value" works too.
 Args parseArgs(int argc, char** argv, int first, const std::vector<std::string>& withValue,
                const std::vector<std::string>& flags, const char* usage, bool positional = false);
-// Runs to EOS or the first error (printed with its details); warnings are printed and go on.
-// `tick`, when given, is called about twice a second (progress lines).
-bool runPipeline(GstElement* pipeline, const std::function<void()>& tick = {});
 // The target step from `target`'s options (cmd_target.cpp), for `target` and the one-shot `transfer`.
 void makeTarget(const std::vector<std::string>& photos, const Args& a, const std::string& out, const char* usage);
 const std::vector<std::string>& targetOptions();  // the options makeTarget reads that take a value

@@ -65,34 +65,37 @@ const char* kEvalUsage =
 
 std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
-// A pipeline ending in an appsink, pulled frame by frame (so two run side by side, in step).
+// A pipeline ending in an appsink, pulled frame by frame (so two run side by side, in step). The
+// bus is watched while waiting, so an error, a missing decoder or a stall ends it with a message
+// naming `file`.
 class FramePuller {
  public:
-  explicit FramePuller(const std::string& line) {
-    GError* err = nullptr;
-    pipeline_ = gst_parse_launch((line + " ! appsink name=sink sync=false max-buffers=2").c_str(), &err);
-    if (!pipeline_) {
-      const std::string m = err ? err->message : "cannot build the pipeline";
-      g_clear_error(&err);
-      throw std::runtime_error(m);
-    }
-    sink_ = gst_bin_get_by_name(GST_BIN(pipeline_), "sink");
+  FramePuller(const std::string& line, const std::string& file)
+      : pipeline_(launchPipeline(line + " ! appsink name=sink sync=false max-buffers=2")),
+        sink_(gst_bin_get_by_name(GST_BIN(pipeline_), "sink")),
+        watch_(std::make_unique<PipelineWatch>(pipeline_, PipelineFiles{file, ""})) {
     gst_element_set_state(pipeline_, GST_STATE_PLAYING);
   }
   ~FramePuller() {
+    watch_.reset();
     gst_element_set_state(pipeline_, GST_STATE_NULL);
     gst_object_unref(sink_);
     gst_object_unref(pipeline_);
   }
   FramePuller(const FramePuller&) = delete;
   FramePuller& operator=(const FramePuller&) = delete;
-  // The next frame (a copy; 3 or 4 channels as the caps say); false at the end. Throws on errors.
+  // The next frame (a copy; 3 or 4 channels as the caps say); false at the end. Throws
+  // PipelineFailure on errors.
   bool pull(cv::Mat& out) {
-    GstSample* sample = gst_app_sink_pull_sample(GST_APP_SINK(sink_));
-    if (!sample) {
-      throwBusError();
-      return false;
+    GstSample* sample = nullptr;
+    while (!(sample = gst_app_sink_try_pull_sample(GST_APP_SINK(sink_), 200 * GST_MSECOND))) {
+      if (gst_app_sink_is_eos(GST_APP_SINK(sink_))) {
+        watch_->poll(0);  // an error that came with the end
+        return false;
+      }
+      if (watch_->poll(0)) return false;
     }
+    watch_->progressed();
     GstVideoInfo info;
     gst_video_info_from_caps(&info, gst_sample_get_caps(sample));
     GstBuffer* buffer = gst_sample_get_buffer(sample);
@@ -108,21 +111,20 @@ class FramePuller {
   }
 
  private:
-  void throwBusError() {
-    GstBus* bus = gst_element_get_bus(pipeline_);
-    GstMessage* msg = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-    gst_object_unref(bus);
-    if (!msg) return;
-    GError* err = nullptr;
-    gst_message_parse_error(msg, &err, nullptr);
-    const std::string m = err->message;
-    g_error_free(err);
-    gst_message_unref(msg);
-    throw std::runtime_error(m);
-  }
-  GstElement* pipeline_ = nullptr;
-  GstElement* sink_ = nullptr;
+  GstElement* pipeline_;
+  GstElement* sink_;
+  std::unique_ptr<PipelineWatch> watch_;
 };
+
+// cv::imwrite that says when it could not write.
+void writeImage(const std::string& path, const cv::Mat& image) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, image);
+  } catch (const cv::Exception&) {
+  }
+  if (!ok) throw PipelineFailure(path + ": cannot write");
+}
 
 std::vector<cv::Point2f> project(const at::Camera& c, const at::Skeleton& s) {
   std::vector<cv::Point2f> out;
@@ -196,15 +198,22 @@ int cmdEval(int argc, char** argv) {
   for (const std::string& f : {motion, video})
     if (!std::filesystem::exists(f)) throw std::runtime_error(f + ": no such file");
 
+  if (!save.empty()) {  // an unwritable place fails now, not after the first frames
+    std::error_code ec;
+    std::filesystem::create_directories(save, ec);
+    if (ec) throw PipelineFailure(save + ": cannot write here (" + ec.message() + ")");
+  }
   std::vector<at::CalibratedCamera> cameras = at::readCalibration(calibration);
   if (up == "z") at::calibrationToYUp(cameras);
   at::Camera camera = at::calibratedCamera(cameras, cameraName, calibration).camera;
   const at::SkeletonSequence keypoints = at::readMotionFile(motion);
 
   // The real frames, and frame 0 as the reference.
-  FramePuller real("filesrc location=" + inQuotes(video) + " ! decodebin ! videoconvert ! video/x-raw,format=RGB");
+  if (std::filesystem::is_regular_file(video) && std::filesystem::file_size(video) == 0) throw PipelineFailure(video + ": empty file");
+  FramePuller real("filesrc name=input location=" + inQuotes(video) + " ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB",
+                   video);
   cv::Mat reference;
-  if (!real.pull(reference)) throw at::InputError(video, 0, "no video frames");
+  if (!real.pull(reference)) throw PipelineFailure(video + ": no video frames (empty, truncated or damaged?)");
   // The calibration may say another width than the file (Pose2Sim's re-encoded cam01/02 are 8 px
   // narrower); the projection holds as it is, so the render takes the file's size and the K.
   camera.width = reference.cols;
@@ -212,13 +221,13 @@ int cmdEval(int argc, char** argv) {
   const std::string intrinsics = cameraIntrinsics(camera), extrinsics = cameraExtrinsics(camera);
   const int fps = std::max(1, static_cast<int>(std::lround(keypoints.fps)));
   // The target keeps the motion's own place (start-position empty: no re-anchoring).
-  const std::string line = "filesrc location=" + inQuotes(motion) + " ! motionparse ! skelretarget target=" + inQuotes(target) +
+  const std::string line = "filesrc name=input location=" + inQuotes(motion) + " ! motionparse ! skelretarget target=" + inQuotes(target) +
                            " start-position=\"\" ! smplposegen target=" + inQuotes(target) + " ! smplrender model=" +
                            inQuotes(model) + " texture=" + inQuotes(target + "/" + profile.texture) +
                            " background=transparent intrinsics=" + intrinsics + " extrinsics=" + extrinsics +
                            " ! video/x-raw,format=RGBA,width=" + std::to_string(camera.width) + ",height=" +
                            std::to_string(camera.height) + ",framerate=" + std::to_string(fps) + "/1";
-  FramePuller rendered(line);
+  FramePuller rendered(line, motion);
   cv::Mat render0;
   if (!rendered.pull(render0)) throw at::InputError(motion, 0, "the motion gave no frames");
 
@@ -246,10 +255,9 @@ int cmdEval(int argc, char** argv) {
   cv::Mat plate;
   cv::inpaint(reference, hole, plate, 7, cv::INPAINT_TELEA);
   if (!save.empty()) {
-    std::filesystem::create_directories(save);
     cv::Mat bgr;
     cv::cvtColor(plate, bgr, cv::COLOR_RGB2BGR);
-    cv::imwrite(save + "/plate.png", bgr);
+    writeImage(save + "/plate.png", bgr);
   }
 
   const std::vector<cv::Point2f> keypoints0 = project(camera, keypoints.frames.at(0));
@@ -257,6 +265,7 @@ int cmdEval(int argc, char** argv) {
   int compared = 0, iouFrames = 0;
   double boxArea = 0, iouSum = 0;
   cv::Mat frame, render;
+  Progress progress;
   for (int i = 1; real.pull(frame) && rendered.pull(render); ++i) {
     if (i < first) continue;
     if (last >= 0 && i > last) break;
@@ -289,7 +298,7 @@ int cmdEval(int argc, char** argv) {
       std::snprintf(name, sizeof name, "/render_%04d.png", i);
       cv::Mat bgra;
       cv::cvtColor(render, bgra, cv::COLOR_RGBA2BGRA);
-      cv::imwrite(save + name, bgra);
+      writeImage(save + name, bgra);
       // Real | render over the plate | warp baseline, the box drawn, at a quarter size: to look at.
       cv::Mat sheet;
       cv::hconcat(std::vector<cv::Mat>{frame, composed, warped}, sheet);
@@ -297,12 +306,14 @@ int cmdEval(int argc, char** argv) {
       cv::resize(sheet, sheet, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
       cv::cvtColor(sheet, sheet, cv::COLOR_RGB2BGR);
       std::snprintf(name, sizeof name, "/compare_%04d.jpg", i);
-      cv::imwrite(save + name, sheet);
+      writeImage(save + name, sheet);
     }
     ++compared;
-    std::fprintf(stderr, "\r%4d frames", compared);
+    const int total = std::min(last >= 0 ? last : static_cast<int>(keypoints.frames.size()) - 1,
+                               static_cast<int>(keypoints.frames.size()) - 1) - first + 1;
+    progress.update(std::to_string(compared) + " frames compared", total > 0 ? static_cast<double>(compared) / total : -1);
   }
-  std::fprintf(stderr, "\n");
+  progress.finish();
   if (!compared) throw at::InputError(video, first, "no frames to compare");
   std::printf("frames   %d  (from %d, camera %s, %dx%d, box %.0f%% of the frame)\n", compared, first, cameraName.c_str(),
               frame.cols, frame.rows, 100.0 * boxArea / compared / (frame.cols * frame.rows));

@@ -59,6 +59,7 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
                    " photos",
                usage);
   if (variant != "lite" && variant != "full" && variant != "heavy") usageError("--pose-model: lite, full or heavy", usage);
+  OutputFolder folder(out);  // an unwritable place fails now, not after the build
   at::TargetBuildOptions o;
   o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.variant = variant == "lite" ? at::BlazePoseVariant::Lite : variant == "heavy" ? at::BlazePoseVariant::Heavy
@@ -94,7 +95,8 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   }
   const at::TargetBuild b = at::buildTarget(m, list, o);
   for (const auto& w : b.warnings) std::fprintf(stderr, "actiontransfer: warning: %s\n", w.c_str());
-  at::writeTarget(b, out);
+  at::writeTarget(b, folder.writePath());
+  folder.commit();
   if (b.silhouetteIouAfter > 0)
     std::printf("shape fitted to the silhouettes: IoU %.3f with the average body, %.3f fitted\n", b.silhouetteIouBefore,
                 b.silhouetteIouAfter);

@@ -3,9 +3,11 @@
 // smplrender -> encoder), with a progress line.
 #include <gst/gst.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -31,6 +33,7 @@ const char* kTransferUsage =
     "  -o OUT               .mp4 (H.264), .webm (VP8), .mkv (H.264), or a PNG pattern with %d (RGBA\n"
     "                       when the background is transparent)\n"
     "  --background B       plate (default), transparent, #RRGGBB, or an image file\n"
+    "  --format F           mp4, webm or mkv whatever -o is called (-o /dev/stdout --format mkv)\n"
     "  --size WxH           output size (default: the main photo's)\n"
     "  --fps N              output frame rate (default 30)\n"
     "  --calibration FILE   with --camera: render in that calibrated camera (its size), the motion\n"
@@ -53,7 +56,8 @@ std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 }  // namespace
 
 int cmdTransfer(int argc, char** argv) {
-  std::vector<std::string> withValue = {"--target", "--motion", "--output", "--background", "--size", "--fps", "--camera"};
+  std::vector<std::string> withValue = {"--target", "--motion", "--output", "--background", "--size", "--fps", "--camera",
+                                        "--format"};
   for (const std::string& o : targetOptions()) withValue.push_back(o);
   const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape"}, kTransferUsage, true);
   std::string target = a.get("--target");
@@ -67,6 +71,20 @@ int cmdTransfer(int argc, char** argv) {
   if (!cameraName.empty() && calibration.empty()) usageError("--camera needs --calibration", kTransferUsage);
   if (!target.empty()) at::loadTargetProfile(target);  // a clear error before anything runs
   if (!std::filesystem::exists(motion)) throw std::runtime_error(motion + ": no such file");
+  if (std::filesystem::is_regular_file(motion) && std::filesystem::file_size(motion) == 0)
+    throw PipelineFailure(motion + ": empty file");
+  // The container: by -o's name, or --format for a name that has none (/dev/stdout).
+  std::string format = a.get("--format");
+  if (format.empty()) {
+    for (const char* e : {"mp4", "webm", "mkv"})
+      if (endsWith(out, std::string(".") + e)) format = e;
+    if (out.find('%') != std::string::npos && endsWith(out, ".png")) format = "png";
+  }
+  if (format != "mp4" && format != "webm" && format != "mkv" && format != "png")
+    usageError("-o " + out + ": name it .mp4, .webm, .mkv or a PNG pattern with %d, or say --format mp4|webm|mkv",
+               kTransferUsage);
+  if (format == "png" && out.find('%') == std::string::npos) usageError("-o: a PNG output is a pattern with %d", kTransferUsage);
+  OutputFile output(out);  // fails now if the place cannot be written
   if (target.empty()) {  // the one-shot form: the profile first, next to the output
     target = std::filesystem::path(out).replace_extension(".target").string();
     if (out.find('%') != std::string::npos) target = (std::filesystem::path(out).parent_path() / "target.target").string();
@@ -82,8 +100,8 @@ int cmdTransfer(int argc, char** argv) {
   // The source: motion files through motionparse, anything else is a video.
   const std::string ext = std::filesystem::path(motion).extension().string();
   const bool motionFile = ext == ".bvh" || ext == ".trc" || ext == ".json";
-  std::string line = "filesrc location=" + inQuotes(motion) +
-                     (motionFile ? " ! motionparse" : " ! decodebin ! videoconvert ! poseestimate");
+  std::string line = "filesrc name=input location=" + inQuotes(motion) +
+                     (motionFile ? " ! motionparse" : " ! decodebin name=decode ! videoconvert ! poseestimate");
   line += " ! skelretarget target=" + inQuotes(target);
   // In a calibration's world a motion keeps its own place (the target's own keypoints overlay the
   // real frames); otherwise the feet start where the target stood.
@@ -107,47 +125,57 @@ int cmdTransfer(int argc, char** argv) {
     }
     line += " intrinsics=" + cameraIntrinsics(*camera) + " extrinsics=" + cameraExtrinsics(*camera);
   }
+  if (!width) {  // the main photo's size, as smplrender would take it
+    const at::TargetProfile p = at::loadTargetProfile(target);
+    if (p.mainView >= 0 && p.mainView < static_cast<int>(p.views.size()))
+      width = p.views[p.mainView].camera.width, height = p.views[p.mainView].camera.height;
+  }
+  if ((format == "mp4" || format == "mkv") && width > 0 && (width % 2 || height % 2)) {
+    // H.264 in I420 takes even sizes only; one row or column more (the camera is scaled to it).
+    printWarning(std::to_string(width) + "x" + std::to_string(height) + " is odd, which H.264 cannot take: rendering " +
+                 std::to_string(width + width % 2) + "x" + std::to_string(height + height % 2));
+    width += width % 2, height += height % 2;
+  }
   if (width) caps += ",width=" + std::to_string(width) + ",height=" + std::to_string(height);
   line += " ! " + caps + " ! queue max-size-buffers=4 ! videoconvert";
-  if (endsWith(out, ".mp4") || endsWith(out, ".mkv"))
+  const std::string sink = " ! filesink name=output location=" + inQuotes(output.writePath());
+  if (format == "mp4" || format == "mkv")
     line += " ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! h264parse ! " +
-            std::string(endsWith(out, ".mp4") ? "mp4mux" : "matroskamux") + " ! filesink location=" + inQuotes(out);
-  else if (endsWith(out, ".webm"))
-    line += " ! vp8enc deadline=1 cpu-used=8 ! webmmux ! filesink location=" + inQuotes(out);
-  else if (out.find('%') != std::string::npos && endsWith(out, ".png"))
-    line += " ! video/x-raw,format=RGBA ! pngenc ! multifilesink location=" + inQuotes(out);
+            std::string(format == "mp4" ? "mp4mux" : "matroskamux") + " name=mux" + sink;
+  else if (format == "webm")
+    line += " ! vp8enc deadline=1 cpu-used=8 ! webmmux name=mux" + sink;
   else
-    usageError("-o: .mp4, .webm, .mkv, or a PNG pattern with %d", kTransferUsage);
+    line += " ! video/x-raw,format=RGBA ! pngenc ! multifilesink name=output location=" + inQuotes(out);
 
-  GError* err = nullptr;
-  GstElement* pipeline = gst_parse_launch(line.c_str(), &err);
-  if (!pipeline) {
-    const std::string m = err ? err->message : "cannot build the pipeline";
-    g_clear_error(&err);
-    throw std::runtime_error(m);
-  }
+  GstElement* pipeline = launchPipeline(line);
+  struct Unref {
+    GstElement* p;
+    ~Unref() { gst_object_unref(p); }
+  } unref{pipeline};
   GstElement* render = gst_bin_get_by_name(GST_BIN(pipeline), "render");
+  const std::unique_ptr<GstElement, void (*)(gpointer)> renderRef(render, gst_object_unref);
   GstPad* pad = gst_element_get_static_pad(render, "src");
   guint64 frames = 0;
   gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, countBuffer, &frames, nullptr);
   gst_object_unref(pad);
   const auto start = std::chrono::steady_clock::now();
   // Progress: frames so far, speed, and what is left by the source's position and duration.
-  const bool ok = runPipeline(pipeline, [&] {
+  Progress progress;
+  runPipeline(pipeline, {motion, out}, frames, [&] {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     gint64 position = -1, duration = -1;
     gst_element_query_position(render, GST_FORMAT_TIME, &position);
     gst_element_query_duration(pipeline, GST_FORMAT_TIME, &duration);
-    const double speed = seconds > 0 ? frames / seconds : 0;
-    std::fprintf(stderr, "\r%6llu frames  %5.1f fps", static_cast<unsigned long long>(frames), speed);
-    if (duration > 0 && position > 0)
-      std::fprintf(stderr, "  %3.0f%%  %4.0f s left ", 100.0 * position / duration,
-                   seconds * (static_cast<double>(duration) / position - 1));
+    char text[160];
+    int n = std::snprintf(text, sizeof text, "%6llu frames  %5.1f fps", static_cast<unsigned long long>(frames),
+                          seconds > 0 ? frames / seconds : 0);
+    const double fraction = duration > 0 && position > 0 ? std::min(1.0, static_cast<double>(position) / duration) : -1;
+    if (fraction >= 0)
+      std::snprintf(text + n, sizeof text - n, "  %3.0f%%  %4.0f s left", 100 * fraction, seconds * (1 / fraction - 1));
+    progress.update(text, fraction);
   });
-  std::fprintf(stderr, "\n");
-  gst_object_unref(render);
-  gst_object_unref(pipeline);
-  if (!ok) return 1;
+  progress.finish();
+  output.commit();
   std::printf("%s: %llu frames\n", out.c_str(), static_cast<unsigned long long>(frames));
   return 0;
 }

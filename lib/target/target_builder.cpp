@@ -1,5 +1,7 @@
 #include "target/target_builder.h"
 
+#include <cctype>
+
 #include <filesystem>
 #include <limits>
 #include <memory>
@@ -185,7 +187,17 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
   PoseDetector people(BlazePoseFiles::in(options.poseModelDir, options.variant).detector);
   for (const TargetPhoto& photo : photos) {
     const cv::Mat bgr = cv::imread(photo.path, cv::IMREAD_COLOR);
-    if (bgr.empty()) throw InputError(photo.path, 0, "not an image OpenCV can read");
+    if (bgr.empty()) {
+      std::error_code ec;
+      const auto size = std::filesystem::file_size(photo.path, ec);
+      if (!ec && size == 0) throw InputError(photo.path, 0, "empty file");
+      std::string ext = std::filesystem::path(photo.path).extension().string();
+      for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      for (const char* video : {".mp4", ".mov", ".mkv", ".webm", ".avi", ".m4v"})
+        if (ext == video)
+          throw InputError(photo.path, 0, "not a photo OpenCV can read (the target step takes photos: for a video, save some of its frames as PNG)");
+      throw InputError(photo.path, 0, "not an image OpenCV can read (JPEG, PNG, TIFF, WebP, ...)");
+    }
     TargetViewInput in;
     in.photo = photo.path;
     in.name = photo.camera ? photo.camera->name : std::filesystem::path(photo.path).stem().string();

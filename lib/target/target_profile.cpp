@@ -80,6 +80,8 @@ void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
   std::ofstream out(file);
   if (!out) throw InputError(file, 0, "cannot write");
   out << doc.dump(1) << "\n";
+  out.close();
+  if (!out) throw InputError(file, 0, "cannot write (disk full?)");
 }
 
 TargetProfile loadTargetProfile(const std::string& dir) {

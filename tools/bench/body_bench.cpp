@@ -1,5 +1,6 @@
 // Benchmark of the body model: load time, joints-only forward kinematics, full linear blend
 // skinning (one core), shaping. Usage: body_bench [MODEL.atbm]
+#include "bench_main.h"
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -12,9 +13,9 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 }  // namespace
 
-int main(int argc, char** argv) {
+int benchMain(int argc, char** argv) {
   const char* env = std::getenv("ACTIONTRANSFER_MODEL");
-  const std::string path = argc > 1 ? argv[1] : env ? env : "tools/makehuman.atbm";
+  const std::string path = argc > 1 ? argv[1] : env ? env : AT_DEFAULT_MODEL;
   auto t = Clock::now();
   const int loads = 5;
   at::BodyModel m;

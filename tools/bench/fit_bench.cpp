@@ -1,6 +1,7 @@
 // Benchmark of skeleton -> pose fitting: ms per frame and MPJPE on the CMU walk and hop retargeted
 // to the model's bones, with and without the pose prior.
 // Usage: fit_bench MODEL.atbm PRIOR.json [DATA_DIR]
+#include "bench_main.h"
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,13 +13,13 @@
 #include "motion/motion_stream.h"
 #include "skeleton/retarget.h"
 
-int main(int argc, char** argv) {
+int benchMain(int argc, char** argv) {
   if (argc < 3) {
     std::fprintf(stderr, "usage: fit_bench MODEL.atbm PRIOR.json [DATA_DIR]\n");
     return 2;
   }
   const char* env = std::getenv("ACTIONTRANSFER_DATA");
-  const std::string data = argc > 3 ? argv[3] : env ? env : "../shared/data";
+  const std::string data = argc > 3 ? argv[3] : env ? env : AT_DEFAULT_DATA;
   const at::BodyModel model = at::loadAnyBodyModel(argv[1]);
   const at::PosePrior prior = at::loadPosePrior(argv[2]);
   for (const char* clip : {"131_01.bvh", "131_03.bvh"}) {

@@ -2,6 +2,7 @@
 // (lite, full, heavy) through cv::dnn, the tracker per frame on the Sports2D video, and the
 // whole video -> skeleton stream pipeline in frames/s.
 // Usage: pose_bench   (models: $ACTIONTRANSFER_POSE_MODELS, data: $ACTIONTRANSFER_DATA)
+#include "bench_main.h"
 #include <gst/gst.h>
 
 #include <algorithm>
@@ -40,14 +41,14 @@ void time(const char* what, F&& f, int runs = 20) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int benchMain(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   gst_init(&argc, &argv);
   actiontransfer_register_static();
   const char* m = std::getenv("ACTIONTRANSFER_POSE_MODELS");
-  const std::string dir = m ? m : "tools/models";
+  const std::string dir = m ? m : AT_DEFAULT_POSE_MODELS;
   const char* d = std::getenv("ACTIONTRANSFER_DATA");
-  const std::string video = std::string(d ? d : "../shared/data") + "/video/sports2d/demo.mp4";
+  const std::string video = std::string(d ? d : AT_DEFAULT_DATA) + "/video/sports2d/demo.mp4";
   std::printf("cv::dnn, %d threads\n", cv::getNumThreads());
 
   std::vector<cv::Mat> frames;

@@ -2,6 +2,7 @@
 // 640x480 and 1280x720), smplrender in a pipeline, the whole BVH -> H.264 pipeline at 720p, and
 // resident memory over a long looped input.
 // Usage: render_bench [--minutes M] [--skip-memory]   (data: $ACTIONTRANSFER_DATA, model: $ACTIONTRANSFER_MODEL)
+#include "bench_main.h"
 #include <gst/gst.h>
 
 #include <chrono>
@@ -159,7 +160,7 @@ std::string loopedBvh(const std::string& source, double minutes, int& frames) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int benchMain(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures as they come, also into a file
   double minutes = 10;
   bool memory = true;
@@ -170,9 +171,9 @@ int main(int argc, char** argv) {
   gst_init(&argc, &argv);
   actiontransfer_register_static();
   const char* env = std::getenv("ACTIONTRANSFER_MODEL");
-  const std::string modelPath = env ? env : "tools/makehuman.atbm";
+  const std::string modelPath = env ? env : AT_DEFAULT_MODEL;
   const char* data = std::getenv("ACTIONTRANSFER_DATA");
-  const std::string walk = std::string(data ? data : "../shared/data") + "/mocap/cmu/131_01.bvh";
+  const std::string walk = std::string(data ? data : AT_DEFAULT_DATA) + "/mocap/cmu/131_01.bvh";
   const at::BodyModel m = at::loadAnyBodyModel(modelPath);
 
   rendererAlone(m);

@@ -1,6 +1,7 @@
 // Benchmark of the motion chain: frames/s of motionparse ! skelretarget (GStreamer, and the
 // library alone), and foot skate (planted-foot drift per contact) with and without the foot lock.
 // Usage: retarget_bench [DATA_DIR]   (default $ACTIONTRANSFER_DATA or ../shared/data)
+#include "bench_main.h"
 #include <gst/gst.h>
 
 #include <chrono>
@@ -83,11 +84,11 @@ Skate footSkate(const at::SkeletonSequence& seq, const at::BoneLengths& target, 
 }
 }  // namespace
 
-int main(int argc, char** argv) {
+int benchMain(int argc, char** argv) {
   gst_init(&argc, &argv);
   actiontransfer_register_static();
   const char* env = std::getenv("ACTIONTRANSFER_DATA");
-  const std::string data = argc > 1 ? argv[1] : env ? env : "../shared/data";
+  const std::string data = argc > 1 ? argv[1] : env ? env : AT_DEFAULT_DATA;
   const std::string walk = data + "/mocap/cmu/131_01.bvh";
   const std::string target = data + "/makehuman/makehuman/data/poses/tpose.bvh";
 

@@ -4,6 +4,7 @@
 // number of views (1, 2, 3); and frames/s of the transfer pipeline with that profile (CMU walk
 // -> the main photo's camera, at two output sizes).
 // Usage: target_bench   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_MODEL, _PRIOR, _POSE_MODELS)
+#include "bench_main.h"
 #include <gst/gst.h>
 
 #include <chrono>
@@ -104,10 +105,10 @@ double pipelineFps(const std::string& line, guint64& frames) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int benchMain(int argc, char** argv) {
   gst_init(&argc, &argv);
   actiontransfer_register_static();
-  const std::string data = env("ACTIONTRANSFER_DATA", "../shared/data");
+  const std::string data = env("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml";
   std::vector<Photo> photos;
@@ -122,12 +123,12 @@ int main(int argc, char** argv) {
     cv::cvtColor(bgr, p.rgb, cv::COLOR_BGR2RGB);
     photos.push_back(p);
   }
-  const at::BodyModel m = at::loadAnyBodyModel(env("ACTIONTRANSFER_MODEL", ""));
-  const at::PosePrior prior = at::loadPosePrior(env("ACTIONTRANSFER_PRIOR", ""));
+  const at::BodyModel m = at::loadAnyBodyModel(env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL));
+  const at::PosePrior prior = at::loadPosePrior(env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR));
   std::vector<at::CalibratedCamera> cams = at::readCalibration(calibration);
   at::calibrationToYUp(cams);
   at::TargetBuildOptions o;
-  o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", "");
+  o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.prior = &prior;
   std::printf("target profile from frame 0 of Pose2Sim cam01..03 (1080x1920), atlas 1024 (target < 20 s):\n");
   build(m, photos, &cams, o, true);  // warm-up included in the figure: a user runs it once

@@ -1,0 +1,236 @@
+// The tool on bad input, as a user meets it: damaged, empty, mislabelled and audio-only videos,
+// a video whose decoder is not installed, an element that is missing, outputs that cannot be
+// written. Every command ends within seconds with status 1 and one line that names the file, and
+// leaves nothing under the output's name.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "test_data.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string output;  // stderr (and stdout unless redirected in `args`)
+  double seconds;
+};
+
+// Runs a shell command line, stderr with stdout.
+Result runLine(const std::string& line) {
+  const std::string cmd = line + " 2>&1";
+  const auto start = std::chrono::steady_clock::now();
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out,
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
+}
+
+// Runs the tool; `prefix` goes before it (environment variables).
+Result run(const std::string& args, const std::string& prefix = "") {
+  return runLine(prefix + " " + ACTIONTRANSFER_EXE + " " + args);
+}
+
+bool havePoseModels() {
+  const char* m = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  return m && fileExists(std::string(m) + "/blazepose-full.pb");
+}
+
+std::string shell(const std::string& cmd) {  // runs a helper command, returns its output
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  pclose(p);
+  return out;
+}
+
+// A GStreamer registry of this machine's plugins less some files: a machine where they are not
+// installed. The variables go before the command.
+std::string withoutPlugins(const std::string& dir, const std::vector<std::string>& hidden) {
+  const std::string plugins = dir + "/plugins";
+  fs::create_directories(plugins);
+  const std::string system = shell("pkg-config --variable=pluginsdir gstreamer-1.0");
+  const fs::path from = system.substr(0, system.find('\n'));
+  for (const auto& e : fs::directory_iterator(from)) {
+    bool hide = false;
+    for (const auto& h : hidden) hide |= e.path().filename() == h;
+    if (!hide && !fs::exists(plugins / e.path().filename())) fs::create_symlink(e.path(), plugins / e.path().filename());
+  }
+  return "GST_PLUGIN_SYSTEM_PATH_1_0=" + plugins + " GST_REGISTRY_1_0=" + dir + "/registry.bin";
+}
+
+// What a run must look like: status 1, quickly, one error line naming `file` and saying `what`.
+void expectClearFailure(const Result& r, const std::string& file, const std::string& what, const std::string& context) {
+  EXPECT_EQ(r.code, 1) << context << "\n" << r.output;
+  EXPECT_LT(r.seconds, 30.0) << context << ": took " << r.seconds << " s\n" << r.output;
+  EXPECT_NE(r.output.find("error: " + file + ": "), std::string::npos) << context << ": the file is not named\n" << r.output;
+  EXPECT_NE(r.output.find(what), std::string::npos) << context << ": wanted '" << what << "'\n" << r.output;
+  EXPECT_EQ(r.output.find("terminate called"), std::string::npos) << context << "\n" << r.output;
+}
+
+void expectNothingLeft(const std::string& dir, const std::string& name, const std::string& context) {
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string f = e.path().filename().string();
+    EXPECT_TRUE(f.find(name) == std::string::npos) << context << ": left " << e.path();
+  }
+}
+
+class BadInput : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = writeTemp("bad", "") + ".d";
+    fs::create_directories(dir_);
+    const std::string sports = dataDir() + "/video/sports2d/demo.mp4";
+    if (fileExists(sports)) {  // the first 200 kB of a real clip
+      const std::string whole = readText(sports);
+      std::ofstream(dir_ + "/truncated.mp4", std::ios::binary) << whole.substr(0, 200000);
+    }
+    std::ofstream(dir_ + "/empty.mp4");
+    std::ofstream(dir_ + "/notes.mp4") << "these are my notes, not a video\n";
+    shell("gst-launch-1.0 -q audiotestsrc num-buffers=40 ! audioconvert ! vorbisenc ! webmmux ! filesink location=" + dir_ +
+          "/audio.webm");
+    std::ofstream(dir_ + "/afile");  // a file where a folder should be
+    if (havePoseModels())
+      shell(std::string(ACTIONTRANSFER_EXE) + " target " + dataDir() + "/images/coco_skier/000000000785.jpg --atlas 64 --no-shape -o " +
+            dir_ + "/skier.target");
+  }
+  void SetUp() override {
+    if (!havePoseModels()) GTEST_SKIP() << "no pose models";
+    if (!fileExists(dir_ + "/skier.target/profile.json")) GTEST_SKIP() << "the skier's profile was not made";
+    if (!fileExists(dir_ + "/truncated.mp4")) GTEST_SKIP() << "no Sports2D clip in the data";
+  }
+  static std::string dir_;
+  // The bad videos and what each must be called.
+  static std::vector<std::pair<std::string, std::string>> badVideos() {
+    return {{"truncated.mp4", "truncated or damaged"},
+            {"empty.mp4", "empty"},
+            {"notes.mp4", "not a video or motion file"},
+            {"audio.webm", "no video stream"}};
+  }
+};
+std::string BadInput::dir_;
+
+}  // namespace
+
+TEST_F(BadInput, TransferNamesTheVideoAndWritesNothing) {
+  for (const auto& [name, what] : badVideos()) {
+    const std::string video = dir_ + "/" + name;
+    const Result r = run("transfer --target " + dir_ + "/skier.target --motion " + video + " -o " + dir_ + "/out_" + name + ".mp4");
+    expectClearFailure(r, video, what, "transfer " + name);
+  }
+  expectNothingLeft(dir_, "out_", "transfer");
+}
+
+TEST_F(BadInput, EvalNamesTheVideo) {
+  const std::string p2s = dataDir() + "/multiview/pose2sim_single";
+  if (!fileExists(p2s + "/calibration/Calib_cams01-03.toml")) GTEST_SKIP() << "no Pose2Sim data";
+  const std::string reenact = "eval --target " + dir_ + "/skier.target --motion " + p2s +
+                              "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc --calibration " + p2s +
+                              "/calibration/Calib_cams01-03.toml --camera cam03 --frames 1-2";
+  for (const auto& [name, what] : badVideos()) {
+    const std::string video = dir_ + "/" + name;
+    expectClearFailure(run(reenact + " --video " + video), video, what, "eval " + name);
+  }
+  // Frames cannot be saved under a file; results cannot go to a full disk.
+  const std::string real = p2s + "/videos/cam03.mp4";
+  expectClearFailure(run(reenact + " --video " + real + " --save-frames " + dir_ + "/afile/frames"), dir_ + "/afile/frames",
+                     "cannot write", "eval --save-frames under a file");
+  const Result full = runLine("(" + std::string(ACTIONTRANSFER_EXE) + " " + reenact + " --video " + real + " >/dev/full)");
+  EXPECT_EQ(full.code, 1) << full.output;
+  EXPECT_NE(full.output.find("cannot write the results to standard output"), std::string::npos) << full.output;
+}
+
+TEST_F(BadInput, TargetNamesThePhoto) {
+  for (const auto& [name, what] : badVideos()) {
+    const std::string photo = dir_ + "/" + name;
+    const Result r = run("target " + photo + " -o " + dir_ + "/t_" + name + ".target");
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_LT(r.seconds, 30.0) << r.output;
+    EXPECT_NE(r.output.find(photo + ": "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(name == "empty.mp4" ? "empty file" : "not a photo"), std::string::npos) << r.output;
+  }
+  expectNothingLeft(dir_, "t_", "target");
+  // Outputs that cannot be written are refused before the work.
+  const std::string skier = dataDir() + "/images/coco_skier/000000000785.jpg";
+  expectClearFailure(run("target " + skier + " --atlas 64 -o " + dir_ + "/afile/x.target"), dir_ + "/afile/x.target",
+                     "cannot write here", "target under a file");
+  expectClearFailure(run("target " + skier + " --atlas 64 -o /dev/full"), "/dev/full", "not a folder", "target to /dev/full");
+  // A profile that exists is replaced only by a complete one.
+  const Result again = run("target " + dir_ + "/notes.mp4 -o " + dir_ + "/skier.target");
+  EXPECT_EQ(again.code, 1) << again.output;
+  EXPECT_TRUE(fileExists(dir_ + "/skier.target/profile.json"));
+  expectNothingLeft(dir_, ".part", "target over an existing profile");
+}
+
+TEST_F(BadInput, UnwritableOutputsFailAtOnce) {
+  const std::string walk = dataDir() + "/mocap/cmu/02_01.bvh";
+  const std::string transfer = "transfer --target " + dir_ + "/skier.target --motion " + walk;
+  expectClearFailure(run(transfer + " -o " + dir_ + "/afile/walk.mp4"), dir_ + "/afile/walk.mp4", "cannot write here",
+                     "transfer under a file");
+  expectClearFailure(run(transfer + " -o " + dir_ + "/no/such/folder/walk.webm"), dir_ + "/no/such/folder/walk.webm",
+                     "cannot write here", "transfer into a missing folder");
+  expectClearFailure(run(transfer + " -o /dev/full --format mp4"), "/dev/full", "no space left", "transfer to /dev/full");
+  const Result named = run(transfer + " -o /dev/full");  // no container to go by: a usage error naming it
+  EXPECT_EQ(named.code, 2) << named.output;
+  EXPECT_NE(named.output.find("/dev/full"), std::string::npos) << named.output;
+}
+
+TEST_F(BadInput, MissingDecoderOrElementSaysWhichPackage) {
+  const std::string cam03 = dataDir() + "/multiview/pose2sim_single/videos/cam03.mp4";
+  if (!fileExists(cam03)) GTEST_SKIP() << "no Pose2Sim data";
+  // A machine without the FFmpeg decoders (and OpenH264): H.264 cannot be decoded.
+  const std::string noLibav = withoutPlugins(dir_ + "/nolibav", {"libgstlibav.so", "libgstopenh264.so"});
+  const Result r = run("transfer --target " + dir_ + "/skier.target --motion " + cam03 + " -o " + dir_ + "/nodec.mp4", noLibav);
+  expectClearFailure(r, cam03, "no decoder for H.264", "transfer without libav");
+  EXPECT_NE(r.output.find("install gstreamer1.0-libav"), std::string::npos) << r.output;
+  expectNothingLeft(dir_, "nodec", "transfer without libav");
+  const std::string p2s = dataDir() + "/multiview/pose2sim_single";
+  const Result e = run("eval --target " + dir_ + "/skier.target --motion " + p2s +
+                           "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc --calibration " + p2s +
+                           "/calibration/Calib_cams01-03.toml --camera cam03 --frames 1-2 --video " + cam03,
+                       noLibav);
+  expectClearFailure(e, cam03, "no decoder for H.264", "eval without libav");
+  // A machine without gstreamer1.0-plugins-bad: no h264parse for the MP4 output.
+  const std::string noBad = withoutPlugins(dir_ + "/nobad", {"libgstvideoparsersbad.so"});
+  const Result p = run("transfer --target " + dir_ + "/skier.target --motion " + dataDir() + "/mocap/cmu/02_01.bvh -o " + dir_ +
+                           "/noparse.mp4",
+                       noBad);
+  EXPECT_EQ(p.code, 1) << p.output;
+  EXPECT_NE(p.output.find("h264parse is not installed: install gstreamer1.0-plugins-bad"), std::string::npos) << p.output;
+  expectNothingLeft(dir_, "noparse", "transfer without plugins-bad");
+}
+
+TEST_F(BadInput, ProgressIsOneLinePerTenthInALog) {
+  // stderr is a pipe here: whole lines, no carriage returns; the last says 100%.
+  const Result r = run("transfer --target " + dir_ + "/skier.target --motion " + dataDir() + "/mocap/cmu/02_01.bvh --size 64x48 -o " +
+                       dir_ + "/walk.webm");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find('\r'), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("100%"), std::string::npos) << r.output;
+  int lines = 0;
+  for (char c : r.output) lines += c == '\n';
+  EXPECT_LE(lines, 14) << r.output;  // at most one a tenth, the result and a warning or two
+  EXPECT_TRUE(fileExists(dir_ + "/walk.webm"));
+  expectNothingLeft(dir_, "walk.webm.part", "a good run");
+  // On a terminal (script(1) gives one) the line rewrites itself: "\r" and clear to its end.
+  const Result tty = runLine("script -q -e -c '" + std::string(ACTIONTRANSFER_EXE) + " transfer --target " + dir_ +
+                             "/skier.target --motion " + dataDir() + "/mocap/cmu/02_01.bvh --size 64x48 -o " + dir_ +
+                             "/walk2.webm' /dev/null");
+  if (tty.output.find("script: ") == 0) GTEST_SKIP() << "no script(1): " << tty.output;
+  EXPECT_EQ(tty.code, 0) << tty.output;
+  EXPECT_NE(tty.output.find("\r"), std::string::npos) << tty.output;
+  EXPECT_NE(tty.output.find("\033[K"), std::string::npos) << tty.output;
+}

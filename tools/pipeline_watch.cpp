@@ -1,0 +1,383 @@
+#include "pipeline_watch.h"
+
+#include <gst/pbutils/missing-plugins.h>
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <sys/stat.h>
+#include <utility>
+
+namespace {
+
+Progress* activeProgress = nullptr;  // the one open progress line, ended before any message
+
+std::string fileName(const std::string& path) { return path.empty() ? "the input" : path; }
+
+// Which Debian package brings a decoder for these caps (the missing-plugin message's detail).
+std::string decoderPackage(const std::string& detail) {
+  for (const char* good : {"video/x-vp8", "video/x-vp9", "image/jpeg", "image/png", "video/x-theora"})
+    if (detail.find(good) != std::string::npos) return "gstreamer1.0-plugins-good";
+  return "gstreamer1.0-libav";  // FFmpeg's decoders: H.264, H.265, MPEG-4, ProRes, AV1, ...
+}
+
+bool hasVideoPad(GstElement* bin) {  // does anything inside the decoder see a video stream?
+  bool found = false;
+  GstIterator* it = gst_bin_iterate_recurse(GST_BIN(bin));
+  GValue v = G_VALUE_INIT;
+  while (!found && gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
+    GstElement* e = GST_ELEMENT(g_value_get_object(&v));
+    GstIterator* pads = gst_element_iterate_pads(e);
+    GValue p = G_VALUE_INIT;
+    while (!found && gst_iterator_next(pads, &p) == GST_ITERATOR_OK) {
+      GstCaps* caps = gst_pad_get_current_caps(GST_PAD(g_value_get_object(&p)));
+      if (caps) {
+        const char* name = gst_structure_get_name(gst_caps_get_structure(caps, 0));
+        found = g_str_has_prefix(name, "video/") && !g_str_has_prefix(name, "video/quicktime") &&
+                !g_str_has_prefix(name, "video/x-matroska") && !g_str_has_prefix(name, "video/webm") &&
+                !g_str_has_prefix(name, "video/x-msvideo") && !g_str_has_prefix(name, "video/mpegts");
+        gst_caps_unref(caps);
+      }
+      g_value_reset(&p);
+    }
+    g_value_unset(&p);
+    gst_iterator_free(pads);
+    g_value_reset(&v);
+  }
+  g_value_unset(&v);
+  gst_iterator_free(it);
+  return found;
+}
+
+// Is the first element downstream of the decoder linked (did a video stream come out)?
+bool decoderLinked(GstElement* decode) {
+  bool linked = false;
+  GstIterator* it = gst_element_iterate_src_pads(decode);
+  GValue v = G_VALUE_INIT;
+  while (!linked && gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
+    linked = gst_pad_is_linked(GST_PAD(g_value_get_object(&v)));
+    g_value_reset(&v);
+  }
+  g_value_unset(&v);
+  gst_iterator_free(it);
+  return linked;
+}
+
+}  // namespace
+
+std::string debianPackageOfElement(const std::string& element) {
+  // The elements the tool's own pipelines use; scripts/check-packages compares each with dpkg.
+  static const std::map<std::string, std::string> packages = {
+      {"filesrc", "libgstreamer1.0-0"},                  // element
+      {"filesink", "libgstreamer1.0-0"},                 // element
+      {"queue", "libgstreamer1.0-0"},                    // element
+      {"tee", "libgstreamer1.0-0"},                      // element
+      {"decodebin", "gstreamer1.0-plugins-base"},        // element
+      {"videoconvert", "gstreamer1.0-plugins-base"},     // element
+      {"videoscale", "gstreamer1.0-plugins-base"},       // element
+      {"appsink", "gstreamer1.0-plugins-base"},          // element
+      {"h264parse", "gstreamer1.0-plugins-bad"},         // element
+      {"x264enc", "gstreamer1.0-plugins-ugly"},          // element
+      {"mp4mux", "gstreamer1.0-plugins-good"},           // element
+      {"matroskamux", "gstreamer1.0-plugins-good"},      // element
+      {"webmmux", "gstreamer1.0-plugins-good"},          // element
+      {"vp8enc", "gstreamer1.0-plugins-good"},           // element
+      {"pngenc", "gstreamer1.0-plugins-good"},           // element
+      {"multifilesink", "gstreamer1.0-plugins-good"},    // element
+      {"avdec_h264", "gstreamer1.0-libav"},              // element
+  };
+  const auto it = packages.find(element);
+  return it == packages.end() ? "" : it->second;
+}
+
+GstElement* launchPipeline(const std::string& line) {
+  GError* err = nullptr;
+  GstElement* pipeline = gst_parse_launch_full(line.c_str(), nullptr, GST_PARSE_FLAG_FATAL_ERRORS, &err);
+  if (pipeline && !err) return pipeline;
+  if (pipeline) gst_object_unref(pipeline);
+  std::string what = err ? err->message : "cannot build the pipeline";
+  if (err && g_error_matches(err, GST_PARSE_ERROR, GST_PARSE_ERROR_NO_SUCH_ELEMENT)) {
+    // The message is: no element "h264parse".
+    const auto a = what.find('"'), b = what.rfind('"');
+    const std::string element = a != std::string::npos && b > a ? what.substr(a + 1, b - a - 1) : what;
+    const std::string package = debianPackageOfElement(element);
+    what = "the GStreamer element " + element + " is not installed" +
+           (package.empty() ? "" : ": install " + package + " (scripts/setup does)");
+  }
+  g_clear_error(&err);
+  throw PipelineFailure(what);
+}
+
+double stallSeconds() {
+  const char* v = std::getenv("ACTIONTRANSFER_STALL_SECONDS");
+  const double s = v ? std::atof(v) : 60.0;
+  return s > 0 ? s : 60.0;
+}
+
+PipelineWatch::PipelineWatch(GstElement* pipeline, PipelineFiles files)
+    : pipeline_(pipeline), bus_(gst_element_get_bus(pipeline)), files_(std::move(files)),
+      last_(std::chrono::steady_clock::now()) {
+  input_ = gst_bin_get_by_name(GST_BIN(pipeline), "input");
+  decode_ = gst_bin_get_by_name(GST_BIN(pipeline), "decode");
+  mux_ = gst_bin_get_by_name(GST_BIN(pipeline), "mux");
+  output_ = gst_bin_get_by_name(GST_BIN(pipeline), "output");
+}
+
+PipelineWatch::~PipelineWatch() {
+  for (GstElement* e : {input_, decode_, mux_, output_})
+    if (e) gst_object_unref(e);
+  gst_object_unref(bus_);
+}
+
+bool PipelineWatch::isInput(GstObject* src) const {
+  for (GstElement* e : {input_, decode_})
+    if (e && (src == GST_OBJECT(e) || gst_object_has_as_ancestor(src, GST_OBJECT(e)))) return true;
+  return false;
+}
+
+bool PipelineWatch::isOutput(GstObject* src) const {
+  for (GstElement* e : {mux_, output_})
+    if (e && (src == GST_OBJECT(e) || gst_object_has_as_ancestor(src, GST_OBJECT(e)))) return true;
+  return false;
+}
+
+void PipelineWatch::fail(const std::string& what) const { throw PipelineFailure(what); }
+
+bool PipelineWatch::poll(GstClockTime wait) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::nanoseconds(wait);
+  while (!eos_) {
+    const auto now = std::chrono::steady_clock::now();
+    const GstClockTime left = now < until ? std::chrono::duration_cast<std::chrono::nanoseconds>(until - now).count() : 0;
+    GstMessage* msg = gst_bus_timed_pop(bus_, left);
+    if (!msg) break;
+    try {
+      handle(msg);
+    } catch (...) {
+      gst_message_unref(msg);
+      throw;
+    }
+    gst_message_unref(msg);
+  }
+  if (eos_) return true;
+  GstState state = GST_STATE_NULL;
+  gst_element_get_state(pipeline_, &state, nullptr, 0);
+  const double quiet = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_).count();
+  if (quiet > stallSeconds())
+    fail(fileName(files_.input) + ": no data for " + std::to_string(static_cast<int>(quiet)) +
+         " s: the stream stalled (truncated or damaged?; ACTIONTRANSFER_STALL_SECONDS sets the limit)");
+  return false;
+}
+
+void PipelineWatch::handle(GstMessage* msg) {
+  GstObject* src = GST_MESSAGE_SRC(msg);
+  const std::string in = fileName(files_.input);
+  switch (GST_MESSAGE_TYPE(msg)) {
+    case GST_MESSAGE_EOS:
+      eos_ = true;
+      return;
+    case GST_MESSAGE_ELEMENT:
+      if (gst_is_missing_plugin_message(msg)) {
+        gchar* detail = gst_missing_plugin_message_get_installer_detail(msg);
+        gchar* description = gst_missing_plugin_message_get_description(msg);
+        const std::string d = detail ? detail : "", what = description ? description : "a plug-in";
+        g_free(detail);
+        g_free(description);
+        // A missing audio decoder does not matter; a missing video decoder or demuxer does.
+        if (d.find("decoder-video/") != std::string::npos || d.find("decoder-image/") != std::string::npos) {
+          std::string codec = what;
+          if (const auto pos = codec.rfind(" decoder"); pos != std::string::npos) codec.erase(pos);
+          fail(in + ": no decoder for " + codec + " video: install " + decoderPackage(d));
+        }
+        if (d.find("|demuxer-") != std::string::npos || d.find("|decoder-") == std::string::npos)
+          fail(in + ": cannot be read: GStreamer has no " + what + " (install gstreamer1.0-plugins-good, -bad and -libav)");
+      }
+      return;
+    case GST_MESSAGE_WARNING: {
+      GError* err = nullptr;
+      gst_message_parse_warning(msg, &err, nullptr);
+      const std::string m = err->message;
+      g_error_free(err);
+      if (decode_ && src == GST_OBJECT(decode_) && m.find("Delayed linking failed") != std::string::npos) {
+        // decodebin has exposed its streams and the video chain took none of them.
+        if (decoderLinked(decode_)) return;  // an audio stream beside the video: fine
+        fail(hasVideoPad(decode_) ? in + ": truncated or damaged: its video stream gives no frames"
+                                  : in + ": no video stream (audio only?)");
+      }
+      printWarning(isInput(src) ? in + ": " + m : m);
+      return;
+    }
+    case GST_MESSAGE_ERROR: {
+      GError* err = nullptr;
+      gchar* dbg = nullptr;
+      gst_message_parse_error(msg, &err, &dbg);
+      std::string m = err->message;
+      const std::string debug = dbg ? dbg : "";
+      const bool noSpace = g_error_matches(err, GST_RESOURCE_ERROR, GST_RESOURCE_ERROR_NO_SPACE_LEFT);
+      const bool typeNotFound = g_error_matches(err, GST_STREAM_ERROR, GST_STREAM_ERROR_TYPE_NOT_FOUND);
+      const bool missing = g_error_matches(err, GST_CORE_ERROR, GST_CORE_ERROR_MISSING_PLUGIN) ||
+                           g_error_matches(err, GST_STREAM_ERROR, GST_STREAM_ERROR_CODEC_NOT_FOUND);
+      const bool demux = g_error_matches(err, GST_STREAM_ERROR, GST_STREAM_ERROR_DEMUX) ||
+                         g_error_matches(err, GST_STREAM_ERROR, GST_STREAM_ERROR_DECODE) ||
+                         g_error_matches(err, GST_STREAM_ERROR, GST_STREAM_ERROR_FORMAT);
+      g_error_free(err);
+      g_free(dbg);
+      if (g_getenv("ACTIONTRANSFER_DEBUG")) std::fprintf(stderr, "  (%s)\n", debug.c_str());
+      if (isOutput(src)) {
+        const std::string out = files_.output.empty() ? "the output" : files_.output;
+        if (noSpace) fail(out + ": cannot write: no space left on the device");
+        // filesink says which errno in its debug text ("... : No space left on device").
+        const auto colon = debug.rfind(": ");
+        fail(out + ": cannot write (" + m + (colon != std::string::npos ? " " + debug.substr(colon + 2) : "") + ")");
+      }
+      if (isInput(src)) {
+        if (typeNotFound) fail(in + ": not a video or motion file GStreamer can read (" + m + ")");
+        if (missing) {
+          const auto pos = debug.find("Missing decoder: ");
+          const std::string codec = pos != std::string::npos ? debug.substr(pos + 17, debug.find(" (", pos + 17) - pos - 17) : "its codec";
+          fail(in + ": no decoder for " + codec + " video: install " + decoderPackage(debug));
+        }
+        if (demux || m.find("no playable streams") != std::string::npos || m.find("invalid") != std::string::npos)
+          fail(in + ": truncated or damaged (" + m + ")");
+        if (m.find("no data") != std::string::npos) fail(in + ": empty (" + m + ")");
+        fail(in + ": " + m);
+      }
+      fail(m);
+    }
+    default:
+      return;
+  }
+}
+
+void runPipeline(GstElement* pipeline, const PipelineFiles& files, const guint64& frames, const std::function<void()>& tick) {
+  PipelineWatch watch(pipeline, files);
+  struct Stop {  // NULL on every way out
+    GstElement* p;
+    ~Stop() { gst_element_set_state(p, GST_STATE_NULL); }
+  } stop{pipeline};
+  gst_element_set_state(pipeline, GST_STATE_PLAYING);  // a failure to start is on the bus
+  guint64 seen = 0;
+  while (!watch.poll(500 * GST_MSECOND)) {
+    if (frames != seen) {
+      seen = frames;
+      watch.progressed();
+    }
+    if (tick) tick();
+  }
+  if (tick) tick();
+  if (frames == 0) throw PipelineFailure(fileName(files.input) + ": no frames came out of it (empty, truncated or damaged?)");
+}
+
+OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
+  namespace fs = std::filesystem;
+  pattern_ = path_.find('%') != std::string::npos;
+  struct stat st {};
+  const bool exists = ::stat(path_.c_str(), &st) == 0;
+  if (exists && S_ISDIR(st.st_mode)) throw PipelineFailure(path_ + ": is a folder, not a file");
+  if (pattern_ || (exists && !S_ISREG(st.st_mode))) {
+    write_ = path_;  // a device, a pipe, or a pattern: written where it is
+  } else {
+    const fs::path p(path_);
+    write_ = (p.parent_path() / ("." + p.filename().string() + ".part")).string();
+  }
+  // Can the place be written at all? Say so now, not after the first frames.
+  FILE* f = nullptr;
+  if (pattern_) {
+    const fs::path dir = fs::path(path_).parent_path().empty() ? fs::path(".") : fs::path(path_).parent_path();
+    if (!fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
+      throw PipelineFailure(path_ + ": cannot write here (" + dir.string() + " is not a writable folder)");
+    return;
+  }
+  f = std::fopen(write_.c_str(), write_ == path_ ? "a" : "w");
+  if (!f) throw PipelineFailure(path_ + ": cannot write here (" + std::strerror(errno) + ")");
+  std::fclose(f);
+}
+
+OutputFile::~OutputFile() {
+  if (committed_) return;
+  if (pattern_) {  // the frames of this run: multifilesink counts from 0
+    for (int i = 0;; ++i) {
+      char name[4096];
+      std::snprintf(name, sizeof name, path_.c_str(), i);
+      if (std::remove(name) != 0) break;
+    }
+  } else if (write_ != path_) {
+    std::remove(write_.c_str());
+  }
+}
+
+void OutputFile::commit() {
+  if (write_ != path_ && std::rename(write_.c_str(), path_.c_str()) != 0)
+    throw PipelineFailure(path_ + ": cannot write (" + std::strerror(errno) + ")");
+  committed_ = true;
+}
+
+OutputFolder::OutputFolder(std::string path) : path_(std::move(path)) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(path_, ec) && !fs::is_directory(path_, ec)) throw PipelineFailure(path_ + ": exists and is not a folder");
+  fs::path p = fs::path(path_).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  write_ = (p.parent_path() / ("." + p.filename().string() + ".part")).string();
+  fs::remove_all(write_, ec);
+  if (!fs::create_directories(write_, ec) || ec)
+    throw PipelineFailure(path_ + ": cannot write here (" + (ec ? ec.message() : std::string("cannot make a folder")) + ")");
+}
+
+OutputFolder::~OutputFolder() {
+  std::error_code ec;
+  if (!committed_) std::filesystem::remove_all(write_, ec);
+}
+
+void OutputFolder::commit() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const std::string old = write_ + ".old";
+  const bool replacing = fs::exists(path_, ec);
+  if (replacing) fs::rename(path_, old, ec);
+  if (!ec) fs::rename(write_, path_, ec);
+  if (ec) throw PipelineFailure(path_ + ": cannot put the new profile in place (" + ec.message() + ")");
+  if (replacing) fs::remove_all(old, ec);
+  committed_ = true;
+}
+
+Progress::Progress() : terminal_(isatty(STDERR_FILENO)), lastLine_(std::chrono::steady_clock::now()) { activeProgress = this; }
+
+Progress::~Progress() {
+  finish();
+  if (activeProgress == this) activeProgress = nullptr;
+}
+
+void Progress::update(const std::string& text, double fraction) {
+  if (terminal_) {
+    std::fprintf(stderr, "\r%s\033[K", text.c_str());
+    std::fflush(stderr);
+    open_ = true;
+    return;
+  }
+  const auto now = std::chrono::steady_clock::now();
+  const int decile = fraction >= 0 ? static_cast<int>(fraction * 10 + 1e-9) : -1;
+  const bool due = fraction >= 0 ? decile > lastDecile_ : now - lastLine_ > std::chrono::seconds(10);
+  if (!due) return;
+  lastDecile_ = decile;
+  lastLine_ = now;
+  std::fprintf(stderr, "%s\n", text.c_str());
+}
+
+void Progress::finish() {
+  if (open_) std::fputc('\n', stderr);
+  open_ = false;
+}
+
+void endProgressLine() {
+  if (activeProgress) activeProgress->finish();
+}
+
+void printWarning(const std::string& what) {
+  endProgressLine();  // the progress line starts afresh after the warning
+  std::fprintf(stderr, "actiontransfer: warning: %s\n", what.c_str());
+}
