@@ -6,6 +6,7 @@ lib_sources = files(
   'skeleton/bones.cpp',
   'skeleton/foot_contact.cpp',
   'skeleton/retarget.cpp',
+  'skeleton/trajectory.cpp',
   'motion/text_lines.cpp',
   'motion/bvh.cpp',
   'motion/bvh_mapping.cpp',

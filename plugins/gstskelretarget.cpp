@@ -18,6 +18,7 @@
  */
 #include "gstskelretarget.h"
 
+#include <cmath>
 #include <sstream>
 
 #include "body/model_file.h"
@@ -44,6 +45,7 @@ enum {
   PROP_BLEND_FRAMES,
   PROP_SMOOTHING,
   PROP_TARGET,
+  PROP_TRAJECTORY,
 };
 
 #define DEFAULT_ROOT at::RetargetRoot::LeftFoot
@@ -52,6 +54,7 @@ enum {
 #define DEFAULT_CONTACT_SPEED 0.4
 #define DEFAULT_BLEND_FRAMES 4
 #define DEFAULT_SMOOTHING 0.0
+#define DEFAULT_TRAJECTORY at::TrajectoryMode::Fit
 
 static GstStaticPadTemplate sink_template =
     GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS,
@@ -70,6 +73,31 @@ GType at_retarget_root_get_type(void) {
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtRetargetRoot", values));
   return type;
+}
+
+GType at_trajectory_mode_get_type(void) {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(at::TrajectoryMode::Fit),
+       "Fit: on the target's floor, facing as the target did, kept where its camera sees the whole body", "fit"},
+      {static_cast<gint>(at::TrajectoryMode::Keep), "Keep: the motion's own path and heading (calibrated scenes)", "keep"},
+      {static_cast<gint>(at::TrajectoryMode::InPlace), "In place: grounded and turned as fit, the pelvis stays put",
+       "in-place"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtTrajectoryMode", values));
+  return type;
+}
+
+/* The retargeting options: the properties, and what the target profile says about its floor. */
+static at::RetargetOptions retarget_options(const AtSkelRetargetSettings& s) {
+  at::RetargetOptions o = s.options;
+  o.startPoint = s.start_point;
+  if (o.trajectory == at::TrajectoryMode::InPlace) o.footLock = false;  // the feet slide under a body that stays
+  if (o.trajectory == at::TrajectoryMode::Fit && s.floor_view) {
+    const std::shared_ptr<const at::FloorView> view = s.floor_view;
+    o.floorSlack = [view](const Eigen::Vector2d& p) { return view->slack(p); };
+  }
+  return o;
 }
 
 G_DEFINE_TYPE(GstSkelRetarget, at_skel_retarget, GST_TYPE_BASE_TRANSFORM);
@@ -167,8 +195,7 @@ static gboolean at_skel_retarget_set_caps(GstBaseTransform* trans, GstCaps* inca
   *self->format = f;
   self->retargeter->reset();
   if (*self->target) {
-    at::RetargetOptions o = self->settings->options;
-    o.startPoint = self->settings->start_point;
+    at::RetargetOptions o = retarget_options(*self->settings);
     /* A body model's skeleton is rigid at its branches: keep its angles there so the result is
      * a pose the model can take. */
     o.targetBranches = !self->settings->target_model.empty();
@@ -200,8 +227,7 @@ static GstFlowReturn at_skel_retarget_transform_ip(GstBaseTransform* trans, GstB
       self->frames++;
       return GST_FLOW_OK;
     }
-    at::RetargetOptions o = self->settings->options;
-    o.startPoint = self->settings->start_point;
+    at::RetargetOptions o = retarget_options(*self->settings);
     *self->target = own;
     try {
       self->retargeter->reset(new at::Retargeter(own, o));
@@ -295,6 +321,13 @@ static void at_skel_retarget_set_property(GObject* object, guint id, const GValu
         s.target_shape = p.shapeText();
         s.start_point = Eigen::Vector2d(p.floorAnchor.x(), p.floorAnchor.z());
         s.start_position = std::to_string(p.floorAnchor.x()) + "," + std::to_string(p.floorAnchor.z());
+        /* Its floor, the way it faced, and what its photo's camera sees (trajectory=fit). */
+        const at::TargetView& main = p.views.at(p.mainView);
+        const Eigen::Vector3d facing = at::bodyFacing(main.pose);
+        s.options.floorHeight = p.floorAnchor.y();
+        s.options.ankleHeight = p.ankleHeight;
+        s.options.startYaw = std::atan2(facing.x(), facing.z());
+        s.floor_view = std::make_shared<const at::FloorView>(main.camera, p.stature, *s.start_point, p.floorAnchor.y());
         validate_settings(self);
       } catch (const std::exception& e) {
         GST_WARNING_OBJECT(self, "target %s: %s", dir.c_str(), e.what());
@@ -338,6 +371,7 @@ static void at_skel_retarget_set_property(GObject* object, guint id, const GValu
     case PROP_CONTACT_SPEED: s.options.contact.speedFraction = g_value_get_double(value); break;
     case PROP_BLEND_FRAMES: s.options.contact.blendFrames = g_value_get_int(value); break;
     case PROP_SMOOTHING: s.options.smoothing = g_value_get_double(value); break;
+    case PROP_TRAJECTORY: s.options.trajectory = static_cast<at::TrajectoryMode>(g_value_get_enum(value)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -361,6 +395,7 @@ static void at_skel_retarget_get_property(GObject* object, guint id, GValue* val
     case PROP_CONTACT_SPEED: g_value_set_double(value, s.options.contact.speedFraction); break;
     case PROP_BLEND_FRAMES: g_value_set_int(value, s.options.contact.blendFrames); break;
     case PROP_SMOOTHING: g_value_set_double(value, s.options.smoothing); break;
+    case PROP_TRAJECTORY: g_value_set_enum(value, static_cast<gint>(s.options.trajectory)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -430,6 +465,14 @@ static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
                           "Weight of the previous frame's bone directions (0 = off, 0.95 = strongest)", 0.0, 0.95,
                           DEFAULT_SMOOTHING, flags));
 
+  g_object_class_install_property(gobject_class, PROP_TRAJECTORY,
+      g_param_spec_enum("trajectory", "Trajectory",
+                        "Where the motion goes over the floor. fit: from where the target stood, on its floor, turned "
+                        "to face as it did, and kept where the target's camera sees the whole body (steps that would "
+                        "leave the picture are shortened near its edge); keep: the motion's own path and heading; "
+                        "in-place: as fit without travel. Without a target, fit and in-place differ from keep only by "
+                        "the missing travel of in-place", AT_TYPE_TRAJECTORY_MODE, static_cast<gint>(DEFAULT_TRAJECTORY), flags));
+
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Skeleton retargeting", "Filter/Skeleton",
@@ -443,6 +486,7 @@ static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
   trans_class->passthrough_on_same_caps = FALSE;
   GST_DEBUG_CATEGORY_INIT(skelretarget_debug, "skelretarget", 0, "skeleton retargeting");
   gst_type_mark_as_plugin_api(AT_TYPE_RETARGET_ROOT, static_cast<GstPluginAPIFlags>(0));
+  gst_type_mark_as_plugin_api(AT_TYPE_TRAJECTORY_MODE, static_cast<GstPluginAPIFlags>(0));
 }
 
 static void at_skel_retarget_init(GstSkelRetarget* self) {
@@ -453,6 +497,7 @@ static void at_skel_retarget_init(GstSkelRetarget* self) {
   self->settings->options.contact.speedFraction = DEFAULT_CONTACT_SPEED;
   self->settings->options.contact.blendFrames = DEFAULT_BLEND_FRAMES;
   self->settings->options.smoothing = DEFAULT_SMOOTHING;
+  self->settings->options.trajectory = DEFAULT_TRAJECTORY;
   self->format = new AtSkeletonFormat();
   self->retargeter = new std::unique_ptr<at::Retargeter>();
   self->target = new std::optional<at::BoneLengths>();

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "render/camera.h"
 #include "skeleton/retarget.h"
 #include "skeletonstream.h"
 
@@ -17,6 +18,8 @@ G_DECLARE_FINAL_TYPE(GstSkelRetarget, at_skel_retarget, AT, SKEL_RETARGET, GstBa
 
 #define AT_TYPE_RETARGET_ROOT (at_retarget_root_get_type())
 GType at_retarget_root_get_type(void);
+#define AT_TYPE_TRAJECTORY_MODE (at_trajectory_mode_get_type())
+GType at_trajectory_mode_get_type(void);
 
 G_END_DECLS
 
@@ -29,6 +32,7 @@ struct AtSkelRetargetSettings {
   std::string start_position;  // "x,z" or empty
   std::string target;          // a target profile folder (sets target-model, target-shape, start-position)
   std::optional<Eigen::Vector2d> start_point;
+  std::shared_ptr<const at::FloorView> floor_view;  // from target: where its camera sees the whole body
   at::RetargetOptions options;
   std::string error;           // why the last property value was refused
 };

@@ -222,7 +222,7 @@ int cmdEval(int argc, char** argv) {
   const int fps = std::max(1, static_cast<int>(std::lround(keypoints.fps)));
   // The target keeps the motion's own place (start-position empty: no re-anchoring).
   const std::string line = "filesrc name=input location=" + inQuotes(motion) + " ! motionparse ! skelretarget target=" + inQuotes(target) +
-                           " start-position=\"\" ! smplposegen target=" + inQuotes(target) + " ! smplrender model=" +
+                           " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) + " ! smplrender model=" +
                            inQuotes(model) + " texture=" + inQuotes(target + "/" + profile.texture) +
                            " background=transparent intrinsics=" + intrinsics + " extrinsics=" + extrinsics +
                            " ! video/x-raw,format=RGBA,width=" + std::to_string(camera.width) + ",height=" +

@@ -1,4 +1,5 @@
 // actiontransfer target PHOTO... -o person.target: the target step from photos (lib/target).
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -100,6 +101,9 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   if (b.silhouetteIouAfter > 0)
     std::printf("shape fitted to the silhouettes: IoU %.3f with the average body, %.3f fitted\n", b.silhouetteIouBefore,
                 b.silhouetteIouAfter);
+  if (b.floor)
+    std::printf("floor (from the body in %s): the camera %.2f m above it, looking %.1f degrees %s\n", photos[0].c_str(),
+                b.floor->cameraHeight, std::abs(b.floor->cameraPitchDegrees), b.floor->cameraPitchDegrees >= 0 ? "down" : "up");
   std::printf("%s: %zu views, texture %dx%d (seen %.0f%%, with the mirrored fill %.0f%%)\n", out.c_str(),
               b.profile.views.size(), b.texture.cols, b.texture.rows, 100 * b.coverage, 100 * b.mirroredCoverage);
 }

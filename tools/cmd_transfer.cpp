@@ -36,6 +36,11 @@ const char* kTransferUsage =
     "  --format F           mp4, webm or mkv whatever -o is called (-o /dev/stdout --format mkv)\n"
     "  --size WxH           output size (default: the main photo's)\n"
     "  --fps N              output frame rate (default 30)\n"
+    "  --trajectory T       fit (default): the motion starts where the target stood, on its floor,\n"
+    "                       turned to face as it did, and stays where the photo's camera sees the\n"
+    "                       whole body (steps that would leave the picture shorten near its edge);\n"
+    "                       keep: the motion's own path and heading (default with --camera);\n"
+    "                       in-place: as fit, without travel (the pelvis stays put)\n"
     "  --calibration FILE   with --camera: render in that calibrated camera (its size), the motion\n"
     "                       kept where it is in the calibration's world (no re-anchoring: a TRC of\n"
     "                       the target's own keypoints overlays the real frames)\n"
@@ -57,7 +62,7 @@ std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 int cmdTransfer(int argc, char** argv) {
   std::vector<std::string> withValue = {"--target", "--motion", "--output", "--background", "--size", "--fps", "--camera",
-                                        "--format"};
+                                        "--format", "--trajectory"};
   for (const std::string& o : targetOptions()) withValue.push_back(o);
   const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape"}, kTransferUsage, true);
   std::string target = a.get("--target");
@@ -105,7 +110,13 @@ int cmdTransfer(int argc, char** argv) {
   line += " ! skelretarget target=" + inQuotes(target);
   // In a calibration's world a motion keeps its own place (the target's own keypoints overlay the
   // real frames); otherwise the feet start where the target stood.
-  if (camera && motionFile) line += " start-position=\"\"";
+  // Where the motion goes: by default on the target's floor, facing as it did, in its camera's
+  // view; in a calibrated camera the motion's own place.
+  const std::string trajectory = a.get("--trajectory", camera ? "keep" : "fit");
+  if (trajectory != "fit" && trajectory != "keep" && trajectory != "in-place")
+    usageError("--trajectory: fit, keep or in-place", kTransferUsage);
+  line += " trajectory=" + trajectory;
+  if (camera && motionFile && trajectory == "keep") line += " start-position=\"\"";
   line += " ! smplposegen target=" + inQuotes(target) + " ! smplrender name=render target=" + inQuotes(target);
   if (background != "plate") line += " background=" + inQuotes(background);
   std::string caps = "video/x-raw,framerate=" + std::to_string(fps) + "/1";

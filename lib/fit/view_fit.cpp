@@ -1,6 +1,8 @@
 #include "fit/view_fit.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <Eigen/Geometry>
@@ -115,19 +117,54 @@ ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const Pose
   out.reprojectionRms = n ? std::sqrt(sum / n) : 0;
   if (known) {
     // The body is where the known camera says: world_from_body = known^-1 * camera_from_body.
-    const Eigen::Matrix3d Rw = known->R.transpose() * cam.R;
-    const Eigen::Vector3d tw = known->R.transpose() * (cam.t - known->t);
-    const JointPositions& rest = fitter.restJoints();
-    const double angle = out.pose[0].norm();
-    const Eigen::Matrix3d root = angle < 1e-12 ? Eigen::Matrix3d::Identity()
-                                               : Eigen::AngleAxisd(angle, out.pose[0] / angle).toRotationMatrix();
-    const Eigen::AngleAxisd placed(Rw * root);
-    out.pose[0] = placed.angle() * placed.axis();
-    out.translation = Rw * (rest[0] + out.translation) + tw - rest[0];
-    cam.R = known->R;
-    cam.t = known->t;
+    moveViewWorld(out, known->R.transpose() * cam.R, known->R.transpose() * (cam.t - known->t), fitter.restJoints()[0]);
+    out.camera.R = known->R;  // exactly the calibration's, not a product's rounding
+    out.camera.t = known->t;
   }
   return out;
+}
+
+void moveViewWorld(ViewFit& fit, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& rootRest) {
+  const double angle = fit.pose[0].norm();
+  const Eigen::Matrix3d root = angle < 1e-12 ? Eigen::Matrix3d::Identity()
+                                             : Eigen::AngleAxisd(angle, fit.pose[0] / angle).toRotationMatrix();
+  const Eigen::AngleAxisd placed(R * root);
+  fit.pose[0] = placed.angle() * placed.axis();
+  fit.translation = R * (rootRest + fit.translation) + t - rootRest;
+  // x_cam = Rc X + tc = Rc R^T (X' - t) + tc.
+  fit.camera.R = fit.camera.R * R.transpose();
+  fit.camera.t = fit.camera.t - fit.camera.R * t;
+}
+
+ViewFloor levelViewOnFloor(const BodyModel& m, const std::vector<double>& shape, ViewFit& fit) {
+  const Vertices shaped = shapedVertices(m, shape);
+  const JointPositions rest = regressJoints(m, shaped);
+  const PosedSkeleton posed = forwardKinematics(m, rest, fit.pose, fit.translation);
+  const Vertices skinned = skin(m, shaped, rest, posed, fit.pose);
+  const Eigen::Vector3d& leftAnkle = posed.joints[7], &rightAnkle = posed.joints[8];
+  const Eigen::Vector3d ankles = 0.5 * (leftAnkle + rightAnkle);
+  const Eigen::Vector3d shoulders = 0.5 * (posed.joints[16] + posed.joints[17]);
+  // A standing body's weight line is vertical; the feet both touch the floor, so the line between
+  // them lies in it and the up direction is perpendicular to it.
+  Eigen::Vector3d up = (shoulders - ankles).normalized();
+  const Eigen::Vector3d across = rightAnkle - leftAnkle;
+  if (across.norm() > 0.05) {
+    const Eigen::Vector3d a = across.normalized();
+    up = (up - up.dot(a) * a).normalized();
+  }
+  ViewFloor floor;
+  floor.up = up;
+  // Level: the shortest rotation taking `up` to +Y (the heading stays), soles at y = 0.
+  const Eigen::Matrix3d R = Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  double sole = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < skinned.rows(); ++i) sole = std::min(sole, skinned.row(i).cast<double>().dot(up));
+  const Eigen::Vector3d ground = ankles - (ankles.dot(up) - sole) * up;  // on the floor, under the feet
+  moveViewWorld(fit, R, -R * ground, rest[0]);
+  const Eigen::Vector3d centre = fit.camera.centre();
+  floor.cameraHeight = centre.y();
+  const Eigen::Vector3d axis = fit.camera.R.transpose() * Eigen::Vector3d::UnitZ();  // optical axis in the world
+  floor.cameraPitchDegrees = std::asin(std::clamp(-axis.y(), -1.0, 1.0)) * 180.0 / M_PI;
+  return floor;
 }
 
 }  // namespace at

@@ -39,6 +39,23 @@ struct ViewFit {
 void imageJointTargets(const PoseLandmarks& l, double minVisibility, std::array<Eigen::Vector2d, kBodyJoints>& pixels,
                        std::array<double, kBodyJoints>& confidence);
 
+// The floor of a photo without a calibration, from the target's own body (standing on it).
+struct ViewFloor {
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();  // the floor's normal, in the fit's old world
+  double cameraHeight = 0;                        // metres above the floor
+  double cameraPitchDegrees = 0;                  // the optical axis below the horizon (+: looking down)
+};
+
+// Moves a view's world: X' = R X + t (the body and the camera alike; the image is unchanged).
+// `rootRest`: the body's rest root joint (the translation is relative to it).
+void moveViewWorld(ViewFit& fit, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& rootRest);
+
+// Puts an uncalibrated view's world on the target's floor: +Y along the body's up (ankles to
+// shoulders, made perpendicular to the line between the feet, which both stand on the floor),
+// the floor (the soles) at y = 0 and the point between the feet at x = z = 0; the body's heading
+// and the camera relative to the body are kept. Returns the floor as the camera sees it.
+ViewFloor levelViewOnFloor(const BodyModel& m, const std::vector<double>& shape, ViewFit& fit);
+
 // Throws std::runtime_error when the photo has no person or too few visible joints.
 ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& pose, int width, int height,
                 const std::optional<Camera>& known = std::nullopt, const ViewFitOptions& options = {});

@@ -1,5 +1,8 @@
 #include "render/camera.h"
 
+#include <algorithm>
+#include <limits>
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -33,6 +36,38 @@ Eigen::Vector3d bodyFacing(const BodyPose& pose) {
   if (angle > 1e-12) f = Eigen::AngleAxisd(angle, pose[0] / angle) * f;
   f.y() = 0;
   return f.norm() > 1e-6 ? f.normalized() : Eigen::Vector3d::UnitZ();
+}
+
+FloorView::FloorView(const Camera& camera, double stature, const Eigen::Vector2d& start, double floorY, double width,
+                     double margin, double minScale, double maxScale)
+    : camera_(camera), stature_(stature), floorY_(floorY), width_(width), margin_(margin), minScale_(minScale),
+      maxScale_(maxScale), startHeight_(0) {
+  startHeight_ = pixelHeight(start);
+}
+
+double FloorView::pixelHeight(const Eigen::Vector2d& p) const {
+  const Eigen::Vector3d foot(p.x(), floorY_, p.y()), head(p.x(), floorY_ + stature_, p.y());
+  if (camera_.toCamera(foot).z() < 0.1 || camera_.toCamera(head).z() < 0.1) return 0;
+  return (camera_.project(foot) - camera_.project(head)).norm();
+}
+
+double FloorView::slack(const Eigen::Vector2d& p) const {
+  const double frame = camera_.height;
+  double room = std::numeric_limits<double>::infinity();
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector3d c(p.x() + ((corner & 1) ? 0.5 : -0.5) * width_, floorY_ + ((corner & 2) ? stature_ : 0.0),
+                            p.y() + ((corner & 4) ? 0.5 : -0.5) * width_);
+    const double depth = camera_.toCamera(c).z();
+    if (depth < 0.1) return -1.0 + depth;  // behind the camera: out, and worse the further
+    const Eigen::Vector2d u = camera_.project(c);
+    room = std::min({room, u.x(), camera_.width - 1 - u.x(), u.y(), camera_.height - 1 - u.y()});
+  }
+  double slack = room / frame - margin_;
+  if (startHeight_ > 0) {  // neither much larger nor much smaller than at the start
+    const double scale = pixelHeight(p) / startHeight_;
+    slack = std::min({slack, 0.25 * (maxScale_ - scale), 0.25 * (scale - minScale_)});
+  }
+  return slack;
 }
 
 Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eigen::Vector3d& facing,

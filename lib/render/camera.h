@@ -31,6 +31,23 @@ Camera cameraFramingBody(int width, int height, const Vertices& skin, const Eige
 // The direction a pose's body faces: the root rotation applied to the model's front (+Z).
 Eigen::Vector3d bodyFacing(const BodyPose& pose);
 
+// How much room a body standing at a floor point (x, z; the floor at y = `floorY`) has in a
+// camera's picture: its box (the stature tall, `width` wide and deep) must lie inside the frame,
+// `margin` (a fraction of the frame's height) from the edges, and look between `minScale` and
+// `maxScale` times as tall as at `start`. slack() is the least of those margins, as fractions of
+// the frame's height: > 0 where the whole body is in view.
+class FloorView {
+ public:
+  FloorView(const Camera& camera, double stature, const Eigen::Vector2d& start, double floorY = 0.0, double width = 0.7,
+            double margin = 0.02, double minScale = 0.35, double maxScale = 1.4);
+  double slack(const Eigen::Vector2d& p) const;
+  double pixelHeight(const Eigen::Vector2d& p) const;  // the body's height in pixels there (0 behind the camera)
+
+ private:
+  Camera camera_;
+  double stature_, floorY_, width_, margin_, minScale_, maxScale_, startHeight_;
+};
+
 // The same camera for an image of another size: focal lengths and principal point scaled per axis
 // (pixel centres kept: (c + 0.5) * s - 0.5).
 Camera resizedCamera(const Camera& c, int width, int height);

@@ -1,9 +1,13 @@
 #include "skeleton/retarget.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
+
+#include "skeleton/trajectory.h"
 
 namespace at {
 
@@ -33,6 +37,11 @@ void Retargeter::setTargetDirections(const Skeleton& target) {
 
 void Retargeter::reset() {
   started_ = false;
+  turn_ = 0.0;
+  startHeight_ = 0.0;
+  lastRaw_.setZero();
+  confined_.setZero();
+  pelvisOffset_.setZero();
   sourceLegSum_ = 0.0;
   sourceLegCount_ = 0;
   ratio_ = 1.0;
@@ -41,6 +50,20 @@ void Retargeter::reset() {
   detector_.reset();
   lock_.reset();
   contacts_ = {};
+}
+
+// The direction a skeleton faces on the floor (radians about +Y, 0 = +Z): across the hips and
+// the shoulders, left to right, turned a quarter to the front; none without them.
+std::optional<double> Retargeter::facingYaw(const Skeleton& s) const {
+  Eigen::Vector3d across = Eigen::Vector3d::Zero();
+  for (const auto& [l, r] : {std::pair{Landmark::LHip, Landmark::RHip}, std::pair{Landmark::LShoulder, Landmark::RShoulder}}) {
+    const int a = layout_->indexOf(l), b = layout_->indexOf(r);
+    if (a >= 0 && b >= 0 && s.valid(a) && s.valid(b)) across += s.position[a] - s.position[b];
+  }
+  // Left minus right points to the body's left; its front is left x up.
+  const Eigen::Vector3d front = across.cross(Eigen::Vector3d::UnitY());
+  if (std::hypot(front.x(), front.z()) < 1e-6) return std::nullopt;
+  return std::atan2(front.x(), front.z());
 }
 
 Skeleton Retargeter::process(const Skeleton& source, double dt) {
@@ -106,21 +129,57 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
     }
   }
 
+  const bool grounded = options_.trajectory != TrajectoryMode::Keep;
+  if (!started_ && grounded && options_.startYaw) {
+    // Turn the whole motion so that its first frame faces where the target faced.
+    if (const auto yaw = facingYaw(source)) turn_ = std::remainder(*options_.startYaw - *yaw, 2 * M_PI);
+  }
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(turn_, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  if (turn_ != 0.0)
+    for (int j = 0; j < n; ++j) dir.direction[j] = turn * dir.direction[j];
+
   // Rebuild from the root (eq. 6), then place the feet midpoint on the scaled source trajectory.
   out.position = rebuildFromRoot(*layout_, rootJoint_, Eigen::Vector3d::Zero(), dir.direction, lengths);
   const Eigen::Vector3d srcMid = 0.5 * (source.position[leftAnkle_] + source.position[rightAnkle_]);
-  if (!started_) {
+  const Eigen::Vector3d haveMid = 0.5 * (out.position[leftAnkle_] + out.position[rightAnkle_]);
+  const bool first = !started_;
+  if (first) {
     sourceStartMid_ = srcMid;
+    if (grounded && options_.floorHeight) {
+      // The lower ankle at its height above the target's floor.
+      const double lower = std::min(out.position[leftAnkle_].y(), out.position[rightAnkle_].y()) - haveMid.y();
+      startHeight_ = *options_.floorHeight + options_.ankleHeight - lower;
+    } else {
+      startHeight_ = ratio_ * srcMid.y();
+    }
+    const int pelvis = layout_->indexOf(Landmark::Pelvis);
+    if (pelvis >= 0) pelvisOffset_ = Eigen::Vector2d(out.position[pelvis].x() - haveMid.x(), out.position[pelvis].z() - haveMid.z());
     started_ = true;
   }
-  Eigen::Vector3d start(sourceStartMid_.x(), ratio_ * sourceStartMid_.y(), sourceStartMid_.z());
+  const bool onFloor = grounded && options_.floorHeight.has_value();
+  Eigen::Vector3d start(sourceStartMid_.x(), onFloor ? startHeight_ : ratio_ * sourceStartMid_.y(), sourceStartMid_.z());
   if (options_.startPoint) {
     start.x() = options_.startPoint->x();
     start.z() = options_.startPoint->y();
   }
-  const Eigen::Vector3d wantMid = start + ratio_ * (srcMid - sourceStartMid_);
-  const Eigen::Vector3d haveMid = 0.5 * (out.position[leftAnkle_] + out.position[rightAnkle_]);
-  const Eigen::Vector3d shift = wantMid - haveMid;
+  Eigen::Vector3d wantMid = start + ratio_ * (turn * (srcMid - sourceStartMid_));
+  const Eigen::Vector2d raw(wantMid.x(), wantMid.z());
+  if (options_.trajectory == TrajectoryMode::Fit && options_.floorSlack) {
+    // The path, step by step, kept where the camera sees the whole body.
+    if (first) confined_ = Eigen::Vector2d(start.x(), start.z());
+    else confined_ = confineStep(options_.floorSlack, confined_, raw - lastRaw_);
+    wantMid.x() = confined_.x();
+    wantMid.z() = confined_.y();
+  }
+  lastRaw_ = raw;
+  Eigen::Vector3d shift = wantMid - haveMid;
+  if (options_.trajectory == TrajectoryMode::InPlace) {
+    // The pelvis stays over where it started.
+    const int pelvis = layout_->indexOf(Landmark::Pelvis);
+    const Eigen::Vector3d& p = pelvis >= 0 ? out.position[pelvis] : haveMid;
+    shift.x() = start.x() + pelvisOffset_.x() - p.x();
+    shift.z() = start.z() + pelvisOffset_.y() - p.z();
+  }
   for (auto& p : out.position) p += shift;
 
   contacts_ = detector_.update(out, dt);

@@ -5,6 +5,7 @@
 // locked so they do not skate, and directions can be smoothed.
 #pragma once
 
+#include <functional>
 #include <optional>
 
 #include <Eigen/Core>
@@ -17,10 +18,28 @@ namespace at {
 
 enum class RetargetRoot { LeftFoot, Pelvis };
 
+// Where the motion goes over the floor.
+enum class TrajectoryMode {
+  Keep,     // the source's own path and heading (from startPoint when given): calibrated scenes
+  Fit,      // turned to startYaw, standing on floorHeight, and kept where floorSlack says the
+            // camera sees the whole body: steps that would leave are shortened near the edge
+  InPlace,  // turned and grounded as Fit, the pelvis kept over the start point (no travel)
+};
+
 struct RetargetOptions {
   RetargetRoot root = RetargetRoot::LeftFoot;
   // Where the feet midpoint starts (x, z on the floor); none: where the source's started.
   std::optional<Eigen::Vector2d> startPoint;
+  TrajectoryMode trajectory = TrajectoryMode::Keep;
+  // Fit and in-place: the target's floor (y) and its ankles' height above it; at the first frame
+  // the lower ankle stands there (a source's own floor is not known: a video's is hips-centred).
+  std::optional<double> floorHeight;
+  double ankleHeight = 0.08;
+  // Fit and in-place: the direction the target faced (radians about +Y, 0 = +Z, pi/2 = +X); the
+  // motion is turned about its start so that its first frame faces it.
+  std::optional<double> startYaw;
+  // Fit: how much room a body standing at a floor point (x, z) has in view (> 0: wholly inside).
+  std::function<double(const Eigen::Vector2d&)> floorSlack;
   bool footLock = true;
   FootContactOptions contact;
   // 0 = off; up to 0.95: weight of the previous frame's bone direction (exponential smoothing).
@@ -51,8 +70,11 @@ class Retargeter {
   // Contacts detected on the last processed frame (before the lock).
   const FootContacts& contacts() const { return contacts_; }
   double legRatio() const { return ratio_; }
+  // The turn applied to the motion (radians about +Y; 0 until the first frame, or in Keep mode).
+  double turn() const { return turn_; }
 
  private:
+  std::optional<double> facingYaw(const Skeleton& s) const;
   BoneLengths target_;
   BoneDirections targetDirections_;
   RetargetOptions options_;
@@ -68,6 +90,10 @@ class Retargeter {
   double sourceLegSum_ = 0.0;
   int sourceLegCount_ = 0;
   double ratio_ = 1.0;
+  double turn_ = 0.0;
+  double startHeight_ = 0.0;               // Fit/in-place: the feet midpoint's height at the start
+  Eigen::Vector2d lastRaw_ = Eigen::Vector2d::Zero(), confined_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d pelvisOffset_ = Eigen::Vector2d::Zero();  // in-place: pelvis - feet midpoint at the start
   std::vector<Eigen::Vector3d> lastDirections_;
   std::vector<bool> haveLastDirection_;
 };

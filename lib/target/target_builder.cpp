@@ -1,5 +1,6 @@
 #include "target/target_builder.h"
 
+#include <algorithm>
 #include <cctype>
 
 #include <filesystem>
@@ -128,6 +129,22 @@ TargetBuild TargetBuilder::finish() {
   if (impl_->options.fitShape) fitTheShape(b);
   const Vertices shaped = shapedVertices(m, p.shape);
   const JointPositions rest = regressJoints(m, shaped);
+  // Without a calibration each photo's world is put on the target's own floor (level, the soles at
+  // y = 0), so that a motion stands where the target stood.
+  for (size_t i = 0; i < impl_->fitted.size(); ++i) {
+    if (impl_->fitted[i].input.camera) continue;
+    const ViewFloor floor = levelViewOnFloor(m, p.shape, impl_->fitted[i].fit);
+    if (i == 0) b.floor = floor;
+  }
+  {
+    double sole = std::numeric_limits<double>::infinity(), top = -sole;
+    for (int v = 0; v < shaped.rows(); ++v) {
+      sole = std::min(sole, static_cast<double>(shaped(v, 1)));
+      top = std::max(top, static_cast<double>(shaped(v, 1)));
+    }
+    p.ankleHeight = std::clamp(0.5 * (rest[7].y() + rest[8].y()) - sole, 0.0, 0.29);
+    p.stature = std::clamp(top - sole, 0.31, 2.99);
+  }
   {
     PoseFitter fitter(m, p.shape);
     const Skeleton restSkeleton = fitter.restSkeleton();

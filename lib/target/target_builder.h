@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "body/body_model.h"
+#include "fit/view_fit.h"
 #include "perception/blazepose.h"
 #include "target/calibration.h"
 #include "target/target_profile.h"
@@ -45,6 +46,8 @@ struct TargetBuild {
   std::vector<cv::Mat> overlays;   // BGR, per photo (empty without an overlay context)
   double coverage = 0, mirroredCoverage = 0;
   double silhouetteIouBefore = 0, silhouetteIouAfter = 0;  // mean over the photos, average body vs fitted shape
+  // The main photo's floor as found from the target's body (uncalibrated), else none.
+  std::optional<ViewFloor> floor;
   std::vector<std::string> warnings;
 };
 

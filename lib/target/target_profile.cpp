@@ -74,6 +74,8 @@ void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
                     {"views", views},
                     {"main_view", p.mainView},
                     {"floor_anchor", vec(p.floorAnchor)},
+                    {"ankle_height", p.ankleHeight},
+                    {"stature", p.stature},
                     {"texture", p.texture},
                     {"background", p.background}};
   const std::string file = dir + "/profile.json";
@@ -120,6 +122,10 @@ TargetProfile loadTargetProfile(const std::string& dir) {
     if (p.views.empty() || p.mainView < 0 || p.mainView >= static_cast<int>(p.views.size()))
       throw InputError(file, 0, "main_view " + std::to_string(p.mainView) + " is not one of the views");
     p.floorAnchor = vec3(doc.at("floor_anchor"), file, "floor_anchor");
+    p.ankleHeight = doc.value("ankle_height", p.ankleHeight);  // older profiles: a typical adult's
+    p.stature = doc.value("stature", p.stature);
+    if (!(p.ankleHeight >= 0 && p.ankleHeight < 0.3)) throw InputError(file, 0, "ankle_height must be 0..0.3 m");
+    if (!(p.stature > 0.3 && p.stature < 3)) throw InputError(file, 0, "stature must be 0.3..3 m");
     p.texture = doc.value("texture", "texture.png");
     p.background = doc.value("background", "background.png");
   } catch (const json::exception& e) {

@@ -33,6 +33,8 @@ struct TargetProfile {
   std::vector<TargetView> views;
   int mainView = 0;                          // whose camera and background the output uses
   Eigen::Vector3d floorAnchor = Eigen::Vector3d::Zero();  // between the feet where the target stood (world)
+  double ankleHeight = 0.08;                 // the ankle joints above the soles, standing (metres)
+  double stature = 1.75;                     // the body standing, soles to the top of the head (metres)
   std::string texture = "texture.png";       // relative to the profile folder
   std::string background = "background.png";
 };
