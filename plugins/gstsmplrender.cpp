@@ -101,7 +101,7 @@ static gboolean start(GstSmplRender* self) {
       /* The target's texture, plate and main camera, unless properties say otherwise. */
       const at::TargetProfile p = at::loadTargetProfile(s.target);
       if (s.texture.empty()) st.atlas = at::loadRgbaImage(s.target + "/" + p.texture);
-      if (s.background == "transparent") st.background = at::parseBackground(s.target + "/" + p.background);
+      if (!s.background_set) st.background = at::parseBackground(s.target + "/" + p.background);
       st.target_camera = p.views[p.mainView].camera;
     }
   } catch (const std::exception& e) {
@@ -428,7 +428,12 @@ static void at_smpl_render_set_property(GObject* object, guint id, const GValue*
       break;
     case PROP_MODEL: s.model = text(); break;
     case PROP_TEXTURE: if (validate(self, id, text())) s.texture = text(); break;
-    case PROP_BACKGROUND: if (validate(self, id, text())) s.background = text().empty() ? "transparent" : text(); break;
+    case PROP_BACKGROUND:
+      if (validate(self, id, text())) {
+        s.background = text().empty() ? "transparent" : text();
+        s.background_set = true;
+      }
+      break;
     case PROP_INTRINSICS: if (validate(self, id, text())) s.intrinsics = text(); break;
     case PROP_EXTRINSICS: if (validate(self, id, text())) s.extrinsics = text(); break;
     case PROP_CAMERA_FOV: s.fov = g_value_get_double(value); break;
@@ -507,7 +512,8 @@ static void at_smpl_render_class_init(GstSmplRenderClass* klass) {
                           "", flags));
   g_object_class_install_property(gobject_class, PROP_BACKGROUND,
       g_param_spec_string("background", "Background",
-                          "transparent, #RRGGBB, #RRGGBBAA, or an image file scaled to the frame", "transparent", flags));
+                          "transparent, #RRGGBB, #RRGGBBAA, or an image file scaled to the frame (with target and not set: the "
+                          "target's plate)", "transparent", flags));
   g_object_class_install_property(gobject_class, PROP_INTRINSICS,
       g_param_spec_string("intrinsics", "Intrinsics", "Camera fx,fy,cx,cy in output pixels; empty: from camera-fov", "",
                           flags));

@@ -23,6 +23,7 @@ struct AtSmplRenderSettings {
   std::string model;       // body model file; empty: ACTIONTRANSFER_MODEL or the built one
   std::string texture;     // UV atlas image; empty: the part-colour checker atlas
   std::string background = "transparent";
+  bool background_set = false;  // set by the user: the target's plate does not replace it
   std::string intrinsics;  // "fx,fy,cx,cy"; empty: from camera-fov
   std::string extrinsics;  // "rx,ry,rz,tx,ty,tz"; empty: in front of the first frame's body
   double fov = 40.0;

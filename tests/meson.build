@@ -71,3 +71,8 @@ cli_bad_input_exe = executable('test_cli_bad_input', 'test_cli_bad_input.cpp',
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
 test('cli_bad_input', cli_bad_input_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models],
   timeout : 300)
+
+one_shot_exe = executable('test_one_shot', 'test_one_shot.cpp',
+  dependencies : [plugin_static_dep, gtest_dep],
+  cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
+test('one_shot', one_shot_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models], timeout : 300)

@@ -39,7 +39,7 @@ Eigen::Vector3d bodyFacing(const BodyPose& pose);
 class FloorView {
  public:
   FloorView(const Camera& camera, double stature, const Eigen::Vector2d& start, double floorY = 0.0, double width = 0.7,
-            double margin = 0.02, double minScale = 0.35, double maxScale = 1.4);
+            double margin = 0.02, double minScale = 0.35, double maxScale = 1.3);
   double slack(const Eigen::Vector2d& p) const;
   double pixelHeight(const Eigen::Vector2d& p) const;  // the body's height in pixels there (0 behind the camera)
 

@@ -33,3 +33,8 @@ if have_body_model and have_pose_models
   target_bench_env.set('ACTIONTRANSFER_POSE_MODELS', default_pose_models)
   benchmark('target', target_bench, env : target_bench_env, depends : [body_model, pose_prior, pose_models], timeout : 900)
 endif
+trajectory_bench = executable('trajectory_bench', 'trajectory_bench.cpp', dependencies : [plugin_static_dep, dependency('gstreamer-app-1.0')],
+  cpp_args : bench_args)
+if have_body_model and have_pose_models
+  benchmark('trajectory', trajectory_bench, env : target_bench_env, depends : [body_model, pose_prior, pose_models], timeout : 1800)
+endif

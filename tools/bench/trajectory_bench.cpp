@@ -1,0 +1,246 @@
+// Does a one-shot transfer from ordinary photos look right by default (issue: on the floor, in
+// view, facing as the target did)? Prints, for targets made from single uncalibrated photos (the
+// Pose2Sim frames, the COCO skier) and a calibrated one:
+//   - the floor found from the body against the calibration's (camera height, pitch, the angle
+//     between the two floor normals in the camera);
+//   - where the feet of the first rendered frame land against the photo's person (pixels, and as
+//     a fraction of the person's height);
+//   - over every CMU clip of the data and the Sports2D video as motions, with trajectory=fit: the
+//     frames in which the whole body is inside the picture, and its largest height relative to
+//     the first frame.
+// Usage: trajectory_bench [--quick]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
+#include "bench_main.h"
+
+#include <gst/app/gstappsink.h>
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <optional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "body/model_file.h"
+#include "fit/pose_prior.h"
+#include "perception/blazepose.h"
+#include "plugin.h"
+#include "target/calibration.h"
+#include "target/target_builder.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string env(const char* name, const std::string& fallback) {
+  const char* v = std::getenv(name);
+  return v ? v : fallback;
+}
+
+// The frames of a launch line ending in RGBA video (or the raw bytes of other buffers).
+std::vector<cv::Mat> pullFrames(const std::string& line, bool video = true) {
+  std::vector<cv::Mat> frames;
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch((line + " ! appsink name=sink sync=false").c_str(), &err);
+  if (!p) throw std::runtime_error(err ? err->message : "bad pipeline");
+  GstElement* sink = gst_bin_get_by_name(GST_BIN(p), "sink");
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  while (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    GstMapInfo map;
+    GstBuffer* b = gst_sample_get_buffer(s);
+    gst_buffer_map(b, &map, GST_MAP_READ);
+    if (video) {
+      GstVideoInfo info;
+      gst_video_info_from_caps(&info, gst_sample_get_caps(s));
+      cv::Mat(GST_VIDEO_INFO_HEIGHT(&info), GST_VIDEO_INFO_WIDTH(&info), CV_8UC4, map.data, GST_VIDEO_INFO_PLANE_STRIDE(&info, 0))
+          .copyTo(frames.emplace_back());
+    } else {
+      cv::Mat(1, static_cast<int>(map.size / sizeof(float)), CV_32F, map.data).copyTo(frames.emplace_back());
+    }
+    gst_buffer_unmap(b, &map);
+    gst_sample_unref(s);
+  }
+  GstBus* bus = gst_element_get_bus(p);
+  if (GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
+    GError* e = nullptr;
+    gst_message_parse_error(m, &e, nullptr);
+    std::fprintf(stderr, "  pipeline error: %s\n", e->message);
+    g_error_free(e);
+    gst_message_unref(m);
+  }
+  gst_object_unref(bus);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(sink);
+  gst_object_unref(p);
+  return frames;
+}
+
+cv::Mat alphaMask(const cv::Mat& rgba) {
+  cv::Mat alpha;
+  cv::extractChannel(rgba, alpha, 3);
+  return alpha > 127;
+}
+
+// Between the ankles BlazePose finds (landmarks 27, 28), and the person's height (mask box).
+std::optional<cv::Point2d> anklesOf(at::PoseTracker& tracker, const cv::Mat& rgb, double* height) {
+  tracker.reset();
+  const at::PoseLandmarks l = tracker.process(rgb, 0);
+  if (!l.found) return std::nullopt;
+  if (height) *height = cv::boundingRect(l.mask > 0.5).height;
+  return cv::Point2d(0.5 * (l.image[27].x() + l.image[28].x()), 0.5 * (l.image[27].y() + l.image[28].y()));
+}
+
+struct Target {
+  std::string name, dir, photo;
+  bool calibrated = false;
+};
+
+}  // namespace
+
+int benchMain(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  const bool quick = argc > 1 && !std::strcmp(argv[1], "--quick");
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  const std::string data = env("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
+  const std::string p2s = data + "/multiview/pose2sim_single";
+  const std::string work = (fs::temp_directory_path() / "trajectory_bench").string();
+  fs::create_directories(work);
+
+  const at::BodyModel model = at::loadAnyBodyModel(env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL));
+  const at::PosePrior prior = at::loadPosePrior(env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR));
+  at::TargetBuildOptions o;
+  o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
+  o.prior = &prior;
+  o.atlasSize = 128;
+  std::vector<at::CalibratedCamera> cams = at::readCalibration(p2s + "/calibration/Calib_cams01-03.toml");
+  at::calibrationToYUp(cams);
+
+  // Frame 0 of each Pose2Sim camera as a photo.
+  for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    cv::VideoCapture video(p2s + "/videos/" + cam + ".mp4");
+    cv::Mat frame;
+    if (!video.read(frame)) throw std::runtime_error(std::string(cam) + ".mp4: cannot read");
+    cv::imwrite(work + "/" + cam + ".png", frame);
+  }
+  std::vector<Target> targets;
+  std::printf("floor from the body (frame 0 as an uncalibrated photo) against the calibration's\n");
+  std::printf("  %-6s  %-22s  %-22s  %s\n", "camera", "height: body / calib", "pitch: body / calib", "normals apart");
+  for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    const at::TargetBuild b = at::buildTarget(model, {{work + "/" + cam + ".png", std::nullopt}}, o);
+    const std::string dir = work + "/" + cam + ".target";
+    at::writeTarget(b, dir);
+    targets.push_back({std::string(cam) + " photo", dir, work + "/" + cam + ".png", false});
+    const at::Camera& truth = at::calibratedCamera(cams, cam, "calibration").camera;
+    const Eigen::Vector3d axis = truth.R.transpose() * Eigen::Vector3d::UnitZ();
+    const double truthPitch = std::asin(-axis.y()) * 180 / M_PI;
+    // Both floor normals in the camera's frame: ours is the levelled world's +Y.
+    const Eigen::Vector3d ours = b.profile.views[0].camera.R * Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d theirs = truth.R * Eigen::Vector3d::UnitY();
+    std::printf("  %-6s  %5.2f m / %5.2f m        %5.1f deg / %5.1f deg    %5.1f deg\n", cam, b.floor->cameraHeight,
+                truth.centre().y(), b.floor->cameraPitchDegrees, truthPitch,
+                std::acos(std::clamp(ours.dot(theirs), -1.0, 1.0)) * 180 / M_PI);
+  }
+  {
+    const std::string skier = data + "/images/coco_skier/000000000785.jpg";
+    at::writeTarget(at::buildTarget(model, {{skier, std::nullopt}}, o), work + "/skier.target");
+    targets.push_back({"skier photo", work + "/skier.target", skier, false});
+    std::vector<at::TargetPhoto> photos;
+    for (const char* cam : {"cam01", "cam02"}) photos.push_back({work + "/" + cam + ".png", at::calibratedCamera(cams, cam, "calibration")});
+    at::writeTarget(at::buildTarget(model, photos, o), work + "/calibrated.target");
+    targets.push_back({"cam01+02 calibrated", work + "/calibrated.target", work + "/cam01.png", true});
+  }
+
+  // Where the first frame's feet land: BlazePose's ankles in the photo and in the first
+  // rendered frame (textured, over the plate).
+  std::printf("\nankles of the first rendered frame (02_01, trajectory=fit) against the photo's, by BlazePose\n");
+  at::PoseTrackerOptions to;
+  to.mask = true;
+  to.smoothing = false;
+  at::PoseTracker tracker(at::BlazePoseFiles::in(o.poseModelDir, o.variant), to);
+  for (const Target& t : targets) {
+    cv::Mat bgr = cv::imread(t.photo), rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    double height = 0;
+    const auto photo = anklesOf(tracker, rgb, &height);
+    const std::vector<cv::Mat> frames =
+        pullFrames("filesrc location=" + data + "/mocap/cmu/02_01.bvh ! motionparse ! skelretarget target=" + t.dir +
+                   " ! smplposegen target=" + t.dir + " ! smplrender target=" + t.dir +
+                   " ! video/x-raw,format=RGBA,framerate=30/1,width=" + std::to_string(rgb.cols) + ",height=" +
+                   std::to_string(rgb.rows));
+    if (!photo || frames.empty()) continue;
+    cv::Mat first;
+    cv::cvtColor(frames[0], first, cv::COLOR_RGBA2RGB);
+    const auto rendered = anklesOf(tracker, first, nullptr);
+    if (!rendered) continue;
+    const double d = cv::norm(*rendered - *photo);
+    std::printf("  %-20s  %5.1f px apart (%4.1f%% of the person's %4.0f px; %+6.1f across, %+6.1f down)\n", t.name.c_str(), d,
+                100 * d / height, height, rendered->x - photo->x, rendered->y - photo->y);
+  }
+
+  // Every motion of the data on every target: the whole body in view?
+  std::vector<std::string> motions;
+  for (const auto& e : fs::directory_iterator(data + "/mocap/cmu"))
+    if (e.path().extension() == ".bvh") motions.push_back(e.path().string());
+  std::sort(motions.begin(), motions.end());
+  if (quick) motions.resize(std::min<size_t>(motions.size(), 3));
+  motions.push_back(data + "/video/sports2d/demo.mp4");
+  std::printf("\nthe body wholly in view, trajectory=fit (frames in view / frames; the largest box height over the first "
+              "frame's; the perspective: the pelvis's depth at the start over its nearest)\n");
+  for (const Target& t : targets) {
+    const at::TargetProfile p = at::loadTargetProfile(t.dir);
+    const at::Camera& c = p.views[p.mainView].camera;
+    const int w = c.width / 4 * 2, h = c.height / 4 * 2;  // half size, even
+    int inView = 0, total = 0;
+    double worstGrowth = 0, worstScale = 0;
+    for (const std::string& m : motions) {
+      const bool video = fs::path(m).extension() == ".mp4";
+      const std::string source = video ? "filesrc location=" + m + " ! decodebin ! videoconvert ! poseestimate"
+                                       : "filesrc location=" + m + " ! motionparse";
+      std::vector<cv::Mat> masks;
+      for (const cv::Mat& f :
+           pullFrames(source + " ! skelretarget target=" + t.dir + " ! smplposegen target=" + t.dir + " ! smplrender target=" +
+                      t.dir + " background=transparent samples=0 ! video/x-raw,format=RGBA,framerate=30/1,width=" +
+                      std::to_string(w) + ",height=" + std::to_string(h)))
+        masks.push_back(alphaMask(f));
+      // The perspective's growth: the pelvis's depth in the camera at the start over its nearest.
+      double nearest = std::numeric_limits<double>::infinity(), startDepth = 0;
+      for (const cv::Mat& joints : pullFrames(source + " ! skelretarget target=" + t.dir, false)) {
+        if (joints.cols < 4 || joints.at<float>(0, 3) <= 0) continue;
+        const Eigen::Vector3d pelvis(joints.at<float>(0, 0), joints.at<float>(0, 1), joints.at<float>(0, 2));
+        const double depth = c.toCamera(pelvis).z();
+        if (startDepth == 0) startDepth = depth;
+        nearest = std::min(nearest, depth);
+      }
+      const double scale = nearest > 0 && startDepth > 0 ? startDepth / nearest : 0;
+      worstScale = std::max(worstScale, scale);
+      int in = 0;
+      double first = 0, largest = 0;
+      for (const cv::Mat& mask : masks) {
+        const cv::Rect box = cv::boundingRect(mask);
+        if (!box.empty() && first == 0) first = box.height;
+        largest = std::max(largest, static_cast<double>(box.height));
+        in += !box.empty() && box.x > 0 && box.y > 0 && box.x + box.width < w && box.y + box.height < h;
+      }
+      const double growth = first > 0 ? largest / first : 0;
+      worstGrowth = std::max(worstGrowth, growth);
+      inView += in;
+      total += static_cast<int>(masks.size());
+      std::printf("  %-20s  %-26s  %5d / %5zu  %5.1f%%  box height x%.2f  nearest x%.2f\n", t.name.c_str(),
+                  fs::path(m).filename().c_str(), in, masks.size(), masks.empty() ? 0.0 : 100.0 * in / masks.size(), growth, scale);
+    }
+    std::printf("  %-20s  all: %.1f%% of %d frames in view; largest box height x%.2f, nearest x%.2f\n\n", t.name.c_str(),
+                total ? 100.0 * inView / total : 0.0, total, worstGrowth, worstScale);
+  }
+  return 0;
+}
