@@ -35,6 +35,7 @@
 #include "fit/pose_prior.h"
 #include "perception/blazepose.h"
 #include "plugin.h"
+#include "render/camera.h"
 #include "target/calibration.h"
 #include "target/target_builder.h"
 
@@ -196,7 +197,8 @@ int benchMain(int argc, char** argv) {
   if (quick) motions.resize(std::min<size_t>(motions.size(), 3));
   motions.push_back(data + "/video/sports2d/demo.mp4");
   std::printf("\nthe body wholly in view, trajectory=fit (frames in view / frames; the largest box height over the first "
-              "frame's; the perspective: the pelvis's depth at the start over its nearest)\n");
+              "frame's, which the pose changes too; the size: a standing body of the target's stature where the feet are, "
+              "in pixels, over the same at the start)\n");
   for (const Target& t : targets) {
     const at::TargetProfile p = at::loadTargetProfile(t.dir);
     const at::Camera& c = p.views[p.mainView].camera;
@@ -213,16 +215,21 @@ int benchMain(int argc, char** argv) {
                       t.dir + " background=transparent samples=0 ! video/x-raw,format=RGBA,framerate=30/1,width=" +
                       std::to_string(w) + ",height=" + std::to_string(h)))
         masks.push_back(alphaMask(f));
-      // The perspective's growth: the pelvis's depth in the camera at the start over its nearest.
-      double nearest = std::numeric_limits<double>::infinity(), startDepth = 0;
-      for (const cv::Mat& joints : pullFrames(source + " ! skelretarget target=" + t.dir, false)) {
-        if (joints.cols < 4 || joints.at<float>(0, 3) <= 0) continue;
-        const Eigen::Vector3d pelvis(joints.at<float>(0, 0), joints.at<float>(0, 1), joints.at<float>(0, 2));
-        const double depth = c.toCamera(pelvis).z();
-        if (startDepth == 0) startDepth = depth;
-        nearest = std::min(nearest, depth);
+      // The body's size in the picture, whatever its pose: a standing body of the target's stature
+      // at the feet's floor point, in pixels, over the same at the start.
+      const at::FloorView view(c, p.stature, Eigen::Vector2d(p.floorAnchor.x(), p.floorAnchor.z()), p.floorAnchor.y());
+      double nearest = 0, startDepth = 0;  // here: the largest size and the first
+      for (const cv::Mat& joints : pullFrames(source + (video ? " ! application/x-skeleton,layout=smpl-24" : " layout=smpl-24") +
+                                                  " ! skelretarget target=" + t.dir,
+                                              false)) {
+        if (joints.cols < 9 * 4 || joints.at<float>(0, 7 * 4 + 3) <= 0) continue;
+        const Eigen::Vector2d feet(0.5 * (joints.at<float>(0, 7 * 4) + joints.at<float>(0, 8 * 4)),
+                                   0.5 * (joints.at<float>(0, 7 * 4 + 2) + joints.at<float>(0, 8 * 4 + 2)));
+        const double size = view.pixelHeight(feet);
+        if (startDepth == 0) startDepth = size;
+        nearest = std::max(nearest, size);
       }
-      const double scale = nearest > 0 && startDepth > 0 ? startDepth / nearest : 0;
+      const double scale = startDepth > 0 ? nearest / startDepth : 0;
       worstScale = std::max(worstScale, scale);
       int in = 0;
       double first = 0, largest = 0;
@@ -236,10 +243,10 @@ int benchMain(int argc, char** argv) {
       worstGrowth = std::max(worstGrowth, growth);
       inView += in;
       total += static_cast<int>(masks.size());
-      std::printf("  %-20s  %-26s  %5d / %5zu  %5.1f%%  box height x%.2f  nearest x%.2f\n", t.name.c_str(),
+      std::printf("  %-20s  %-26s  %5d / %5zu  %5.1f%%  box height x%.2f  size x%.2f\n", t.name.c_str(),
                   fs::path(m).filename().c_str(), in, masks.size(), masks.empty() ? 0.0 : 100.0 * in / masks.size(), growth, scale);
     }
-    std::printf("  %-20s  all: %.1f%% of %d frames in view; largest box height x%.2f, nearest x%.2f\n\n", t.name.c_str(),
+    std::printf("  %-20s  all: %.1f%% of %d frames in view; largest box height x%.2f, size x%.2f\n\n", t.name.c_str(),
                 total ? 100.0 * inView / total : 0.0, total, worstGrowth, worstScale);
   }
   return 0;
