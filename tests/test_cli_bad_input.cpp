@@ -228,7 +228,7 @@ TEST_F(BadInput, ProgressIsOneLinePerTenthInALog) {
   // On a terminal (script(1) gives one) the line rewrites itself: "\r" and clear to its end.
   const Result tty = runLine("script -q -e -c '" + std::string(ACTIONTRANSFER_EXE) + " transfer --target " + dir_ +
                              "/skier.target --motion " + dataDir() + "/mocap/cmu/02_01.bvh --size 64x48 -o " + dir_ +
-                             "/walk2.webm' /dev/null");
+                             "/walk2.webm' /dev/null </dev/null");  // a closed stdin would lose script's output
   if (tty.output.find("script: ") == 0) GTEST_SKIP() << "no script(1): " << tty.output;
   EXPECT_EQ(tty.code, 0) << tty.output;
   EXPECT_NE(tty.output.find("\r"), std::string::npos) << tty.output;
