@@ -95,7 +95,7 @@ static at::RetargetOptions retarget_options(const AtSkelRetargetSettings& s) {
   if (o.trajectory == at::TrajectoryMode::InPlace) o.footLock = false;  // the feet slide under a body that stays
   if (o.trajectory == at::TrajectoryMode::Fit && s.floor_view) {
     const std::shared_ptr<const at::FloorView> view = s.floor_view;
-    o.floorSlack = [view](const Eigen::Vector2d& p) { return view->slack(p); };
+    o.floorSlack = [view](const Eigen::Vector2d& p, const Eigen::AlignedBox3d& body) { return view->slack(p, body); };
   }
   return o;
 }

@@ -6,6 +6,8 @@
 #include "skeleton/bones.h"
 #include "skeleton/foot_contact.h"
 #include "skeleton/retarget.h"
+#include "skeleton/trajectory.h"
+#include "render/camera.h"
 #include "test_data.h"
 
 using namespace at;
@@ -238,4 +240,47 @@ TEST(Retarget, SmoothingLowersJitterAndKeepsBones) {
   };
   const double off = jitter(0.0), on = jitter(0.7);
   EXPECT_LT(on, 0.5 * off) << "smoothing on " << on << ", off " << off;
+}
+
+// A path confined to a disc of radius 1 (slack: the distance to its edge).
+TEST(Trajectory, AWalkOutOfTheAreaSlowsAtItsEdgeAndCanTurnBack) {
+  const at::FloorSlack disc = [](const Eigen::Vector2d& p) { return 1.0 - p.norm(); };
+  Eigen::Vector2d p(0, 0);
+  for (int i = 0; i < 200; ++i) p = at::confineStep(disc, p, Eigen::Vector2d(0.05, 0));  // 10 m straight out
+  EXPECT_GT(p.x(), 0.9);   // it went most of the way
+  EXPECT_LE(p.norm(), 1.0);  // and stayed inside
+  const Eigen::Vector2d back = at::confineStep(disc, p, Eigen::Vector2d(-0.05, 0));
+  EXPECT_NEAR(back.x(), p.x() - 0.05, 1e-9);  // turning back is never held up
+  // Along the edge it goes on, as the retargeter steps it (confined, then pulled back in).
+  Eigen::Vector2d along = p;
+  for (int i = 0; i < 20; ++i) along = at::recentre(disc, at::confineStep(disc, along, Eigen::Vector2d(0, 0.05)), 0.02);
+  EXPECT_GT(along.y(), 0.3);
+  EXPECT_LE(along.norm(), 1.0 + 1e-9);
+  // Short of room, recentre pulls inwards by at most what it is allowed.
+  const Eigen::Vector2d pulled = at::recentre(disc, Eigen::Vector2d(0.99, 0), 0.01);
+  EXPECT_NEAR(pulled.x(), 0.98, 1e-6);
+  EXPECT_EQ(at::recentre(disc, Eigen::Vector2d(0.5, 0), 0.01), Eigen::Vector2d(0.5, 0));  // room enough: unchanged
+}
+
+// A camera 4 m in front of the origin at head height looking at it: a body there is in view,
+// one far to the side or behind the camera is not, and one walking at the camera grows too big.
+TEST(Trajectory, FloorViewSaysWhereTheWholeBodyIsSeen) {
+  at::Camera c;
+  c.width = 640, c.height = 480;
+  c.K << 500, 0, 319.5, 0, 500, 239.5, 0, 0, 1;
+  // At (0, 1, 4) looking along -Z, up +Y: camera x = world x, y = -world y, z = -world z.
+  c.R << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  c.t = -c.R * Eigen::Vector3d(0, 1.0, 4);
+  ASSERT_GT(c.toCamera(Eigen::Vector3d::Zero()).z(), 3.9);
+  const at::FloorView view(c, 1.7, Eigen::Vector2d(0, 0));
+  EXPECT_GT(view.slack(Eigen::Vector2d(0, 0)), 0);
+  EXPECT_LT(view.slack(Eigen::Vector2d(5, 0)), 0);   // beside the picture
+  EXPECT_LT(view.slack(Eigen::Vector2d(0, 6)), 0);   // behind the camera
+  EXPECT_LT(view.slack(Eigen::Vector2d(0, 2.5)), 0); // close: more than 1.3 times as tall
+  EXPECT_GT(view.pixelHeight(Eigen::Vector2d(0, 1)), view.pixelHeight(Eigen::Vector2d(0, 0)));
+  // A raised body (a jump) has less room than the same body standing.
+  const Eigen::AlignedBox3d standing(Eigen::Vector3d(-0.3, 0, -0.3), Eigen::Vector3d(0.3, 1.7, 0.3));
+  const Eigen::AlignedBox3d jumping(Eigen::Vector3d(-0.3, 1.5, -0.3), Eigen::Vector3d(0.3, 3.2, 0.3));
+  EXPECT_GT(view.slack(Eigen::Vector2d(0, 0), standing), 0);
+  EXPECT_LT(view.slack(Eigen::Vector2d(0, 0), jumping), 0);  // its head above the picture
 }

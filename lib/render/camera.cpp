@@ -52,11 +52,17 @@ double FloorView::pixelHeight(const Eigen::Vector2d& p) const {
 }
 
 double FloorView::slack(const Eigen::Vector2d& p) const {
+  return slack(p, Eigen::AlignedBox3d(Eigen::Vector3d(-0.5 * width_, 0, -0.5 * width_),
+                                      Eigen::Vector3d(0.5 * width_, stature_, 0.5 * width_)));
+}
+
+double FloorView::slack(const Eigen::Vector2d& p, const Eigen::AlignedBox3d& body) const {
   const double frame = camera_.height;
   double room = std::numeric_limits<double>::infinity();
   for (int corner = 0; corner < 8; ++corner) {
-    const Eigen::Vector3d c(p.x() + ((corner & 1) ? 0.5 : -0.5) * width_, floorY_ + ((corner & 2) ? stature_ : 0.0),
-                            p.y() + ((corner & 4) ? 0.5 : -0.5) * width_);
+    const Eigen::Vector3d c(p.x() + ((corner & 1) ? body.max().x() : body.min().x()),
+                            floorY_ + ((corner & 2) ? body.max().y() : body.min().y()),
+                            p.y() + ((corner & 4) ? body.max().z() : body.min().z()));
     const double depth = camera_.toCamera(c).z();
     if (depth < 0.1) return -1.0 + depth;  // behind the camera: out, and worse the further
     const Eigen::Vector2d u = camera_.project(c);

@@ -5,6 +5,7 @@
 #include <string>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "body/body_model.h"
 
@@ -41,6 +42,9 @@ class FloorView {
   FloorView(const Camera& camera, double stature, const Eigen::Vector2d& start, double floorY = 0.0, double width = 0.7,
             double margin = 0.02, double minScale = 0.35, double maxScale = 1.3);
   double slack(const Eigen::Vector2d& p) const;
+  // The same for a body in any pose: its box around the feet midpoint at p (x, z relative to p,
+  // y above the floor) instead of the standing box.
+  double slack(const Eigen::Vector2d& p, const Eigen::AlignedBox3d& body) const;
   double pixelHeight(const Eigen::Vector2d& p) const;  // the body's height in pixels there (0 behind the camera)
 
  private:

@@ -165,9 +165,21 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
   Eigen::Vector3d wantMid = start + ratio_ * (turn * (srcMid - sourceStartMid_));
   const Eigen::Vector2d raw(wantMid.x(), wantMid.z());
   if (options_.trajectory == TrajectoryMode::Fit && options_.floorSlack) {
-    // The path, step by step, kept where the camera sees the whole body.
+    // The path, step by step, kept where the camera sees the whole body as it is in this frame:
+    // its joints around the feet midpoint, grown by the flesh around them.
+    const double floorY = options_.floorHeight.value_or(0.0);
+    Eigen::AlignedBox3d body;
+    for (int j = 0; j < n; ++j)
+      if (out.valid(j))
+        body.extend(Eigen::Vector3d(out.position[j].x() - haveMid.x(), out.position[j].y() + wantMid.y() - haveMid.y() - floorY,
+                                    out.position[j].z() - haveMid.z()));
+    body.min() -= Eigen::Vector3d(0.15, 0.0, 0.15);
+    body.max() += Eigen::Vector3d(0.15, 0.15, 0.15);  // the head's top above its joint, hands, heels
+    body.min().y() = std::min(body.min().y(), 0.0);
+    const FloorSlack slack = [&](const Eigen::Vector2d& p) { return options_.floorSlack(p, body); };
     if (first) confined_ = Eigen::Vector2d(start.x(), start.z());
-    else confined_ = confineStep(options_.floorSlack, confined_, raw - lastRaw_);
+    else confined_ = confineStep(slack, confined_, raw - lastRaw_);
+    if (dt > 0 && options_.recentreSpeed > 0) confined_ = recentre(slack, confined_, options_.recentreSpeed * dt);
     wantMid.x() = confined_.x();
     wantMid.z() = confined_.y();
   }

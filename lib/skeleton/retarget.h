@@ -9,6 +9,7 @@
 #include <optional>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "skeleton/bones.h"
 #include "skeleton/foot_contact.h"
@@ -38,8 +39,12 @@ struct RetargetOptions {
   // Fit and in-place: the direction the target faced (radians about +Y, 0 = +Z, pi/2 = +X); the
   // motion is turned about its start so that its first frame faces it.
   std::optional<double> startYaw;
-  // Fit: how much room a body standing at a floor point (x, z) has in view (> 0: wholly inside).
-  std::function<double(const Eigen::Vector2d&)> floorSlack;
+  // Fit: how much room the body has in view (> 0: wholly inside) with its feet midpoint at a
+  // floor point (x, z) and its joints in `body` (x, z relative to that point, y above the floor).
+  std::function<double(const Eigen::Vector2d&, const Eigen::AlignedBox3d&)> floorSlack;
+  // Fit: how fast (m/s) the path is pulled back towards more room when the body has less than
+  // the confinement's margin (a jump near the top of the picture, a start close to its edge).
+  double recentreSpeed = 0.4;
   bool footLock = true;
   FootContactOptions contact;
   // 0 = off; up to 0.95: weight of the previous frame's bone direction (exponential smoothing).

@@ -17,4 +17,8 @@ using FloorSlack = std::function<double(const Eigen::Vector2d&)>;
 Eigen::Vector2d confineStep(const FloorSlack& slack, const Eigen::Vector2d& from, const Eigen::Vector2d& delta,
                             double margin = 0.05);
 
+// Where `at` moves, by at most `most` (metres), towards more room when its slack is below
+// `margin`; unchanged when there is room enough.
+Eigen::Vector2d recentre(const FloorSlack& slack, const Eigen::Vector2d& at, double most, double margin = 0.05);
+
 }  // namespace at
