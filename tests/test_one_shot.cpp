@@ -201,6 +201,10 @@ TEST_F(OneShot, InPlaceKeepsThePelvisOverItsStart) {
   const at::SkeletonSequence fit = retargeted(dataDir() + "/mocap/cmu/02_01.bvh", dir_ + "/cam02.target", "", dir_ + "/fit.json");
   const Eigen::Vector3d travel = fit.frames.back().position[0] - fit.frames.front().position[0];
   EXPECT_GT(std::hypot(travel.x(), travel.z()), 0.5);
+  const Result bad = run("transfer --target " + dir_ + "/cam02.target --motion " + dataDir() +
+                         "/mocap/cmu/02_01.bvh --trajectory sideways -o " + dir_ + "/x.mp4");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--trajectory: fit, keep or in-place"), std::string::npos) << bad.output;
 }
 
 TEST_F(OneShot, AnOddPhotoSizeEncodesToMp4) {
