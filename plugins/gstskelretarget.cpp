@@ -310,8 +310,11 @@ static void at_skel_retarget_set_property(GObject* object, guint id, const GValu
     }
     case PROP_TARGET: {
       const std::string dir = g_value_get_string(value) ? g_value_get_string(value) : "";
-      if (dir.empty()) {
+      if (dir.empty()) {  // no target: nor its floor, facing and camera
         s.target.clear();
+        s.options.floorHeight.reset();
+        s.options.startYaw.reset();
+        s.floor_view.reset();
         break;
       }
       try {
@@ -470,8 +473,8 @@ static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
                         "Where the motion goes over the floor. fit: from where the target stood, on its floor, turned "
                         "to face as it did, and kept where the target's camera sees the whole body (steps that would "
                         "leave the picture are shortened near its edge); keep: the motion's own path and heading; "
-                        "in-place: as fit without travel. Without a target, fit and in-place differ from keep only by "
-                        "the missing travel of in-place", AT_TYPE_TRAJECTORY_MODE, static_cast<gint>(DEFAULT_TRAJECTORY), flags));
+                        "in-place: as fit without travel. Without a target (no floor, facing or camera) fit is keep, "
+                        "and in-place keeps the pelvis over its start", AT_TYPE_TRAJECTORY_MODE, static_cast<gint>(DEFAULT_TRAJECTORY), flags));
 
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);

@@ -57,7 +57,7 @@ uvtexturefuse_exe = executable('test_uvtexturefuse', 'test_uvtexturefuse.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep])
 test('uvtexturefuse', uvtexturefuse_exe, env : test_env, depends : [body_model, pose_prior, pose_models], timeout : 300)
 
-# Every Debian package the project uses is in scripts/debian-packages (elements, decoders of the
+# Every Debian package the project uses is in scripts/setup's PACKAGES (elements, decoders of the
 # test media, the built files' libraries), and the check itself catches one that is not.
 packages_env = environment()
 packages_env.set('ACTIONTRANSFER_DATA', data_dir)

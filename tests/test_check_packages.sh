@@ -17,25 +17,26 @@ check() {  # NAME EXPECTED_STATUS PATTERN: runs the check with the environment s
     echo "ok   check-packages $name"
   fi
 }
-grep -v 'gstreamer1.0-plugins-good' "$root/scripts/debian-packages" > "$tmp/no-good"
-grep -v 'gstreamer1.0-plugins-bad' "$root/scripts/debian-packages" > "$tmp/no-bad"
-grep -v 'libopencv' "$root/scripts/debian-packages" > "$tmp/no-opencv"
+"$root/scripts/check-packages" --print-packages > "$tmp/all"
+grep -vx 'gstreamer1.0-plugins-good' "$tmp/all" > "$tmp/no-good"
+grep -vx 'gstreamer1.0-plugins-bad' "$tmp/all" > "$tmp/no-bad"
+grep -v '^libopencv' "$tmp/all" > "$tmp/no-opencv"
 mkdir -p "$tmp/src"
 echo 'videotestsrc num-buffers=1 ! vp8enc deadline=1 ! fakesink' > "$tmp/src/a.launch"
 export CHECK_MEDIA="" CHECK_BINARIES="$build/tools/actiontransfer" CHECK_SOURCES="$tmp/src"
 
-CHECK_PACKAGES_LIST=$root/scripts/debian-packages check "listed-element-passes" 0 '^ok   packages: 3 elements'
+CHECK_PACKAGES_LIST=$tmp/all check "listed-element-passes" 0 '^ok   packages: 3 elements'
 CHECK_PACKAGES_LIST=$tmp/no-good check "element-outside-the-list" 1 'element vp8enc .*add gstreamer1.0-plugins-good'
 # A pipeline built from C++ string pieces, as the CLI does.
 printf '%s\n' 'std::string line = "filesrc location=" + file + " ! qtdemux ! h264parse ! fakesink";' > "$tmp/src/b.cpp"
 CHECK_PACKAGES_LIST=$tmp/no-bad check "element-in-a-cpp-string" 1 'element h264parse .*add gstreamer1.0-plugins-bad'
 echo 'filesrc location=x ! nosuchdecoder ! fakesink' > "$tmp/src/c.launch"
-CHECK_PACKAGES_LIST=$root/scripts/debian-packages check "element-not-installed" 1 'element nosuchdecoder .*not installed'
+CHECK_PACKAGES_LIST=$tmp/all check "element-not-installed" 1 'element nosuchdecoder .*not installed'
 rm "$tmp/src/b.cpp" "$tmp/src/c.launch"
 CHECK_PACKAGES_LIST=$tmp/no-opencv check "library-outside-the-list" 1 'libopencv_.*add libopencv'
 # decodebin's choice for a video it plays: H.264 needs the FFmpeg decoders (gstreamer1.0-libav).
 gst-launch-1.0 -q videotestsrc num-buffers=5 ! video/x-raw,width=64,height=64 ! x264enc ! h264parse ! mp4mux ! \
   filesink location="$tmp/h264.mp4" > /dev/null 2>&1
-grep -v 'gstreamer1.0-libav' "$root/scripts/debian-packages" > "$tmp/no-libav"
+grep -vx 'gstreamer1.0-libav' "$tmp/all" > "$tmp/no-libav"
 CHECK_MEDIA="$tmp/h264.mp4" CHECK_PACKAGES_LIST=$tmp/no-libav check "decoder-outside-the-list" 1 'element avdec_h264 .*add gstreamer1.0-libav'
 exit $fail

@@ -3,7 +3,6 @@
 
 #include <cstdio>
 #include <sstream>
-#include <sys/wait.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -13,25 +12,14 @@
 #include "target/calibration.h"
 #include "target/target_profile.h"
 #include "skeleton/bones.h"
+#include "cli_run.h"
 #include "test_data.h"
 
 using namespace at;
 
 namespace {
-struct Result {
-  int code;
-  std::string output;  // stdout and stderr
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(ACTIONTRANSFER_EXE) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using Result = CliResult;
+Result run(const std::string& args) { return runCli(args); }
 }  // namespace
 
 TEST(Cli, HelpShowsExamples) {

@@ -4,58 +4,30 @@
 // leaves nothing under the output's name.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "cli_run.h"
 #include "test_data.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string output;  // stderr (and stdout unless redirected in `args`)
-  double seconds;
-};
-
-// Runs a shell command line, stderr with stdout.
-Result runLine(const std::string& line) {
-  const std::string cmd = line + " 2>&1";
-  const auto start = std::chrono::steady_clock::now();
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out,
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
-}
-
-// Runs the tool; `prefix` goes before it (environment variables).
-Result run(const std::string& args, const std::string& prefix = "") {
-  return runLine(prefix + " " + ACTIONTRANSFER_EXE + " " + args);
-}
+using Result = CliResult;
+Result runLine(const std::string& line) { return runShell(line); }
+Result run(const std::string& args, const std::string& prefix = "") { return runCli(args, prefix); }
 
 bool havePoseModels() {
   const char* m = std::getenv("ACTIONTRANSFER_POSE_MODELS");
   return m && fileExists(std::string(m) + "/blazepose-full.pb");
 }
 
-std::string shell(const std::string& cmd) {  // runs a helper command, returns its output
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  pclose(p);
-  return out;
-}
+std::string shell(const std::string& cmd) { return runShell(cmd).output; }  // a helper command's output
 
 // A GStreamer registry of this machine's plugins less some files: a machine where they are not
 // installed. The variables go before the command.

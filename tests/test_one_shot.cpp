@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 #include <gst/gst.h>
 
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <cmath>
@@ -23,25 +22,15 @@
 #include "render/camera.h"
 #include "skeleton/layout.h"
 #include "target/target_profile.h"
+#include "cli_run.h"
 #include "test_data.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string output;
-};
-
-Result run(const std::string& args) {
-  FILE* p = popen((std::string(ACTIONTRANSFER_EXE) + " " + args + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using Result = CliResult;
+Result run(const std::string& args) { return runCli(args); }
 
 std::string poseModels() {
   const char* m = std::getenv("ACTIONTRANSFER_POSE_MODELS");

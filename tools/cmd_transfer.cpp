@@ -74,7 +74,8 @@ int cmdTransfer(int argc, char** argv) {
   if (target.empty() == a.positional.empty()) usageError("transfer needs --target DIR or photos of the target (not both)", kTransferUsage);
   if (fps < 1 || fps > 240) usageError("--fps must be 1..240", kTransferUsage);
   if (!cameraName.empty() && calibration.empty()) usageError("--camera needs --calibration", kTransferUsage);
-  if (!target.empty()) at::loadTargetProfile(target);  // a clear error before anything runs
+  std::optional<at::TargetProfile> profile;
+  if (!target.empty()) profile = at::loadTargetProfile(target);  // a clear error before anything runs
   if (!std::filesystem::exists(motion)) throw std::runtime_error(motion + ": no such file");
   if (std::filesystem::is_regular_file(motion) && std::filesystem::file_size(motion) == 0)
     throw PipelineFailure(motion + ": empty file");
@@ -94,6 +95,7 @@ int cmdTransfer(int argc, char** argv) {
     target = std::filesystem::path(out).replace_extension(".target").string();
     if (out.find('%') != std::string::npos) target = (std::filesystem::path(out).parent_path() / "target.target").string();
     makeTarget(a.positional, a, target, kTransferUsage);
+    profile = at::loadTargetProfile(target);
   }
   std::optional<at::Camera> camera;
   if (!cameraName.empty()) {
@@ -137,9 +139,8 @@ int cmdTransfer(int argc, char** argv) {
     line += " intrinsics=" + cameraIntrinsics(*camera) + " extrinsics=" + cameraExtrinsics(*camera);
   }
   if (!width) {  // the main photo's size, as smplrender would take it
-    const at::TargetProfile p = at::loadTargetProfile(target);
-    if (p.mainView >= 0 && p.mainView < static_cast<int>(p.views.size()))
-      width = p.views[p.mainView].camera.width, height = p.views[p.mainView].camera.height;
+    const at::Camera& main = profile->views.at(profile->mainView).camera;  // the loader checked mainView
+    width = main.width, height = main.height;
   }
   if ((format == "mp4" || format == "mkv") && width > 0 && (width % 2 || height % 2)) {
     // H.264 in I420 takes even sizes only; one row or column more (the camera is scaled to it).

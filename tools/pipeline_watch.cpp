@@ -121,7 +121,7 @@ double stallSeconds() {
 
 PipelineWatch::PipelineWatch(GstElement* pipeline, PipelineFiles files)
     : pipeline_(pipeline), bus_(gst_element_get_bus(pipeline)), files_(std::move(files)),
-      last_(std::chrono::steady_clock::now()) {
+      last_(std::chrono::steady_clock::now()), stallLimit_(stallSeconds()) {
   input_ = gst_bin_get_by_name(GST_BIN(pipeline), "input");
   decode_ = gst_bin_get_by_name(GST_BIN(pipeline), "decode");
   mux_ = gst_bin_get_by_name(GST_BIN(pipeline), "mux");
@@ -164,10 +164,8 @@ bool PipelineWatch::poll(GstClockTime wait) {
     gst_message_unref(msg);
   }
   if (eos_) return true;
-  GstState state = GST_STATE_NULL;
-  gst_element_get_state(pipeline_, &state, nullptr, 0);
   const double quiet = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_).count();
-  if (quiet > stallSeconds())
+  if (quiet > stallLimit_)
     fail(fileName(files_.input) + ": no data for " + std::to_string(static_cast<int>(quiet)) +
          " s: the stream stalled (truncated or damaged?; ACTIONTRANSFER_STALL_SECONDS sets the limit)");
   return false;

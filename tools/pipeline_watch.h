@@ -1,7 +1,8 @@
 // Running the tool's pipelines so that none waits for ever: the bus is watched for errors,
 // missing decoders, inputs without a video stream and streams that end without data, and every
 // failure becomes one line that names the file and what is wrong (PipelineFailure). A stall
-// watchdog (no data for ACTIONTRANSFER_STALL_SECONDS while playing) is the last resort.
+// watchdog (no data for ACTIONTRANSFER_STALL_SECONDS since the start or the last frame, prerolling
+// included) is the last resort.
 #pragma once
 
 #include <gst/gst.h>
@@ -31,7 +32,7 @@ struct PipelineFiles {
   std::string output;  // written by the element named "output" (muxed by "mux"); may be empty
 };
 
-// Seconds without data, while playing, after which a pipeline is given up
+// Seconds without data after which a pipeline is given up
 // (ACTIONTRANSFER_STALL_SECONDS, default 60).
 double stallSeconds();
 
@@ -60,6 +61,7 @@ class PipelineWatch {
   GstElement* mux_ = nullptr;
   GstElement* output_ = nullptr;
   std::chrono::steady_clock::time_point last_;
+  double stallLimit_;  // stallSeconds(), read once
   bool eos_ = false;
 };
 

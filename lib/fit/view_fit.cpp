@@ -136,9 +136,7 @@ void moveViewWorld(ViewFit& fit, const Eigen::Matrix3d& R, const Eigen::Vector3d
   fit.camera.t = fit.camera.t - fit.camera.R * t;
 }
 
-ViewFloor levelViewOnFloor(const BodyModel& m, const std::vector<double>& shape, ViewFit& fit) {
-  const Vertices shaped = shapedVertices(m, shape);
-  const JointPositions rest = regressJoints(m, shaped);
+ViewFloor levelViewOnFloor(const BodyModel& m, const Vertices& shaped, const JointPositions& rest, ViewFit& fit) {
   const PosedSkeleton posed = forwardKinematics(m, rest, fit.pose, fit.translation);
   const Vertices skinned = skin(m, shaped, rest, posed, fit.pose);
   const Eigen::Vector3d& leftAnkle = posed.joints[7], &rightAnkle = posed.joints[8];

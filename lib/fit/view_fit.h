@@ -54,7 +54,8 @@ void moveViewWorld(ViewFit& fit, const Eigen::Matrix3d& R, const Eigen::Vector3d
 // shoulders, made perpendicular to the line between the feet, which both stand on the floor),
 // the floor (the soles) at y = 0 and the point between the feet at x = z = 0; the body's heading
 // and the camera relative to the body are kept. Returns the floor as the camera sees it.
-ViewFloor levelViewOnFloor(const BodyModel& m, const std::vector<double>& shape, ViewFit& fit);
+// `shaped`, `rest`: the body's shaped vertices and rest joints (shapedVertices, regressJoints).
+ViewFloor levelViewOnFloor(const BodyModel& m, const Vertices& shaped, const JointPositions& rest, ViewFit& fit);
 
 // Throws std::runtime_error when the photo has no person or too few visible joints.
 ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& pose, int width, int height,

@@ -20,6 +20,7 @@ Retargeter::Retargeter(const BoneLengths& target, RetargetOptions options)
   if (!layout_) throw std::invalid_argument("target bone lengths without a layout");
   leftAnkle_ = layout_->indexOf(Landmark::LAnkle);
   rightAnkle_ = layout_->indexOf(Landmark::RAnkle);
+  pelvis_ = layout_->indexOf(Landmark::Pelvis);
   if (leftAnkle_ < 0 || rightAnkle_ < 0) throw std::invalid_argument("layout " + layout_->name + " has no ankles");
   rootJoint_ = options.root == RetargetRoot::LeftFoot ? leftAnkle_ : layout_->root();
   options_.smoothing = std::clamp(options_.smoothing, 0.0, 0.95);
@@ -152,8 +153,7 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
     } else {
       startHeight_ = ratio_ * srcMid.y();
     }
-    const int pelvis = layout_->indexOf(Landmark::Pelvis);
-    if (pelvis >= 0) pelvisOffset_ = Eigen::Vector2d(out.position[pelvis].x() - haveMid.x(), out.position[pelvis].z() - haveMid.z());
+    if (pelvis_ >= 0) pelvisOffset_ = Eigen::Vector2d(out.position[pelvis_].x() - haveMid.x(), out.position[pelvis_].z() - haveMid.z());
     started_ = true;
   }
   const bool onFloor = grounded && options_.floorHeight.has_value();
@@ -187,8 +187,7 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
   Eigen::Vector3d shift = wantMid - haveMid;
   if (options_.trajectory == TrajectoryMode::InPlace) {
     // The pelvis stays over where it started.
-    const int pelvis = layout_->indexOf(Landmark::Pelvis);
-    const Eigen::Vector3d& p = pelvis >= 0 ? out.position[pelvis] : haveMid;
+    const Eigen::Vector3d& p = pelvis_ >= 0 ? out.position[pelvis_] : haveMid;
     shift.x() = start.x() + pelvisOffset_.x() - p.x();
     shift.z() = start.z() + pelvisOffset_.y() - p.z();
   }

@@ -85,7 +85,7 @@ class Retargeter {
   RetargetOptions options_;
   const JointLayout* layout_;
   int rootJoint_;
-  int leftAnkle_, rightAnkle_;
+  int leftAnkle_, rightAnkle_, pelvis_;
   FootContactDetector detector_;
   FootLock lock_;
   FootContacts contacts_;

@@ -133,7 +133,7 @@ TargetBuild TargetBuilder::finish() {
   // y = 0), so that a motion stands where the target stood.
   for (size_t i = 0; i < impl_->fitted.size(); ++i) {
     if (impl_->fitted[i].input.camera) continue;
-    const ViewFloor floor = levelViewOnFloor(m, p.shape, impl_->fitted[i].fit);
+    const ViewFloor floor = levelViewOnFloor(m, shaped, rest, impl_->fitted[i].fit);
     if (i == 0) b.floor = floor;
   }
   {

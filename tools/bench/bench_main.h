@@ -3,9 +3,17 @@
 #pragma once
 
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
+#include <string>
 
 int benchMain(int argc, char** argv);
+
+// The environment variable's value, or `fallback` when it is not set.
+inline std::string benchEnv(const char* name, const std::string& fallback) {
+  const char* v = std::getenv(name);
+  return v ? v : fallback;
+}
 
 int main(int argc, char** argv) {
   try {

@@ -32,11 +32,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-std::string env(const char* name, const std::string& fallback) {
-  const char* v = std::getenv(name);
-  return v ? v : fallback;
-}
-
 struct Photo {
   std::string name;
   cv::Mat rgb;
@@ -108,7 +103,7 @@ double pipelineFps(const std::string& line, guint64& frames) {
 int benchMain(int argc, char** argv) {
   gst_init(&argc, &argv);
   actiontransfer_register_static();
-  const std::string data = env("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
+  const std::string data = benchEnv("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml";
   std::vector<Photo> photos;
@@ -123,12 +118,12 @@ int benchMain(int argc, char** argv) {
     cv::cvtColor(bgr, p.rgb, cv::COLOR_BGR2RGB);
     photos.push_back(p);
   }
-  const at::BodyModel m = at::loadAnyBodyModel(env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL));
-  const at::PosePrior prior = at::loadPosePrior(env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR));
+  const at::BodyModel m = at::loadAnyBodyModel(benchEnv("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL));
+  const at::PosePrior prior = at::loadPosePrior(benchEnv("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR));
   std::vector<at::CalibratedCamera> cams = at::readCalibration(calibration);
   at::calibrationToYUp(cams);
   at::TargetBuildOptions o;
-  o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
+  o.poseModelDir = benchEnv("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.prior = &prior;
   std::printf("target profile from frame 0 of Pose2Sim cam01..03 (1080x1920), atlas 1024 (target < 20 s):\n");
   build(m, photos, &cams, o, true);  // warm-up included in the figure: a user runs it once

@@ -43,11 +43,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string env(const char* name, const std::string& fallback) {
-  const char* v = std::getenv(name);
-  return v ? v : fallback;
-}
-
 // The frames of a launch line ending in RGBA video (or the raw bytes of other buffers).
 std::vector<cv::Mat> pullFrames(const std::string& line, bool video = true) {
   std::vector<cv::Mat> frames;
@@ -113,15 +108,15 @@ int benchMain(int argc, char** argv) {
   const bool quick = argc > 1 && !std::strcmp(argv[1], "--quick");
   gst_init(&argc, &argv);
   actiontransfer_register_static();
-  const std::string data = env("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
+  const std::string data = benchEnv("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string work = (fs::temp_directory_path() / "trajectory_bench").string();
   fs::create_directories(work);
 
-  const at::BodyModel model = at::loadAnyBodyModel(env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL));
-  const at::PosePrior prior = at::loadPosePrior(env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR));
+  const at::BodyModel model = at::loadAnyBodyModel(benchEnv("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL));
+  const at::PosePrior prior = at::loadPosePrior(benchEnv("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR));
   at::TargetBuildOptions o;
-  o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
+  o.poseModelDir = benchEnv("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.prior = &prior;
   o.atlasSize = 128;
   std::vector<at::CalibratedCamera> cams = at::readCalibration(p2s + "/calibration/Calib_cams01-03.toml");
