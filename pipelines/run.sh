@@ -7,6 +7,12 @@ build=$(cd "${1:?usage: run.sh BUILD_DIR [OUT_DIR]}" && pwd)
 out=${2:-$build/pipelines-out}
 mkdir -p "$out"
 export DATA=${ACTIONTRANSFER_DATA:-$(cd "$here/../.." && pwd)/shared/data}
+# The lines read the shared data (and the body model built from it): without it they cannot run,
+# which meson counts as skipped (77), as the unit tests skip what needs the data.
+if [ ! -d "$DATA/mocap/cmu" ] || [ ! -f "$build/tools/makehuman.atbm" ]; then
+  echo "skip pipelines: no shared data at $DATA (set ACTIONTRANSFER_DATA) or no body model built"
+  exit 77
+fi
 export OUT=$out
 export GST_PLUGIN_PATH_1_0=$build/plugins
 export GST_REGISTRY_1_0=$build/pipelines-registry.bin
