@@ -31,6 +31,7 @@ lib_sources = files(
   'fit/view_fit.cpp',
   'fit/shape_fit.cpp',
   'perception/blazepose.cpp',
+  'perception/monocular_trajectory.cpp',
   'perception/pose_skeleton.cpp',
   'render/pose_overlay.cpp',
   'texture/uv_texture.cpp',

@@ -9,11 +9,20 @@
  * applications), or an application/x-skeleton stream, in world or image space, in any layout.
  * A frame without a person gives a skeleton of zero confidences with the GAP flag.
  *
+ * World skeletons are where the camera saw the person (trajectory=true, the default): the
+ * metric landmarks placed so that they project onto the image landmarks through the camera
+ * (calibration= and camera=, else a pinhole of diagonal field of view fov=), the depth filtered
+ * over time, in a world of +Y up with the floor at y = 0: the calibration's world, or one whose
+ * floor is fitted to the feet where they rest (settling over the first second or so; the origin
+ * is on the floor under the camera, which looks towards -Z). trajectory=false gives hips-centred
+ * skeletons.
+ *
  * ## Example launch lines
  * |[
  * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate ! skelretarget target-model=default ! smplposegen ! smplrender ! videoconvert ! autovideosink
  * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate ! application/x-skeleton,layout=coco-17,space=image ! filesink location=k.raw
  * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate mask=true ! skeletonoverlay ! videoconvert ! autovideosink
+ * gst-launch-1.0 filesrc location=cam01.mp4 ! decodebin ! videoconvert ! poseestimate calibration=Calib.toml camera=cam01 ! motionenc ! filesink location=cam01.json
  * ]|
  */
 #include "gstposeestimate.h"
@@ -21,13 +30,15 @@
 #include <opencv2/imgproc.hpp>
 
 #include "perception/pose_skeleton.h"
+#include "target/calibration.h"
 #include "posemeta.h"
 #include "videoframe.h"
 
 GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 #define GST_CAT_DEFAULT poseestimate_debug
 
-enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE, PROP_TRACKING };
+enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE, PROP_TRACKING,
+       PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV };
 #define DEFAULT_MIN_CONFIDENCE 0.5
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx }"
 
@@ -58,6 +69,15 @@ static GType at_skeleton_space_get_type() {
   return type;
 }
 
+static GType at_calibration_up_get_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {{1, "Z up (a lab such as Pose2Sim's: floor at Z = 0)", "z"},
+                                      {0, "Y up", "y"},
+                                      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtCalibrationUp", values));
+  return type;
+}
+
 static gint blazepose_layout_value() {
   const auto& all = at::allJointLayouts();
   for (size_t i = 0; i < all.size(); ++i)
@@ -73,6 +93,7 @@ std::string at_default_pose_model_dir() {
 static void reset_temporal_state(GstPoseEstimate* self, const char* why) {
   GST_DEBUG_OBJECT(self, "reset (%s)", why);
   if (*self->tracker) (*self->tracker)->reset();
+  if (*self->trajectory) (*self->trajectory)->reset();
 }
 
 static gboolean start(GstPoseEstimate* self) {
@@ -89,8 +110,44 @@ static gboolean start(GstPoseEstimate* self) {
     return FALSE;
   }
   GST_INFO_OBJECT(self, "BlazePose %s from %s", at::blazePoseVariantName(s.variant), dir.c_str());
+  self->calibrated->reset();
+  if (s.camera.empty() != s.calibration.empty()) {
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("%s", s.camera.empty() ? "calibration needs camera: the calibration's camera that filmed the video"
+                                                                        : "camera needs calibration: the file the camera is in"),
+                      (nullptr));
+    return FALSE;
+  }
+  if (!s.calibration.empty()) {
+    try {
+      std::vector<at::CalibratedCamera> cameras = at::readCalibration(s.calibration);
+      if (s.calibration_z_up) at::calibrationToYUp(cameras);
+      self->calibrated->reset(new at::Camera(at::calibratedCamera(cameras, s.camera, s.calibration).camera));
+    } catch (const std::exception& e) {
+      GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("%s", e.what()), ("calibration %s", s.calibration.c_str()));
+      return FALSE;
+    }
+  }
   self->frames = self->without_person = 0;
   return TRUE;
+}
+
+/* The video's camera at the video's size: the calibration's (scaled), else one of the field of view. */
+static void make_trajectory(GstPoseEstimate* self) {
+  const int w = GST_VIDEO_INFO_WIDTH(&self->video), h = GST_VIDEO_INFO_HEIGHT(&self->video);
+  at::Camera camera;
+  if (*self->calibrated) {
+    const at::Camera& c = **self->calibrated;
+    if (std::abs(static_cast<double>(c.width) / c.height - static_cast<double>(w) / h) > 0.01)
+      GST_ELEMENT_WARNING(self, STREAM, FORMAT,
+                          ("the video is %dx%d but camera %s of %s is %dx%d: its intrinsics are scaled, which a crop "
+                           "or a turned video makes wrong", w, h, self->settings->camera.c_str(),
+                           self->settings->calibration.c_str(), c.width, c.height), (nullptr));
+    camera = at::resizedCamera(c, w, h);
+  } else {
+    camera.width = w, camera.height = h;
+    camera.K = at::intrinsicsFromDiagonalFov(w, h, self->settings->fov);
+  }
+  self->trajectory->reset(new at::MonocularTrajectory(camera, static_cast<bool>(*self->calibrated)));
 }
 
 /* Video out when downstream takes our input's caps, a skeleton stream when it takes those. */
@@ -171,11 +228,24 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     at_buffer_add_pose_meta(buf, pose);
     return gst_pad_push(self->srcpad, buf);
   }
-  const at::Skeleton s = at::convertLayout(at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence),
-                                           *self->out->layout);
+  at::Skeleton skeleton = at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence);
+  bool gap = !pose.found;
+  if (pose.found && self->out->space == at::SkeletonSpace::World && self->settings->trajectory && *self->trajectory) {
+    // In the world: where the camera saw the person, on the floor. A person too hidden to place
+    // is a gap, never a hips-centred frame among placed ones.
+    const auto placed = (*self->trajectory)->process(pose, seconds);
+    if (placed) {
+      skeleton = at::skeletonFromPose(pose, *placed, self->settings->min_confidence);
+    } else {
+      GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": too few visible joints to place the person", self->frames - 1);
+      skeleton = at::Skeleton(*skeleton.layout);
+      gap = true;
+    }
+  }
+  const at::Skeleton s = at::convertLayout(skeleton, *self->out->layout);
   GstBuffer* out = at_skeleton_buffer_new(s);
   gst_buffer_copy_into(out, buf, static_cast<GstBufferCopyFlags>(GST_BUFFER_COPY_TIMESTAMPS | GST_BUFFER_COPY_FLAGS), 0, -1);
-  if (!pose.found) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
+  if (gap) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
   gst_buffer_unref(buf);
   return gst_pad_push(self->srcpad, out);
 }
@@ -192,6 +262,7 @@ static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstE
         return FALSE;
       }
       self->video = info;
+      make_trajectory(self);
       const gboolean ok = negotiate(self, caps);
       gst_event_unref(event);
       return ok;
@@ -242,6 +313,7 @@ static GstStateChangeReturn at_pose_estimate_change_state(GstElement* element, G
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) {
     reset_temporal_state(self, "ready");
     self->tracker->reset();
+    self->trajectory->reset();
     gst_video_info_init(&self->video);
   }
   return ret;
@@ -259,6 +331,11 @@ static void at_pose_estimate_set_property(GObject* object, guint id, const GValu
     case PROP_MASK: s.mask = g_value_get_boolean(value); break;
     case PROP_LAYOUT: s.layout = g_value_get_enum(value); break;
     case PROP_SPACE: s.space = static_cast<at::SkeletonSpace>(g_value_get_enum(value)); break;
+    case PROP_TRAJECTORY: s.trajectory = g_value_get_boolean(value); break;
+    case PROP_CALIBRATION: s.calibration = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
+    case PROP_CAMERA: s.camera = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
+    case PROP_CALIBRATION_UP: s.calibration_z_up = g_value_get_enum(value) == 1; break;
+    case PROP_FOV: s.fov = g_value_get_double(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -275,6 +352,11 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
     case PROP_MASK: g_value_set_boolean(value, s.mask); break;
     case PROP_LAYOUT: g_value_set_enum(value, s.layout); break;
     case PROP_SPACE: g_value_set_enum(value, static_cast<gint>(s.space)); break;
+    case PROP_TRAJECTORY: g_value_set_boolean(value, s.trajectory); break;
+    case PROP_CALIBRATION: g_value_set_string(value, s.calibration.c_str()); break;
+    case PROP_CAMERA: g_value_set_string(value, s.camera.c_str()); break;
+    case PROP_CALIBRATION_UP: g_value_set_enum(value, s.calibration_z_up ? 1 : 0); break;
+    case PROP_FOV: g_value_set_double(value, s.fov); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -282,6 +364,8 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
 static void at_pose_estimate_finalize(GObject* object) {
   auto* self = AT_POSE_ESTIMATE(object);
   delete self->tracker;
+  delete self->trajectory;
+  delete self->calibrated;
   delete self->settings;
   delete self->out;
   G_OBJECT_CLASS(at_pose_estimate_parent_class)->finalize(object);
@@ -321,6 +405,23 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
   g_object_class_install_property(gobject_class, PROP_SPACE,
       g_param_spec_enum("space", "Space", "Space of a skeleton output (when caps leave it open)", at_skeleton_space_get_type(),
                         static_cast<gint>(at::SkeletonSpace::World), flags));
+  g_object_class_install_property(gobject_class, PROP_TRAJECTORY,
+      g_param_spec_boolean("trajectory", "Trajectory",
+                           "World skeletons where the camera saw the person, on the floor (+Y up, floor y = 0): the "
+                           "calibration's world, or a floor fitted to the feet; off: hips-centred", TRUE, flags));
+  g_object_class_install_property(gobject_class, PROP_CALIBRATION,
+      g_param_spec_string("calibration", "Calibration",
+                          "Calibration file (OpenCV/Pose2Sim TOML) of the camera that filmed the video (with camera=)",
+                          "", flags));
+  g_object_class_install_property(gobject_class, PROP_CAMERA,
+      g_param_spec_string("camera", "Camera", "Name of the calibration's camera that filmed the video", "", flags));
+  g_object_class_install_property(gobject_class, PROP_CALIBRATION_UP,
+      g_param_spec_enum("calibration-up", "Calibration up", "The calibration world's up axis", at_calibration_up_get_type(),
+                        1, flags));
+  g_object_class_install_property(gobject_class, PROP_FOV,
+      g_param_spec_double("fov", "Field of view",
+                          "Diagonal field of view of an uncalibrated camera, degrees (default: a phone's main camera, "
+                          "26 mm equivalent)", 10.0, 170.0, at::kDefaultDiagonalFovDegrees, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Pose estimation", "Filter/Analyzer/Video",
@@ -329,6 +430,7 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
   GST_DEBUG_CATEGORY_INIT(poseestimate_debug, "poseestimate", 0, "BlazePose pose estimation");
   gst_type_mark_as_plugin_api(at_pose_model_get_type(), static_cast<GstPluginAPIFlags>(0));
   gst_type_mark_as_plugin_api(at_skeleton_space_get_type(), static_cast<GstPluginAPIFlags>(0));
+  gst_type_mark_as_plugin_api(at_calibration_up_get_type(), static_cast<GstPluginAPIFlags>(0));
 }
 
 static void at_pose_estimate_init(GstPoseEstimate* self) {
@@ -343,6 +445,8 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   self->settings = new AtPoseEstimateSettings();
   self->settings->layout = blazepose_layout_value();
   self->tracker = new std::unique_ptr<at::PoseTracker>();
+  self->trajectory = new std::unique_ptr<at::MonocularTrajectory>();
+  self->calibrated = new std::unique_ptr<at::Camera>();
   self->out = new AtSkeletonFormat();
   gst_video_info_init(&self->video);
   self->skeleton_out = FALSE;

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "perception/blazepose.h"
+#include "perception/monocular_trajectory.h"
 #include "skeletonstream.h"
 
 G_BEGIN_DECLS
@@ -26,6 +27,11 @@ struct AtPoseEstimateSettings {
   bool mask = false;
   gint layout = 0;             // AT_TYPE_JOINT_LAYOUT value for the skeleton output
   at::SkeletonSpace space = at::SkeletonSpace::World;
+  bool trajectory = true;      // world skeletons placed in the world (false: hips-centred)
+  std::string calibration;     // a calibration file (TOML), with `camera`
+  std::string camera;          // that file's camera which filmed the video
+  bool calibration_z_up = true;
+  double fov = at::kDefaultDiagonalFovDegrees;  // diagonal, degrees, without a calibration
 };
 
 struct _GstPoseEstimate {
@@ -34,6 +40,8 @@ struct _GstPoseEstimate {
   GstPad* srcpad;
   AtPoseEstimateSettings* settings;
   std::unique_ptr<at::PoseTracker>* tracker;
+  std::unique_ptr<at::MonocularTrajectory>* trajectory;  // made when the video's size is known
+  std::unique_ptr<at::Camera>* calibrated;               // the calibration's camera, read at start
   GstVideoInfo video;
   gboolean skeleton_out;      // negotiated: a skeleton stream instead of the video
   AtSkeletonFormat* out;

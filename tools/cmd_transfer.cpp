@@ -46,6 +46,10 @@ const char* kTransferUsage =
     "                       the target's own keypoints overlays the real frames)\n"
     "  --camera NAME        the calibration's camera to render in\n"
     "  --calibration-up AX  z (default; a Z-up lab such as Pose2Sim's) or y\n"
+    "  --motion-camera NAME for a motion video: the calibration's camera that filmed it (the motion\n"
+    "                       is then placed in the calibration's world)\n"
+    "  --motion-fov DEG     for a motion video from an uncalibrated camera: its diagonal field of view\n"
+    "                       (default 79.5, a phone's main camera); the floor is found from the feet\n"
     "\n"
     "Examples:\n"
     "  actiontransfer transfer --target man.target --motion 131_01.bvh -o walk.mp4\n"
@@ -62,7 +66,7 @@ std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 int cmdTransfer(int argc, char** argv) {
   std::vector<std::string> withValue = {"--target", "--motion", "--output", "--background", "--size", "--fps", "--camera",
-                                        "--format", "--trajectory"};
+                                        "--format", "--trajectory", "--motion-camera", "--motion-fov"};
   for (const std::string& o : targetOptions()) withValue.push_back(o);
   const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape"}, kTransferUsage, true);
   std::string target = a.get("--target");
@@ -74,6 +78,14 @@ int cmdTransfer(int argc, char** argv) {
   if (target.empty() == a.positional.empty()) usageError("transfer needs --target DIR or photos of the target (not both)", kTransferUsage);
   if (fps < 1 || fps > 240) usageError("--fps must be 1..240", kTransferUsage);
   if (!cameraName.empty() && calibration.empty()) usageError("--camera needs --calibration", kTransferUsage);
+  const std::string motionCamera = a.get("--motion-camera"), motionFov = a.get("--motion-fov");
+  if (!motionCamera.empty() && calibration.empty()) usageError("--motion-camera needs --calibration", kTransferUsage);
+  if (!motionFov.empty()) {
+    char* end = nullptr;
+    const double fov = std::strtod(motionFov.c_str(), &end);
+    if (end == motionFov.c_str() || *end || !(fov >= 10 && fov <= 170))
+      usageError("--motion-fov: a diagonal field of view of 10..170 degrees", kTransferUsage);
+  }
   std::optional<at::TargetProfile> profile;
   if (!target.empty()) profile = at::loadTargetProfile(target);  // a clear error before anything runs
   if (!std::filesystem::exists(motion)) throw std::runtime_error(motion + ": no such file");
@@ -107,8 +119,16 @@ int cmdTransfer(int argc, char** argv) {
   // The source: motion files through motionparse, anything else is a video.
   const std::string ext = std::filesystem::path(motion).extension().string();
   const bool motionFile = ext == ".bvh" || ext == ".trc" || ext == ".json";
+  if (motionFile && (!motionCamera.empty() || !motionFov.empty()))
+    usageError("--motion-camera and --motion-fov are for a motion video, not " + motion, kTransferUsage);
   std::string line = "filesrc name=input location=" + inQuotes(motion) +
                      (motionFile ? " ! motionparse" : " ! decodebin name=decode ! videoconvert ! poseestimate");
+  if (!motionCamera.empty()) {
+    at::calibratedCamera(at::readCalibration(calibration), motionCamera, calibration);  // a clear error now
+    line += " calibration=" + inQuotes(calibration) + " camera=" + inQuotes(motionCamera) +
+            " calibration-up=" + a.get("--calibration-up", "z");
+  }
+  if (!motionFov.empty()) line += " fov=" + motionFov;
   line += " ! skelretarget target=" + inQuotes(target);
   // In a calibration's world a motion keeps its own place (the target's own keypoints overlay the
   // real frames); otherwise the feet start where the target stood.
@@ -118,7 +138,7 @@ int cmdTransfer(int argc, char** argv) {
   if (trajectory != "fit" && trajectory != "keep" && trajectory != "in-place")
     usageError("--trajectory: fit, keep or in-place", kTransferUsage);
   line += " trajectory=" + trajectory;
-  if (camera && motionFile && trajectory == "keep") line += " start-position=\"\"";
+  if (camera && (motionFile || !motionCamera.empty()) && trajectory == "keep") line += " start-position=\"\"";
   line += " ! smplposegen target=" + inQuotes(target) + " ! smplrender name=render target=" + inQuotes(target);
   if (background != "plate") line += " background=" + inQuotes(background);
   std::string caps = "video/x-raw,framerate=" + std::to_string(fps) + "/1";

@@ -222,6 +222,7 @@ PoseLandmarks PoseLandmarker::run(const cv::Mat& rgb, const RegionOfInterest& re
   cv::Mat fromCrop;
   cv::invertAffineTransform(toCrop, fromCrop);
   const double zScale = region.size / kLandmarkSize;
+  const double rollC = std::cos(region.rotation), rollS = std::sin(region.rotation);
   auto toFrame = [&](double x, double y) {
     return Eigen::Vector2d(fromCrop.at<double>(0, 0) * x + fromCrop.at<double>(0, 1) * y + fromCrop.at<double>(0, 2),
                            fromCrop.at<double>(1, 0) * x + fromCrop.at<double>(1, 1) * y + fromCrop.at<double>(1, 2));
@@ -232,7 +233,10 @@ PoseLandmarks PoseLandmarker::run(const cv::Mat& rgb, const RegionOfInterest& re
     r.image[i] = Eigen::Vector3d(xy.x(), xy.y(), p[2] * zScale);
     r.visibility[i] = sigmoid(p[3]);
     r.presence[i] = sigmoid(p[4]);
-    r.world[i] = Eigen::Vector3d(world[3 * i], world[3 * i + 1], world[3 * i + 2]);
+    // The world landmarks are in the crop's axes: turned back by the crop's roll (MediaPipe's
+    // world landmark projection), so a tilted person's world is the frame's.
+    const double wx = world[3 * i], wy = world[3 * i + 1];
+    r.world[i] = Eigen::Vector3d(rollC * wx - rollS * wy, rollS * wx + rollC * wy, world[3 * i + 2]);
   }
   for (int k = 0; k < 2; ++k) r.alignment[k] = toFrame(ld[5 * (33 + k)], ld[5 * (33 + k) + 1]);
   r.found = true;

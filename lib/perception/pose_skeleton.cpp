@@ -27,4 +27,12 @@ Skeleton skeletonFromPose(const PoseLandmarks& pose, SkeletonSpace space, double
   return s;
 }
 
+Skeleton skeletonFromPose(const PoseLandmarks& pose, const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& world,
+                          double minVisibility) {
+  Skeleton s = skeletonFromPose(pose, SkeletonSpace::World, minVisibility);
+  if (!pose.found) return s;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) s.position[i] = world[i];
+  return s;
+}
+
 }  // namespace at

@@ -15,6 +15,10 @@
 namespace at {
 
 Skeleton skeletonFromPose(const PoseLandmarks& pose, SkeletonSpace space, double minVisibility = 0.5);
+// A world skeleton at given positions (already in our world, e.g. MonocularTrajectory's), with
+// the confidences world space gets.
+Skeleton skeletonFromPose(const PoseLandmarks& pose, const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& world,
+                          double minVisibility = 0.5);
 
 // The bones people expect to see drawn between BlazePose landmarks (MediaPipe's connections).
 extern const std::array<std::pair<int, int>, 35> kBlazePoseConnections;

@@ -1,0 +1,313 @@
+// A video source moves through the world: placing BlazePose's landmarks in the camera (synthetic
+// cameras and bodies), the depth filter, the floor from the feet, and on real footage the pelvis
+// against the Pose2Sim lab's keypoints (each camera on its own) and the Sports2D walk.
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "gst_helpers.h"
+#include "motion/motion_stream.h"
+#include "perception/monocular_trajectory.h"
+#include "plugin.h"
+#include "skeleton/layout.h"
+#include "target/calibration.h"
+#include "test_data.h"
+#include "test_model.h"
+
+using namespace at;
+
+namespace {
+
+constexpr int kLeftHip = 23, kRightHip = 24;
+
+// A standing body of BlazePose's 33 landmarks, metres, camera axes (y down), hips at the origin,
+// facing the camera; `phase` swings the legs and arms as in a walk.
+std::array<Eigen::Vector3d, kBlazePoseLandmarks> walkingBody(double phase) {
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> b;
+  const double swing = 0.25 * std::sin(phase);
+  auto set = [&](int i, double x, double y, double z) { b[i] = Eigen::Vector3d(x, y, z); };
+  for (int i = 0; i <= 10; ++i) set(i, 0.03 * ((i % 3) - 1), -0.62 - 0.01 * i, -0.08);  // the face
+  set(11, 0.18, -0.5, 0), set(12, -0.18, -0.5, 0);                                      // shoulders
+  set(13, 0.22, -0.22, -swing), set(14, -0.22, -0.22, swing);                            // elbows
+  set(15, 0.24, 0.02, -2 * swing), set(16, -0.24, 0.02, 2 * swing);                      // wrists
+  for (int i = 17; i <= 22; ++i) b[i] = b[15 + (i - 17) % 2] + Eigen::Vector3d(0, 0.06, 0);
+  set(23, 0.1, 0, 0), set(24, -0.1, 0, 0);                                               // hips
+  set(25, 0.1, 0.45, swing), set(26, -0.1, 0.45, -swing);                                // knees
+  const double liftL = std::max(0.0, std::sin(phase)) * 0.1, liftR = std::max(0.0, -std::sin(phase)) * 0.1;
+  set(27, 0.1, 0.85 - liftL, 2 * swing), set(28, -0.1, 0.85 - liftR, -2 * swing);        // ankles
+  set(29, 0.1, 0.92 - liftL, 2 * swing + 0.05), set(30, -0.1, 0.92 - liftR, -2 * swing + 0.05);    // heels
+  set(31, 0.1, 0.92 - liftL, 2 * swing - 0.15), set(32, -0.1, 0.92 - liftR, -2 * swing - 0.15);    // toes
+  return b;
+}
+
+Eigen::Matrix3d testK() {
+  Eigen::Matrix3d K;
+  K << 900, 0, 320, 0, 900, 240, 0, 0, 1;
+  return K;
+}
+
+// What BlazePose would give for that body at `root` in the camera: the image landmarks, and the
+// world landmarks in the axes of a view looking straight at the crop's centre.
+PoseLandmarks seen(const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& body, const Eigen::Vector3d& root,
+                   const Eigen::Matrix3d& K) {
+  PoseLandmarks p;
+  p.found = true;
+  p.poseFlag = 1;
+  const Eigen::Vector3d c = K * root;
+  p.region.centre = Eigen::Vector2d(c.x() / c.z(), c.y() / c.z());
+  p.region.size = 2.4 * K(0, 0) / root.z();
+  const Eigen::Matrix3d turn =
+      Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), (K.inverse() * c).normalized()).toRotationMatrix();
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    const Eigen::Vector3d x = K * (body[i] + root);
+    p.image[i] = Eigen::Vector3d(x.x() / x.z(), x.y() / x.z(), 0);
+    p.world[i] = turn.transpose() * body[i];
+    p.visibility[i] = p.presence[i] = 0.99;
+  }
+  return p;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * v.size()))];
+}
+
+}  // namespace
+
+TEST(PlaceInCamera, FindsWhereTheBodyIsEvenOffTheAxisAndWithAWrongHand) {
+  const Eigen::Matrix3d K = testK();
+  for (const Eigen::Vector3d root : {Eigen::Vector3d(0, 0, 3.5), Eigen::Vector3d(1.2, -0.3, 4.2), Eigen::Vector3d(-0.8, 0.4, 6)}) {
+    PoseLandmarks p = seen(walkingBody(0.7), root, K);
+    PlacedLandmarks placed = placeInCamera(p, K);
+    ASSERT_TRUE(placed.found);
+    EXPECT_LT((placed.root - root).norm(), 0.002) << root.transpose() << " -> " << placed.root.transpose();
+    EXPECT_LT(placed.rmsPixels, 0.5);
+    // A wrist 60 pixels off (a mislabelled hand) hardly moves the body.
+    p.image[15].x() += 60;
+    placed = placeInCamera(p, K);
+    EXPECT_LT((placed.root - root).norm(), 0.03) << root.transpose() << " -> " << placed.root.transpose();
+  }
+  // Too few visible joints: nothing, rather than a guess.
+  PoseLandmarks hidden = seen(walkingBody(0), Eigen::Vector3d(0, 0, 3), K);
+  for (int i = 5; i < kBlazePoseLandmarks; ++i) hidden.visibility[i] = 0.1;
+  EXPECT_FALSE(placeInCamera(hidden, K).found);
+}
+
+TEST(RayDepthFilter, SteadiesTheDepthWithoutLaggingAWalk) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 1);
+  RayDepthFilter filter;
+  std::vector<double> raw, filtered;
+  for (int f = 0; f < 300; ++f) {
+    const double t = f / 30.0;
+    const Eigen::Vector3d truth(-2 + 1.3 * t / 2, 0.3, 5 - 0.5 * t);  // walking across and closer
+    const Eigen::Vector3d along = truth.normalized();
+    const Eigen::Vector3d measured = truth + along * (0.2 * noise(rng));  // 20 cm of depth noise
+    const Eigen::Vector3d out = filter.update(measured, t);
+    if (f < 30) continue;  // settling
+    raw.push_back((measured - truth).norm());
+    filtered.push_back((out - truth).norm());
+  }
+  EXPECT_LT(median(filtered), 0.5 * median(raw)) << median(filtered) << " vs " << median(raw);
+  EXPECT_LT(median(filtered), 0.08);
+}
+
+TEST(FloorEstimator, FindsATiltedFloorFromAWalkAndIgnoresAJump) {
+  const Eigen::Matrix3d K = testK();
+  // A camera 1.6 m up, looking 15 degrees down; the person walks across 5 m in front of it.
+  const double pitch = 15 * M_PI / 180, cameraHeight = 1.6;
+  // World -> camera for a world of the camera's axes (y down, the camera at the origin, the floor
+  // at y = +cameraHeight): the optical axis (0, sin, cos).
+  const Eigen::Matrix3d tilt = Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  auto toCamera = [&](const Eigen::Vector3d& w) { return Eigen::Vector3d(tilt * w); };
+  MonocularTrajectory trajectory([&] {
+    Camera c;
+    c.K = K;
+    return c;
+  }(), false);
+  std::vector<double> soleHeights;
+  for (int f = 0; f < 240; ++f) {
+    const double t = f / 30.0;
+    const bool jumping = f >= 150 && f < 162;
+    const double rise = jumping ? 0.35 * std::sin((f - 150) / 12.0 * M_PI) : 0;
+    const Eigen::Vector3d rootWorld(-1.5 + 0.9 * t * (f < 150), cameraHeight - 0.92 - rise, 5);
+    const auto body = walkingBody(f < 150 ? t * 2 * M_PI : 0);
+    std::array<Eigen::Vector3d, kBlazePoseLandmarks> inCamera;
+    for (int i = 0; i < kBlazePoseLandmarks; ++i) inCamera[i] = tilt * body[i];
+    const Eigen::Vector3d root = toCamera(rootWorld);
+    const auto world = trajectory.process(seen(inCamera, root, K), t);
+    ASSERT_TRUE(world);
+    if (f > 60 && !jumping) soleHeights.push_back(std::min((*world)[29].y(), (*world)[30].y()));
+    if (jumping && f == 156) EXPECT_GT(std::min((*world)[29].y(), (*world)[30].y()), 0.25) << "the jump rises";
+  }
+  EXPECT_NEAR(trajectory.floor().height, cameraHeight, 0.05);
+  EXPECT_NEAR(trajectory.floor().pitchDegrees(), 15, 2.0);
+  EXPECT_LT(std::abs(median(soleHeights)), 0.02) << median(soleHeights);
+  EXPECT_LT(percentile(soleHeights, 0.9), 0.05);
+  const Camera c = trajectory.camera();
+  EXPECT_NEAR(c.centre().y(), cameraHeight, 0.05);
+}
+
+TEST(Intrinsics, FromADiagonalFieldOfView) {
+  const Eigen::Matrix3d K = intrinsicsFromDiagonalFov(1920, 1080, 90);
+  EXPECT_NEAR(K(0, 0), std::hypot(1920, 1080) / 2, 1e-6);
+  EXPECT_THROW(intrinsicsFromDiagonalFov(1920, 1080, 5), std::invalid_argument);
+  EXPECT_THROW(intrinsicsFromDiagonalFov(0, 1080, 60), std::invalid_argument);
+}
+
+namespace {
+
+// poseestimate's world skeletons (blazepose-33) of a video, through motionenc's JSON.
+std::vector<std::vector<Eigen::Vector4d>> estimate(const std::string& video, const std::string& properties) {
+  const std::string json = writeTemp("trajectory.json", "");
+  const std::string error = runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate " + properties +
+                                      " ! motionenc ! filesink location=" + json);
+  EXPECT_EQ(error, "");
+  std::vector<std::vector<Eigen::Vector4d>> frames;
+  const nlohmann::json doc = nlohmann::json::parse(readText(json));
+  for (const auto& f : doc["frames"]) {
+    std::vector<Eigen::Vector4d> joints;
+    for (const auto& j : f) joints.emplace_back(j[0].get<double>(), j[1].get<double>(), j[2].get<double>(), j[3].get<double>());
+    frames.push_back(joints);
+  }
+  std::remove(json.c_str());
+  return frames;
+}
+
+Eigen::Vector3d pelvisOf(const std::vector<Eigen::Vector4d>& f) {
+  return ((f[kLeftHip] + f[kRightHip]) / 2).head<3>();
+}
+bool hasPerson(const std::vector<Eigen::Vector4d>& f) { return f[kLeftHip][3] > 0 && f[kRightHip][3] > 0; }
+double lowerSole(const std::vector<Eigen::Vector4d>& f) {
+  return std::min({f[29].y(), f[30].y(), f[31].y(), f[32].y()});
+}
+
+struct Errors {
+  double median, p90;
+};
+Errors pelvisErrors(const std::vector<Eigen::Vector3d>& ours, const std::vector<Eigen::Vector3d>& truth) {
+  std::vector<double> e;
+  for (std::size_t i = 0; i < ours.size(); ++i) e.push_back((ours[i] - truth[i]).norm());
+  return {median(e), percentile(e, 0.9)};
+}
+
+}  // namespace
+
+TEST(VideoTrajectory, Pose2SimEachCameraOnItsOwnAgainstTheLabKeypoints) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
+  AT_DATA_FILE(trc, "multiview/pose2sim_single/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc");
+  MotionReadOptions o;
+  o.layout = &jointLayout("blazepose-33");
+  o.restFrame = RestFrame::Keep;
+  const SkeletonSequence lab = readMotionFile(trc, o);
+  ASSERT_EQ(lab.frames.size(), 100u);
+  for (const std::string cam : {"cam01", "cam02", "cam03"}) {
+    const std::string video = dataDir() + "/multiview/pose2sim_single/videos/" + cam + ".mp4";
+    // With the calibration: the lab's own world.
+    const auto frames = estimate(video, "calibration=" + calibration + " camera=" + cam);
+    ASSERT_EQ(frames.size(), 100u) << cam;
+    std::vector<Eigen::Vector3d> ours, truth;
+    std::vector<double> soles;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      if (!hasPerson(frames[i])) continue;
+      ours.push_back(pelvisOf(frames[i]));
+      truth.push_back((lab.frames[i].position[kLeftHip] + lab.frames[i].position[kRightHip]) / 2);
+      soles.push_back(std::abs(lowerSole(frames[i])));
+    }
+    ASSERT_GE(ours.size(), 95u) << cam;
+    const Errors calibrated = pelvisErrors(ours, truth);
+    // Without it: a phone's field of view and the floor from the feet, compared after one
+    // similarity transform over the whole clip (the world's origin and heading are arbitrary).
+    const auto uncal = estimate(video, "");
+    std::vector<Eigen::Vector3d> ours2, truth2;
+    std::vector<double> soles2;
+    for (std::size_t i = 0; i < uncal.size(); ++i) {
+      if (!hasPerson(uncal[i])) continue;
+      ours2.push_back(pelvisOf(uncal[i]));
+      truth2.push_back((lab.frames[i].position[kLeftHip] + lab.frames[i].position[kRightHip]) / 2);
+      soles2.push_back(std::abs(lowerSole(uncal[i])));
+    }
+    Eigen::Matrix3Xd a(3, ours2.size()), b(3, ours2.size());
+    for (std::size_t i = 0; i < ours2.size(); ++i) a.col(i) = ours2[i], b.col(i) = truth2[i];
+    const Eigen::Matrix4d s = Eigen::umeyama(a, b, true);
+    for (auto& p : ours2) p = (s * p.homogeneous()).head<3>();
+    const Errors aligned = pelvisErrors(ours2, truth2);
+    std::printf("%s: pelvis with calibration median %.1f cm, p90 %.1f cm; lower sole %.1f cm from the floor (median); "
+                "without calibration (aligned) median %.1f cm, p90 %.1f cm, lower sole %.1f cm\n",
+                cam.c_str(), 100 * calibrated.median, 100 * calibrated.p90, 100 * median(soles), 100 * aligned.median,
+                100 * aligned.p90, 100 * median(soles2));
+    EXPECT_LT(calibrated.median, 0.10) << cam;
+    EXPECT_LT(median(soles), 0.03) << cam;
+    EXPECT_LT(median(soles2), 0.03) << cam;
+    EXPECT_LT(aligned.median, 0.10) << cam;
+  }
+}
+
+TEST(VideoTrajectory, Sports2dTheWalkTravelsOnTheFloor) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "video/sports2d/demo.mp4");
+  const auto frames = estimate(video, "");
+  ASSERT_EQ(frames.size(), 230u);
+  std::vector<Eigen::Vector3d> pelvis;
+  std::vector<double> soles;
+  for (std::size_t i = frames.size() - 80; i < frames.size(); ++i)
+    if (hasPerson(frames[i])) {
+      pelvis.push_back(pelvisOf(frames[i]));
+      soles.push_back(lowerSole(frames[i]));
+    }
+  ASSERT_GE(pelvis.size(), 70u);
+  // The path over the floor, smoothed over a quarter second, and how much of it goes one way.
+  double length = 0, forward = 0, backward = 0;
+  const Eigen::Vector3d heading = pelvis.back() - pelvis.front();
+  for (std::size_t i = 8; i < pelvis.size(); i += 8) {
+    Eigen::Vector3d step = pelvis[i] - pelvis[i - 8];
+    step.y() = 0;
+    length += step.norm();
+    (step.dot(heading) > 0 ? forward : backward) += step.norm();
+  }
+  std::printf("Sports2D, last 80 frames: path %.2f m (%.0f%% one way), lower sole %.1f cm from the floor (median), "
+              "p90 %.1f cm\n",
+              length, 100 * forward / (forward + backward), 100 * median(soles), 100 * percentile(soles, 0.9));
+  EXPECT_GT(length, 2.0);
+  EXPECT_GT(forward, 0.9 * (forward + backward));
+  EXPECT_LT(std::abs(median(soles)), 0.03);
+  // trajectory=false: today's hips-centred skeletons.
+  const auto centred = estimate(video, "trajectory=false");
+  for (std::size_t i = 0; i < centred.size(); i += 20)
+    if (hasPerson(centred[i])) EXPECT_LT(pelvisOf(centred[i]).norm(), 0.05) << "frame " << i;
+}
+
+TEST(VideoTrajectory, BadCameraSettingsAreNamed) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "video/sports2d/demo.mp4");
+  AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
+  const std::string base = "filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ";
+  std::string e = runLaunch(base + "calibration=" + calibration + " camera=cam09 ! fakesink");
+  EXPECT_NE(e.find("cam09"), std::string::npos) << e;
+  EXPECT_NE(e.find("cam01"), std::string::npos) << e;  // the cameras there are
+  e = runLaunch(base + "calibration=/no/such.toml camera=cam01 ! fakesink");
+  EXPECT_NE(e.find("/no/such.toml"), std::string::npos) << e;
+  e = runLaunch(base + "camera=cam01 ! fakesink");
+  EXPECT_NE(e.find("calibration"), std::string::npos) << e;
+}
+
+int main(int argc, char** argv) {
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
