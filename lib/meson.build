@@ -32,6 +32,7 @@ lib_sources = files(
   'fit/shape_fit.cpp',
   'perception/blazepose.cpp',
   'perception/monocular_trajectory.cpp',
+  'perception/people_tracker.cpp',
   'perception/pose_skeleton.cpp',
   'render/pose_overlay.cpp',
   'texture/uv_texture.cpp',

@@ -38,7 +38,7 @@ GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 #define GST_CAT_DEFAULT poseestimate_debug
 
 enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE, PROP_TRACKING,
-       PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV };
+       PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV, PROP_PERSON };
 #define DEFAULT_MIN_CONFIDENCE 0.5
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx }"
 
@@ -93,6 +93,8 @@ std::string at_default_pose_model_dir() {
 static void reset_temporal_state(GstPoseEstimate* self, const char* why) {
   GST_DEBUG_OBJECT(self, "reset (%s)", why);
   if (*self->tracker) (*self->tracker)->reset();
+  if (*self->people) (*self->people)->reset();
+  self->chosen = 0;
   if (*self->trajectory) (*self->trajectory)->reset();
 }
 
@@ -104,7 +106,15 @@ static gboolean start(GstPoseEstimate* self) {
   o.smoothing = s.smoothing;
   o.mask = s.mask;
   try {
-    self->tracker->reset(new at::PoseTracker(at::BlazePoseFiles::in(dir, s.variant), o));
+    if (s.tracking) {
+      at::PeopleTrackerOptions po;
+      po.pose = o;
+      po.choice = at::PersonChoice::parse(s.person);
+      self->people->reset(new at::PeopleTracker(at::BlazePoseFiles::in(dir, s.variant),
+                                                at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Lite).landmarks, po));
+    } else {
+      self->tracker->reset(new at::PoseTracker(at::BlazePoseFiles::in(dir, s.variant), o));
+    }
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, NOT_FOUND, ("%s", e.what()), ("model-dir %s", dir.c_str()));
     return FALSE;
@@ -191,7 +201,7 @@ static gboolean negotiate(GstPoseEstimate* self, GstCaps* incaps) {
 
 static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
   auto* self = AT_POSE_ESTIMATE(parent);
-  if (!*self->tracker || GST_VIDEO_INFO_FORMAT(&self->video) == GST_VIDEO_FORMAT_UNKNOWN) {
+  if ((!*self->tracker && !*self->people) || GST_VIDEO_INFO_FORMAT(&self->video) == GST_VIDEO_FORMAT_UNKNOWN) {
     gst_buffer_unref(buf);
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("no video caps before the first buffer"), (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
@@ -208,9 +218,15 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
                          : self->video.fps_n > 0 ? static_cast<double>(self->frames) * self->video.fps_d / self->video.fps_n
                                                  : self->frames / 30.0;
   at::PoseLandmarks pose;
+  at::PeopleFrame people;
   try {
-    if (!self->settings->tracking) (*self->tracker)->reset();
-    pose = (*self->tracker)->process(at_video_frame_rgb(frame), seconds);
+    if (*self->people) {
+      people = (*self->people)->process(at_video_frame_rgb(frame), seconds);
+      if (people.chosen >= 0) pose = people.people[people.chosen];
+    } else {
+      (*self->tracker)->reset();
+      pose = (*self->tracker)->process(at_video_frame_rgb(frame), seconds);
+    }
   } catch (const std::exception& e) {
     gst_video_frame_unmap(&frame);
     gst_buffer_unref(buf);
@@ -218,6 +234,13 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     return GST_FLOW_ERROR;
   }
   gst_video_frame_unmap(&frame);
+  if (pose.found && pose.person != self->chosen) {
+    // Another person than the last frame's (the choice still open, or the chosen found again):
+    // the trajectory's depth starts afresh.
+    if (self->chosen != 0 && *self->trajectory) (*self->trajectory)->reset();
+    GST_DEBUG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": following person %d", self->frames, pose.person);
+    self->chosen = pose.person;
+  }
   if (!pose.found) {
     self->without_person++;
     GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": no person", self->frames);
@@ -225,7 +248,7 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   self->frames++;
   if (!self->skeleton_out) {
     buf = gst_buffer_make_writable(buf);
-    at_buffer_add_pose_meta(buf, pose);
+    at_buffer_add_pose_meta(buf, pose, people.people);
     return gst_pad_push(self->srcpad, buf);
   }
   at::Skeleton skeleton = at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence);
@@ -273,10 +296,26 @@ static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstE
     case GST_EVENT_SEGMENT:
       reset_temporal_state(self, "segment");
       return gst_pad_event_default(pad, parent, event);
-    case GST_EVENT_EOS:
+    case GST_EVENT_EOS: {
       GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person, %d detections",
-                      self->frames, self->without_person, *self->tracker ? (*self->tracker)->detections() : 0);
+                      self->frames, self->without_person,
+                      *self->tracker ? (*self->tracker)->detections() : *self->people ? (*self->people)->detections() : 0);
+      // A person asked for by number or place who never showed is an error, not an empty result.
+      at::PeopleTracker* tracker = self->people->get();
+      if (tracker && self->settings->person != "largest" && self->frames > 0 &&
+          (tracker->chosenId() == 0 || !tracker->seen().count(tracker->chosenId()))) {
+        std::string found;
+        for (const auto& [id, seen] : tracker->seen()) found += (found.empty() ? "" : ", ") + std::to_string(id);
+        GST_ELEMENT_ERROR(self, STREAM, FAILED,
+                          ("person=%s: nobody of that %s in the video (people found: %s)", self->settings->person.c_str(),
+                           self->settings->person.find(',') != std::string::npos ? "place" : "number",
+                           found.empty() ? "none" : found.c_str()),
+                          (nullptr));
+        gst_event_unref(event);
+        return FALSE;
+      }
       return gst_pad_event_default(pad, parent, event);
+    }
     default:
       return gst_pad_event_default(pad, parent, event);
   }
@@ -313,6 +352,7 @@ static GstStateChangeReturn at_pose_estimate_change_state(GstElement* element, G
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) {
     reset_temporal_state(self, "ready");
     self->tracker->reset();
+    self->people->reset();
     self->trajectory->reset();
     gst_video_info_init(&self->video);
   }
@@ -336,6 +376,16 @@ static void at_pose_estimate_set_property(GObject* object, guint id, const GValu
     case PROP_CAMERA: s.camera = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
     case PROP_CALIBRATION_UP: s.calibration_z_up = g_value_get_enum(value) == 1; break;
     case PROP_FOV: s.fov = g_value_get_double(value); break;
+    case PROP_PERSON: {
+      const char* text = g_value_get_string(value);
+      try {
+        at::PersonChoice::parse(text ? text : "");
+        s.person = text && *text ? text : "largest";
+      } catch (const std::invalid_argument& e) {
+        g_warning("poseestimate: %s (kept %s)", e.what(), s.person.c_str());
+      }
+      break;
+    }
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -357,6 +407,7 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
     case PROP_CAMERA: g_value_set_string(value, s.camera.c_str()); break;
     case PROP_CALIBRATION_UP: g_value_set_enum(value, s.calibration_z_up ? 1 : 0); break;
     case PROP_FOV: g_value_set_double(value, s.fov); break;
+    case PROP_PERSON: g_value_set_string(value, s.person.c_str()); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -364,6 +415,7 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
 static void at_pose_estimate_finalize(GObject* object) {
   auto* self = AT_POSE_ESTIMATE(object);
   delete self->tracker;
+  delete self->people;
   delete self->trajectory;
   delete self->calibrated;
   delete self->settings;
@@ -422,6 +474,12 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
       g_param_spec_double("fov", "Field of view",
                           "Diagonal field of view of an uncalibrated camera, degrees (default: a phone's main camera, "
                           "26 mm equivalent)", 10.0, 170.0, at::kDefaultDiagonalFovDegrees, flags));
+  g_object_class_install_property(gobject_class, PROP_PERSON,
+      g_param_spec_string("person", "Person",
+                          "Whom the skeleton stream follows among the people tracked: largest (the tallest over the first "
+                          "second), an identity number (as skeletonoverlay and 'actiontransfer track' show them), or x,y "
+                          "(the person at that pixel where first seen); frames without that person are gaps",
+                          "largest", flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Pose estimation", "Filter/Analyzer/Video",
@@ -445,6 +503,8 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   self->settings = new AtPoseEstimateSettings();
   self->settings->layout = blazepose_layout_value();
   self->tracker = new std::unique_ptr<at::PoseTracker>();
+  self->people = new std::unique_ptr<at::PeopleTracker>();
+  self->chosen = 0;
   self->trajectory = new std::unique_ptr<at::MonocularTrajectory>();
   self->calibrated = new std::unique_ptr<at::Camera>();
   self->out = new AtSkeletonFormat();

@@ -8,6 +8,7 @@
 
 #include "perception/blazepose.h"
 #include "perception/monocular_trajectory.h"
+#include "perception/people_tracker.h"
 #include "skeletonstream.h"
 
 G_BEGIN_DECLS
@@ -32,6 +33,7 @@ struct AtPoseEstimateSettings {
   std::string camera;          // that file's camera which filmed the video
   bool calibration_z_up = true;
   double fov = at::kDefaultDiagonalFovDegrees;  // diagonal, degrees, without a calibration
+  std::string person = "largest";  // whom the skeleton stream follows (at::PersonChoice)
 };
 
 struct _GstPoseEstimate {
@@ -39,7 +41,9 @@ struct _GstPoseEstimate {
   GstPad* sinkpad;
   GstPad* srcpad;
   AtPoseEstimateSettings* settings;
-  std::unique_ptr<at::PoseTracker>* tracker;
+  std::unique_ptr<at::PoseTracker>* tracker;           // tracking=false: each frame on its own
+  std::unique_ptr<at::PeopleTracker>* people;          // tracking=true: everybody, one chosen
+  int chosen;                                          // the identity the last frame followed
   std::unique_ptr<at::MonocularTrajectory>* trajectory;  // made when the video's size is known
   std::unique_ptr<at::Camera>* calibrated;               // the calibration's camera, read at start
   GstVideoInfo video;

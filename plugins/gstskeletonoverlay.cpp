@@ -37,7 +37,10 @@ static GstFlowReturn at_skeleton_overlay_transform_frame_ip(GstVideoFilter* filt
                 GST_VIDEO_FRAME_PLANE_DATA(frame, 0), GST_VIDEO_FRAME_PLANE_STRIDE(frame, 0));
   at::PoseOverlayStyle style = *self->style;
   style.bgr = fmt == GST_VIDEO_FORMAT_BGR || fmt == GST_VIDEO_FORMAT_BGRA || fmt == GST_VIDEO_FORMAT_BGRx;
-  at::drawPoseOverlay(image, *meta->pose, style);
+  if (meta->people && !meta->people->empty())
+    at::drawPeopleOverlay(image, *meta->people, meta->pose->found ? meta->pose->person : 0, style);
+  else
+    at::drawPoseOverlay(image, *meta->pose, style);
   self->drawn++;
   return GST_FLOW_OK;
 }

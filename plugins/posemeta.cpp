@@ -11,13 +11,16 @@ GType at_pose_meta_api_get_type(void) {
 
 static gboolean pose_meta_init(GstMeta* meta, gpointer, GstBuffer*) {
   reinterpret_cast<AtPoseMeta*>(meta)->pose = nullptr;
+  reinterpret_cast<AtPoseMeta*>(meta)->people = nullptr;
   return TRUE;
 }
 
 static void pose_meta_free(GstMeta* meta, GstBuffer*) {
   auto* m = reinterpret_cast<AtPoseMeta*>(meta);
   delete m->pose;
+  delete m->people;
   m->pose = nullptr;
+  m->people = nullptr;
 }
 
 static gboolean pose_meta_transform(GstBuffer* dest, GstMeta* meta, GstBuffer*, GQuark type, gpointer data) {
@@ -26,7 +29,7 @@ static gboolean pose_meta_transform(GstBuffer* dest, GstMeta* meta, GstBuffer*, 
   /* Pixel positions only hold on the same frame: plain copies keep the meta, scaling drops it. */
   if (GST_META_TRANSFORM_IS_COPY(type)) {
     const auto* copy = static_cast<GstMetaTransformCopy*>(data);
-    if (!copy->region) at_buffer_add_pose_meta(dest, *m->pose);
+    if (!copy->region) at_buffer_add_pose_meta(dest, *m->pose, m->people ? *m->people : std::vector<at::PoseLandmarks>{});
   }
   return TRUE;
 }
@@ -41,8 +44,12 @@ const GstMetaInfo* at_pose_meta_get_info(void) {
   return info;
 }
 
-AtPoseMeta* at_buffer_add_pose_meta(GstBuffer* buffer, const at::PoseLandmarks& pose) {
+AtPoseMeta* at_buffer_add_pose_meta(GstBuffer* buffer, const at::PoseLandmarks& pose,
+                                    const std::vector<at::PoseLandmarks>& people) {
   auto* m = reinterpret_cast<AtPoseMeta*>(gst_buffer_add_meta(buffer, at_pose_meta_get_info(), nullptr));
-  if (m) m->pose = new at::PoseLandmarks(pose);
+  if (m) {
+    m->pose = new at::PoseLandmarks(pose);
+    m->people = new std::vector<at::PoseLandmarks>(people);
+  }
   return m;
 }

@@ -6,20 +6,24 @@
 
 #include <gst/gst.h>
 
+#include <vector>
+
 #include "perception/blazepose.h"
 
 G_BEGIN_DECLS
 
 struct AtPoseMeta {
   GstMeta meta;
-  at::PoseLandmarks* pose;  // owned
+  at::PoseLandmarks* pose;                  // owned: the chosen person (found = false when not seen)
+  std::vector<at::PoseLandmarks>* people;   // owned: everybody tracked in the frame, with their `person` numbers
 };
 
 GType at_pose_meta_api_get_type(void);
 #define AT_POSE_META_API_TYPE (at_pose_meta_api_get_type())
 const GstMetaInfo* at_pose_meta_get_info(void);
 
-AtPoseMeta* at_buffer_add_pose_meta(GstBuffer* buffer, const at::PoseLandmarks& pose);
+AtPoseMeta* at_buffer_add_pose_meta(GstBuffer* buffer, const at::PoseLandmarks& pose,
+                                    const std::vector<at::PoseLandmarks>& people = {});
 #define at_buffer_get_pose_meta(b) (reinterpret_cast<AtPoseMeta*>(gst_buffer_get_meta((b), AT_POSE_META_API_TYPE)))
 
 G_END_DECLS

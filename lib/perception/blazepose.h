@@ -47,6 +47,7 @@ struct PoseLandmarks {
   std::array<Eigen::Vector2d, 2> alignment;                  // auxiliary points: hips centre and above the head
   RegionOfInterest region;                                   // where the model looked
   cv::Mat mask;                                              // person probability at frame size (CV_32F), if asked
+  int person = 0;                                            // identity among several tracked (1, 2, ...); 0: not tracked
 };
 
 enum class BlazePoseVariant { Lite, Full, Heavy };

@@ -44,4 +44,28 @@ void drawPoseOverlay(cv::Mat& image, const PoseLandmarks& pose, const PoseOverla
   }
 }
 
+void drawPeopleOverlay(cv::Mat& image, const std::vector<PoseLandmarks>& people, int chosen, const PoseOverlayStyle& style) {
+  const int t = style.thickness > 0 ? style.thickness : std::max(2, std::min(image.cols, image.rows) / 200);
+  for (const PoseLandmarks& p : people) {
+    PoseOverlayStyle own = style;
+    if (p.person != chosen) own.mask = false, own.thickness = std::max(1, t / 2);
+    drawPoseOverlay(image, p, own);
+    // The number above the highest visible landmark.
+    double top = 1e18, x = 0;
+    for (int i = 0; i < kBlazePoseLandmarks; ++i)
+      if (p.visibility[i] >= style.minVisibility && p.image[i].y() < top) top = p.image[i].y(), x = p.image[i].x();
+    if (top > 1e17) continue;
+    const std::string label = std::to_string(p.person) + (p.person == chosen ? "*" : "");
+    const double scale = std::max(0.5, image.rows / 600.0);
+    int baseline = 0;
+    const cv::Size size = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, scale, 2, &baseline);
+    const cv::Point origin(cvRound(x - size.width / 2.0), cvRound(top - 12 * scale));
+    const cv::Scalar back = style.bgr ? cv::Scalar(30, 30, 30, 255) : cv::Scalar(30, 30, 30, 255);
+    const cv::Scalar ink = p.person == chosen ? (style.bgr ? cv::Scalar(0, 230, 255, 255) : cv::Scalar(255, 230, 0, 255))
+                                              : cv::Scalar(255, 255, 255, 255);
+    cv::rectangle(image, origin + cv::Point(-4, baseline + 4), origin + cv::Point(size.width + 4, -size.height - 4), back, -1);
+    cv::putText(image, label, origin, cv::FONT_HERSHEY_SIMPLEX, scale, ink, 2, cv::LINE_AA);
+  }
+}
+
 }  // namespace at

@@ -2,6 +2,8 @@
 // and landmarks (left warm, right cool, as everywhere in actiontransfer's pictures), the region.
 #pragma once
 
+#include <vector>
+
 #include <opencv2/core.hpp>
 
 #include "perception/blazepose.h"
@@ -17,5 +19,9 @@ struct PoseOverlayStyle {
 };
 
 void drawPoseOverlay(cv::Mat& image, const PoseLandmarks& pose, const PoseOverlayStyle& style = {});
+// Everybody tracked, each with their number over the head; the chosen person (identity
+// `chosen`, 0: none) drawn as drawPoseOverlay does, with a marked number, the others thinner.
+void drawPeopleOverlay(cv::Mat& image, const std::vector<PoseLandmarks>& people, int chosen,
+                       const PoseOverlayStyle& style = {});
 
 }  // namespace at

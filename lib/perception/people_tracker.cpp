@@ -1,0 +1,309 @@
+#include "perception/people_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+namespace at {
+
+PersonChoice PersonChoice::parse(const std::string& text) {
+  PersonChoice c;
+  if (text.empty() || text == "largest") return c;
+  const auto bad = [&] {
+    return std::invalid_argument("person: 'largest', an identity number (1, 2, ...) or 'x,y' (a pixel of the person), not '" +
+                                 text + "'");
+  };
+  const auto comma = text.find(',');
+  try {
+    std::size_t used = 0;
+    if (comma == std::string::npos) {
+      c.kind = Kind::Id;
+      c.id = std::stoi(text, &used);
+      if (used != text.size() || c.id < 1) throw bad();
+      return c;
+    }
+    c.kind = Kind::Pixel;
+    const std::string xs = text.substr(0, comma), ys = text.substr(comma + 1);
+    c.pixel.x = std::stod(xs, &used);
+    if (used != xs.size()) throw bad();
+    c.pixel.y = std::stod(ys, &used);
+    if (used != ys.size() || !(c.pixel.x >= 0) || !(c.pixel.y >= 0)) throw bad();
+    return c;
+  } catch (const std::invalid_argument&) {
+    throw bad();
+  } catch (const std::out_of_range&) {
+    throw bad();
+  }
+}
+
+std::string PersonChoice::describe() const {
+  switch (kind) {
+    case Kind::Largest: return "largest";
+    case Kind::Id: return std::to_string(id);
+    case Kind::Pixel: return std::to_string(static_cast<int>(pixel.x)) + "," + std::to_string(static_cast<int>(pixel.y));
+  }
+  return "?";
+}
+
+cv::Rect2d landmarkBox(const PoseLandmarks& pose, double minVisibility) {
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    if (pose.visibility[i] < minVisibility) continue;
+    x0 = std::min(x0, pose.image[i].x()), x1 = std::max(x1, pose.image[i].x());
+    y0 = std::min(y0, pose.image[i].y()), y1 = std::max(y1, pose.image[i].y());
+  }
+  if (x1 < x0) return {};
+  return {x0, y0, x1 - x0, y1 - y0};
+}
+
+cv::Mat appearanceOf(const cv::Mat& rgb, const PoseLandmarks& pose) {
+  // Shoulders, hips and knees around the clothes (left shoulder, right shoulder, right hip,
+  // right knee, left knee, left hip).
+  std::vector<cv::Point> polygon;
+  for (int i : {11, 12, 24, 26, 25, 23}) polygon.emplace_back(cvRound(pose.image[i].x()), cvRound(pose.image[i].y()));
+  const cv::Rect bounds = cv::boundingRect(polygon) & cv::Rect(0, 0, rgb.cols, rgb.rows);
+  if (bounds.area() < 64) return {};
+  cv::Mat mask = cv::Mat::zeros(bounds.size(), CV_8U);
+  for (auto& p : polygon) p -= bounds.tl();
+  cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{polygon}, cv::Scalar(255));
+  if (cv::countNonZero(mask) < 64) return {};
+  cv::Mat hsv;
+  cv::cvtColor(rgb(bounds), hsv, cv::COLOR_RGB2HSV);
+  const int channels[] = {0, 1}, bins[] = {16, 8};
+  const float hue[] = {0, 180}, saturation[] = {0, 256};
+  const float* ranges[] = {hue, saturation};
+  cv::Mat hist;
+  cv::calcHist(&hsv, 1, channels, mask, hist, 2, bins, ranges);
+  cv::normalize(hist, hist, 1.0, 0.0, cv::NORM_L1);
+  return hist;
+}
+
+double appearanceDistance(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || b.empty()) return 1.0;
+  return cv::compareHist(a, b, cv::HISTCMP_BHATTACHARYYA);
+}
+
+namespace {
+double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double i = (a & b).area(), u = a.area() + b.area() - i;
+  return u > 0 ? i / u : 0.0;
+}
+double overlapOfSmaller(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double i = (a & b).area(), s = std::min(a.area(), b.area());
+  return s > 0 ? i / s : 0.0;
+}
+// A track whose look is this far from its own is on somebody else.
+constexpr double kSwitchDistance = 0.7;
+}  // namespace
+
+PeopleTracker::PeopleTracker(const BlazePoseFiles& files, const std::string& otherLandmarks, const PeopleTrackerOptions& options)
+    : detector_(files.detector), chosenModel_(files.landmarks), otherModel_(otherLandmarks), options_(options) {
+  reset();
+}
+
+void PeopleTracker::reset() {
+  tracks_.clear();
+  seen_.clear();
+  nextId_ = 1;
+  chosenId_ = options_.choice.kind == PersonChoice::Kind::Id ? options_.choice.id : 0;
+  lastDetection_ = -1e9;
+  firstSeen_ = -1;
+}
+
+PeopleTracker::Track& PeopleTracker::newTrack(double) {
+  Track t;  // tentative (id 0) until seen in a few frames in a row
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    for (int k = 0; k < 3; ++k) t.filters.emplace_back(options_.pose.imageFilter);
+    for (int k = 0; k < 3; ++k) t.filters.emplace_back(options_.pose.worldFilter);
+  }
+  tracks_.push_back(std::move(t));
+  return tracks_.back();
+}
+
+void PeopleTracker::confirm(Track& t, double seconds) {
+  // Somebody seen before? The lost person who looks most alike: alike enough, or clearly more
+  // alike than anybody else lost (a look changes in shade or mid-turn; a stranger is unlike all),
+  // or the one lost just now near here who does not look unlike.
+  Track* match = nullptr;
+  Track* near = nullptr;
+  int nearCount = 0;
+  double best = 1.0, second = 1.0;
+  const cv::Point2d centre(t.box.x + t.box.width / 2, t.box.y + t.box.height / 2);
+  for (Track& u : tracks_) {
+    if (&u == &t || u.id == 0 || u.alive || seconds - u.lastSeen > options_.rememberSeconds) continue;
+    const double d = appearanceDistance(t.appearance, u.appearance);
+    if (d < best) second = best, best = d, match = &u;
+    else if (d < second) second = d;
+    const double gone = seconds - u.lastSeen;
+    const cv::Point2d was(u.box.x + u.box.width / 2, u.box.y + u.box.height / 2);
+    const double reach = std::max(u.box.height, t.box.height) * (1.0 + 1.5 * gone);
+    if (gone <= 2.0 && cv::norm(centre - was) <= reach && d < 0.9) near = &u, ++nearCount;
+  }
+  const bool alike = match && (best < options_.appearanceMatch || (best < options_.appearanceLoose && second - best > 0.15));
+  Track* same = alike ? match : nearCount == 1 ? near : nullptr;
+  if (!same) {
+    t.id = nextId_++;
+    return;
+  }
+  t.id = same->id;
+  t.heightSum += same->heightSum;
+  t.heightFrames += same->heightFrames;
+  same->id = 0;  // the old track is this one now; it goes with the lost tentative ones
+  same->lastSeen = -1e9;
+}
+
+PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) {
+  // Until the choice is made everybody may be the one; then only the chosen gets the big model.
+  const bool candidate = chosenId_ == 0 || t.id == chosenId_;
+  return (candidate ? chosenModel_ : otherModel_).run(rgb, t.next, candidate && options_.pose.mask);
+}
+
+bool PeopleTracker::choose(double seconds) {
+  if (chosenId_ != 0) return true;
+  if (options_.choice.kind == PersonChoice::Kind::Pixel) {
+    double best = 1e18;
+    for (const Track& t : tracks_)
+      if (t.alive && t.box.contains(options_.choice.pixel)) {
+        const cv::Point2d c(t.box.x + t.box.width / 2, t.box.y + t.box.height / 2);
+        const double d = cv::norm(c - options_.choice.pixel);
+        if (d < best) best = d, chosenId_ = t.id;
+      }
+    return chosenId_ != 0;
+  }
+  // Largest: open for the first second in which anybody is seen.
+  return firstSeen_ >= 0 && seconds - firstSeen_ > options_.decideSeconds;
+}
+
+PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
+  PeopleFrame out;
+  std::vector<Track*> inFrame;                // everybody followed in this frame, tentative ones too
+  std::vector<PoseLandmarks> landmarks;       // theirs
+  const double minFlag = options_.pose.minPoseFlag;
+  auto accept = [&](Track& t, PoseLandmarks& l, const cv::Mat& look) {
+    t.next = regionFromLandmarks(l);  // from the raw landmarks: the filters must not steer the crop
+    if (options_.pose.smoothing) {
+      const double scale = l.region.size;
+      for (int i = 0; i < kBlazePoseLandmarks; ++i)
+        for (int k = 0; k < 3; ++k) {
+          l.image[i][k] = t.filters[6 * i + k].filter(l.image[i][k], seconds, scale);
+          l.world[i][k] = t.filters[6 * i + 3 + k].filter(l.world[i][k], seconds);
+        }
+    }
+    t.box = landmarkBox(l);
+    if (!look.empty()) {
+      if (t.appearance.empty()) t.appearance = look.clone();
+      else cv::addWeighted(t.appearance, 0.9, look, 0.1, 0.0, t.appearance);
+    }
+    t.lastSeen = seconds;
+    t.alive = true;
+    ++t.hits;
+    inFrame.push_back(&t);
+    landmarks.push_back(l);
+  };
+
+  // 1. Follow everybody tracked.
+  for (Track& t : tracks_) {
+    if (!t.alive) continue;
+    PoseLandmarks l = runLandmarks(rgb, t, seconds);
+    if (!l.found || l.poseFlag < minFlag) {
+      t.alive = false;
+      continue;
+    }
+    const cv::Mat look = appearanceOf(rgb, l);
+    if (appearanceDistance(look, t.appearance) > kSwitchDistance && !t.appearance.empty() && !look.empty()) {
+      t.alive = false;  // the region slid onto somebody else
+      continue;
+    }
+    accept(t, l, look);
+  }
+  // 2. Two regions on one body: the one whose look fits it less lets go (a tentative one first).
+  for (std::size_t i = 0; i < inFrame.size(); ++i)
+    for (std::size_t j = i + 1; j < inFrame.size(); ++j) {
+      if (!inFrame[i]->alive || !inFrame[j]->alive || iou(inFrame[i]->box, inFrame[j]->box) < 0.5) continue;
+      const cv::Mat look = appearanceOf(rgb, landmarks[i]);
+      bool dropJ = appearanceDistance(look, inFrame[i]->appearance) <= appearanceDistance(look, inFrame[j]->appearance);
+      if ((inFrame[i]->id == 0) != (inFrame[j]->id == 0)) dropJ = inFrame[j]->id == 0;
+      inFrame[dropJ ? j : i]->alive = false;
+    }
+  for (std::size_t i = inFrame.size(); i-- > 0;)
+    if (!inFrame[i]->alive) {
+      inFrame.erase(inFrame.begin() + i);
+      landmarks.erase(landmarks.begin() + i);
+    }
+  // 3. Newcomers, at an interval (five times as often while the chosen person is lost).
+  bool chosenSeen = false;
+  for (const Track* t : inFrame) chosenSeen = chosenSeen || (t->id != 0 && t->id == chosenId_);
+  const bool chosenLost = chosenId_ != 0 && !chosenSeen;
+  const double interval = chosenLost ? options_.detectEvery / 5 : options_.detectEvery;
+  if (inFrame.empty() || seconds - lastDetection_ >= interval || seconds < lastDetection_) {
+    lastDetection_ = seconds;
+    ++detections_;
+    for (const PoseDetection& d : detector_.detectAll(rgb, options_.pose.minDetectionScore)) {
+      if (static_cast<int>(inFrame.size()) >= options_.maxPeople) break;
+      bool known = false;
+      for (const Track* t : inFrame) known = known || overlapOfSmaller(t->box, d.box) > 0.6 || iou(t->box, d.box) > 0.3;
+      if (known) continue;
+      Track probe;
+      probe.next = d.region();
+      probe.id = chosenLost ? chosenId_ : -1;  // a lost chosen person may be this one: the big model
+      PoseLandmarks l = runLandmarks(rgb, probe, seconds);
+      if (!l.found || l.poseFlag < minFlag) continue;
+      const cv::Rect2d box = landmarkBox(l);
+      for (const Track* t : inFrame) known = known || iou(t->box, box) > 0.5;
+      if (known || box.height < 0.05 * rgb.rows) continue;
+      Track& t = newTrack(seconds);  // a deque: the other tracks stay where they are
+      accept(t, l, appearanceOf(rgb, l));
+    }
+  }
+  // Tentative people seen often enough get their identity; the confirmed go out.
+  for (std::size_t i = 0; i < inFrame.size(); ++i) {
+    Track& t = *inFrame[i];
+    // The people there from the start are not newcomers: they get their numbers at once.
+    if (t.id == 0 && (t.hits >= options_.confirmFrames || firstSeen_ < 0)) confirm(t, seconds);
+    if (t.id == 0) continue;
+    landmarks[i].person = t.id;
+    out.people.push_back(landmarks[i]);
+  }
+  for (Track& t : tracks_)
+    if (!t.alive) t.hits = 0;
+  // Forget people lost long ago, and tentative ones lost at all.
+  tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),
+                               [&](const Track& t) {
+                                 return !t.alive && (t.id == 0 || seconds - t.lastSeen > options_.rememberSeconds);
+                               }),
+                tracks_.end());
+  inFrame.clear();
+  for (const PoseLandmarks& p : out.people)
+    for (Track& u : tracks_)
+      if (u.id == p.person) inFrame.push_back(&u);
+
+  // 4. The choice.
+  if (!out.people.empty() && firstSeen_ < 0) firstSeen_ = seconds;
+  if (options_.choice.kind == PersonChoice::Kind::Largest && chosenId_ == 0)
+    for (Track* t : inFrame) t->heightSum += t->box.height, ++t->heightFrames;
+  const bool decided = choose(seconds);
+  int wanted = chosenId_;
+  if (!decided && options_.choice.kind == PersonChoice::Kind::Largest) {
+    double most = -1;
+    for (const Track& t : tracks_)
+      if (t.heightSum > most) most = t.heightSum, wanted = t.id;
+  }
+  if (decided && chosenId_ == 0) {  // largest, decided now
+    double most = -1;
+    for (const Track& t : tracks_)
+      if (t.heightSum > most) most = t.heightSum, chosenId_ = t.id;
+    wanted = chosenId_;
+  }
+  for (std::size_t i = 0; i < out.people.size(); ++i)
+    if (out.people[i].person == wanted) out.chosen = static_cast<int>(i);
+  for (const PoseLandmarks& p : out.people) {
+    Seen& s = seen_[p.person];
+    if (s.frames++ == 0) s.first = seconds, s.box = landmarkBox(p);
+    s.last = seconds;
+  }
+  return out;
+}
+
+}  // namespace at

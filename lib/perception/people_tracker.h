@@ -1,0 +1,104 @@
+// Several people tracked through a video, each with an identity that survives crossings and
+// short occlusions, and one of them chosen for the skeleton stream. Every tracked person is
+// followed MediaPipe's way (the next region from this frame's landmarks); the detector runs at an
+// interval (and every frame while the chosen person is lost) to find newcomers; a person whose
+// region lands on somebody else (two regions on one body, or clothes that do not match the
+// person's colours) is dropped from that frame rather than handed another's identity, and found
+// again by detection and an appearance cue (hue-saturation histograms of the torso and legs).
+// The chosen person gets the landmark model asked for, the others the lite model (their
+// landmarks serve identity and the overlay).
+#pragma once
+
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "perception/blazepose.h"
+
+namespace at {
+
+// Whom the skeleton stream follows: `largest` (the tallest on average over the first second in
+// which anyone is seen, then kept), an identity number, or `x,y` (the person whose box holds that
+// pixel in the first frame where anybody's does).
+struct PersonChoice {
+  enum class Kind { Largest, Id, Pixel } kind = Kind::Largest;
+  int id = 0;
+  cv::Point2d pixel;
+  // "largest", "3", "640,360"; throws std::invalid_argument saying what is wrong.
+  static PersonChoice parse(const std::string& text);
+  std::string describe() const;
+};
+
+struct PeopleTrackerOptions {
+  PoseTrackerOptions pose;           // detection score, pose flag, smoothing, mask (the chosen person's)
+  PersonChoice choice;
+  int maxPeople = 4;                 // tracked at once (the detector's best)
+  double detectEvery = 0.5;          // seconds between detections while the chosen person is tracked
+  double decideSeconds = 1.0;        // `largest`: how long the choice is open
+  double rememberSeconds = 10.0;     // a lost person is recognised again for this long
+  double appearanceMatch = 0.45;     // Bhattacharyya distance below which two looks are one person
+  double appearanceLoose = 0.7;      // ... or below this when clearly nearer than anybody else's
+  int confirmFrames = 3;             // a newcomer gets an identity once seen in this many frames in a row
+};
+
+struct PeopleFrame {
+  std::vector<PoseLandmarks> people;  // every person tracked in this frame, `person` set
+  int chosen = -1;                    // index into people; -1: the chosen person is not seen
+};
+
+class PeopleTracker {
+ public:
+  // `files.landmarks`: the chosen person's model; `otherLandmarks`: everybody else's (lite).
+  PeopleTracker(const BlazePoseFiles& files, const std::string& otherLandmarks, const PeopleTrackerOptions& options);
+  PeopleFrame process(const cv::Mat& rgb, double seconds);
+  void reset();
+  // The chosen identity once decided (0 before).
+  int chosenId() const { return chosenId_; }
+  // Identities seen so far with the frames they were seen in and their last box.
+  struct Seen {
+    int frames = 0;
+    double first = 0, last = 0;  // seconds
+    cv::Rect2d box;              // where first seen
+  };
+  const std::map<int, Seen>& seen() const { return seen_; }
+  int detections() const { return detections_; }
+
+ private:
+  struct Track {
+    int id = 0;
+    RegionOfInterest next;
+    cv::Rect2d box;
+    cv::Mat appearance;  // normalised H-S histogram (CV_32F), empty until seen well
+    std::vector<OneEuroFilter> filters;
+    double lastSeen = 0;
+    bool alive = true;
+    double heightSum = 0;  // for `largest`
+    int heightFrames = 0;
+    int hits = 0;          // frames in a row seen
+  };
+  Track& newTrack(double seconds);
+  void confirm(Track& t, double seconds);
+  bool choose(double seconds);
+  PoseLandmarks runLandmarks(const cv::Mat& rgb, Track& t, double seconds);
+  PoseDetector detector_;
+  PoseLandmarker chosenModel_, otherModel_;
+  PeopleTrackerOptions options_;
+  std::deque<Track> tracks_;  // a deque: adding one keeps references to the others
+  std::map<int, Seen> seen_;
+  int nextId_ = 1, chosenId_ = 0, detections_ = 0;
+  double lastDetection_ = -1e9, firstSeen_ = -1;
+};
+
+// A person's look: hue-saturation histogram inside the polygon of shoulders, hips and knees
+// (the clothes), empty when too little of it is in the frame.
+cv::Mat appearanceOf(const cv::Mat& rgb, const PoseLandmarks& pose);
+// Bhattacharyya distance of two looks (0 same, 1 unlike); 1 when either is empty.
+double appearanceDistance(const cv::Mat& a, const cv::Mat& b);
+// The box of a person's visible landmarks (frame pixels).
+cv::Rect2d landmarkBox(const PoseLandmarks& pose, double minVisibility = 0.3);
+
+}  // namespace at
