@@ -34,7 +34,7 @@ inline void unrefAll(std::vector<GstBuffer*>& v) {
 }
 
 // Runs a gst-launch style description to EOS or error; returns the error message ("" on EOS).
-inline std::string runLaunch(const std::string& description) {
+inline std::string runLaunch(const std::string& description, int timeoutSeconds = 60) {
   GError* err = nullptr;
   GstElement* p = gst_parse_launch(description.c_str(), &err);
   if (!p) {
@@ -44,7 +44,7 @@ inline std::string runLaunch(const std::string& description) {
   }
   gst_element_set_state(p, GST_STATE_PLAYING);
   GstBus* bus = gst_element_get_bus(p);
-  GstMessage* msg = gst_bus_timed_pop_filtered(bus, 60 * GST_SECOND,
+  GstMessage* msg = gst_bus_timed_pop_filtered(bus, timeoutSeconds * GST_SECOND,
                                                static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
   std::string result = msg ? "" : "timeout";
   if (msg && GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {

@@ -82,7 +82,9 @@ TEST(PoseEstimate, WorldSkeletonStandsUpAndEmptyFramesAreGaps) {
   EXPECT_GT(y("neck"), y("pelvis"));
   EXPECT_GT(y("pelvis"), y("left_knee"));
   EXPECT_GT(y("left_knee"), y("left_ankle"));
-  EXPECT_NEAR(y("pelvis"), 0.0, 0.1);  // hips-centred
+  // In the world: standing on the floor (the lower foot at y = 0 in the first frame).
+  EXPECT_GT(y("pelvis"), 0.6);
+  EXPECT_NEAR(std::min(y("left_ankle"), y("right_ankle")), 0.08, 0.08);
   gst_buffer_unref(first);
   GstBuffer* second = gst_harness_pull(h);
   ASSERT_TRUE(at_skeleton_from_buffer(second, smpl, s, why)) << why;

@@ -105,6 +105,12 @@ PeopleTracker::PeopleTracker(const BlazePoseFiles& files, const std::string& oth
 
 void PeopleTracker::reset() {
   tracks_.clear();
+  outputFilters_.clear();
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    for (int k = 0; k < 3; ++k) outputFilters_.emplace_back(options_.pose.imageFilter);
+    for (int k = 0; k < 3; ++k) outputFilters_.emplace_back(options_.pose.worldFilter);
+  }
+  outputId_ = 0;
   seen_.clear();
   nextId_ = 1;
   chosenId_ = options_.choice.kind == PersonChoice::Kind::Id ? options_.choice.id : 0;
@@ -155,9 +161,8 @@ void PeopleTracker::confirm(Track& t, double seconds) {
 }
 
 PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) {
-  // Until the choice is made everybody may be the one; then only the chosen gets the big model.
-  const bool candidate = chosenId_ == 0 || t.id == chosenId_;
-  return (candidate ? chosenModel_ : otherModel_).run(rgb, t.next, candidate && options_.pose.mask);
+  // Identities come from the lite model's landmarks alone, so they are the same whoever is chosen.
+  return otherModel_.run(rgb, t.next, false);
 }
 
 bool PeopleTracker::choose(double seconds) {
@@ -236,8 +241,8 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   bool chosenSeen = false;
   for (const Track* t : inFrame) chosenSeen = chosenSeen || (t->id != 0 && t->id == chosenId_);
   const bool chosenLost = chosenId_ != 0 && !chosenSeen;
-  const double interval = chosenLost ? options_.detectEvery / 5 : options_.detectEvery;
-  if (inFrame.empty() || seconds - lastDetection_ >= interval || seconds < lastDetection_) {
+  (void)chosenLost;
+  if (inFrame.empty() || seconds - lastDetection_ >= options_.detectEvery || seconds < lastDetection_) {
     lastDetection_ = seconds;
     ++detections_;
     for (const PoseDetection& d : detector_.detectAll(rgb, options_.pose.minDetectionScore)) {
@@ -245,10 +250,8 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
       bool known = false;
       for (const Track* t : inFrame) known = known || overlapOfSmaller(t->box, d.box) > 0.6 || iou(t->box, d.box) > 0.3;
       if (known) continue;
-      Track probe;
-      probe.next = d.region();
-      probe.id = chosenLost ? chosenId_ : -1;  // a lost chosen person may be this one: the big model
-      PoseLandmarks l = runLandmarks(rgb, probe, seconds);
+      // Looked at with the lite model: most detections that are not yet tracked are nobody.
+      PoseLandmarks l = otherModel_.run(rgb, d.region(), false);
       if (!l.found || l.poseFlag < minFlag) continue;
       const cv::Rect2d box = landmarkBox(l);
       for (const Track* t : inFrame) known = known || iou(t->box, box) > 0.5;
@@ -298,6 +301,25 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   }
   for (std::size_t i = 0; i < out.people.size(); ++i)
     if (out.people[i].person == wanted) out.chosen = static_cast<int>(i);
+  if (out.chosen >= 0) {
+    // The chosen person's landmarks from the model asked for, where the tracker looked.
+    PoseLandmarks& c = out.people[out.chosen];
+    PoseLandmarks full = chosenModel_.run(rgb, c.region, options_.pose.mask);
+    if (full.found && full.poseFlag >= minFlag) {
+      if (wanted != outputId_) {
+        for (auto& f : outputFilters_) f.reset();
+        outputId_ = wanted;
+      }
+      if (options_.pose.smoothing)
+        for (int i = 0; i < kBlazePoseLandmarks; ++i)
+          for (int k = 0; k < 3; ++k) {
+            full.image[i][k] = outputFilters_[6 * i + k].filter(full.image[i][k], seconds, full.region.size);
+            full.world[i][k] = outputFilters_[6 * i + 3 + k].filter(full.world[i][k], seconds);
+          }
+      full.person = c.person;
+      c = full;
+    }
+  }
   for (const PoseLandmarks& p : out.people) {
     Seen& s = seen_[p.person];
     if (s.frames++ == 0) s.first = seconds, s.box = landmarkBox(p);

@@ -5,8 +5,8 @@
 // region lands on somebody else (two regions on one body, or clothes that do not match the
 // person's colours) is dropped from that frame rather than handed another's identity, and found
 // again by detection and an appearance cue (hue-saturation histograms of the torso and legs).
-// The chosen person gets the landmark model asked for, the others the lite model (their
-// landmarks serve identity and the overlay).
+// Everybody is tracked with the lite model (so identities do not depend on whom is chosen); the
+// chosen person's landmarks then come from the model asked for, on the region the tracker found.
 #pragma once
 
 #include <deque>
@@ -89,6 +89,8 @@ class PeopleTracker {
   PeopleTrackerOptions options_;
   std::deque<Track> tracks_;  // a deque: adding one keeps references to the others
   std::map<int, Seen> seen_;
+  std::vector<OneEuroFilter> outputFilters_;  // the chosen person's full-model landmarks
+  int outputId_ = 0;
   int nextId_ = 1, chosenId_ = 0, detections_ = 0;
   double lastDetection_ = -1e9, firstSeen_ = -1;
 };
