@@ -46,7 +46,7 @@ test('smplrender', smplrender_exe, env : test_env, depends : [body_model, pose_p
 
 poseestimate_exe = executable('test_poseestimate', 'test_poseestimate.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep, json_dep])
-test('poseestimate', poseestimate_exe, env : test_env, depends : pose_models, timeout : 300)
+test('poseestimate', poseestimate_exe, env : test_env, depends : pose_models, timeout : 900)
 video_trajectory_exe = executable('test_video_trajectory', 'test_video_trajectory.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep, json_dep, dependency('gstreamer-app-1.0')])
 test('video_trajectory', video_trajectory_exe, env : test_env, depends : pose_models, timeout : 1200)

@@ -128,7 +128,7 @@ TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
   AT_DATA_FILE(video, "video/sports2d/demo.mp4");
   const std::string json = writeTemp("sports2d.json", "");
   ASSERT_EQ(runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! motionenc ! "
-                      "filesink location=" + json),
+                      "filesink location=" + json, 280),
             "");
   const auto doc = nlohmann::json::parse(readText(json));
   ASSERT_EQ(doc["frames"].size(), 230u);
@@ -144,7 +144,7 @@ TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
   // included: skelretarget needs both ankles).
   const std::string retargeted = writeTemp("sports2d_retargeted.json", "");
   ASSERT_EQ(runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! skelretarget ! "
-                      "motionenc ! filesink location=" + retargeted),
+                      "motionenc ! filesink location=" + retargeted, 280),
             "");
   int retargetedWithPerson = 0;
   const auto retargetedDoc = nlohmann::json::parse(readText(retargeted));
@@ -159,7 +159,7 @@ TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
   if (!model || !fileExists(model)) return;
   EXPECT_EQ(runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! "
                       "skelretarget target-model=default ! smplposegen ! smplrender ! "
-                      "video/x-raw,width=160,height=120 ! fakesink"),
+                      "video/x-raw,width=160,height=120 ! fakesink", 280),
             "");
 }
 

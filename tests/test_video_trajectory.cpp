@@ -98,7 +98,7 @@ double percentile(std::vector<double> v, double q) {
 
 TEST(PlaceInCamera, FindsWhereTheBodyIsEvenOffTheAxisAndWithAWrongHand) {
   const Eigen::Matrix3d K = testK();
-  for (const Eigen::Vector3d root : {Eigen::Vector3d(0, 0, 3.5), Eigen::Vector3d(1.2, -0.3, 4.2), Eigen::Vector3d(-0.8, 0.4, 6)}) {
+  for (const Eigen::Vector3d& root : {Eigen::Vector3d(0, 0, 3.5), Eigen::Vector3d(1.2, -0.3, 4.2), Eigen::Vector3d(-0.8, 0.4, 6)}) {
     PoseLandmarks p = seen(walkingBody(0.7), root, K);
     PlacedLandmarks placed = placeInCamera(p, K);
     ASSERT_TRUE(placed.found);
@@ -160,7 +160,9 @@ TEST(FloorEstimator, FindsATiltedFloorFromAWalkAndIgnoresAJump) {
     const auto world = trajectory.process(seen(inCamera, root, K), t);
     ASSERT_TRUE(world);
     if (f > 60 && !jumping) soleHeights.push_back(std::min((*world)[29].y(), (*world)[30].y()));
-    if (jumping && f == 156) EXPECT_GT(std::min((*world)[29].y(), (*world)[30].y()), 0.25) << "the jump rises";
+    if (jumping && f == 156) {
+      EXPECT_GT(std::min((*world)[29].y(), (*world)[30].y()), 0.25) << "the jump rises";
+    }
   }
   EXPECT_NEAR(trajectory.floor().height, cameraHeight, 0.05);
   EXPECT_NEAR(trajectory.floor().pitchDegrees(), 15, 2.0);
@@ -168,6 +170,28 @@ TEST(FloorEstimator, FindsATiltedFloorFromAWalkAndIgnoresAJump) {
   EXPECT_LT(percentile(soleHeights, 0.9), 0.05);
   const Camera c = trajectory.camera();
   EXPECT_NEAR(c.centre().y(), cameraHeight, 0.05);
+}
+
+TEST(FloorEstimator, StepsDownFromAPlatformOntoTheGround) {
+  const Eigen::Matrix3d K = testK();
+  Camera camera;
+  camera.K = K;
+  MonocularTrajectory trajectory(camera, false);
+  // Walking on a box 0.6 m high for three seconds, then on the ground (camera 1.5 m up, level).
+  double last = 0;
+  for (int f = 0; f < 180; ++f) {
+    const double t = f / 30.0, platform = f < 90 ? 0.6 : 0.0;
+    const Eigen::Vector3d root(-1.0 + 0.6 * t, 1.5 - platform - 0.92, 5);  // camera axes, y down
+    const auto world = trajectory.process(seen(walkingBody(t * 2 * M_PI), root, K), t);
+    ASSERT_TRUE(world);
+    if (f == 80) {
+      EXPECT_NEAR(trajectory.floor().height, 0.9, 0.05) << "the box's top is the floor at first";
+    }
+    last = std::min((*world)[29].y(), (*world)[30].y());
+  }
+  // The ground is the floor now (within the depth filter's overshoot of the drop).
+  EXPECT_NEAR(trajectory.floor().height, 1.5, 0.08);
+  EXPECT_NEAR(last, 0.0, 0.08);
 }
 
 TEST(Intrinsics, FromADiagonalFieldOfView) {
@@ -296,16 +320,24 @@ TEST(VideoTrajectory, Sports2dTheWalkTravelsOnTheFloor) {
   EXPECT_GT(length, 2.0);
   EXPECT_GT(forward, 0.9 * (forward + backward));
   // On the roof of the box (frames 30..150) his feet are on the floor found from them. After he
-  // jumps down onto the grass they are below it: the lower level is not yet taken (see the note).
+  // jumps down, the grass becomes the floor, but with the default field of view (half the real
+  // focal length here) his running feet end up well off it: printed, not yet asserted (issue 13).
   std::vector<double> onRoof;
   for (std::size_t i = 30; i < 150; ++i)
     if (hasPerson(frames[i])) onRoof.push_back(lowerSole(frames[i]));
   std::printf("Sports2D, frames 30..150 (on the roof): lower sole %.1f cm from the floor (median)\n", 100 * median(onRoof));
   EXPECT_LT(std::abs(median(onRoof)), 0.05);
+  std::vector<double> onGrass;
+  for (std::size_t i = 205; i < frames.size(); ++i)
+    if (hasPerson(frames[i])) onGrass.push_back(lowerSole(frames[i]));
+  std::printf("Sports2D, frames 205.. (on the grass): lower sole %.1f cm from the floor (median)\n", 100 * median(onGrass));
+
   // trajectory=false: today's hips-centred skeletons.
   const auto centred = estimate(video, "trajectory=false");
   for (std::size_t i = 0; i < centred.size(); i += 20)
-    if (hasPerson(centred[i])) EXPECT_LT(pelvisOf(centred[i]).norm(), 0.05) << "frame " << i;
+    if (hasPerson(centred[i])) {
+      EXPECT_LT(pelvisOf(centred[i]).norm(), 0.05) << "frame " << i;
+    }
 }
 
 TEST(VideoTrajectory, BadCameraSettingsAreNamed) {
@@ -403,11 +435,6 @@ TEST(People, Sports2dTheManKeepsHisNumberThroughHisFlipAndPersonChoosesTheWoman)
     EXPECT_EQ(followed, std::set<int>{woman});
     EXPECT_GT(seen, 100);
   }
-  // Nobody of that number: an error naming who there is.
-  const std::string e =
-      runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate person=7 ! fakesink", 280);
-  EXPECT_NE(e.find("person=7"), std::string::npos) << e;
-  EXPECT_NE(e.find("people found: 1, "), std::string::npos) << e;
 }
 
 TEST(People, ABadPersonIsRefusedWhenSet) {
@@ -417,6 +444,39 @@ TEST(People, ABadPersonIsRefusedWhenSet) {
   EXPECT_EQ(PersonChoice::parse("3").id, 3);
   EXPECT_EQ(PersonChoice::parse("640,360").pixel, cv::Point2d(640, 360));
   EXPECT_EQ(PersonChoice::parse("").kind, PersonChoice::Kind::Largest);
+}
+
+TEST(People, ANumberNobodyHasIsAnErrorNamingWhoThereIs) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  cv::Mat rgb;
+  cv::cvtColor(cv::imread(image), rgb, cv::COLOR_BGR2RGB);
+  GstHarness* h = gst_harness_new_parse("poseestimate person=7");
+  gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
+  gst_harness_set_sink_caps_str(h, videoCaps(rgb).c_str());
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, i)), GST_FLOW_OK);
+    GstBuffer* out = gst_harness_pull(h);
+    const AtPoseMeta* meta = at_buffer_get_pose_meta(out);
+    EXPECT_TRUE(meta && !meta->pose->found) << "person 7 is nobody: gaps";
+    EXPECT_TRUE(meta && meta->people && meta->people->size() == 1) << "the skier is still tracked";
+    gst_buffer_unref(out);
+  }
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  gst_harness_push_event(h, gst_event_new_eos());
+  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  ASSERT_TRUE(m);
+  GError* e = nullptr;
+  gst_message_parse_error(m, &e, nullptr);
+  const std::string text = e->message;
+  EXPECT_NE(text.find("person=7"), std::string::npos) << text;
+  EXPECT_NE(text.find("people found: 1"), std::string::npos) << text;
+  g_error_free(e);
+  gst_message_unref(m);
+  gst_element_set_bus(h->element, nullptr);
+  gst_object_unref(bus);
+  gst_harness_teardown(h);
 }
 
 TEST(People, ASegmentStartsTheIdentitiesAfresh) {

@@ -44,6 +44,7 @@ const char* kUsage =
     "  target     photos of a person -> a target profile (pose, camera, UV texture, background)\n"
     "  transfer   a target profile + a motion file or video -> a video of the target moving\n"
     "  eval       measure a target: texture sharpness; self-reenactment against real frames\n"
+    "  track      the people in a video, with the numbers --person takes\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -448,6 +449,8 @@ int cmdTransfer(int argc, char** argv);  // cmd_transfer.cpp
 const char* transferUsage();
 int cmdEval(int argc, char** argv);  // cmd_eval.cpp
 const char* evalUsage();
+int cmdTrack(int argc, char** argv);  // cmd_track.cpp
+const char* trackUsage();
 
 // Usage mistakes exit 2, bad input 1, each with its message.
 int runReportingErrors(int (*command)(int, char**), int argc, char** argv) {
@@ -490,6 +493,7 @@ int main(int argc, char** argv) {
     else if (argc > 2 && std::string(argv[2]) == "target") std::fputs(targetUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "transfer") std::fputs(transferUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "eval") std::fputs(evalUsage(), stdout);
+    else if (argc > 2 && std::string(argv[2]) == "track") std::fputs(trackUsage(), stdout);
     else std::fputs(kUsage, stdout);
     return 0;
   }
@@ -503,6 +507,7 @@ int main(int argc, char** argv) {
   if (cmd == "target") return flushed(runReportingErrors(cmdTarget, argc, argv));
   if (cmd == "transfer") return flushed(runReportingErrors(cmdTransfer, argc, argv));
   if (cmd == "eval") return flushed(runReportingErrors(cmdEval, argc, argv));
+  if (cmd == "track") return flushed(runReportingErrors(cmdTrack, argc, argv));
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }

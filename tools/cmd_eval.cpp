@@ -65,56 +65,7 @@ const char* kEvalUsage =
 
 std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
-// A pipeline ending in an appsink, pulled frame by frame (so two run side by side, in step). The
-// bus is watched while waiting, so an error, a missing decoder or a stall ends it with a message
-// naming `file`.
-class FramePuller {
- public:
-  FramePuller(const std::string& line, const std::string& file)
-      : pipeline_(launchPipeline(line + " ! appsink name=sink sync=false max-buffers=2")),
-        sink_(gst_bin_get_by_name(GST_BIN(pipeline_), "sink")),
-        watch_(std::make_unique<PipelineWatch>(pipeline_, PipelineFiles{file, ""})) {
-    gst_element_set_state(pipeline_, GST_STATE_PLAYING);
-  }
-  ~FramePuller() {
-    watch_.reset();
-    gst_element_set_state(pipeline_, GST_STATE_NULL);
-    gst_object_unref(sink_);
-    gst_object_unref(pipeline_);
-  }
-  FramePuller(const FramePuller&) = delete;
-  FramePuller& operator=(const FramePuller&) = delete;
-  // The next frame (a copy; 3 or 4 channels as the caps say); false at the end. Throws
-  // PipelineFailure on errors.
-  bool pull(cv::Mat& out) {
-    GstSample* sample = nullptr;
-    while (!(sample = gst_app_sink_try_pull_sample(GST_APP_SINK(sink_), 200 * GST_MSECOND))) {
-      if (gst_app_sink_is_eos(GST_APP_SINK(sink_))) {
-        watch_->poll(0);  // an error that came with the end
-        return false;
-      }
-      if (watch_->poll(0)) return false;
-    }
-    watch_->progressed();
-    GstVideoInfo info;
-    gst_video_info_from_caps(&info, gst_sample_get_caps(sample));
-    GstBuffer* buffer = gst_sample_get_buffer(sample);
-    GstMapInfo map;
-    gst_buffer_map(buffer, &map, GST_MAP_READ);
-    const int channels = GST_VIDEO_INFO_N_COMPONENTS(&info);
-    cv::Mat(GST_VIDEO_INFO_HEIGHT(&info), GST_VIDEO_INFO_WIDTH(&info), CV_8UC(channels), map.data,
-            GST_VIDEO_INFO_PLANE_STRIDE(&info, 0))
-        .copyTo(out);
-    gst_buffer_unmap(buffer, &map);
-    gst_sample_unref(sample);
-    return true;
-  }
 
- private:
-  GstElement* pipeline_;
-  GstElement* sink_;
-  std::unique_ptr<PipelineWatch> watch_;
-};
 
 // cv::imwrite that says when it could not write.
 void writeImage(const std::string& path, const cv::Mat& image) {

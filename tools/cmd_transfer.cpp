@@ -12,6 +12,7 @@
 #include <string>
 
 #include "cli.h"
+#include "perception/people_tracker.h"
 #include "target/calibration.h"
 #include "target/target_profile.h"
 
@@ -50,6 +51,8 @@ const char* kTransferUsage =
     "                       is then placed in the calibration's world)\n"
     "  --motion-fov DEG     for a motion video from an uncalibrated camera: its diagonal field of view\n"
     "                       (default 79.5, a phone's main camera); the floor is found from the feet\n"
+    "  --person P           for a motion video with several people: largest (default), the number\n"
+    "                       skeletonoverlay shows, or x,y (a pixel of the person where first seen)\n"
     "\n"
     "Examples:\n"
     "  actiontransfer transfer --target man.target --motion 131_01.bvh -o walk.mp4\n"
@@ -66,7 +69,7 @@ std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 int cmdTransfer(int argc, char** argv) {
   std::vector<std::string> withValue = {"--target", "--motion", "--output", "--background", "--size", "--fps", "--camera",
-                                        "--format", "--trajectory", "--motion-camera", "--motion-fov"};
+                                        "--format", "--trajectory", "--motion-camera", "--motion-fov", "--person"};
   for (const std::string& o : targetOptions()) withValue.push_back(o);
   const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape"}, kTransferUsage, true);
   std::string target = a.get("--target");
@@ -129,6 +132,15 @@ int cmdTransfer(int argc, char** argv) {
             " calibration-up=" + a.get("--calibration-up", "z");
   }
   if (!motionFov.empty()) line += " fov=" + motionFov;
+  if (!a.get("--person").empty()) {
+    if (motionFile) usageError("--person is for a motion video, not " + motion, kTransferUsage);
+    try {
+      at::PersonChoice::parse(a.get("--person"));
+    } catch (const std::invalid_argument& e) {
+      usageError(std::string("--") + e.what(), kTransferUsage);
+    }
+    line += " person=" + inQuotes(a.get("--person"));
+  }
   line += " ! skelretarget target=" + inQuotes(target);
   // In a calibration's world a motion keeps its own place (the target's own keypoints overlay the
   // real frames); otherwise the feet start where the target stood.

@@ -1,6 +1,8 @@
 #include "pipeline_watch.h"
 
+#include <gst/app/gstappsink.h>
 #include <gst/pbutils/missing-plugins.h>
+#include <gst/video/video.h>
 
 #include <unistd.h>
 
@@ -378,4 +380,43 @@ void endProgressLine() {
 void printWarning(const std::string& what) {
   endProgressLine();  // the progress line starts afresh after the warning
   std::fprintf(stderr, "actiontransfer: warning: %s\n", what.c_str());
+}
+
+FramePuller::FramePuller(const std::string& line, const std::string& file)
+    : pipeline_(launchPipeline(line + " ! appsink name=sink sync=false max-buffers=2")),
+      sink_(gst_bin_get_by_name(GST_BIN(pipeline_), "sink")),
+      watch_(std::make_unique<PipelineWatch>(pipeline_, PipelineFiles{file, ""})) {
+  gst_element_set_state(pipeline_, GST_STATE_PLAYING);
+}
+
+FramePuller::~FramePuller() {
+  watch_.reset();
+  gst_element_set_state(pipeline_, GST_STATE_NULL);
+  gst_object_unref(sink_);
+  gst_object_unref(pipeline_);
+}
+
+bool FramePuller::pull(cv::Mat& out, const std::function<void(GstBuffer*)>& inspect) {
+  GstSample* sample = nullptr;
+  while (!(sample = gst_app_sink_try_pull_sample(GST_APP_SINK(sink_), 200 * GST_MSECOND))) {
+    if (gst_app_sink_is_eos(GST_APP_SINK(sink_))) {
+      watch_->poll(0);  // an error that came with the end
+      return false;
+    }
+    if (watch_->poll(0)) return false;
+  }
+  watch_->progressed();
+  GstVideoInfo info;
+  gst_video_info_from_caps(&info, gst_sample_get_caps(sample));
+  GstBuffer* buffer = gst_sample_get_buffer(sample);
+  if (inspect) inspect(buffer);
+  GstMapInfo map;
+  gst_buffer_map(buffer, &map, GST_MAP_READ);
+  const int channels = GST_VIDEO_INFO_N_COMPONENTS(&info);
+  cv::Mat(GST_VIDEO_INFO_HEIGHT(&info), GST_VIDEO_INFO_WIDTH(&info), CV_8UC(channels), map.data,
+          GST_VIDEO_INFO_PLANE_STRIDE(&info, 0))
+      .copyTo(out);
+  gst_buffer_unmap(buffer, &map);
+  gst_sample_unref(sample);
+  return true;
 }

@@ -7,7 +7,10 @@
 
 #include <gst/gst.h>
 
+#include <opencv2/core.hpp>
+
 #include <chrono>
+#include <memory>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -126,3 +129,22 @@ class Progress {
 // Warnings and errors end an open progress line first, so they start on a line of their own.
 void printWarning(const std::string& what);
 void endProgressLine();
+
+// A pipeline ending in an appsink, pulled frame by frame (so two run side by side, in step). The
+// bus is watched while waiting, so an error, a missing decoder or a stall ends it with a message
+// naming `file`.
+class FramePuller {
+ public:
+  FramePuller(const std::string& line, const std::string& file);
+  ~FramePuller();
+  FramePuller(const FramePuller&) = delete;
+  FramePuller& operator=(const FramePuller&) = delete;
+  // The next frame (a copy; 3 or 4 channels as the caps say); false at the end. `inspect` sees
+  // the buffer first (its metas). Throws PipelineFailure on errors.
+  bool pull(cv::Mat& out, const std::function<void(GstBuffer*)>& inspect = {});
+
+ private:
+  GstElement* pipeline_;
+  GstElement* sink_;
+  std::unique_ptr<PipelineWatch> watch_;
+};

@@ -172,7 +172,7 @@ void FloorEstimator::reset() {
   feet_.reset();
   upSum_.setZero();
   samples_.clear();
-  lower_.clear();
+  below_.clear();
   started_ = false;
   contacts_ = 0;
 }
@@ -189,20 +189,31 @@ const FloorPlane& FloorEstimator::update(const PlacedLandmarks& p, double second
   if (upSum_.norm() == 0) return floor_;
   const Eigen::Vector3d up = upSum_.normalized();
   bool added = false;
-  for (const RestingFeet::Foot& foot : feet_.update(p, up, seconds)) {
-    if (!foot.resting) continue;
-    const double above = up.dot(foot.sole) + floor_.height;
-    if (started_ && settled() && above > settings_.contactAbove) continue;  // on something, or in the air
-    if (started_ && settled() && above < -settings_.newLevelBelow) {
-      // Below the floor: a lower surface if the feet keep resting there.
-      if (lower_.empty() || seconds - lowerSince_ > 2.0) lower_.clear(), lowerSince_ = seconds;
-      lower_.push_back(foot.sole);
-      if (static_cast<int>(lower_.size()) < settings_.newLevelSamples) continue;
-      samples_ = lower_;
-      lower_.clear();
-      added = true;
-      continue;
+  const std::array<RestingFeet::Foot, 2> feet = feet_.update(p, up, seconds);
+  const bool known = started_ && settled();
+  if (started_) {
+    // Both feet below the floor for half a second, resting or not, are on a lower one (a person
+    // stepping down from a platform onto the ground): that level becomes the floor.
+    const Eigen::Vector3d& low = floor_.up.dot(feet[0].sole) < floor_.up.dot(feet[1].sole) ? feet[0].sole : feet[1].sole;
+    while (!below_.empty() && (below_.front().first > seconds || seconds - below_.front().first > 2.0)) below_.pop_front();
+    if (floor_.up.dot(low) + floor_.height < -settings_.newLevelBelow) {
+      below_.emplace_back(seconds, low);
+      if (below_.back().first - below_.front().first >= settings_.newLevelSeconds &&
+          static_cast<int>(below_.size()) >= settings_.newLevelSamples) {
+        samples_.clear();
+        for (const auto& b : below_) samples_.push_back(b.second);
+        below_.clear();
+        refit();
+        return floor_;
+      }
+    } else {
+      below_.clear();
     }
+  }
+  for (const RestingFeet::Foot& foot : feet) {
+    if (!foot.resting) continue;
+    const double above = floor_.up.dot(foot.sole) + floor_.height;
+    if (known && (above > settings_.contactAbove || above < -settings_.newLevelBelow)) continue;  // on something, in the air, or below
     samples_.push_back(foot.sole);
     if (samples_.size() > settings_.maxSamples) samples_.pop_front();
     added = true;

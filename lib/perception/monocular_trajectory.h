@@ -105,13 +105,14 @@ class RestingFeet {
 };
 
 // Fits the floor to the feet where they rest, causally. The floor is the lowest surface the feet
-// rested on: feet resting well above it (a platform, a jump's apex) do not move it; feet that
-// keep resting well below it (stepping down from a platform) make that level the floor.
+// rested on: feet resting well above it (a platform, a jump's apex) do not move it; both feet
+// staying well below it (stepping down from a platform) make that level the floor.
 class FloorEstimator {
  public:
   struct Settings {
     double contactAbove = 0.06;    // m: a resting foot higher than this above the floor is not on it
-    double newLevelBelow = 0.10;   // m: resting this far below the floor for `newLevelSamples` is a lower floor
+    double newLevelBelow = 0.10;   // m: both feet this far below the floor ...
+    double newLevelSeconds = 0.5;  // ... for this long (and `newLevelSamples` frames) are on a lower floor
     int newLevelSamples = 8;
     double priorSpread = 0.5;      // m: the body's up counts as much as contacts spread this far
     std::size_t maxSamples = 600;  // contact samples kept (the oldest go)
@@ -130,8 +131,8 @@ class FloorEstimator {
   FloorPlane floor_;
   RestingFeet feet_;
   Eigen::Vector3d upSum_ = Eigen::Vector3d::Zero();
-  std::deque<Eigen::Vector3d> samples_, lower_;
-  double lowerSince_ = 0;
+  std::deque<Eigen::Vector3d> samples_;
+  std::deque<std::pair<double, Eigen::Vector3d>> below_;  // seconds, the lower foot, while below the floor
   bool started_ = false;
   int contacts_ = 0;
 };

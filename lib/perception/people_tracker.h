@@ -5,7 +5,7 @@
 // region lands on somebody else (two regions on one body, or clothes that do not match the
 // person's colours) is dropped from that frame rather than handed another's identity, and found
 // again by detection and an appearance cue (hue-saturation histograms of the torso and legs).
-// Everybody is tracked with the lite model (so identities do not depend on whom is chosen); the
+// Everybody is followed with the lite model (so numbers do not depend on whom is chosen); the
 // chosen person's landmarks then come from the model asked for, on the region the tracker found.
 #pragma once
 
@@ -79,6 +79,7 @@ class PeopleTracker {
     double heightSum = 0;  // for `largest`
     int heightFrames = 0;
     int hits = 0;          // frames in a row seen
+    bool full = false;     // this frame's landmarks came from the model asked for
   };
   Track& newTrack(double seconds);
   void confirm(Track& t, double seconds);

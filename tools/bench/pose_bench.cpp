@@ -17,6 +17,8 @@
 #include <opencv2/videoio.hpp>
 
 #include "perception/blazepose.h"
+#include "perception/monocular_trajectory.h"
+#include "perception/people_tracker.h"
 #include "plugin.h"
 
 namespace {
@@ -90,11 +92,47 @@ int benchMain(int argc, char** argv) {
                 tracker.detections());
   }
 
+  std::printf("everybody tracked, one chosen (the Sports2D video: two people), and the trajectory\n");
+  double alone = 0;
+  for (int run = 0; run < 3; ++run) {
+    // 0: one person's cost (the tracker asked for nobody but the first: maxPeople 1);
+    // 1: everybody; 2: everybody and the chosen one placed in the world.
+    at::PeopleTrackerOptions o;
+    if (run == 0) o.maxPeople = 1;
+    at::PeopleTracker people(at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Full),
+                             at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Lite).landmarks, o);
+    at::Camera camera;
+    camera.width = frames[0].cols, camera.height = frames[0].rows;
+    camera.K = at::intrinsicsFromDiagonalFov(camera.width, camera.height, at::kDefaultDiagonalFovDegrees);
+    at::MonocularTrajectory trajectory(camera, false);
+    const auto t = Clock::now();
+    double tracked = 0;
+    int chosen = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const at::PeopleFrame f = people.process(frames[i], i / 30.0);
+      tracked += f.people.size();
+      chosen += f.chosen >= 0;
+      if (run == 2 && f.chosen >= 0) trajectory.process(f.people[f.chosen], i / 30.0);
+    }
+    const double ms = 1000 * since(t) / frames.size();
+    if (run == 0) alone = ms;
+    const double perPerson = tracked / frames.size();
+    std::printf("  %-32s %6.1f ms per frame (%.1f frames/s), %.2f people tracked per frame, chosen in %d frames, "
+                "%d detections%s\n",
+                run == 0 ? "one person (max-people 1)" : run == 1 ? "everybody" : "everybody + trajectory", ms, 1000 / ms,
+                perPerson, chosen, people.detections(),
+                run == 1 && perPerson > 1 ? (", each extra person " + std::to_string(static_cast<int>(
+                                                100 * (ms - alone) / alone / (perPerson - 1))) + "% of one").c_str()
+                                          : "");
+  }
+
   std::printf("pipelines on the Sports2D video (decoding included)\n");
   const std::string source = "filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate model=";
   const std::pair<const char*, std::string> lines[] = {
       {"lite", " ! application/x-skeleton,space=image ! fakesink"},
       {"full", " ! application/x-skeleton,space=image ! fakesink"},
+      {"full", " trajectory=false ! application/x-skeleton ! fakesink"},
+      {"full", " ! application/x-skeleton ! fakesink"},
       {"full", " ! skelretarget target-model=default ! smplposegen ! smplrender ! video/x-raw,width=640,height=480 ! "
                "queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! "
                "mp4mux ! filesink location=/dev/null"}};
