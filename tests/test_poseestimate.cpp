@@ -139,7 +139,9 @@ TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
     for (const auto& j : f) sum += j[3].get<double>();
     withPerson += sum > 0;
   }
-  EXPECT_GE(withPerson, 0.95 * 230) << withPerson;
+  // The man followed from the start is unseen upside down in his backflip (about 15% of the
+  // clip): those frames are gaps, never the woman walking past.
+  EXPECT_GE(withPerson, 0.8 * 230) << withPerson;
   // Retargeted onto the body model's skeleton, every frame with a person stays one (hidden feet
   // included: skelretarget needs both ankles).
   const std::string retargeted = writeTemp("sports2d_retargeted.json", "");
