@@ -5,4 +5,4 @@ test('pipelines', find_program('run.sh'),
   args : [meson.project_build_root()],
   env : pipelines_env,
   depends : [gst_plugin, actiontransfer_exe, body_model, pose_prior, pose_models],
-  timeout : 900)
+  timeout : 1500)

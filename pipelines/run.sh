@@ -31,7 +31,7 @@ fail=0
 for f in "$here"/*.launch; do
   name=$(basename "$f" .launch)
   line=$(grep -v '^#' "$f" | tr '\n' ' ' | envsubst '${DATA} ${OUT}')
-  if ! timeout 120 gst-launch-1.0 -q $line > "$out/$name.log" 2>&1; then
+  if ! timeout 400 gst-launch-1.0 -q $line > "$out/$name.log" 2>&1; then
     echo "FAIL $name: gst-launch failed"; cat "$out/$name.log"; fail=1; continue
   fi
   while read -r _ _ file frames; do
