@@ -164,7 +164,6 @@ PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) 
   // Everybody is followed with the lite model: numbers then do not depend on whom is chosen, and
   // the lite model keeps hold of people through turns and flips at least as well (measured on the
   // Sports2D clip: the man is kept in 45 of his last 80 frames, against 15 with the full model).
-  t.full = false;
   return otherModel_.run(rgb, t.next, false);
 }
 
@@ -241,10 +240,6 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
       landmarks.erase(landmarks.begin() + i);
     }
   // 3. Newcomers, at an interval (five times as often while the chosen person is lost).
-  bool chosenSeen = false;
-  for (const Track* t : inFrame) chosenSeen = chosenSeen || (t->id != 0 && t->id == chosenId_);
-  const bool chosenLost = chosenId_ != 0 && !chosenSeen;
-  (void)chosenLost;
   if (inFrame.empty() || seconds - lastDetection_ >= options_.detectEvery || seconds < lastDetection_) {
     lastDetection_ = seconds;
     ++detections_;
@@ -260,7 +255,6 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
       for (const Track* t : inFrame) known = known || iou(t->box, box) > 0.5;
       if (known || box.height < 0.05 * rgb.rows) continue;
       Track& t = newTrack(seconds);  // a deque: the other tracks stay where they are
-      t.full = false;
       accept(t, l, appearanceOf(rgb, l));
     }
   }
@@ -308,10 +302,8 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   if (out.chosen >= 0) {
     // The chosen person's landmarks from the model asked for, where the tracker looked.
     PoseLandmarks& c = out.people[out.chosen];
-    bool followedWithFull = false;
-    for (const Track& t : tracks_) followedWithFull = followedWithFull || (t.id == wanted && t.full && t.alive);
-    PoseLandmarks full = followedWithFull ? PoseLandmarks{} : chosenModel_.run(rgb, c.region, options_.pose.mask);
-    if (!followedWithFull && full.found && full.poseFlag >= minFlag) {
+    PoseLandmarks full = chosenModel_.run(rgb, c.region, options_.pose.mask);
+    if (full.found && full.poseFlag >= minFlag) {
       if (wanted != outputId_) {
         for (auto& f : outputFilters_) f.reset();
         outputId_ = wanted;

@@ -79,7 +79,6 @@ class PeopleTracker {
     double heightSum = 0;  // for `largest`
     int heightFrames = 0;
     int hits = 0;          // frames in a row seen
-    bool full = false;     // this frame's landmarks came from the model asked for
   };
   Track& newTrack(double seconds);
   void confirm(Track& t, double seconds);
