@@ -14,8 +14,9 @@
  * (calibration= and camera=, else a pinhole of diagonal field of view fov=), the depth filtered
  * over time, in a world of +Y up with the floor at y = 0: the calibration's world, or one whose
  * floor is fitted to the feet where they rest (settling over the first second or so; the origin
- * is on the floor under the camera, which looks towards -Z). trajectory=false gives hips-centred
- * skeletons.
+ * is on the floor under the camera, which looks towards -Z). Each placed frame carries an
+ * AtImageJointsMeta (imagejointsmeta.h): its joints in the video's pixels and the camera in that
+ * world, for smplposegen's image-joint term. trajectory=false gives hips-centred skeletons.
  *
  * ## Example launch lines
  * |[
@@ -27,10 +28,13 @@
  */
 #include "gstposeestimate.h"
 
+#include <optional>
+
 #include <opencv2/imgproc.hpp>
 
 #include "perception/pose_skeleton.h"
 #include "target/calibration.h"
+#include "imagejointsmeta.h"
 #include "posemeta.h"
 #include "videoframe.h"
 
@@ -253,12 +257,15 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   }
   at::Skeleton skeleton = at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence);
   bool gap = !pose.found;
+  std::optional<at::Skeleton> image;  // the same joints in the camera's pixels, for the fit's image term
   if (pose.found && self->out->space == at::SkeletonSpace::World && self->settings->trajectory && *self->trajectory) {
     // In the world: where the camera saw the person, on the floor. A person too hidden to place
     // is a gap, never a hips-centred frame among placed ones.
     const auto placed = (*self->trajectory)->process(pose, seconds);
     if (placed) {
       skeleton = at::skeletonFromPose(pose, *placed, self->settings->min_confidence);
+      image = at::convertLayout(at::skeletonFromPose(pose, at::SkeletonSpace::Image, self->settings->min_confidence),
+                                *self->out->layout);
     } else {
       GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": too few visible joints to place the person", self->frames - 1);
       skeleton = at::Skeleton(*skeleton.layout);
@@ -269,6 +276,7 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   GstBuffer* out = at_skeleton_buffer_new(s);
   gst_buffer_copy_into(out, buf, static_cast<GstBufferCopyFlags>(GST_BUFFER_COPY_TIMESTAMPS | GST_BUFFER_COPY_FLAGS), 0, -1);
   if (gap) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
+  else if (image) at_buffer_add_image_joints_meta(out, (*self->trajectory)->camera(), *image);
   gst_buffer_unref(buf);
   return gst_pad_push(self->srcpad, out);
 }

@@ -5,7 +5,9 @@
  * frame keeps the source's bone directions and takes the target's bone lengths, rebuilt from the
  * root (the left foot by default). The midpoint of the feet follows the source's trajectory,
  * scaled by the leg-length ratio so strides fit the new body. Planted feet are detected (low and
- * slow) and locked so they do not skate.
+ * slow) and locked so they do not skate. The camera of an AtImageJointsMeta (poseestimate's
+ * image joints) stays where the source's own place is kept (trajectory=keep, start-position
+ * empty); otherwise it moves with the body as a whole, so the image joints stay where it projects.
  *
  * Target bone lengths come from a skeleton file (BVH, TRC or JSON: one of its frames), from
  * explicit per-bone lengths, or both (explicit ones win). Without either, the source's own first
@@ -23,6 +25,7 @@
 
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "imagejointsmeta.h"
 #include "target/target_profile.h"
 #include "motion/motion_stream.h"
 #include "motion/text_lines.h"
@@ -250,6 +253,21 @@ static GstFlowReturn at_skel_retarget_transform_ip(GstBaseTransform* trans, GstB
   for (int side = 0; side < 2; ++side) self->contact_frames[side] += c.planted[side];
   GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT " contacts L=%d R=%d", self->frames, c.planted[0], c.planted[1]);
   at_skeleton_buffer_fill(buf, out);
+  AtImageJointsMeta* seen = at_buffer_get_image_joints_meta(buf);
+  const at::RetargetOptions& o = self->settings->options;
+  if (seen && (out.empty() || o.trajectory != at::TrajectoryMode::Keep || o.startPoint)) {
+    /* Moved into the target's place (fit, in-place, a start position): the camera moves with the
+     * body as a whole, so the retargeted joints project where the source's were. Kept in the
+     * source's own place, the camera stays: it is that world's, the one a render in the source
+     * camera uses. */
+    const std::optional<at::Similarity> moved = out.empty() ? std::nullopt : at::similarityBetween(source, out);
+    if (moved) {
+      GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": the body moved by scale %.3f, %.3f m", self->frames, moved->scale,
+                     moved->translation.norm());
+      *seen->camera = at::movedWithWorld(*seen->camera, moved->scale, moved->rotation, moved->translation);
+    }
+    else gst_buffer_remove_meta(buf, &seen->meta);
+  }
   self->frames++;
   return GST_FLOW_OK;
 }

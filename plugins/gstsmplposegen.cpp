@@ -5,7 +5,10 @@
  * joint rotations and root translation that put the body model's joints on the skeleton's,
  * warm-started from and held near the previous frame's pose (the paper's temporal connection).
  * The skeleton should have the model's bones (skelretarget target-model=...). A frame without a
- * person repeats the last pose with the GAP flag.
+ * person repeats the last pose with the GAP flag. Where a skeleton buffer carries image joints
+ * and their camera (AtImageJointsMeta: poseestimate's on the video path), the pose also brings
+ * the model's joints onto those pixels (the paper's eq. 10, weight image-weight), so a render in
+ * that camera lies over the person seen.
  *
  * ## Example launch line
  * |[
@@ -14,16 +17,21 @@
  */
 #include "gstsmplposegen.h"
 
+#include <optional>
+
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "fit/view_fit.h"
+#include "imagejointsmeta.h"
 #include "target/target_profile.h"
 
 GST_DEBUG_CATEGORY_STATIC(smplposegen_debug);
 #define GST_CAT_DEFAULT smplposegen_debug
 
-enum { PROP_0, PROP_MODEL, PROP_SHAPE, PROP_TEMPORAL_WEIGHT, PROP_PRIOR, PROP_PRIOR_WEIGHT, PROP_TARGET };
+enum { PROP_0, PROP_MODEL, PROP_SHAPE, PROP_TEMPORAL_WEIGHT, PROP_PRIOR, PROP_PRIOR_WEIGHT, PROP_TARGET, PROP_IMAGE_WEIGHT };
 #define DEFAULT_TEMPORAL_WEIGHT 0.05
 #define DEFAULT_PRIOR_WEIGHT 1e-5
+#define DEFAULT_IMAGE_WEIGHT 0.1
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
     "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
@@ -70,6 +78,8 @@ static gboolean start(GstSmplPoseGen* self) {
                   self->shape->size());
   self->frames = 0;
   self->held = 0;
+  self->with_image = 0;
+  self->image_error = 0;
   *self->last = at::PoseFit();
   return TRUE;
 }
@@ -93,7 +103,15 @@ static GstFlowReturn at_smpl_pose_gen_chain(GstPad*, GstObject* parent, GstBuffe
 
   const bool noPerson = s.empty();
   if (!noPerson) {
-    *self->last = (*self->fitter)->fit(s);
+    const AtImageJointsMeta* seen = self->settings->image_weight > 0 ? at_buffer_get_image_joints_meta(buf) : nullptr;
+    std::optional<at::ImageJoints> image;
+    if (seen && seen->image->layout == self->in->layout)
+      image = at::imageJointsOf(*seen->image, *seen->camera, self->settings->image_weight);
+    *self->last = (*self->fitter)->fit(s, image ? &*image : nullptr);
+    if (image) {
+      self->with_image++;
+      self->image_error += at::imageJointsError(*image, self->last->joints);
+    }
     if (self->frames == 0 && self->last->rmsError > 0.1)
       GST_ELEMENT_WARNING(self, STREAM, FORMAT,
                           ("the skeleton does not fit the body model (RMS joint error %.2f m)", self->last->rmsError),
@@ -142,7 +160,9 @@ static gboolean at_smpl_pose_gen_sink_event(GstPad* pad, GstObject* parent, GstE
       reset_temporal_state(self, "segment");
       return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_EOS:
-      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person", self->frames, self->held);
+      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person, %" G_GUINT64_FORMAT
+                      " fitted to image joints too (RMS %.1f px)", self->frames, self->held, self->with_image,
+                      self->with_image ? self->image_error / self->with_image : 0.0);
       return gst_pad_event_default(pad, parent, event);
     default:
       return gst_pad_event_default(pad, parent, event);
@@ -168,6 +188,7 @@ static void at_smpl_pose_gen_set_property(GObject* object, guint id, const GValu
     case PROP_TEMPORAL_WEIGHT: self->settings->temporal_weight = g_value_get_double(value); break;
     case PROP_PRIOR: self->settings->prior = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
     case PROP_PRIOR_WEIGHT: self->settings->prior_weight = g_value_get_double(value); break;
+    case PROP_IMAGE_WEIGHT: self->settings->image_weight = g_value_get_double(value); break;
     case PROP_TARGET: {
       const std::string dir = g_value_get_string(value) ? g_value_get_string(value) : "";
       try {
@@ -192,6 +213,7 @@ static void at_smpl_pose_gen_get_property(GObject* object, guint id, GValue* val
     case PROP_PRIOR: g_value_set_string(value, self->settings->prior.c_str()); break;
     case PROP_PRIOR_WEIGHT: g_value_set_double(value, self->settings->prior_weight); break;
     case PROP_TARGET: g_value_set_string(value, self->settings->target.c_str()); break;
+    case PROP_IMAGE_WEIGHT: g_value_set_double(value, self->settings->image_weight); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -234,6 +256,10 @@ static void at_smpl_pose_gen_class_init(GstSmplPoseGenClass* klass) {
   g_object_class_install_property(gobject_class, PROP_TARGET,
       g_param_spec_string("target", "Target profile", "Target profile folder (actiontransfer target): its body's shape", "",
                           flags));
+  g_object_class_install_property(gobject_class, PROP_IMAGE_WEIGHT,
+      g_param_spec_double("image-weight", "Image-joint weight",
+                          "Weight of the image joints buffers carry (poseestimate's, with their camera): the paper's "
+                          "lambda_2d; 0: fit the 3D joints only", 0.0, 10.0, DEFAULT_IMAGE_WEIGHT, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Skeleton to body pose", "Filter/Skeleton",
@@ -249,7 +275,7 @@ static void at_smpl_pose_gen_init(GstSmplPoseGen* self) {
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
-  self->settings = new AtSmplPoseGenSettings{"", "", DEFAULT_TEMPORAL_WEIGHT, "", DEFAULT_PRIOR_WEIGHT, ""};
+  self->settings = new AtSmplPoseGenSettings{"", "", DEFAULT_TEMPORAL_WEIGHT, "", DEFAULT_PRIOR_WEIGHT, "", DEFAULT_IMAGE_WEIGHT};
   self->prior = new std::unique_ptr<at::PosePrior>();
   self->model = new std::unique_ptr<at::BodyModel>();
   self->shape = new std::vector<double>();

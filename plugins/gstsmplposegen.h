@@ -22,6 +22,7 @@ struct AtSmplPoseGenSettings {
   std::string prior;        // pose prior file; empty: the built one if there is one; "none": off
   double prior_weight;
   std::string target;       // a target profile folder: its shape
+  double image_weight;      // the image-joint term (eq. 10) where buffers carry image joints; 0: 3D only
 };
 
 struct _GstSmplPoseGen {
@@ -38,4 +39,6 @@ struct _GstSmplPoseGen {
   at::PoseFit* last;
   guint64 frames;
   guint64 held;
+  guint64 with_image;       // frames fitted with image joints too
+  double image_error;       // the sum of their RMS pixel errors
 };

@@ -8,6 +8,7 @@ plugin_sources = files(
   'gstsmplposegen.cpp',
   'gstsmplrender.cpp',
   'posemeta.cpp',
+  'imagejointsmeta.cpp',
   'gstposeestimate.cpp',
   'gstskeletonoverlay.cpp',
   'gstuvtexturefuse.cpp',

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include <nlohmann/json.hpp>
 
@@ -12,6 +13,7 @@
 #include "bodyposestream.h"
 #include "fit/pose_fitter.h"
 #include "fit/pose_prior.h"
+#include "imagejointsmeta.h"
 #include "motion/json_skeleton.h"
 #include "skeleton/retarget.h"
 #include "motion/motion_stream.h"
@@ -452,6 +454,93 @@ TEST_F(SmplPoseGenHarness, FrameWithoutAPersonHoldsThePoseAndIsMarked) {
   ASSERT_TRUE(at_body_pose_from_buffer(out, static_cast<int>(model_->shapeParameters.size()), held));
   gst_buffer_unref(out);
   EXPECT_LT(differ(held, before), 1e-6);
+}
+
+namespace {
+// A camera 4 m in front of a point, looking along -Z (world +Y up).
+Camera cameraFacing(const Eigen::Vector3d& point) {
+  Camera c;
+  c.width = 1280, c.height = 720;
+  c.K << 1000, 0, 640, 0, 1000, 360, 0, 0, 1;
+  c.R = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  c.t = -c.R * (point + Eigen::Vector3d(0, 0, 4));
+  return c;
+}
+Skeleton projected(const Camera& c, const Skeleton& s) {
+  Skeleton out = s;
+  for (int j = 0; j < s.size(); ++j) out.position[j] << c.project(s.position[j]), 0;
+  return out;
+}
+double pixelRms(const Camera& c, const JointPositions& joints, const Skeleton& image) {
+  double sum = 0;
+  for (int j = 0; j < kBodyJoints; ++j) sum += (c.project(joints[j]) - image.position[j].head<2>()).squaredNorm();
+  return std::sqrt(sum / kBodyJoints);
+}
+}  // namespace
+
+// Image joints carried with the skeletons (poseestimate's, eq. 10) bring the fitted body onto the
+// pixels where the 3D joints are off along the camera's view; image-weight=0 leaves them out.
+TEST_F(SmplPoseGenHarness, ImageJointsCarriedWithTheSkeletonsPullTheFitOntoThePixels) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 0.04);
+  double with = 0, without = 0;
+  GstHarness* plain = gst_harness_new_parse("smplposegen image-weight=0");
+  gst_harness_set_src_caps_str(plain, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+  for (int k = 300; k < 360; ++k) {
+    const Camera c = cameraFacing(frames_[k].position[0]);
+    const Skeleton image = projected(c, frames_[k]);
+    Skeleton noisy = frames_[k];
+    for (auto& p : noisy.position) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    std::array<AtBodyPoseFrame, 2> got;
+    GstHarness* hs[2] = {h_, plain};
+    for (int e = 0; e < 2; ++e) {
+      GstBuffer* b = at_skeleton_buffer_new(noisy);
+      at_buffer_add_image_joints_meta(b, c, image);
+      ASSERT_EQ(gst_harness_push(hs[e], b), GST_FLOW_OK);
+      GstBuffer* out = gst_harness_pull(hs[e]);
+      ASSERT_TRUE(at_body_pose_from_buffer(out, static_cast<int>(model_->shapeParameters.size()), got[e]));
+      gst_buffer_unref(out);
+    }
+    with += pixelRms(c, got[0].joints, image);
+    without += pixelRms(c, got[1].joints, image);
+  }
+  gst_harness_teardown(plain);
+  std::printf("image joints: %.1f px RMS with, %.1f px without\n", with / 60, without / 60);
+  EXPECT_LT(with, 0.6 * without);
+}
+
+// skelretarget moves the camera of the image joints with the body it re-anchors, so the
+// retargeted joints still project onto the source's pixels; kept in place, the camera stays.
+TEST_F(SkelRetargetHarness, TheImageJointsCameraMovesWithTheBody) {
+  const Camera c = cameraFacing(seq_.frames[100].position[0]);
+  for (int k = 100; k < 110; ++k) {
+    GstBuffer* b = at_skeleton_buffer_new(seq_.frames[k]);
+    const Skeleton image = projected(c, seq_.frames[k]);
+    at_buffer_add_image_joints_meta(b, c, image);
+    GST_BUFFER_PTS(b) = gst_util_uint64_scale(k, GST_SECOND, 120);
+    ASSERT_EQ(gst_harness_push(h_, b), GST_FLOW_OK);
+    GstBuffer* out = gst_harness_pull(h_);
+    const Skeleton moved = skeletonOf(out, "smpl-24");
+    const AtImageJointsMeta* m = at_buffer_get_image_joints_meta(out);
+    ASSERT_NE(m, nullptr);
+    EXPECT_GT((moved.position[0] - seq_.frames[k].position[0]).norm(), 0.1);  // re-anchored at 0,0
+    double worst = 0;
+    for (int j = 0; j < moved.size(); ++j)
+      worst = std::max(worst, (m->camera->project(moved.position[j]) - image.position[j].head<2>()).norm());
+    EXPECT_LT(worst, 0.5) << "frame " << k;
+    gst_buffer_unref(out);
+  }
+  GstHarness* keep = gst_harness_new_parse("skelretarget trajectory=keep start-position=\"\"");
+  gst_harness_set_src_caps_str(keep, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+  GstBuffer* b = at_skeleton_buffer_new(seq_.frames[100]);
+  at_buffer_add_image_joints_meta(b, c, projected(c, seq_.frames[100]));
+  ASSERT_EQ(gst_harness_push(keep, b), GST_FLOW_OK);
+  GstBuffer* out = gst_harness_pull(keep);
+  const AtImageJointsMeta* m = at_buffer_get_image_joints_meta(out);
+  ASSERT_NE(m, nullptr);
+  EXPECT_LT((m->camera->t - c.t).norm() + (m->camera->R - c.R).norm(), 1e-12);
+  gst_buffer_unref(out);
+  gst_harness_teardown(keep);
 }
 
 TEST(Pipeline, MocapToBodyPosesJson) {

@@ -8,6 +8,7 @@
 #include "body/model_file.h"
 #include "fit/pose_fitter.h"
 #include "fit/pose_prior.h"
+#include "fit/view_fit.h"
 #include "motion/motion_stream.h"
 #include "skeleton/retarget.h"
 #include "test_data.h"
@@ -226,4 +227,30 @@ TEST(PoseFit, ImageJointsCorrectNoisyDepthFreeErrors) {
               1e3 * err3dWithout / n, pixWithout / n);
   EXPECT_LT(pixWith, 0.6 * pixWithout);
   EXPECT_LT(err3dWith, err3dWithout);
+}
+
+// Image joints from a skeleton stream: the joints the layout has itself, with their pixels and
+// confidences; joints it only implies (spine points, the pelvis between the hips) are left out.
+TEST(PoseFit, ImageJointsFromAnImageSkeletonOfAnyLayout) {
+  const JointLayout& coco = jointLayout("coco-17");
+  Skeleton image(coco);
+  for (int j = 0; j < coco.size(); ++j) {
+    image.position[j] = Eigen::Vector3d(100 + 10 * j, 200 + 5 * j, 0);
+    image.confidence[j] = 0.9;
+  }
+  image.confidence[coco.indexOf(Landmark::LWrist)] = 0;
+  Camera c;
+  c.K << 900, 0, 320, 0, 900, 240, 0, 0, 1;
+  c.t = Eigen::Vector3d(0, 0, 3);
+  const ImageJoints got = imageJointsOf(image, c, 0.3);
+  EXPECT_EQ(got.weight, 0.3);
+  EXPECT_EQ(got.K, c.K);
+  EXPECT_EQ(got.t, c.t);
+  const JointLayout& smpl = jointLayout("smpl-24");
+  const int knee = smpl.indexOf(Landmark::LKnee), wrist = smpl.indexOf(Landmark::LWrist), spine = smpl.indexOf(Landmark::SpineMid);
+  EXPECT_NEAR(got.confidence[knee], 0.9, 1e-12);
+  EXPECT_LT((got.pixels[knee] - image.position[coco.indexOf(Landmark::LKnee)].head<2>()).norm(), 1e-9);
+  EXPECT_EQ(got.confidence[wrist], 0.0);  // not seen
+  EXPECT_EQ(got.confidence[spine], 0.0);  // not in coco-17: derived, not measured
+  EXPECT_EQ(got.confidence[smpl.indexOf(Landmark::Pelvis)], 0.0);
 }

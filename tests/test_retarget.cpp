@@ -284,3 +284,36 @@ TEST(Trajectory, FloorViewSaysWhereTheWholeBodyIsSeen) {
   EXPECT_GT(view.slack(Eigen::Vector2d(0, 0), standing), 0);
   EXPECT_LT(view.slack(Eigen::Vector2d(0, 0), jumping), 0);  // its head above the picture
 }
+
+// How retargeting moved a body as a whole: a known similarity is found again; a camera moved with
+// it sees the moved joints on the same pixels.
+TEST(Retarget, TheSimilarityBetweenFramesAndTheCameraMovedWithIt) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  const Skeleton source = walk().frames.at(200);
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d shift(1.5, 0.0, -2.0);
+  Skeleton moved = source;
+  for (auto& p : moved.position) p = 1.2 * turn * p + shift;
+  const std::optional<Similarity> s = similarityBetween(source, moved);
+  ASSERT_TRUE(s);
+  EXPECT_NEAR(s->scale, 1.2, 1e-9);
+  EXPECT_LT((s->rotation - turn).norm(), 1e-9);
+  EXPECT_LT((s->translation - shift).norm(), 1e-9);
+
+  Camera c;
+  c.width = 1280, c.height = 720;
+  c.K << 1000, 0, 640, 0, 1000, 360, 0, 0, 1;
+  c.R = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  c.t = -c.R * (source.position[0] + Eigen::Vector3d(0.3, 0.2, 4.0));
+  const Camera after = movedWithWorld(c, s->scale, s->rotation, s->translation);
+  for (int j = 0; j < source.size(); ++j)
+    EXPECT_LT((after.project(moved.position[j]) - c.project(source.position[j])).norm(), 1e-6) << j;
+
+  // Too little to tell: fewer than 4 shared joints, or all in one point.
+  Skeleton few = source;
+  for (int j = 3; j < few.size(); ++j) few.confidence[j] = 0;
+  EXPECT_FALSE(similarityBetween(few, moved));
+  Skeleton point = source;
+  for (auto& p : point.position) p = Eigen::Vector3d(1, 2, 3);
+  EXPECT_FALSE(similarityBetween(point, moved));
+}

@@ -27,6 +27,7 @@
 #include "common/error.h"
 #include "eval/image_metrics.h"
 #include "motion/motion_stream.h"
+#include "motion/text_lines.h"
 #include "perception/blazepose.h"
 #include "target/calibration.h"
 #include "target/target_profile.h"
@@ -35,7 +36,7 @@
 namespace {
 
 const char* kEvalUsage =
-    "Usage: actiontransfer eval --target DIR [--motion TRC --calibration TOML --camera NAME --video REAL.mp4] [OPTIONS]\n"
+    "Usage: actiontransfer eval --target DIR [--motion TRC|VIDEO --calibration TOML --camera NAME --video REAL.mp4] [OPTIONS]\n"
     "\n"
     "Measures a target profile. Always: the Brenner gradient (sharpness) of its texture. With a\n"
     "motion, a calibration, a camera and that camera's real video: self-reenactment, the target\n"
@@ -47,9 +48,15 @@ const char* kEvalUsage =
     "line per measure and method, and the rendered body's silhouette IoU with the person BlazePose\n"
     "finds in each real frame.\n"
     "\n"
+    "The motion may also be a video filmed by that camera (usually --video itself): the person is\n"
+    "then fitted from it as on the video path (poseestimate in the calibrated camera, its image\n"
+    "joints in the fit unless --image-weight 0), and the box and the warp follow the person\n"
+    "BlazePose finds in the real frames.\n"
+    "\n"
     "Options:\n"
     "  --target DIR         the target profile (actiontransfer target)\n"
-    "  --motion TRC         the person's own 3D keypoints, in the calibration's world\n"
+    "  --motion TRC|VIDEO   the person's own 3D keypoints, in the calibration's world; or a video\n"
+    "  --image-weight W     with a video motion: smplposegen's image-weight (default its own, 0.1)\n"
     "  --calibration TOML   OpenCV/Pose2Sim calibration\n"
     "  --calibration-up AX  z (default; Pose2Sim's lab, turned Y-up as its TRC is) or y\n"
     "  --camera NAME        the calibration's camera that filmed --video\n"
@@ -91,6 +98,16 @@ std::vector<cv::Point2f> project(const at::Camera& c, const at::Skeleton& s) {
   return out;
 }
 
+// BlazePose's image landmarks as keypoints (not visible enough: NaN, left out of boxes and warps).
+std::vector<cv::Point2f> landmarkPoints(const at::PoseLandmarks& l) {
+  std::vector<cv::Point2f> out;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int j = 0; j < at::kBlazePoseLandmarks; ++j)
+    if (std::min(l.visibility[j], l.presence[j]) < 0.5) out.emplace_back(nan, nan);
+    else out.emplace_back(static_cast<float>(l.image[j].x()), static_cast<float>(l.image[j].y()));
+  return out;
+}
+
 // The render (straight alpha) over the plate.
 cv::Mat over(const cv::Mat& rgba, const cv::Mat& rgb) {
   cv::Mat out = rgb.clone();
@@ -127,7 +144,7 @@ void textureMeasures(const std::string& target, const at::TargetProfile& p, cons
 int cmdEval(int argc, char** argv) {
   const Args a = parseArgs(argc, argv, 2,
                            {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
-                            "--save-frames", "--model"},
+                            "--save-frames", "--model", "--image-weight"},
                            {}, kEvalUsage);
   const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
   const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
@@ -157,7 +174,17 @@ int cmdEval(int argc, char** argv) {
   std::vector<at::CalibratedCamera> cameras = at::readCalibration(calibration);
   if (up == "z") at::calibrationToYUp(cameras);
   at::Camera camera = at::calibratedCamera(cameras, cameraName, calibration).camera;
-  const at::SkeletonSequence keypoints = at::readMotionFile(motion);
+  // A motion file gives the person's keypoints; a video is fitted as the video path does it.
+  const std::string ext = std::filesystem::path(motion).extension().string();
+  const bool motionVideo = ext != ".bvh" && ext != ".trc" && ext != ".json";
+  const std::string imageWeight = a.get("--image-weight");
+  if (!imageWeight.empty()) {
+    double w = 0;
+    if (!motionVideo) usageError("--image-weight is for a video motion, not " + motion, kEvalUsage);
+    if (!at::parseFiniteDouble(imageWeight, w) || w < 0 || w > 10) usageError("--image-weight: a number from 0 to 10", kEvalUsage);
+  }
+  std::optional<at::SkeletonSequence> keypoints;
+  if (!motionVideo) keypoints = at::readMotionFile(motion);
 
   // The real frames, and frame 0 as the reference.
   if (std::filesystem::is_regular_file(video) && std::filesystem::file_size(video) == 0) throw PipelineFailure(video + ": empty file");
@@ -170,14 +197,18 @@ int cmdEval(int argc, char** argv) {
   camera.width = reference.cols;
   camera.height = reference.rows;
   const std::string intrinsics = cameraIntrinsics(camera), extrinsics = cameraExtrinsics(camera);
-  const int fps = std::max(1, static_cast<int>(std::lround(keypoints.fps)));
+  const int fps = keypoints ? std::max(1, static_cast<int>(std::lround(keypoints->fps))) : 0;
   // The target keeps the motion's own place (start-position empty: no re-anchoring).
-  const std::string line = "filesrc name=input location=" + inQuotes(motion) + " ! motionparse ! skelretarget target=" + inQuotes(target) +
-                           " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) + " ! smplrender model=" +
+  const std::string source = motionVideo ? " ! decodebin ! videoconvert ! poseestimate calibration=" + inQuotes(calibration) +
+                                               " camera=" + inQuotes(cameraName) + " calibration-up=" + up
+                                         : std::string(" ! motionparse");
+  const std::string line = "filesrc name=input location=" + inQuotes(motion) + source + " ! skelretarget target=" + inQuotes(target) +
+                           " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) +
+                           (imageWeight.empty() ? "" : " image-weight=" + imageWeight) + " ! smplrender model=" +
                            inQuotes(model) + " texture=" + inQuotes(target + "/" + profile.texture) +
                            " background=transparent intrinsics=" + intrinsics + " extrinsics=" + extrinsics +
                            " ! video/x-raw,format=RGBA,width=" + std::to_string(camera.width) + ",height=" +
-                           std::to_string(camera.height) + ",framerate=" + std::to_string(fps) + "/1";
+                           std::to_string(camera.height) + (fps ? ",framerate=" + std::to_string(fps) + "/1" : "");
   FramePuller rendered(line, motion);
   cv::Mat render0;
   if (!rendered.pull(render0)) throw at::InputError(motion, 0, "the motion gave no frames");
@@ -188,6 +219,7 @@ int cmdEval(int argc, char** argv) {
   cv::extractChannel(render0, hole, 3);
   hole = hole > 0;
   person = hole.clone();
+  std::vector<cv::Point2f> keypoints0;
   try {
     at::PoseTrackerOptions to;
     to.mask = true;
@@ -198,10 +230,13 @@ int cmdEval(int argc, char** argv) {
     if (l.found) {  // the real person only, so the plate (and the baselines) do not depend on the target
       person = l.mask > 0.5;
       hole = person.clone();
+      keypoints0 = landmarkPoints(l);
     }
   } catch (const std::exception& e) {
+    if (motionVideo) throw;  // the box and the warp need the person in the real frames
     std::fprintf(stderr, "actiontransfer: warning: the plate uses the rendered body only (%s)\n", e.what());
   }
+  if (motionVideo && keypoints0.empty()) throw at::InputError(video, 0, "nobody found in the reference frame");
   cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
   cv::Mat plate;
   cv::inpaint(reference, hole, plate, 7, cv::INPAINT_TELEA);
@@ -211,7 +246,8 @@ int cmdEval(int argc, char** argv) {
     writeImage(save + "/plate.png", bgr);
   }
 
-  const std::vector<cv::Point2f> keypoints0 = project(camera, keypoints.frames.at(0));
+  if (keypoints) keypoints0 = project(camera, keypoints->frames.at(0));
+  const int motionFrames = keypoints ? static_cast<int>(keypoints->frames.size()) : std::numeric_limits<int>::max();
   Sums ours, copy, warp;
   int compared = 0, iouFrames = 0;
   double boxArea = 0, iouSum = 0;
@@ -220,9 +256,13 @@ int cmdEval(int argc, char** argv) {
   for (int i = 1; real.pull(frame) && rendered.pull(render); ++i) {
     if (i < first) continue;
     if (last >= 0 && i > last) break;
-    if (i >= static_cast<int>(keypoints.frames.size())) break;
+    if (i >= motionFrames) break;
     if (render.size() != frame.size()) throw at::InputError(video, i, "the video changes size");
-    const std::vector<cv::Point2f> k = project(camera, keypoints.frames[i]);
+    // The real person (silhouette IoU; with a video motion, also the box and the warp's keypoints).
+    at::PoseLandmarks seen;
+    if (tracker) seen = tracker->process(frame, i / static_cast<double>(fps ? fps : 30));
+    if (motionVideo && !seen.found) continue;  // no keypoints to compare by
+    const std::vector<cv::Point2f> k = keypoints ? project(camera, keypoints->frames[i]) : landmarkPoints(seen);
     const cv::Rect box = at::boxAround(k, frame.size());
     if (box.width < 11 || box.height < 11) throw at::InputError(motion, i + 1, "the person is outside camera " + cameraName);
     const cv::Mat composed = over(render, plate);
@@ -234,12 +274,11 @@ int cmdEval(int argc, char** argv) {
     copy.add(full, inBox, reference);
     warp.add(full, inBox, warped);
     boxArea += box.area();
-    if (tracker) {  // how well the rendered body covers the real one: IoU with BlazePose's person mask
-      const at::PoseLandmarks l = tracker->process(frame, i / static_cast<double>(fps));
-      if (l.found) {
+    if (seen.found) {  // how well the rendered body covers the real one: IoU with BlazePose's person mask
+      {
         cv::Mat alpha;
         cv::extractChannel(render, alpha, 3);
-        const cv::Mat body = alpha > 127, real = l.mask > 0.5;
+        const cv::Mat body = alpha > 127, real = seen.mask > 0.5;
         iouSum += static_cast<double>(cv::countNonZero(body & real)) / std::max(1, cv::countNonZero(body | real));
         ++iouFrames;
       }
@@ -260,8 +299,8 @@ int cmdEval(int argc, char** argv) {
       writeImage(save + name, sheet);
     }
     ++compared;
-    const int total = std::min(last >= 0 ? last : static_cast<int>(keypoints.frames.size()) - 1,
-                               static_cast<int>(keypoints.frames.size()) - 1) - first + 1;
+    const int total = keypoints ? std::min(last >= 0 ? last : motionFrames - 1, motionFrames - 1) - first + 1
+                                : (last >= 0 ? last - first + 1 : -1);
     progress.update(std::to_string(compared) + " frames compared", total > 0 ? static_cast<double>(compared) / total : -1);
   }
   progress.finish();

@@ -61,6 +61,35 @@ void imageJointTargets(const PoseLandmarks& l, double minVisibility, std::array<
   }
 }
 
+ImageJoints imageJointsOf(const Skeleton& image, const Camera& camera, double weight) {
+  const JointLayout& smpl = jointLayout("smpl-24");
+  const Skeleton s = convertLayout(image, smpl);
+  ImageJoints out;
+  out.K = camera.K;
+  out.R = camera.R;
+  out.t = camera.t;
+  out.weight = weight;
+  for (int j = 0; j < kBodyJoints; ++j) {
+    out.pixels[j] = s.position[j].head<2>();
+    const bool own = image.layout == &smpl || image.layout->indexOf(smpl.landmarks[j]) >= 0;
+    out.confidence[j] = own && s.valid(j) ? std::min(1.0, s.confidence[j]) : 0.0;
+  }
+  return out;
+}
+
+double imageJointsError(const ImageJoints& image, const JointPositions& joints) {
+  double sum = 0;
+  int n = 0;
+  for (int j = 0; j < kBodyJoints; ++j) {
+    if (image.confidence[j] <= 0) continue;
+    const Eigen::Vector3d q = image.K * (image.R * joints[j] + image.t);
+    if (q.z() <= 0) continue;
+    sum += (q.head<2>() / q.z() - image.pixels[j]).squaredNorm();
+    ++n;
+  }
+  return n ? std::sqrt(sum / n) : 0.0;
+}
+
 ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& l, int width, int height,
                 const std::optional<Camera>& known, const ViewFitOptions& options) {
   if (!l.found) throw std::runtime_error("no person in the photo");

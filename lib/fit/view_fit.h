@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "body/body_model.h"
+#include "fit/pose_fitter.h"
 #include "perception/blazepose.h"
 #include "render/camera.h"
 
@@ -38,6 +39,13 @@ struct ViewFit {
 // their image positions and 1 where the landmark is visible enough, else 0 (other joints: 0).
 void imageJointTargets(const PoseLandmarks& l, double minVisibility, std::array<Eigen::Vector2d, kBodyJoints>& pixels,
                        std::array<double, kBodyJoints>& confidence);
+
+// The image-joint term from a skeleton in image space (any layout) and the camera that saw it:
+// the smpl-24 joints the skeleton's layout has itself (derived ones, such as spine points, are
+// left out: they are not where the model's are), with the skeleton's confidences.
+ImageJoints imageJointsOf(const Skeleton& image, const Camera& camera, double weight);
+// RMS distance (pixels) between the joints' projections and the image joints they have.
+double imageJointsError(const ImageJoints& image, const JointPositions& joints);
 
 // The floor of a photo without a calibration, from the target's own body (standing on it).
 struct ViewFloor {

@@ -12,6 +12,15 @@
 
 namespace at {
 
+Camera movedWithWorld(const Camera& c, double scale, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation) {
+  // x' = s Q x + d, so x = Q^T (x' - d) / s and R x + t = (R Q^T x' - R Q^T d + s t) / s: the
+  // same ray (a camera's pixels do not change when its coordinates are scaled).
+  Camera out = c;
+  out.R = c.R * rotation.transpose();
+  out.t = scale * c.t - out.R * translation;
+  return out;
+}
+
 Camera resizedCamera(const Camera& c, int width, int height) {
   Camera out = c;
   out.width = width;

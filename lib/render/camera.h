@@ -55,6 +55,9 @@ class FloorView {
 // The same camera for an image of another size: focal lengths and principal point scaled per axis
 // (pixel centres kept: (c + 0.5) * s - 0.5).
 Camera resizedCamera(const Camera& c, int width, int height);
+// The camera that sees a world moved by x -> scale * rotation * x + translation (rotation
+// orthonormal, scale > 0) as `c` saw it before: the same pixels for the moved points.
+Camera movedWithWorld(const Camera& c, double scale, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation);
 
 // "fx,fy,cx,cy" -> K. Throws std::invalid_argument on a malformed or non-positive focal length.
 Eigen::Matrix3d parseIntrinsics(const std::string& text);

@@ -2,6 +2,7 @@
 // confidence per joint (0 = the source could not give this joint).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,5 +44,16 @@ LandmarkSet landmarksOf(const Skeleton& s);
 Skeleton skeletonFromLandmarks(LandmarkSet set, const JointLayout& layout);
 // Layout conversion through landmarks; returns a copy when the layout is the same.
 Skeleton convertLayout(const Skeleton& s, const JointLayout& to);
+
+// x -> scale * rotation * x + translation.
+struct Similarity {
+  double scale = 1.0;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+};
+// The similarity that best maps one frame's joints onto another's of the same layout (Umeyama's
+// least squares over the joints valid in both): how retargeting moved and scaled a body as a
+// whole. Nothing with fewer than 4 shared joints or when they are degenerate.
+std::optional<Similarity> similarityBetween(const Skeleton& from, const Skeleton& to);
 
 }  // namespace at
