@@ -51,6 +51,12 @@ video_trajectory_exe = executable('test_video_trajectory', 'test_video_trajector
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep, json_dep, dependency('gstreamer-app-1.0')])
 test('video_trajectory', video_trajectory_exe, env : test_env, depends : pose_models, timeout : 1200)
 
+video_fit_exe = executable('test_video_fit', 'test_video_fit.cpp',
+  dependencies : [plugin_static_dep, gtest_nomain_dep, json_dep, dependency('gstreamer-app-1.0')],
+  cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
+test('video_fit', video_fit_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models],
+  timeout : 900)
+
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])

@@ -18,6 +18,7 @@
 #include <gst/check/gstharness.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "gst_helpers.h"
 #include "posemeta.h"
@@ -480,36 +481,122 @@ TEST(People, ANumberNobodyHasIsAnErrorNamingWhoThereIs) {
   gst_harness_teardown(h);
 }
 
-TEST(People, ASegmentStartsTheIdentitiesAfresh) {
+// Two people walk towards each other and cross, the woman in front hiding the man: each keeps
+// their number on the far side, and the followed man is never swapped for her.
+TEST(People, TwoPeopleCrossingKeepTheirNumbers) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
+  cv::VideoCapture v(video);
+  cv::Mat first;
+  ASSERT_TRUE(v.read(first));
+  cv::cvtColor(first, first, cv::COLOR_BGR2RGB);
+  // The man on the platform and the woman standing at the back of Pose2Sim's cam01, frame 0.
+  ASSERT_GE(first.cols, 1000);
+  ASSERT_GE(first.rows, 1900);
+  auto cutOut = [&](const cv::Rect& r) {
+    cv::Mat c;
+    cv::resize(first(r), c, cv::Size(), 400.0 / r.height, 400.0 / r.height, cv::INTER_AREA);
+    return c;
+  };
+  const cv::Mat man = cutOut(cv::Rect(220, 320, 360, 880)), woman = cutOut(cv::Rect(0, 280, 180, 520));
+  const int frames = 40, fps = 10;
+  GstHarness* h = gst_harness_new_parse("poseestimate person=150,300");  // the man, where he starts
+  const cv::Mat canvas(540, 960, CV_8UC3, cv::Scalar(128, 128, 128));
+  gst_harness_set_src_caps_str(h, videoCaps(canvas, fps).c_str());
+  gst_harness_set_sink_caps_str(h, videoCaps(canvas, fps).c_str());
+  std::vector<std::map<int, cv::Rect2d>> seen;
+  std::vector<int> followed;
+  std::vector<double> followedX;
+  for (int k = 0; k < frames; ++k) {
+    cv::Mat f = canvas.clone();
+    const int manX = 80 + k * 640 / (frames - 1), womanX = 740 - k * 640 / (frames - 1);
+    man.copyTo(f(cv::Rect(manX, 100, man.cols, man.rows)));
+    woman.copyTo(f(cv::Rect(womanX, 100, woman.cols, woman.rows)));  // in front
+    if (k % 10 == 0) {  // to look at
+      cv::Mat bgr;
+      cv::cvtColor(f, bgr, cv::COLOR_RGB2BGR);
+      cv::imwrite(writeTemp("crossing_" + std::to_string(k) + ".jpg", ""), bgr);
+    }
+    ASSERT_EQ(gst_harness_push(h, rgbBuffer(f, k, fps)), GST_FLOW_OK);
+    GstBuffer* out = gst_harness_pull(h);
+    const AtPoseMeta* m = at_buffer_get_pose_meta(out);
+    std::map<int, cv::Rect2d> people;
+    if (m && m->people)
+      for (const PoseLandmarks& l : *m->people) people[l.person] = landmarkBox(l);
+    seen.push_back(people);
+    followed.push_back(m && m->pose->found ? m->pose->person : 0);
+    followedX.push_back(m && m->pose->found ? landmarkBox(*m->pose).x + landmarkBox(*m->pose).width / 2 : -1);
+    gst_buffer_unref(out);
+  }
+  gst_harness_teardown(h);
+  // At the start both are numbered, the man on the left.
+  ASSERT_EQ(seen[0].size(), 2u);
+  int manNumber = 0, womanNumber = 0;
+  for (const auto& [n, box] : seen[0]) (box.x < 480 ? manNumber : womanNumber) = n;
+  ASSERT_TRUE(manNumber && womanNumber);
+  EXPECT_EQ(followed[0], manNumber);
+  // At the end they have crossed: the same numbers, on the other sides.
+  int ended = 0;
+  for (int k = frames - 5; k < frames; ++k) {
+    if (!seen[k].count(manNumber) || !seen[k].count(womanNumber)) continue;
+    EXPECT_GT(seen[k][manNumber].x, seen[k][womanNumber].x) << "frame " << k;
+    ++ended;
+  }
+  EXPECT_GE(ended, 3) << "both seen again after the crossing";
+  // The followed person is the man or nobody (hidden), and his box only moves right.
+  double lastX = -1;
+  int hidden = 0;
+  for (int k = 0; k < frames; ++k) {
+    if (!followed[k]) {
+      ++hidden;
+      continue;
+    }
+    EXPECT_EQ(followed[k], manNumber) << "frame " << k;
+    EXPECT_GT(followedX[k], lastX - 40) << "frame " << k << ": the followed box jumped back";
+    lastX = followedX[k];
+  }
+  std::printf("crossing: man %d, woman %d; the man followed in %d of %d frames (hidden in the others)\n", manNumber,
+              womanNumber, frames - hidden, frames);
+  EXPECT_GE(frames - hidden, frames / 2);
+}
+
+// A SEGMENT, a FLUSH and a DISCONT buffer each start the numbering afresh; without one, somebody
+// coming back after a gap is confirmed over a few frames and recognised.
+TEST(People, ASegmentAFlushOrADiscontStartTheIdentitiesAfresh) {
   NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   cv::Mat rgb;
   cv::cvtColor(cv::imread(image), rgb, cv::COLOR_BGR2RGB);
   const cv::Mat black(rgb.size(), CV_8UC3, cv::Scalar(0, 0, 0));
-  for (bool segment : {false, true}) {
+  enum Cut { None, Segment, Flush, Discont };
+  for (Cut cut : {None, Segment, Flush, Discont}) {
     GstHarness* h = gst_harness_new("poseestimate");
     gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
     gst_harness_set_sink_caps_str(h, videoCaps(rgb).c_str());
     std::vector<int> followed;
     int frame = 0;
-    auto push = [&](const cv::Mat& m) {
-      ASSERT_EQ(gst_harness_push(h, rgbBuffer(m, frame++)), GST_FLOW_OK);
+    auto push = [&](const cv::Mat& m, bool discont = false) {
+      GstBuffer* b = rgbBuffer(m, frame++);
+      if (discont) GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+      ASSERT_EQ(gst_harness_push(h, b), GST_FLOW_OK);
       GstBuffer* out = gst_harness_pull(h);
       const AtPoseMeta* meta = at_buffer_get_pose_meta(out);
       followed.push_back(meta && meta->pose->found ? meta->pose->person : 0);
       gst_buffer_unref(out);
     };
     push(rgb), push(rgb), push(black);
-    if (segment) {
-      GstSegment s;
-      gst_segment_init(&s, GST_FORMAT_TIME);
-      gst_harness_push_event(h, gst_event_new_segment(&s));
+    GstSegment s;
+    gst_segment_init(&s, GST_FORMAT_TIME);
+    if (cut == Flush) {
+      gst_harness_push_event(h, gst_event_new_flush_start());
+      gst_harness_push_event(h, gst_event_new_flush_stop(TRUE));
     }
-    push(rgb), push(rgb), push(rgb), push(rgb);
+    if (cut == Segment || cut == Flush) gst_harness_push_event(h, gst_event_new_segment(&s));
+    push(rgb, cut == Discont), push(rgb), push(rgb), push(rgb);
     EXPECT_EQ(followed[0], 1);
     EXPECT_EQ(followed[2], 0) << "nobody there: a gap";
-    if (segment) {
-      EXPECT_EQ(followed[3], 1) << "after a segment the person there is the first, at once";
+    if (cut != None) {
+      EXPECT_EQ(followed[3], 1) << "after the cut (" << cut << ") the person there is the first, at once";
     } else {
       EXPECT_EQ(followed[3], 0) << "somebody coming back is confirmed over a few frames";
       EXPECT_EQ(followed[6], 1) << "and recognised";

@@ -1,0 +1,146 @@
+// Image joints in the fit on the video path (the paper's eq. 10): poseestimate carries each placed
+// frame's image joints and camera; fitted to them too, the body rendered in the source camera
+// lies over the person filmed (Pose2Sim, a camera on its own, silhouette IoU with the person).
+#include <gst/app/gstappsink.h>
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "cli_run.h"
+#include "imagejointsmeta.h"
+#include "plugin.h"
+#include "skeletonstream.h"
+#include "test_data.h"
+
+using namespace at;
+
+namespace {
+
+struct Reprojection {
+  int frames = 0, gaps = 0, withMeta = 0, gapsWithMeta = 0;
+  std::vector<double> rms;  // pixels, per frame with a meta
+};
+
+// poseestimate's skeletons of a video and the image joints they carry: how far the carried
+// camera projects the world joints from the carried pixels.
+Reprojection reprojection(const std::string& video, const std::string& properties) {
+  GError* error = nullptr;
+  GstElement* p = gst_parse_launch(("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate " + properties +
+                                    " ! application/x-skeleton,space=world ! appsink name=sink sync=false").c_str(), &error);
+  EXPECT_TRUE(p) << (error ? error->message : "");
+  Reprojection r;
+  if (!p) return r;
+  GstElement* sink = gst_bin_get_by_name(GST_BIN(p), "sink");
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  while (GstSample* sample = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    GstBuffer* b = gst_sample_get_buffer(sample);
+    const bool gap = GST_BUFFER_FLAG_IS_SET(b, GST_BUFFER_FLAG_GAP);
+    const AtImageJointsMeta* m = at_buffer_get_image_joints_meta(b);
+    r.frames++, r.gaps += gap, r.withMeta += m != nullptr, r.gapsWithMeta += gap && m;
+    Skeleton world;
+    std::string why;
+    if (m && at_skeleton_from_buffer(b, *m->image->layout, world, why)) {
+      double sum = 0;
+      int n = 0;
+      for (int j = 0; j < world.size(); ++j)
+        if (world.valid(j) && m->image->valid(j)) {
+          sum += (m->camera->project(world.position[j]) - m->image->position[j].head<2>()).squaredNorm();
+          ++n;
+        }
+      if (n) r.rms.push_back(std::sqrt(sum / n));
+    }
+    gst_sample_unref(sample);
+  }
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(sink);
+  gst_object_unref(p);
+  return r;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+double iouOf(const std::string& output) {
+  const auto at = output.find("iou      body  render");
+  return at == std::string::npos ? -1 : std::stod(output.substr(at + 26));
+}
+
+}  // namespace
+
+TEST(VideoFit, PoseEstimateCarriesImageJointsWhereItsCameraProjectsTheSkeleton) {
+  const char* models = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  if (!models || !fileExists(std::string(models) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
+  // In the calibration's world, and in the world of the floor found from the feet.
+  for (const std::string& properties : {"calibration=" + calibration + " camera=cam01", std::string()}) {
+    const Reprojection r = reprojection(video, properties);
+    EXPECT_EQ(r.frames, 100) << properties;
+    EXPECT_EQ(r.withMeta, r.frames - r.gaps) << properties;  // every placed frame
+    EXPECT_EQ(r.gapsWithMeta, 0) << properties;
+    EXPECT_GE(r.withMeta, 95) << properties;
+    const double px = median(r.rms);
+    std::printf("%s: the carried camera projects the skeleton %.1f px from the image joints (median RMS)\n",
+                properties.empty() ? "floor from the feet" : "calibrated", px);
+    EXPECT_LT(px, 0.02 * 1920) << properties;  // placed to project there, up to BlazePose's own disagreement
+  }
+  // Hips-centred skeletons have no camera, so nothing to carry.
+  const Reprojection centred = reprojection(video, "trajectory=false");
+  EXPECT_EQ(centred.withMeta, 0);
+}
+
+TEST(VideoFit, ImageJointsBringTheRenderOntoThePersonInTheSourceCamera) {
+  const char* models = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  if (!models || !fileExists(std::string(models) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
+  const std::string p2s = dataDir() + "/multiview/pose2sim_single";
+  // The man's appearance from frame 0 of the two other cameras (the evaluation protocol).
+  const std::string dir = writeTemp("video_fit", "") + ".d";
+  ASSERT_EQ(std::system(("mkdir -p " + dir).c_str()), 0);
+  for (const char* cam : {"cam02", "cam03"}) {
+    cv::VideoCapture v(p2s + "/videos/" + cam + ".mp4");
+    cv::Mat frame;
+    ASSERT_TRUE(v.read(frame)) << cam;
+    cv::imwrite(dir + "/" + cam + ".png", frame);
+  }
+  CliResult r = runCli("target " + dir + "/cam02.png " + dir + "/cam03.png --calibration " + calibration + " --atlas 256 -o " + dir +
+                       "/man.target");
+  ASSERT_EQ(r.code, 0) << r.output;
+  // Fitted from cam01's video on its own, rendered into cam01: with and without the image joints.
+  const std::string eval = "eval --target " + dir + "/man.target --motion " + p2s + "/videos/cam01.mp4 --calibration " + calibration +
+                           " --camera cam01 --video " + p2s + "/videos/cam01.mp4 --frames 1-30";
+  const CliResult with = runCli(eval + " --save-frames " + dir + "/with"), without = runCli(eval + " --image-weight 0");
+  ASSERT_EQ(with.code, 0) << with.output;
+  ASSERT_EQ(without.code, 0) << without.output;
+  const double a = iouOf(with.output), b = iouOf(without.output);
+  std::printf("cam01, frames 1-30: silhouette IoU %.3f with the image joints, %.3f with the 3D joints only\n", a, b);
+  EXPECT_GT(a, b + 0.05) << with.output << without.output;
+  EXPECT_GT(a, 0.65) << with.output;
+  EXPECT_FALSE(cv::imread(dir + "/with/compare_0010.jpg").empty());  // to look at
+  // The options are checked: a weight for a motion file, or out of range.
+  r = runCli("eval --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100.trc --calibration " +
+             calibration + " --camera cam01 --video " + p2s + "/videos/cam01.mp4 --image-weight 1");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--image-weight is for a video motion"), std::string::npos) << r.output;
+  r = runCli(eval + " --image-weight -1");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--image-weight: a number from 0 to 10"), std::string::npos) << r.output;
+}
+
+int main(int argc, char** argv) {
+  gst_init(&argc, &argv);
+  actiontransfer_register_static();
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
