@@ -31,6 +31,7 @@ lib_sources = files(
   'fit/view_fit.cpp',
   'fit/shape_fit.cpp',
   'perception/blazepose.cpp',
+  'perception/left_right.cpp',
   'perception/monocular_trajectory.cpp',
   'perception/people_tracker.cpp',
   'perception/pose_skeleton.cpp',

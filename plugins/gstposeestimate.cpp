@@ -99,6 +99,7 @@ static void reset_temporal_state(GstPoseEstimate* self, const char* why) {
   if (*self->tracker) (*self->tracker)->reset();
   if (*self->people) (*self->people)->reset();
   self->chosen = 0;
+  self->left_right->reset();
   if (*self->trajectory) (*self->trajectory)->reset();
 }
 
@@ -141,7 +142,7 @@ static gboolean start(GstPoseEstimate* self) {
       return FALSE;
     }
   }
-  self->frames = self->without_person = 0;
+  self->frames = self->without_person = self->swaps = 0;
   return TRUE;
 }
 
@@ -242,8 +243,15 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     // Another person than the last frame's (the choice still open, or the chosen found again):
     // the trajectory's depth starts afresh.
     if (self->chosen != 0 && *self->trajectory) (*self->trajectory)->reset();
+    self->left_right->reset();
     GST_DEBUG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": following person %d", self->frames, pose.person);
     self->chosen = pose.person;
+  }
+  if (*self->people && self->left_right->correct(pose, seconds)) {
+    // A slip of the model's, not a turn: the chosen person's left and right put back.
+    GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": left and right swapped back", self->frames);
+    people.people[people.chosen] = pose;
+    self->swaps++;
   }
   if (!pose.found) {
     self->without_person++;
@@ -305,8 +313,8 @@ static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstE
       reset_temporal_state(self, "segment");
       return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_EOS: {
-      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person, %d detections",
-                      self->frames, self->without_person,
+      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person, %" G_GUINT64_FORMAT
+                      " with left and right swapped back, %d detections", self->frames, self->without_person, self->swaps,
                       *self->tracker ? (*self->tracker)->detections() : *self->people ? (*self->people)->detections() : 0);
       // A person asked for by number or place who never showed is an error, not an empty result.
       at::PeopleTracker* tracker = self->people->get();
@@ -425,6 +433,7 @@ static void at_pose_estimate_finalize(GObject* object) {
   delete self->tracker;
   delete self->people;
   delete self->trajectory;
+  delete self->left_right;
   delete self->calibrated;
   delete self->settings;
   delete self->out;
@@ -514,6 +523,7 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   self->people = new std::unique_ptr<at::PeopleTracker>();
   self->chosen = 0;
   self->trajectory = new std::unique_ptr<at::MonocularTrajectory>();
+  self->left_right = new at::LeftRightGuard();
   self->calibrated = new std::unique_ptr<at::Camera>();
   self->out = new AtSkeletonFormat();
   gst_video_info_init(&self->video);

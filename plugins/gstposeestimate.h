@@ -7,6 +7,7 @@
 #include <string>
 
 #include "perception/blazepose.h"
+#include "perception/left_right.h"
 #include "perception/monocular_trajectory.h"
 #include "perception/people_tracker.h"
 #include "skeletonstream.h"
@@ -44,6 +45,7 @@ struct _GstPoseEstimate {
   std::unique_ptr<at::PoseTracker>* tracker;           // tracking=false: each frame on its own
   std::unique_ptr<at::PeopleTracker>* people;          // tracking=true: everybody, one chosen
   int chosen;                                          // the identity the last frame followed
+  at::LeftRightGuard* left_right;                      // the chosen person's left and right kept apart
   std::unique_ptr<at::MonocularTrajectory>* trajectory;  // made when the video's size is known
   std::unique_ptr<at::Camera>* calibrated;               // the calibration's camera, read at start
   GstVideoInfo video;
@@ -51,4 +53,5 @@ struct _GstPoseEstimate {
   AtSkeletonFormat* out;
   guint64 frames;
   guint64 without_person;
+  guint64 swaps;                                       // frames whose left and right were swapped back
 };

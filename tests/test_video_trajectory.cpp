@@ -23,6 +23,7 @@
 #include "gst_helpers.h"
 #include "posemeta.h"
 #include "motion/motion_stream.h"
+#include "perception/left_right.h"
 #include "perception/monocular_trajectory.h"
 #include "perception/people_tracker.h"
 #include "plugin.h"
@@ -195,6 +196,48 @@ TEST(FloorEstimator, StepsDownFromAPlatformOntoTheGround) {
   EXPECT_NEAR(last, 0.0, 0.08);
 }
 
+// A body turning half round in a second keeps its labels; a run of frames in which the model
+// swapped left and right is put back; a swap that lasts longer than a slip is taken as the truth.
+TEST(LeftRightGuard, PutsBackSwappedFramesAndLetsARealTurnThrough) {
+  auto bodyAt = [](double t, double yawDegrees) {
+    PoseLandmarks p;
+    p.found = true;
+    const Eigen::Matrix3d turn = Eigen::AngleAxisd(yawDegrees * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const auto b = walkingBody(6 * t);
+    for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+      p.world[i] = turn * b[i];
+      p.image[i] = Eigen::Vector3d(100 * i, 0, 0);  // a label check: landmark i stays at x = 100 i
+      p.visibility[i] = p.presence[i] = 1;
+    }
+    return p;
+  };
+  const int fps = 30;
+  LeftRightGuard guard;
+  int wrong = 0;
+  for (int k = 0; k < 90; ++k) {
+    const double t = static_cast<double>(k) / fps;
+    // 180 degrees in the second second (a brisk turn); the model swaps the labels in frames 10-24 and 60-70.
+    PoseLandmarks p = bodyAt(t, std::clamp(180.0 * (t - 1.0), 0.0, 180.0));
+    const bool slip = (k >= 10 && k < 25) || (k >= 60 && k < 70);
+    if (slip) swapLeftRight(p);
+    const bool swapped = guard.correct(p, t);
+    EXPECT_EQ(swapped, slip) << "frame " << k;
+    wrong += p.image[23].x() != 2300;
+  }
+  EXPECT_EQ(wrong, 0);
+  // Swapped from some frame on for good (the first frames were the model's slip): after the trust
+  // time the guard gives in.
+  guard.reset();
+  int swappedLate = 0;
+  for (int k = 0; k < 150; ++k) {
+    PoseLandmarks p = bodyAt(static_cast<double>(k) / fps, 0);
+    if (k >= 5) swapLeftRight(p);
+    const bool swapped = guard.correct(p, static_cast<double>(k) / fps);
+    if (k >= 100) swappedLate += swapped;
+  }
+  EXPECT_EQ(swappedLate, 0);
+}
+
 TEST(Intrinsics, FromADiagonalFieldOfView) {
   const Eigen::Matrix3d K = intrinsicsFromDiagonalFov(1920, 1080, 90);
   EXPECT_NEAR(K(0, 0), std::hypot(1920, 1080) / 2, 1e-6);
@@ -264,6 +307,19 @@ TEST(VideoTrajectory, Pose2SimEachCameraOnItsOwnAgainstTheLabKeypoints) {
     }
     ASSERT_GE(ours.size(), 95u) << cam;
     const Errors calibrated = pelvisErrors(ours, truth);
+    // The body faces the way the man does (BlazePose's left-right slips put back): the left-right
+    // axis of hips and shoulders, over the floor, within 90 degrees of the lab's.
+    int facing = 0, placed = 0;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      if (!hasPerson(frames[i])) continue;
+      const Eigen::Vector4d a = frames[i][23] - frames[i][24] + frames[i][11] - frames[i][12];
+      const Skeleton& l = lab.frames[i];
+      const Eigen::Vector3d b = l.position[23] - l.position[24] + l.position[11] - l.position[12];
+      facing += a.x() * b.x() + a.z() * b.z() > 0;
+      ++placed;
+    }
+    std::printf("%s: facing the man's way in %d of %d frames\n", cam.c_str(), facing, placed);
+    EXPECT_GE(facing, 0.95 * placed) << cam;
     // Without it: a phone's field of view and the floor from the feet, compared after one
     // similarity transform over the whole clip (the world's origin and heading are arbitrary).
     const auto uncal = estimate(video, "");
