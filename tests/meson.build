@@ -57,6 +57,12 @@ video_fit_exe = executable('test_video_fit', 'test_video_fit.cpp',
 test('video_fit', video_fit_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models],
   timeout : 900)
 
+batch_exe = executable('test_batch', 'test_batch.cpp',
+  dependencies : [actiontransfer_dep, gtest_dep, json_dep],
+  cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"',
+              '-DAT_SOURCE_DIR="' + meson.project_source_root() + '"'])
+test('batch', batch_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models], timeout : 600)
+
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])

@@ -45,6 +45,7 @@ const char* kUsage =
     "  transfer   a target profile + a motion file or video -> a video of the target moving\n"
     "  eval       measure a target: texture sharpness; self-reenactment against real frames\n"
     "  track      the people in a video, with the numbers --person takes\n"
+    "  batch      a list of transfers, N at a time, resumable, shared out by a cluster's job array\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -451,6 +452,8 @@ int cmdEval(int argc, char** argv);  // cmd_eval.cpp
 const char* evalUsage();
 int cmdTrack(int argc, char** argv);  // cmd_track.cpp
 const char* trackUsage();
+int cmdBatch(int argc, char** argv);  // cmd_batch.cpp
+const char* batchUsage();
 
 // Usage mistakes exit 2, bad input 1, each with its message.
 int runReportingErrors(int (*command)(int, char**), int argc, char** argv) {
@@ -494,6 +497,7 @@ int main(int argc, char** argv) {
     else if (argc > 2 && std::string(argv[2]) == "transfer") std::fputs(transferUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "eval") std::fputs(evalUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "track") std::fputs(trackUsage(), stdout);
+    else if (argc > 2 && std::string(argv[2]) == "batch") std::fputs(batchUsage(), stdout);
     else std::fputs(kUsage, stdout);
     return 0;
   }
@@ -508,6 +512,7 @@ int main(int argc, char** argv) {
   if (cmd == "transfer") return flushed(runReportingErrors(cmdTransfer, argc, argv));
   if (cmd == "eval") return flushed(runReportingErrors(cmdEval, argc, argv));
   if (cmd == "track") return flushed(runReportingErrors(cmdTrack, argc, argv));
+  if (cmd == "batch") return flushed(runReportingErrors(cmdBatch, argc, argv));
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }
