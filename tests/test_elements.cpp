@@ -1,9 +1,11 @@
 // Element tests: GstHarness and real pipelines, asserting on what leaves the pads.
+#include <gst/base/gstbasetransform.h>
 #include <gst/check/gstharness.h>
 #include <gst/gst.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -564,6 +566,52 @@ TEST(Pipeline, MocapToBodyPosesJson) {
   // A bad model path is an error that names it.
   EXPECT_NE(runLaunch("filesrc location=" + walk + " ! motionparse ! smplposegen model=/no/model.atbm ! fakesink").find("/no/model.atbm"),
             std::string::npos);
+}
+
+// Every element's properties are usable from code (C, Python through PyGObject) as from
+// gst-launch: a nick and a blurb, a range or an enum, a default inside it, and the default is what
+// a new element reports.
+TEST(Elements, EveryPropertyHasANickABlurbARangeAndItsDefault) {
+  for (const char* name : {"motionparse", "motionenc", "skelretarget", "smplposegen", "smplrender", "poseestimate",
+                           "skeletonoverlay", "uvtexturefuse"}) {
+    GstElement* e = gst_element_factory_make(name, nullptr);
+    ASSERT_NE(e, nullptr) << name;
+    guint n = 0;
+    GParamSpec** specs = g_object_class_list_properties(G_OBJECT_GET_CLASS(e), &n);
+    int own = 0;
+    for (guint i = 0; i < n; ++i) {
+      GParamSpec* p = specs[i];
+      if (p->owner_type == GST_TYPE_OBJECT || p->owner_type == G_TYPE_OBJECT || p->owner_type == GST_TYPE_ELEMENT ||
+          p->owner_type == GST_TYPE_BASE_TRANSFORM)
+        continue;  // GStreamer's own (name, parent, qos)
+      ++own;
+      const std::string where = std::string(name) + "." + p->name;
+      EXPECT_TRUE(g_param_spec_get_nick(p) && *g_param_spec_get_nick(p) && std::string(g_param_spec_get_nick(p)) != p->name)
+          << where << ": no nick";
+      const char* blurb = g_param_spec_get_blurb(p);
+      EXPECT_TRUE(blurb && std::strlen(blurb) > 10) << where << ": no blurb";
+      if (!(p->flags & G_PARAM_READABLE)) continue;
+      const GValue* def = g_param_spec_get_default_value(p);
+      EXPECT_FALSE(g_param_value_validate(p, const_cast<GValue*>(def))) << where << ": the default is outside the range";
+      GValue now = G_VALUE_INIT;
+      g_value_init(&now, p->value_type);
+      g_object_get_property(G_OBJECT(e), p->name, &now);
+      EXPECT_EQ(g_param_values_cmp(p, &now, def), 0) << where << ": a new element does not report the default";
+      g_value_unset(&now);
+      if (G_IS_PARAM_SPEC_DOUBLE(p)) {
+        const auto* d = G_PARAM_SPEC_DOUBLE(p);
+        EXPECT_TRUE(d->minimum > -G_MAXDOUBLE || d->maximum < G_MAXDOUBLE) << where << ": no range";
+      }
+      if (G_IS_PARAM_SPEC_INT(p)) {
+        const auto* d = G_PARAM_SPEC_INT(p);
+        EXPECT_TRUE(d->minimum > G_MININT || d->maximum < G_MAXINT) << where << ": no range";
+      }
+    }
+    EXPECT_GT(own, 0) << name;
+    std::printf("%s: %d properties checked\n", name, own);
+    g_free(specs);
+    gst_object_unref(e);
+  }
 }
 
 int main(int argc, char** argv) {
