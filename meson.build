@@ -31,5 +31,6 @@ if not get_option('fuzz')
   subdir('tools')
   subdir('tests')
   subdir('pipelines')
+  subdir('examples')
 endif
 subdir('fuzz')

@@ -13,14 +13,7 @@
 
 #include "skeleton/skeleton.h"
 
-#define AT_SKELETON_MEDIA_TYPE "application/x-skeleton"
-#define AT_SKELETON_LAYOUTS "{ smpl-24, h36m-17, coco-17, body-25, blazepose-33, cmu-31 }"
-#define AT_SKELETON_CAPS                                                                   \
-  AT_SKELETON_MEDIA_TYPE ", layout=(string)" AT_SKELETON_LAYOUTS ", joints=(int)[1,64], " \
-                         "space=(string){ world, image }, framerate=(fraction)[0/1,MAX]"
-
-/* Bytes per joint in a skeleton buffer. */
-#define AT_SKELETON_JOINT_BYTES 16
+#include "skeletonstream_caps.h"  /* the caps and the buffer layout, also for C */
 
 G_BEGIN_DECLS
 

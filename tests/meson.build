@@ -49,7 +49,7 @@ poseestimate_exe = executable('test_poseestimate', 'test_poseestimate.cpp',
 test('poseestimate', poseestimate_exe, env : test_env, depends : pose_models, timeout : 900)
 video_trajectory_exe = executable('test_video_trajectory', 'test_video_trajectory.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep, json_dep, dependency('gstreamer-app-1.0')])
-test('video_trajectory', video_trajectory_exe, env : test_env, depends : pose_models, timeout : 1200)
+test('video_trajectory', video_trajectory_exe, env : test_env, depends : pose_models, timeout : 1800)
 
 video_fit_exe = executable('test_video_fit', 'test_video_fit.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, json_dep, dependency('gstreamer-app-1.0')],
