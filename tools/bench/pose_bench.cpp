@@ -41,6 +41,58 @@ void time(const char* what, F&& f, int runs = 20) {
   std::printf("  %-40s best %6.1f ms, median %6.1f ms, mean %6.1f ms\n", what, ms.front(), ms[ms.size() / 2], mean);
 }
 
+// The frames scaled to `width` pixels across.
+std::vector<cv::Mat> narrowed(const std::vector<cv::Mat>& frames, int width) {
+  std::vector<cv::Mat> out;
+  for (const cv::Mat& f : frames) {
+    cv::Mat r;
+    cv::resize(f, r, cv::Size(width, f.rows * width / f.cols), 0, 0, cv::INTER_AREA);
+    out.push_back(r);
+  }
+  return out;
+}
+
+// Everybody tracked against one person, and the trajectory's share, on `frames` (the Sports2D
+// video: two people and a phantom).
+void peopleRuns(const std::string& dir, const std::vector<cv::Mat>& frames) {
+  std::printf("everybody tracked, one chosen, and the trajectory (%dx%d)\n", frames[0].cols, frames[0].rows);
+  double alone = 0;
+  for (int run = 0; run < 2; ++run) {
+    // 0: one person's cost (the tracker asked for nobody but the first: maxPeople 1);
+    // 1: everybody, and the chosen one placed in the world (timed on its own).
+    at::PeopleTrackerOptions o;
+    if (run == 0) o.maxPeople = 1;
+    at::PeopleTracker people(at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Full),
+                             at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Lite).landmarks, o);
+    at::Camera camera;
+    camera.width = frames[0].cols, camera.height = frames[0].rows;
+    camera.K = at::intrinsicsFromDiagonalFov(camera.width, camera.height, at::kDefaultDiagonalFovDegrees);
+    at::MonocularTrajectory trajectory(camera, false);
+    const auto t = Clock::now();
+    double tracked = 0, placing = 0;
+    int chosen = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const at::PeopleFrame f = people.process(frames[i], i / 30.0);
+      tracked += f.people.size();
+      chosen += f.chosen >= 0;
+      if (f.chosen >= 0) {
+        const auto p = Clock::now();
+        trajectory.process(f.people[f.chosen], i / 30.0);
+        placing += since(p);
+      }
+    }
+    const double ms = 1000 * since(t) / frames.size();
+    if (run == 0) alone = ms;
+    const double perPerson = tracked / frames.size();
+    std::printf("  %-26s %6.1f ms per frame (%.1f frames/s), %.2f people tracked per frame, chosen in %d frames, "
+                "%d detections; the trajectory %.2f ms per frame (%.1f%%)",
+                run == 0 ? "one person (max-people 1)" : "everybody", ms, 1000 / ms, perPerson, chosen, people.detections(),
+                1000 * placing / frames.size(), 100 * 1000 * placing / frames.size() / ms);
+    if (run == 1 && perPerson > 1) std::printf(", each extra person %.0f%% of one", 100 * (ms - alone) / alone / (perPerson - 1));
+    std::printf("\n");
+  }
+}
+
 }  // namespace
 
 int benchMain(int argc, char** argv) {
@@ -52,6 +104,7 @@ int benchMain(int argc, char** argv) {
   const char* d = std::getenv("ACTIONTRANSFER_DATA");
   const std::string video = std::string(d ? d : AT_DEFAULT_DATA) + "/video/sports2d/demo.mp4";
   std::printf("cv::dnn, %d threads\n", cv::getNumThreads());
+  const bool peopleOnly = argc > 1 && std::string(argv[1]) == "--people";  // only the people and trajectory runs
 
   std::vector<cv::Mat> frames;
   cv::VideoCapture capture(video);
@@ -64,6 +117,11 @@ int benchMain(int argc, char** argv) {
   if (frames.empty()) {
     std::fprintf(stderr, "pose_bench: cannot read %s\n", video.c_str());
     return 1;
+  }
+  if (peopleOnly) {
+    peopleRuns(dir, frames);
+    peopleRuns(dir, narrowed(frames, 640));
+    return 0;
   }
   std::printf("models (Sports2D frame, 1768x994)\n");
   at::PoseDetector detector(dir + "/blazepose-detector.pb");
@@ -92,39 +150,8 @@ int benchMain(int argc, char** argv) {
                 tracker.detections());
   }
 
-  std::printf("everybody tracked, one chosen (the Sports2D video: two people), and the trajectory\n");
-  double alone = 0;
-  for (int run = 0; run < 3; ++run) {
-    // 0: one person's cost (the tracker asked for nobody but the first: maxPeople 1);
-    // 1: everybody; 2: everybody and the chosen one placed in the world.
-    at::PeopleTrackerOptions o;
-    if (run == 0) o.maxPeople = 1;
-    at::PeopleTracker people(at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Full),
-                             at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Lite).landmarks, o);
-    at::Camera camera;
-    camera.width = frames[0].cols, camera.height = frames[0].rows;
-    camera.K = at::intrinsicsFromDiagonalFov(camera.width, camera.height, at::kDefaultDiagonalFovDegrees);
-    at::MonocularTrajectory trajectory(camera, false);
-    const auto t = Clock::now();
-    double tracked = 0;
-    int chosen = 0;
-    for (size_t i = 0; i < frames.size(); ++i) {
-      const at::PeopleFrame f = people.process(frames[i], i / 30.0);
-      tracked += f.people.size();
-      chosen += f.chosen >= 0;
-      if (run == 2 && f.chosen >= 0) trajectory.process(f.people[f.chosen], i / 30.0);
-    }
-    const double ms = 1000 * since(t) / frames.size();
-    if (run == 0) alone = ms;
-    const double perPerson = tracked / frames.size();
-    std::printf("  %-32s %6.1f ms per frame (%.1f frames/s), %.2f people tracked per frame, chosen in %d frames, "
-                "%d detections%s\n",
-                run == 0 ? "one person (max-people 1)" : run == 1 ? "everybody" : "everybody + trajectory", ms, 1000 / ms,
-                perPerson, chosen, people.detections(),
-                run == 1 && perPerson > 1 ? (", each extra person " + std::to_string(static_cast<int>(
-                                                100 * (ms - alone) / alone / (perPerson - 1))) + "% of one").c_str()
-                                          : "");
-  }
+  peopleRuns(dir, frames);
+  peopleRuns(dir, narrowed(frames, 640));  // a laptop's case: 640 pixels wide
 
   std::printf("pipelines on the Sports2D video (decoding included)\n");
   const std::string source = "filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate model=";
