@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # scripts/check-packages finds what a machine with extra packages would hide: an element or a
-# library from a package that is not in the list, and an element that is not installed at all.
+# library from a package that is not in the list, an element that is not installed at all, and
+# PyGObject or a typelib a Python script loads from a package that is not in the list.
 # Usage: test_check_packages.sh BUILD_DIR
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -34,6 +35,14 @@ echo 'filesrc location=x ! nosuchdecoder ! fakesink' > "$tmp/src/c.launch"
 CHECK_PACKAGES_LIST=$tmp/all check "element-not-installed" 1 'element nosuchdecoder .*not installed'
 rm "$tmp/src/b.cpp" "$tmp/src/c.launch"
 CHECK_PACKAGES_LIST=$tmp/no-opencv check "library-outside-the-list" 1 'libopencv_.*add libopencv'
+# A Python script through PyGObject: gi and the Gst typelib must come from listed packages.
+printf '%s\n' '#!/usr/bin/python3' 'import gi' 'gi.require_version("Gst", "1.0")' 'from gi.repository import Gst' > "$tmp/src/d.py"
+grep -vx 'python3-gi' "$tmp/all" > "$tmp/no-gi"
+grep -vx 'gir1.2-gstreamer-1.0' "$tmp/all" > "$tmp/no-gir"
+CHECK_PACKAGES_LIST=$tmp/all check "python-gi-listed-passes" 0 '^ok   packages: 1 Python script'
+CHECK_PACKAGES_LIST=$tmp/no-gi check "python-gi-outside-the-list" 1 'd.py imports gi .*add python3-gi'
+CHECK_PACKAGES_LIST=$tmp/no-gir check "typelib-outside-the-list" 1 'd.py loads the typelib Gst-1.0.*add gir1.2-gstreamer-1.0'
+rm "$tmp/src/d.py"
 # decodebin's choice for a video it plays: H.264 needs the FFmpeg decoders (gstreamer1.0-libav).
 gst-launch-1.0 -q videotestsrc num-buffers=5 ! video/x-raw,width=64,height=64 ! x264enc ! h264parse ! mp4mux ! \
   filesink location="$tmp/h264.mp4" > /dev/null 2>&1
