@@ -81,8 +81,10 @@ gst-launch-1.0 -q videotestsrc num-buffers=1 pattern=solid-color foreground-colo
   ! pngenc ! filesink location="$out/empty.png"
 head -c 3000 "$motion" > "$out/broken.bvh"
 echo "not a photo" > "$out/notes.jpg"
-bad() {  # PATTERN ARGS...
-  local pattern=$1 err
+bad() {  # [--keep-profile] PATTERN ARGS...
+  local keep=0 pattern err
+  [ "$1" = --keep-profile ] && keep=1 && shift
+  pattern=$1
   shift
   "${cmd[@]}" --size 180x320 "$@" > /dev/null 2> "$out/bad.err"
   local got=$?
@@ -91,6 +93,7 @@ bad() {  # PATTERN ARGS...
   [ $got -eq 1 ] || fail "status $got, not 1, for: $*"
   [ "$(wc -l < "$out/bad.err")" -eq 1 ] || fail "not one line on stderr for: $*"
   grep -qE -- "$pattern" "$out/bad.err" || fail "the error does not say '$pattern'"
+  [ $keep = 1 ] && rm -rf "$out/bad/x.target"  # the fit, stopped late, may finish the profile: complete, not half-written
   [ -z "$(ls -A "$out/bad" 2>/dev/null)" ] || fail "output left behind: $(ls -A "$out/bad")"
 }
 mkdir -p "$out/bad"
@@ -99,4 +102,7 @@ bad "error: $out/broken.bvh:[0-9]+: truncated BVH" "${list[0]}" "$out/broken.bvh
 bad "error: $out/empty.png: nobody found in the photo" "$out/empty.png" "$motion" "$out/bad/x.$format"
 bad "error: $out/notes.jpg: " "${list[0]}" "$out/notes.jpg" "$motion" "$out/bad/x.$format"
 bad "error: $out/nowhere/x.$format: no such folder" "${list[0]}" "$motion" "$out/nowhere/x.$format"
+# A graph that stops giving anything (here: the target's fit, longer than a 1 s limit) is given up.
+ACTIONTRANSFER_STALL_SECONDS=1 bad --keep-profile "error: .*nothing came out for [0-9]+ s: given up" "${list[0]}" "$motion" \
+  "$out/bad/x.$format"
 echo "ok"
