@@ -42,7 +42,7 @@ GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 #define GST_CAT_DEFAULT poseestimate_debug
 
 enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE, PROP_TRACKING,
-       PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV, PROP_PERSON };
+       PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV, PROP_PERSON, PROP_MAX_PEOPLE };
 #define DEFAULT_MIN_CONFIDENCE 0.5
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx }"
 
@@ -115,6 +115,7 @@ static gboolean start(GstPoseEstimate* self) {
       at::PeopleTrackerOptions po;
       po.pose = o;
       po.choice = at::PersonChoice::parse(s.person);
+      po.maxPeople = s.max_people;
       self->people->reset(new at::PeopleTracker(at::BlazePoseFiles::in(dir, s.variant),
                                                 at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Lite).landmarks, po));
     } else {
@@ -204,6 +205,14 @@ static gboolean negotiate(GstPoseEstimate* self, GstCaps* incaps) {
   return ok;
 }
 
+/* The frame's work is done: its time goes into the latency this element reports. */
+static void record_latency(GstPoseEstimate* self, gint64 started) {
+  if (self->latency->record(static_cast<GstClockTime>(g_get_monotonic_time() - started) * GST_USECOND)) {
+    GST_DEBUG_OBJECT(self, "latency now %" GST_TIME_FORMAT, GST_TIME_ARGS(self->latency->reported()));
+    gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+  }
+}
+
 static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
   auto* self = AT_POSE_ESTIMATE(parent);
   if ((!*self->tracker && !*self->people) || GST_VIDEO_INFO_FORMAT(&self->video) == GST_VIDEO_FORMAT_UNKNOWN) {
@@ -218,6 +227,7 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("frame %" G_GUINT64_FORMAT ": cannot map the video frame", self->frames), (nullptr));
     return GST_FLOW_ERROR;
   }
+  const gint64 started = g_get_monotonic_time();
   const GstClockTime pts = GST_BUFFER_PTS(buf);
   const double seconds = GST_CLOCK_TIME_IS_VALID(pts) ? static_cast<double>(pts) / GST_SECOND
                          : self->video.fps_n > 0 ? static_cast<double>(self->frames) * self->video.fps_d / self->video.fps_n
@@ -261,6 +271,7 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   if (!self->skeleton_out) {
     buf = gst_buffer_make_writable(buf);
     at_buffer_add_pose_meta(buf, pose, people.people);
+    record_latency(self, started);
     return gst_pad_push(self->srcpad, buf);
   }
   at::Skeleton skeleton = at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence);
@@ -286,7 +297,13 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   if (gap) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
   else if (image) at_buffer_add_image_joints_meta(out, (*self->trajectory)->camera(), *image);
   gst_buffer_unref(buf);
+  record_latency(self, started);
   return gst_pad_push(self->srcpad, out);
+}
+
+static gboolean at_pose_estimate_src_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  if (GST_QUERY_TYPE(query) == GST_QUERY_LATENCY) return AT_POSE_ESTIMATE(parent)->latency->answer(pad, parent, query);
+  return gst_pad_query_default(pad, parent, query);
 }
 
 static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
@@ -370,6 +387,7 @@ static GstStateChangeReturn at_pose_estimate_change_state(GstElement* element, G
     self->tracker->reset();
     self->people->reset();
     self->trajectory->reset();
+    self->latency->reset();
     gst_video_info_init(&self->video);
   }
   return ret;
@@ -402,6 +420,7 @@ static void at_pose_estimate_set_property(GObject* object, guint id, const GValu
       }
       break;
     }
+    case PROP_MAX_PEOPLE: s.max_people = g_value_get_int(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -424,6 +443,7 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
     case PROP_CALIBRATION_UP: g_value_set_enum(value, s.calibration_z_up ? 1 : 0); break;
     case PROP_FOV: g_value_set_double(value, s.fov); break;
     case PROP_PERSON: g_value_set_string(value, s.person.c_str()); break;
+    case PROP_MAX_PEOPLE: g_value_set_int(value, s.max_people); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -437,6 +457,7 @@ static void at_pose_estimate_finalize(GObject* object) {
   delete self->calibrated;
   delete self->settings;
   delete self->out;
+  delete self->latency;
   G_OBJECT_CLASS(at_pose_estimate_parent_class)->finalize(object);
 }
 
@@ -497,6 +518,11 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
                           "second), an identity number (as skeletonoverlay and 'actiontransfer track' show them), or x,y "
                           "(the person at that pixel where first seen); frames without that person are gaps",
                           "largest", flags));
+  g_object_class_install_property(gobject_class, PROP_MAX_PEOPLE,
+      g_param_spec_int("max-people", "Most people",
+                       "How many people are tracked at once; each costs a landmark model run a frame. 1 tracks the "
+                       "first one found only and looks for others only while nobody is tracked (the fastest: live use)",
+                       1, 16, 4, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Pose estimation", "Filter/Analyzer/Video",
@@ -516,7 +542,9 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);
+  gst_pad_set_query_function(self->srcpad, at_pose_estimate_src_query);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  self->latency = new ProcessingLatency();
   self->settings = new AtPoseEstimateSettings();
   self->settings->layout = blazepose_layout_value();
   self->tracker = new std::unique_ptr<at::PoseTracker>();

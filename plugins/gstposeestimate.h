@@ -10,6 +10,7 @@
 #include "perception/left_right.h"
 #include "perception/monocular_trajectory.h"
 #include "perception/people_tracker.h"
+#include "processing_latency.h"
 #include "skeletonstream.h"
 
 G_BEGIN_DECLS
@@ -35,6 +36,7 @@ struct AtPoseEstimateSettings {
   bool calibration_z_up = true;
   double fov = at::kDefaultDiagonalFovDegrees;  // diagonal, degrees, without a calibration
   std::string person = "largest";  // whom the skeleton stream follows (at::PersonChoice)
+  int max_people = 4;              // tracked at once
 };
 
 struct _GstPoseEstimate {
@@ -54,4 +56,5 @@ struct _GstPoseEstimate {
   guint64 frames;
   guint64 without_person;
   guint64 swaps;                                       // frames whose left and right were swapped back
+  ProcessingLatency* latency;                          // this element's time a frame, for the LATENCY query
 };

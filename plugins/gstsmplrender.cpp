@@ -243,6 +243,7 @@ static void choose_camera(GstSmplRender* self, const AtBodyPoseFrame& f) {
 static GstFlowReturn render_and_push(GstSmplRender* self, const AtBodyPoseFrame& f, GstClockTime pts,
                                      GstClockTime duration) {
   AtSmplRenderState& st = *self->state;
+  const gint64 started = g_get_monotonic_time();
   GstBuffer* out = nullptr;
   GstFlowReturn ret = gst_buffer_pool_acquire_buffer(st.pool, &out, nullptr);
   if (ret != GST_FLOW_OK) return ret;
@@ -271,7 +272,16 @@ static GstFlowReturn render_and_push(GstSmplRender* self, const AtBodyPoseFrame&
   GST_BUFFER_DURATION(out) = duration;
   GST_BUFFER_OFFSET(out) = st.frames_out;
   st.frames_out++;
+  if (self->latency->record(static_cast<GstClockTime>(g_get_monotonic_time() - started) * GST_USECOND)) {
+    GST_DEBUG_OBJECT(self, "latency now %" GST_TIME_FORMAT, GST_TIME_ARGS(self->latency->reported()));
+    gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+  }
   return gst_pad_push(self->srcpad, out);
+}
+
+static gboolean at_smpl_render_src_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  if (GST_QUERY_TYPE(query) == GST_QUERY_LATENCY) return AT_SMPL_RENDER(parent)->latency->answer(pad, parent, query);
+  return gst_pad_query_default(pad, parent, query);
 }
 
 static GstFlowReturn at_smpl_render_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
@@ -326,7 +336,9 @@ static GstFlowReturn at_smpl_render_chain(GstPad*, GstObject* parent, GstBuffer*
   }
   st.last_pts = pts;
 
-  /* Output frame k is at k / rate: each pose covers the frames that start within its span. */
+  /* Output frame k is at k / rate: each pose covers the frames that start within its span. Frames
+   * that start before this pose belong to poses that never came (dropped upstream, as a live
+   * pipeline's leaky queue does): they are skipped, not drawn late with this pose. */
   const gint fps_n = st.video.fps_n, fps_d = st.video.fps_d;
   if (fps_n <= 0 || !GST_CLOCK_TIME_IS_VALID(pts)) {
     const GstClockTime d = fps_n > 0 ? gst_util_uint64_scale_int(GST_SECOND, fps_d, fps_n) : duration;
@@ -336,6 +348,7 @@ static GstFlowReturn at_smpl_render_chain(GstPad*, GstObject* parent, GstBuffer*
   if (st.next_frame < 0)
     st.next_frame = static_cast<gint64>(gst_util_uint64_scale_ceil(pts, fps_n, fps_d * GST_SECOND));
   const GstClockTime end = GST_CLOCK_TIME_IS_VALID(duration) && duration > 0 ? pts + duration : pts + 1;
+  while (frame_time(st.next_frame) + GST_MSECOND <= pts) st.next_frame++;  // 1 ms: beyond rounding, under a frame
   GstFlowReturn ret = GST_FLOW_OK;
   while (ret == GST_FLOW_OK && frame_time(st.next_frame) < end) {
     const GstClockTime t = frame_time(st.next_frame);
@@ -388,6 +401,7 @@ static GstStateChangeReturn at_smpl_render_change_state(GstElement* element, Gst
   GstStateChangeReturn ret = GST_ELEMENT_CLASS(at_smpl_render_parent_class)->change_state(element, transition);
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) {
     reset_timeline(self, "ready");
+    self->latency->reset();
     stop(self);
   }
   return ret;
@@ -484,6 +498,7 @@ static void at_smpl_render_finalize(GObject* object) {
   auto* self = AT_SMPL_RENDER(object);
   stop(self);
   delete self->state;
+  delete self->latency;
   delete self->settings;
   G_OBJECT_CLASS(at_smpl_render_parent_class)->finalize(object);
 }
@@ -558,7 +573,9 @@ static void at_smpl_render_init(GstSmplRender* self) {
   gst_pad_set_event_function(self->sinkpad, at_smpl_render_sink_event);
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
+  gst_pad_set_query_function(self->srcpad, at_smpl_render_src_query);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  self->latency = new ProcessingLatency();
   self->settings = new AtSmplRenderSettings();
   self->state = new AtSmplRenderState();
   self->state->render.samples = DEFAULT_SAMPLES;

@@ -10,6 +10,7 @@
 #include "body/body_model.h"
 #include "render/camera.h"
 #include "render/gl_context.h"
+#include "processing_latency.h"
 #include "render/mesh_renderer.h"
 
 G_BEGIN_DECLS
@@ -64,4 +65,5 @@ struct _GstSmplRender {
   GstPad* srcpad;
   AtSmplRenderSettings* settings;
   AtSmplRenderState* state;
+  ProcessingLatency* latency;  // the time a frame takes to draw and read back, for the LATENCY query
 };

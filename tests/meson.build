@@ -63,6 +63,13 @@ batch_exe = executable('test_batch', 'test_batch.cpp',
               '-DAT_SOURCE_DIR="' + meson.project_source_root() + '"'])
 test('batch', batch_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models], timeout : 600)
 
+live_exe = executable('test_live', 'test_live.cpp',
+  dependencies : [actiontransfer_dep, gtest_dep, json_dep],
+  cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
+# Alone: its latency and rate are what a user would see, not what another test's load leaves.
+test('live', live_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models],
+  timeout : 600, is_parallel : false)
+
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])

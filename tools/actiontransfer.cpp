@@ -46,6 +46,7 @@ const char* kUsage =
     "  eval       measure a target: texture sharpness; self-reenactment against real frames\n"
     "  track      the people in a video, with the numbers --person takes\n"
     "  batch      a list of transfers, N at a time, resumable, shared out by a cluster's job array\n"
+    "  live       a camera drives the target as it comes: to a window, a file, RTP or a virtual camera\n"
     "  layouts    list the joint layouts and their joints\n"
     "  help CMD   show a command's options and examples\n";
 
@@ -454,6 +455,8 @@ int cmdTrack(int argc, char** argv);  // cmd_track.cpp
 const char* trackUsage();
 int cmdBatch(int argc, char** argv);  // cmd_batch.cpp
 const char* batchUsage();
+int cmdLive(int argc, char** argv);  // cmd_live.cpp
+const char* liveUsage();
 
 // Usage mistakes exit 2, bad input 1, each with its message.
 int runReportingErrors(int (*command)(int, char**), int argc, char** argv) {
@@ -498,6 +501,7 @@ int main(int argc, char** argv) {
     else if (argc > 2 && std::string(argv[2]) == "eval") std::fputs(evalUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "track") std::fputs(trackUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "batch") std::fputs(batchUsage(), stdout);
+    else if (argc > 2 && std::string(argv[2]) == "live") std::fputs(liveUsage(), stdout);
     else std::fputs(kUsage, stdout);
     return 0;
   }
@@ -513,6 +517,7 @@ int main(int argc, char** argv) {
   if (cmd == "eval") return flushed(runReportingErrors(cmdEval, argc, argv));
   if (cmd == "track") return flushed(runReportingErrors(cmdTrack, argc, argv));
   if (cmd == "batch") return flushed(runReportingErrors(cmdBatch, argc, argv));
+  if (cmd == "live") return flushed(runReportingErrors(cmdLive, argc, argv));
   std::fprintf(stderr, "actiontransfer: unknown command '%s'\n\n%s", cmd.c_str(), kUsage);
   return 2;
 }

@@ -180,6 +180,9 @@ void PipelineWatch::handle(GstMessage* msg) {
     case GST_MESSAGE_EOS:
       eos_ = true;
       return;
+    case GST_MESSAGE_LATENCY:  // an element's processing time changed: the sinks wait that much more or less
+      gst_bin_recalculate_latency(GST_BIN(pipeline_));
+      return;
     case GST_MESSAGE_ELEMENT:
       if (gst_is_missing_plugin_message(msg)) {
         gchar* detail = gst_missing_plugin_message_get_installer_detail(msg);

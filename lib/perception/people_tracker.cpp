@@ -239,8 +239,10 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
       inFrame.erase(inFrame.begin() + i);
       landmarks.erase(landmarks.begin() + i);
     }
-  // 3. Newcomers, at an interval (five times as often while the chosen person is lost).
-  if (inFrame.empty() || seconds - lastDetection_ >= options_.detectEvery || seconds < lastDetection_) {
+  // 3. Newcomers, at an interval (five times as often while the chosen person is lost); not while
+  // as many people as may be tracked are, since none could be added.
+  const bool room = static_cast<int>(inFrame.size()) < options_.maxPeople;
+  if (inFrame.empty() || (room && (seconds - lastDetection_ >= options_.detectEvery || seconds < lastDetection_))) {
     lastDetection_ = seconds;
     ++detections_;
     for (const PoseDetection& d : detector_.detectAll(rgb, options_.pose.minDetectionScore)) {
