@@ -347,10 +347,14 @@ static GstFlowReturn at_smpl_render_chain(GstPad*, GstObject* parent, GstBuffer*
   auto frame_time = [&](gint64 k) { return gst_util_uint64_scale(static_cast<guint64>(k), fps_d * GST_SECOND, fps_n); };
   if (st.next_frame < 0)
     st.next_frame = static_cast<gint64>(gst_util_uint64_scale_ceil(pts, fps_n, fps_d * GST_SECOND));
-  const GstClockTime end = GST_CLOCK_TIME_IS_VALID(duration) && duration > 0 ? pts + duration : pts + 1;
-  while (frame_time(st.next_frame) + GST_MSECOND <= pts) st.next_frame++;  // 1 ms: beyond rounding, under a frame
+  // Each pose takes the frames that start in [pts, pts + duration), both ends 1 ms early: beyond
+  // rounding, under a frame, so that a pose one frame long takes one frame however its time falls.
+  // A pose without a duration takes the frames up to its time.
+  const bool spanned = GST_CLOCK_TIME_IS_VALID(duration) && duration > 0;
+  const GstClockTime early = spanned ? GST_MSECOND : 0, end = spanned ? pts + duration : pts + 1;
+  while (spanned && frame_time(st.next_frame) + early <= pts) st.next_frame++;
   GstFlowReturn ret = GST_FLOW_OK;
-  while (ret == GST_FLOW_OK && frame_time(st.next_frame) < end) {
+  while (ret == GST_FLOW_OK && frame_time(st.next_frame) + early < end) {
     const GstClockTime t = frame_time(st.next_frame);
     ret = render_and_push(self, f, t, frame_time(st.next_frame + 1) - t);
     st.next_frame++;

@@ -204,6 +204,7 @@ std::vector<PoseDetection> PoseDetector::detectIn(const cv::Mat& rgb, double min
 
 PoseLandmarker::PoseLandmarker(const std::string& path) : net_(loadNet(path)) {
   outputs_ = outputLayers(net_, {"/ld_3d/", "/output_poseflag/", "/world_3d/", "/activation_segmentation/"}, path);
+  outputsWithoutMask_.assign(outputs_.begin(), outputs_.begin() + 3);
 }
 
 PoseLandmarks PoseLandmarker::run(const cv::Mat& rgb, const RegionOfInterest& region, bool withMask) {
@@ -215,7 +216,7 @@ PoseLandmarks PoseLandmarker::run(const cv::Mat& rgb, const RegionOfInterest& re
   cv::warpAffine(rgb, crop, toCrop, cv::Size(kLandmarkSize, kLandmarkSize), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   net_.setInput(cv::dnn::blobFromImage(crop, 1.0 / 255, cv::Size(), cv::Scalar(), false, false));
   std::vector<cv::Mat> out;
-  net_.forward(out, outputs_);
+  net_.forward(out, withMask ? outputs_ : outputsWithoutMask_);
   const float* ld = out[0].ptr<float>();
   const float* world = out[2].ptr<float>();
   r.poseFlag = out[1].ptr<float>()[0];

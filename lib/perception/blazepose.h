@@ -82,6 +82,7 @@ class PoseLandmarker {
  private:
   cv::dnn::Net net_;
   std::vector<std::string> outputs_;
+  std::vector<std::string> outputsWithoutMask_;  // the mask's decoder is not run unless asked for (a third of the time)
 };
 
 struct PoseTrackerOptions {
