@@ -42,6 +42,7 @@ lib_sources = files(
   'target/target_profile.cpp',
   'target/target_builder.cpp',
   'target/plate.cpp',
+  'target/keyframes.cpp',
   'target/photo_exif.cpp',
   'eval/image_metrics.cpp',
 )

@@ -1,16 +1,20 @@
 /**
  * SECTION:element-uvtexturefuse
  *
- * The target step as an element: photos of one person in (video frames carrying poseestimate's
- * meta, with its person mask), the body fitted to each (pose and camera; a calibration's camera
- * when given), the photos fused into the body's UV texture. At EOS it pushes the texture atlas
- * as one RGB frame and, when `location` is set, writes a target profile folder there
- * (profile.json, texture.png, background.png, fit_<view>.jpg) for skelretarget, smplposegen and
- * smplrender's `target` property. Frames without a person are skipped with a warning.
+ * The target step as an element: photos of one person, or a video of them, in (video frames
+ * carrying poseestimate's meta, with its person mask), the body fitted to each view (pose and
+ * camera; a calibration's camera when given), the views fused into the body's UV texture. With
+ * `keyframes` set the frames are a video: at most that many become views (lib/target/keyframes:
+ * new views of the body, sharp frames) and the background is the median of the frames where the
+ * person is not. At EOS it pushes the texture atlas as one RGB frame and, when `location` is set,
+ * writes a target profile folder there (profile.json, texture.png, background.png,
+ * fit_<view>.jpg) for skelretarget, smplposegen and smplrender's `target` property. Photos
+ * without a person are skipped with a warning; a video's are counted and said once.
  *
  * ## Example launch line
  * |[
  * gst-launch-1.0 multifilesrc location=photo%d.jpg index=0 stop-index=2 caps=image/jpeg,framerate=1/1 ! jpegdec ! videoconvert ! poseestimate tracking=false mask=true ! uvtexturefuse location=me.target ! videoconvert ! pngenc ! filesink location=texture.png
+ * gst-launch-1.0 filesrc location=turning.mp4 ! decodebin ! videoconvert ! poseestimate mask=true ! uvtexturefuse keyframes=8 location=me.target ! fakesink
  * ]|
  */
 #include "gstuvtexturefuse.h"
@@ -30,7 +34,7 @@
 GST_DEBUG_CATEGORY_STATIC(uvtexturefuse_debug);
 #define GST_CAT_DEFAULT uvtexturefuse_debug
 
-enum { PROP_0, PROP_LOCATION, PROP_ATLAS_SIZE, PROP_MODEL, PROP_CALIBRATION, PROP_CAMERAS, PROP_CALIBRATION_UP, PROP_OVERLAYS };
+enum { PROP_0, PROP_LOCATION, PROP_ATLAS_SIZE, PROP_MODEL, PROP_CALIBRATION, PROP_CAMERAS, PROP_CALIBRATION_UP, PROP_OVERLAYS, PROP_KEYFRAMES };
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx }"
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
@@ -65,6 +69,7 @@ static gboolean start(GstUvTextureFuse* self) {
   at::TargetBuildOptions o;
   o.prior = st.prior.get();
   o.atlasSize = s.atlas_size;
+  o.keyframes = std::max(1, s.keyframes);
   st.builder = std::make_unique<at::TargetBuilder>(*st.model, o);
   st.frames = 0;
   st.warned_no_mask = false;
@@ -85,7 +90,9 @@ static GstFlowReturn at_uv_texture_fuse_chain(GstPad*, GstObject* parent, GstBuf
   const AtUvTextureFuseSettings& s = *self->settings;
   const guint64 index = st.frames++;
   const AtPoseMeta* meta = at_buffer_get_pose_meta(buf);
-  if (!meta || !meta->pose || !meta->pose->found) {
+  // A video's frames without the person are the builder's to count (one warning at the end).
+  const bool counted = s.keyframes > 0 && meta && meta->pose;
+  if (!counted && (!meta || !meta->pose || !meta->pose->found)) {
     GST_ELEMENT_WARNING(self, STREAM, FAILED, ("frame %" G_GUINT64_FORMAT ": no person (%s); skipped", index,
                                                meta ? "poseestimate found none" : "no poseestimate meta on the frame"),
                         (nullptr));
@@ -103,19 +110,29 @@ static GstFlowReturn at_uv_texture_fuse_chain(GstPad*, GstObject* parent, GstBuf
   gst_video_frame_unmap(&frame);
   in.landmarks = *meta->pose;
   gst_buffer_unref(buf);
-  if (in.landmarks.mask.empty() && !st.warned_no_mask) {
+  if (in.landmarks.found && in.landmarks.mask.empty() && !st.warned_no_mask) {
     GST_ELEMENT_WARNING(self, STREAM, FAILED, ("no person mask on the frames (set poseestimate mask=true); "
                                                "the background may reach the texture"), (nullptr));
     st.warned_no_mask = true;
   }
-  const int view = st.builder->views();
-  in.name = view < static_cast<int>(st.camera_names.size()) ? st.camera_names[view] : "view" + std::to_string(view);
-  in.photo = "frame " + std::to_string(index);
+  // Photos: each frame a view, taking the next camera name; a video: every frame a candidate
+  // keyframe of the first camera.
+  const bool video = s.keyframes > 0;
+  const int view = video ? 0 : st.builder->views();
+  const std::string camera = view < static_cast<int>(st.camera_names.size()) ? st.camera_names[view] : "";
+  if (video) {
+    in.frame = static_cast<int>(index);
+    in.name = (camera.empty() ? std::string("video") : camera) + "_f" + std::to_string(index);
+    in.photo = "the video";
+  } else {
+    in.name = camera.empty() ? "view" + std::to_string(view) : camera;
+    in.photo = "frame " + std::to_string(index);
+  }
   try {
     if (!s.calibration.empty()) {
       if (view >= static_cast<int>(st.camera_names.size()))
         throw std::runtime_error("a calibration is set but `cameras` names no camera for this view");
-      in.camera = at::calibratedCamera(st.cameras, in.name, s.calibration).camera;
+      in.camera = at::calibratedCamera(st.cameras, camera, s.calibration).camera;
     }
     st.builder->addView(in);
   } catch (const std::exception& e) {
@@ -128,7 +145,7 @@ static GstFlowReturn at_uv_texture_fuse_chain(GstPad*, GstObject* parent, GstBuf
 static gboolean finish(GstUvTextureFuse* self) {
   AtUvTextureFuseState& st = *self->state;
   const AtUvTextureFuseSettings& s = *self->settings;
-  if (!st.builder || st.builder->views() == 0) {
+  if (!st.builder || (st.builder->views() == 0 && (s.keyframes == 0 || st.frames == 0))) {
     GST_ELEMENT_ERROR(self, STREAM, FAILED, ("no usable photo of the target (%" G_GUINT64_FORMAT " frames)", st.frames), (nullptr));
     return FALSE;
   }
@@ -154,6 +171,8 @@ static gboolean finish(GstUvTextureFuse* self) {
   }
   GST_INFO_OBJECT(self, "%zu views, seen %.0f%%, with the mirrored fill %.0f%%", b.profile.views.size(), 100 * b.coverage,
                   100 * b.mirroredCoverage);
+  for (const auto& note : b.keyframeNotes) GST_INFO_OBJECT(self, "%s", note.c_str());
+  GST_INFO_OBJECT(self, "background: %s", b.backgroundSource.c_str());
   GstCaps* caps = gst_caps_new_simple("video/x-raw", "format", G_TYPE_STRING, "RGB", "width", G_TYPE_INT, b.texture.cols,
                                       "height", G_TYPE_INT, b.texture.rows, "framerate", GST_TYPE_FRACTION, 0, 1, nullptr);
   gst_pad_push_event(self->srcpad, gst_event_new_caps(caps));
@@ -238,6 +257,7 @@ static void at_uv_texture_fuse_set_property(GObject* object, guint id, const GVa
       break;
     }
     case PROP_OVERLAYS: s.overlays = g_value_get_boolean(value); break;
+    case PROP_KEYFRAMES: s.keyframes = g_value_get_int(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -253,6 +273,7 @@ static void at_uv_texture_fuse_get_property(GObject* object, guint id, GValue* v
     case PROP_CAMERAS: g_value_set_string(value, s.cameras.c_str()); break;
     case PROP_CALIBRATION_UP: g_value_set_string(value, s.z_up ? "z" : "y"); break;
     case PROP_OVERLAYS: g_value_set_boolean(value, s.overlays); break;
+    case PROP_KEYFRAMES: g_value_set_int(value, s.keyframes); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -289,6 +310,11 @@ static void at_uv_texture_fuse_class_init(GstUvTextureFuseClass* klass) {
                           "z: a Z-up lab (Pose2Sim), turned Y-up as its TRC is; y: already Y-up", "z", flags));
   g_object_class_install_property(gobject_class, PROP_OVERLAYS,
       g_param_spec_boolean("overlays", "Fit overlays", "Write fit_<view>.jpg into the profile (offscreen GL)", TRUE, flags));
+  g_object_class_install_property(gobject_class, PROP_KEYFRAMES,
+      g_param_spec_int("keyframes", "Keyframes",
+                       "0: every frame is a photo of its own (at most 8); N: the frames are a video of the target, of which "
+                       "at most N become views (new views of the body, sharp frames) and the background is their median",
+                       0, at::kMaxKeyframes, 0, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "UV texture fusion", "Filter/Converter/Video",

@@ -28,6 +28,7 @@ struct AtUvTextureFuseSettings {
   std::string cameras;       // comma-separated camera names
   bool z_up = true;          // the calibration's world is Z-up (Pose2Sim)
   bool overlays = true;      // fit_<view>.jpg (needs an offscreen GL context)
+  int keyframes = 0;         // 0: photos; N: a video, at most N keyframes
 };
 
 struct AtUvTextureFuseState {

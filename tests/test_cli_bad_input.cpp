@@ -125,15 +125,21 @@ TEST_F(BadInput, EvalNamesTheVideo) {
   EXPECT_NE(full.output.find("cannot write the results to standard output"), std::string::npos) << full.output;
 }
 
-TEST_F(BadInput, TargetNamesThePhoto) {
+TEST_F(BadInput, TargetNamesThePhotoOrVideo) {
+  // A target video that is not one: the same words as for a motion video.
   for (const auto& [name, what] : badVideos()) {
-    const std::string photo = dir_ + "/" + name;
-    const Result r = run("target " + photo + " -o " + dir_ + "/t_" + name + ".target");
+    const std::string video = dir_ + "/" + name;
+    const Result r = run("target " + video + " -o " + dir_ + "/t_" + name + ".target");
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_LT(r.seconds, 30.0) << r.output;
-    EXPECT_NE(r.output.find(photo + ": "), std::string::npos) << r.output;
-    EXPECT_NE(r.output.find(name == "empty.mp4" ? "empty file" : "not a photo"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(video + ": "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(name == "empty.mp4" ? "empty file" : what), std::string::npos) << r.output;
   }
+  // A photo that is not one.
+  std::ofstream(dir_ + "/notes.jpg") << "these are my notes, not a photo\n";
+  const Result r = run("target " + dir_ + "/notes.jpg -o " + dir_ + "/t_notes.target");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find(dir_ + "/notes.jpg: not an image"), std::string::npos) << r.output;
   expectNothingLeft(dir_, "t_", "target");
   // Outputs that cannot be written are refused before the work.
   const std::string skier = dataDir() + "/images/coco_skier/000000000785.jpg";

@@ -2,6 +2,7 @@
 // and errors that name the file and what is wrong.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <Eigen/Geometry>
 
@@ -19,6 +21,7 @@
 #include "target/calibration.h"
 #include "target/target_profile.h"
 #include "target/photo_exif.h"
+#include "target/keyframes.h"
 #include "target/plate.h"
 #include "test_data.h"
 
@@ -235,4 +238,130 @@ TEST(Plate, TheMedianOfTheFramesWhereNobodyStandsIsTheRoom) {
   EXPECT_LT(cv::countNonZero(strict.seen), 160 * 120);
   EXPECT_EQ(strict.plate.at<cv::Vec3b>(50, 25), cv::Vec3b(0, 0, 0));
   EXPECT_THROW(medianBackground(frames, std::vector<cv::Mat>(frames.size() - 1)), std::invalid_argument);
+}
+
+TEST(Plate, BackgroundSamplesStayBoundedSpreadOverTheVideoAndTellAMovingCamera) {
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
+  cv::VideoCapture capture(video);
+  cv::Mat empty;
+  ASSERT_TRUE(capture.read(empty));
+  // The lab's upper half (the man stands lower): a real room's texture, for the moving camera.
+  cv::resize(empty(cv::Rect(0, 0, empty.cols, empty.rows / 2)), empty, cv::Size(160, 120), 0, 0, cv::INTER_AREA);
+  BackgroundSamples fixed(4), moving(4);
+  for (int i = 0; i < 37; ++i) {
+    cv::Mat f = empty.clone(), c = cv::Mat::zeros(empty.size(), CV_8U);
+    const cv::Rect person(10 + 3 * i, 20, 20, 80);
+    f(person).setTo(cv::Scalar(250, 20, 20));
+    c(person).setTo(255);
+    fixed.add(f, c);
+    // The same room panned a pixel a frame.
+    cv::Mat panned;
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, i, 0, 1, 0);
+    cv::warpAffine(empty, panned, shift, empty.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+    moving.add(panned, cv::Mat::zeros(empty.size(), CV_8U));
+    EXPECT_LE(fixed.size(), 4);
+  }
+  EXPECT_GE(fixed.size(), 3);
+  const MedianBackground plate = fixed.median(2);
+  cv::Mat err;
+  cv::absdiff(plate.plate, empty, err);
+  EXPECT_LT(cv::mean(err, plate.seen)[0], 1.0) << "the walker leaves no ghost";
+  // Frames from the whole walk are kept: the walker has left every pixel in at least two.
+  EXPECT_GT(cv::countNonZero(plate.seen), 0.95 * 160 * 120);
+  EXPECT_LT(fixed.stray(), 1.0);
+  EXPECT_GT(moving.stray(), kMovingCameraStray);
+  EXPECT_THROW(BackgroundSamples(2), std::invalid_argument);
+  EXPECT_THROW(fixed.add(cv::Mat(10, 10, CV_8UC3), cv::Mat(10, 10, CV_8U)), std::invalid_argument);
+}
+
+namespace {
+
+ViewDescriptor viewAt(double yaw, double sharpness = 1, double arms = 10) {
+  ViewDescriptor d;
+  d.yawDegrees = yaw;
+  d.limbDegrees = {arms, arms, 5, 5};
+  d.sharpness = sharpness;
+  return d;
+}
+
+}  // namespace
+
+TEST(Keyframes, ATurnKeepsViewsAllAroundAndTheSharpestOfAlikeOnes) {
+  KeyframeSelector s(8);
+  // Two turns in place, the second one blurred: a frame every 5 degrees.
+  for (int turn = 0; turn < 2; ++turn)
+    for (int yaw = -180; yaw < 180; yaw += 5) EXPECT_NO_THROW(s.offer(viewAt(yaw, turn ? 0.2 : 0.9)));
+  ASSERT_EQ(s.kept().size(), 8u);
+  std::vector<double> yaws;
+  for (const ViewDescriptor& d : s.kept()) {
+    yaws.push_back(d.yawDegrees);
+    EXPECT_EQ(d.sharpness, 0.9) << "a blurred frame replaced a sharp one alike";
+  }
+  std::sort(yaws.begin(), yaws.end());
+  for (size_t i = 0; i < yaws.size(); ++i) {
+    const double gap = i + 1 < yaws.size() ? yaws[i + 1] - yaws[i] : yaws[0] + 360 - yaws[i];
+    EXPECT_GE(gap, 25.0) << "kept views bunch together";
+    EXPECT_LE(gap, 70.0) << "a side of the body has no view";
+  }
+  // A video that stays on one side (a man balancing, facing the camera) spreads its views over
+  // his poses: arms down and raised are both kept.
+  KeyframeSelector still(8);
+  for (int i = 0; i < 100; ++i) still.offer(viewAt(5 * std::sin(i * 0.3), 0.9, 10 + 140 * (0.5 - 0.5 * std::cos(i * 0.1))));
+  double lowest = 180, highest = 0;
+  for (const ViewDescriptor& d : still.kept()) lowest = std::min(lowest, d.limbDegrees[0]), highest = std::max(highest, d.limbDegrees[0]);
+  EXPECT_LT(lowest, 25.0);
+  EXPECT_GT(highest, 130.0);
+  // While there is room every view stays.
+  KeyframeSelector few(3);
+  EXPECT_EQ(few.offer(viewAt(0)), 0);
+  EXPECT_EQ(few.offer(viewAt(0)), 1);
+  EXPECT_EQ(few.offer(viewAt(1)), 2);
+  EXPECT_EQ(few.offer(viewAt(0.5, 0.5)), -1) << "alike and blurrier: dropped";
+  EXPECT_THROW(KeyframeSelector(0), std::invalid_argument);
+  // The order: the sharp, frontal view first, then the farthest.
+  const std::vector<int> order = viewOrder({viewAt(90), viewAt(5), viewAt(0, 0.3), viewAt(180), viewAt(100)});
+  ASSERT_EQ(order.size(), 5u);
+  EXPECT_EQ(order[0], 1);
+  EXPECT_EQ(order[1], 3);
+  EXPECT_EQ(frameRanges({7, 3, 4, 5, 12, 9, 8}), "3-5, 7-9, 12");
+}
+
+TEST(Keyframes, SharpnessTellsABlurredFrameFromASharpOne) {
+  AT_DATA_FILE(photo, "images/coco_skier/000000000785.jpg");
+  cv::Mat rgb = cv::imread(photo);
+  ASSERT_FALSE(rgb.empty());
+  cv::cvtColor(rgb, rgb, cv::COLOR_BGR2RGB);
+  const cv::Rect all(0, 0, rgb.cols, rgb.rows);
+  const double sharp = frameSharpness(rgb, all);
+  cv::Mat soft, smeared;
+  cv::GaussianBlur(rgb, soft, cv::Size(0, 0), 2.5);
+  // Motion blur: a 15-px horizontal streak.
+  cv::filter2D(rgb, smeared, -1, cv::Mat::ones(1, 15, CV_32F) / 15.0);
+  const double blurred = frameSharpness(soft, all), moved = frameSharpness(smeared, all);
+  std::printf("sharpness: photo %.3f, Gaussian 2.5 px %.3f, 15-px motion %.3f\n", sharp, blurred, moved);
+  EXPECT_GT(sharp, kBlurredSharpness);
+  EXPECT_LT(blurred, kBlurredSharpness);
+  EXPECT_LT(moved, kBlurredSharpness);
+  // Brighter or darker, the same picture is as sharp.
+  cv::Mat dim;
+  rgb.convertTo(dim, -1, 0.5);
+  EXPECT_NEAR(frameSharpness(dim, all), sharp, 0.08);
+  EXPECT_EQ(frameSharpness(cv::Mat(100, 100, CV_8UC3, cv::Scalar(90, 90, 90)), all), 0.0) << "a flat picture";
+}
+
+TEST(Keyframes, TheFrameEdgeCutsOffAPersonWhoseLandmarksReachIt) {
+  PoseLandmarks l;
+  l.found = true;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    l.image[i] = Eigen::Vector3d(300 + (i % 3) * 20, 100 + i * 12, 0);
+    l.presence[i] = 0.9;
+  }
+  EXPECT_FALSE(cutOffByFrameEdge(l, 640, 520));
+  EXPECT_TRUE(cutOffByFrameEdge(l, 640, 480)) << "the feet below the frame";
+  l.presence[kBlazePoseLandmarks - 1] = l.presence[kBlazePoseLandmarks - 2] = 0.1;
+  l.presence[kBlazePoseLandmarks - 3] = l.presence[kBlazePoseLandmarks - 4] = 0.1;
+  EXPECT_FALSE(cutOffByFrameEdge(l, 640, 480)) << "landmarks the model does not place on the body do not count";
+  const cv::Rect box = personBox(l, 640, 520);
+  EXPECT_LT(box.y, 100);
+  EXPECT_GT(box.br().y, 100 + 32 * 12);
 }

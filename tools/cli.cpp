@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
+
 std::string env(const char* name, const char* fallback) {
   const char* v = std::getenv(name);
   return v ? v : fallback;

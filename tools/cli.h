@@ -24,6 +24,9 @@ struct Args {
 // The environment variable's value, or `fallback` when it is not set.
 std::string env(const char* name, const char* fallback);
 
+// A value in double quotes, for a gst-launch description (a path with spaces stays one value).
+std::string inQuotes(const std::string& s);
+
 // Prints the problem and the usage, exits with status 2.
 [[noreturn]] void usageError(const std::string& what, const char* usage);
 // -h/--help print `usage` and exit 0; -o is --output, -q is --quiet; "--key=value" works too.

@@ -72,7 +72,6 @@ const char* kEvalUsage =
     "  actiontransfer eval --target man.target --motion S00_P00_T01_BalancingTrial_0-100.trc \\\n"
     "      --calibration Calib_cams01-03.toml --camera cam03 --video cam03.mp4 --save-frames out/eval\n";
 
-std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 
 

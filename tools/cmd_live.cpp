@@ -75,7 +75,6 @@ void askStop(int) { stopAsked = true; }
 bool endsWith(const std::string& s, const std::string& e) {
   return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
 }
-std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 bool parseSize(const std::string& text, int& w, int& h) {
   const auto x = text.find('x');

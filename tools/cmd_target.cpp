@@ -1,9 +1,11 @@
 // actiontransfer target PHOTO... -o person.target: the target step from photos (lib/target).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,18 +14,22 @@
 #include "common/error.h"
 #include "fit/pose_prior.h"
 #include "motion/text_lines.h"
+#include "perception/people_tracker.h"
 #include "render/gl_context.h"
 #include "target/target_builder.h"
 
 namespace {
 
 const char* kTargetUsage =
-    "Usage: actiontransfer target PHOTO... -o DIR.target [--calibration FILE [--cameras NAME,...]] [OPTIONS]\n"
+    "Usage: actiontransfer target PHOTO|VIDEO... -o DIR.target [--calibration FILE [--cameras NAME,...]] [OPTIONS]\n"
     "\n"
-    "Builds a target profile from photos of one person (1 to 8; front, side and back are best):\n"
-    "BlazePose finds the person, the body model is fitted to each photo (pose and camera), one body\n"
-    "shape is fitted to all the silhouettes, the photos are fused into the body's UV texture, and\n"
-    "the first photo without the person becomes the background. Writes DIR/profile.json, texture.png, background.png and fit_<photo>.jpg.\n"
+    "Builds a target profile from photos of one person (1 to 8; front, side and back are best) or\n"
+    "videos of them (turning once in place is best), or both: BlazePose finds the person, a video's\n"
+    "keyframes are chosen (views of the body not yet seen, sharp frames; --keyframes at most), the\n"
+    "body model is fitted to each view (pose and camera), one body shape is fitted to all the\n"
+    "silhouettes, the views are fused into the body's UV texture, and the first input without the\n"
+    "person becomes the background (a fixed camera's video: the median of its frames where the\n"
+    "person is not). Writes DIR/profile.json, texture.png, background.png and fit_<view>.jpg.\n"
     "\n"
     "Options:\n"
     "  -o DIR               the profile folder to write\n"
@@ -36,10 +42,55 @@ const char* kTargetUsage =
     "  --atlas N            texture size in texels (default 1024)\n"
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
     "  --no-shape           keep the average body (no shape fit to the silhouettes)\n"
+    "  --keyframes N        views a video gives at most (1-16, default 8)\n"
+    "  --person P           in a video: largest (default), a number ('actiontransfer track' numbers\n"
+    "                       them) or x,y: who the target is ('transfer' calls it --target-person)\n"
     "\n"
     "Example:\n"
     "  actiontransfer target front.jpg side.jpg back.jpg -o me.target\n"
-    "  actiontransfer target cam01.png cam02.png --calibration Calib.toml -o man.target\n";
+    "  actiontransfer target cam01.png cam02.png --calibration Calib.toml -o man.target\n"
+    "  actiontransfer target turning.mp4 -o me.target\n";
+
+// A video of the target, frame by frame into the builder: the chosen person (PeopleTracker, with
+// the mask) and how many people the frame has.
+void addTargetVideo(at::TargetBuilder& builder, const std::string& video, const std::optional<at::CalibratedCamera>& camera,
+                    int source, const at::TargetBuildOptions& o, const std::string& person) {
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(video, ec);
+  if (ec) throw at::InputError(video, 0, "cannot read it (" + ec.message() + ")");
+  if (bytes == 0) throw at::InputError(video, 0, "empty file");
+  at::PeopleTrackerOptions po;
+  po.pose.mask = true;
+  po.pose.smoothing = false;
+  po.choice = at::PersonChoice::parse(person);
+  at::PeopleTracker tracker(at::BlazePoseFiles::in(o.poseModelDir, o.variant),
+                            at::BlazePoseFiles::in(o.poseModelDir, at::BlazePoseVariant::Lite).landmarks, po);
+  FramePuller frames("filesrc name=input location=" + inQuotes(video) + " ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB",
+                     video);
+  const std::string stem = std::filesystem::path(video).stem().string();
+  Progress progress;
+  cv::Mat rgb;
+  GstClockTime pts = GST_CLOCK_TIME_NONE;
+  int index = 0;
+  while (frames.pull(rgb, [&](GstBuffer* b) { pts = GST_BUFFER_PTS(b); })) {
+    at::TargetViewInput in;
+    in.rgb = rgb;
+    in.photo = video;
+    in.source = source;
+    in.frame = index;
+    in.name = (camera ? camera->name : stem) + "_f" + std::to_string(index);
+    if (camera) in.camera = camera->camera;
+    const double seconds = GST_CLOCK_TIME_IS_VALID(pts) ? static_cast<double>(pts) / GST_SECOND : index / 30.0;
+    at::PeopleFrame pf = tracker.process(rgb, seconds);
+    in.people = static_cast<int>(pf.people.size());
+    if (pf.chosen >= 0) in.landmarks = std::move(pf.people[pf.chosen]);
+    builder.addView(in);
+    ++index;
+    progress.update(video + ": frame " + std::to_string(index), -1);
+  }
+  progress.finish();
+  if (index == 0) throw PipelineFailure(video + ": no video frames (empty, truncated or damaged?)");
+}
 
 }  // namespace
 
@@ -53,7 +104,16 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   const bool zUp = up == "z";
   const int atlas = std::atoi(a.get("--atlas", "1024").c_str());
   if (photos.empty() || out.empty()) usageError("the target step needs photos and a profile folder", usage);
-  if (photos.size() > 8) usageError("at most 8 photos", usage);
+  if (std::count_if(photos.begin(), photos.end(), [](const std::string& p) { return !at::isVideoFile(p); }) > 8)
+    usageError("at most 8 photos", usage);
+  const int keyframes = std::atoi(a.get("--keyframes", std::to_string(at::kDefaultKeyframes)).c_str());
+  if (keyframes < 1 || keyframes > at::kMaxKeyframes) usageError("--keyframes must be 1..16", usage);
+  const std::string person = a.get("--target-person", a.get("--person", "largest"));
+  try {
+    at::PersonChoice::parse(person);
+  } catch (const std::exception& e) {
+    usageError(std::string("--person: ") + e.what(), usage);
+  }
   if (atlas < 64 || atlas > 4096) usageError("--atlas must be 64..4096", usage);
   if (!cameraNames.empty() && cameraNames.size() != photos.size())
     usageError("--cameras names " + std::to_string(cameraNames.size()) + " cameras for " + std::to_string(photos.size()) +
@@ -67,6 +127,7 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
                                                                                   : at::BlazePoseVariant::Full;
   o.atlasSize = atlas;
   o.fitShape = !a.flag("--no-shape");
+  o.keyframes = keyframes;
   const at::BodyModel m = at::loadAnyBodyModel(model);
   std::unique_ptr<at::PosePrior> prior;
   const std::string priorPath = env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR);
@@ -94,7 +155,17 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
     }
     list.push_back(p);
   }
-  const at::TargetBuild b = at::buildTarget(m, list, o);
+  at::TargetBuilder builder(m, o);
+  std::unique_ptr<at::TargetPhotoReader> reader;
+  for (size_t i = 0; i < list.size(); ++i) {
+    if (at::isVideoFile(list[i].path)) {
+      addTargetVideo(builder, list[i].path, list[i].camera, static_cast<int>(i), o, person);
+    } else {
+      if (!reader) reader = std::make_unique<at::TargetPhotoReader>(o);
+      builder.addView(reader->read(list[i], static_cast<int>(i)));
+    }
+  }
+  const at::TargetBuild b = builder.finish();
   for (const auto& w : b.warnings) std::fprintf(stderr, "actiontransfer: warning: %s\n", w.c_str());
   at::writeTarget(b, folder.writePath());
   folder.commit();
@@ -104,19 +175,31 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   if (b.floor)
     std::printf("floor (from the body in %s): the camera %.2f m above it, looking %.1f degrees %s\n", photos[0].c_str(),
                 b.floor->cameraHeight, std::abs(b.floor->cameraPitchDegrees), b.floor->cameraPitchDegrees >= 0 ? "down" : "up");
+  for (const auto& note : b.keyframeNotes) std::printf("%s\n", note.c_str());
   std::printf("%s: %zu views, texture %dx%d (seen %.0f%%, with the mirrored fill %.0f%%)\n", out.c_str(),
               b.profile.views.size(), b.texture.cols, b.texture.rows, 100 * b.coverage, 100 * b.mirroredCoverage);
+  if (!b.coverageByViews.empty()) {
+    std::printf("skin area seen:");
+    const size_t n = b.coverageByViews.size();
+    for (size_t k = 0; k < n; ++k)
+      if (k == 0 || k == 2 || k + 1 == n)
+        std::printf("%s %d %s %.1f%%", k ? "," : "", b.coverageByViews[k].views, b.coverageByViews[k].views == 1 ? "view" : "views",
+                    100 * b.coverageByViews[k].area);
+    std::printf("\n");
+  }
+  if (!b.backgroundSource.empty()) std::printf("background: %s\n", b.backgroundSource.c_str());
 }
 
 const std::vector<std::string>& targetOptions() {
   static const std::vector<std::string> options = {"--calibration", "--calibration-up", "--cameras", "--pose-model", "--atlas",
-                                                   "--model"};
+                                                   "--model", "--keyframes", "--target-person"};
   return options;
 }
 
 int cmdTarget(int argc, char** argv) {
   std::vector<std::string> withValue = targetOptions();
   withValue.push_back("--output");
+  withValue.push_back("--person");
   const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape"}, kTargetUsage, true);
   makeTarget(a.positional, a, a.outputs.empty() ? "" : a.outputs.back(), kTargetUsage);
   return 0;

@@ -63,7 +63,6 @@ bool endsWith(const std::string& s, const std::string& e) {
   return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
 }
 
-std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 }  // namespace
 

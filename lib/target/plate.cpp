@@ -79,4 +79,47 @@ MedianBackground medianBackground(const std::vector<cv::Mat>& frames, const std:
   return b;
 }
 
+BackgroundSamples::BackgroundSamples(int capacity) : capacity_(capacity) {
+  if (capacity < 3) throw std::invalid_argument("BackgroundSamples: at least 3 frames are needed for a median");
+}
+
+void BackgroundSamples::add(const cv::Mat& rgb, const cv::Mat& covered) {
+  if (rgb.type() != CV_8UC3 || covered.type() != CV_8U || covered.size() != rgb.size())
+    throw std::invalid_argument("BackgroundSamples: an 8-bit RGB frame and an 8-bit mask of its size are needed");
+  if (!frames_.empty() && rgb.size() != frames_[0].size())
+    throw std::invalid_argument("BackgroundSamples: the frames change size");
+  if (offered_++ % stride_ != 0) return;
+  if (static_cast<int>(frames_.size()) == capacity_) {
+    // Full: keep every second frame and take every second one from now on.
+    std::vector<cv::Mat> f, c;
+    for (std::size_t i = 0; i < frames_.size(); i += 2) f.push_back(frames_[i]), c.push_back(covered_[i]);
+    frames_.swap(f);
+    covered_.swap(c);
+    stride_ *= 2;
+    if ((offered_ - 1) % stride_ != 0) return;
+  }
+  frames_.push_back(rgb.clone());
+  covered_.push_back(covered.clone());
+}
+
+MedianBackground BackgroundSamples::median(int minFrames) const {
+  if (frames_.empty()) throw std::invalid_argument("BackgroundSamples: no frames");
+  return medianBackground(frames_, covered_, minFrames);
+}
+
+double BackgroundSamples::stray() const {
+  std::vector<double> stray;
+  for (std::size_t i = 1; i < frames_.size(); ++i) {
+    const cv::Mat clear = (covered_[i] == 0) & (covered_[i - 1] == 0);
+    if (cv::countNonZero(clear) == 0) continue;
+    cv::Mat diff;
+    cv::absdiff(frames_[i], frames_[i - 1], diff);
+    const cv::Scalar m = cv::mean(diff, clear);
+    stray.push_back((m[0] + m[1] + m[2]) / 3);
+  }
+  if (stray.empty()) return 0;
+  std::nth_element(stray.begin(), stray.begin() + stray.size() / 2, stray.end());
+  return stray[stray.size() / 2];
+}
+
 }  // namespace at

@@ -36,4 +36,29 @@ struct MedianBackground {
 MedianBackground medianBackground(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& covered,
                                   int minFrames = 3);
 
+// The frames of a video kept for its median background, with bounded memory: every frame while
+// there is room, then every second one, every fourth..., so the kept frames spread over the whole
+// video whatever its length (at most `capacity`, 16 by default: about 130 MB at 1080x1920).
+class BackgroundSamples {
+ public:
+  explicit BackgroundSamples(int capacity = 16);
+  // A frame (8-bit RGB) and where the person is in it (8-bit, non-zero: covered, margin included).
+  void add(const cv::Mat& rgb, const cv::Mat& covered);
+  int size() const { return static_cast<int>(frames_.size()); }
+  // The median background of the kept frames (see medianBackground).
+  MedianBackground median(int minFrames = 3) const;
+  // How far the kept frames stray from one another where the person covers neither: the median
+  // over consecutive kept frames of their mean absolute difference (0..255). A fixed camera gives
+  // the video's noise (a few levels); a moving one, the room's texture moved.
+  double stray() const;
+
+ private:
+  int capacity_;
+  long offered_ = 0;
+  long stride_ = 1;
+  std::vector<cv::Mat> frames_, covered_;
+};
+// Above this stray the frames are not of a fixed camera, and no median is taken.
+constexpr double kMovingCameraStray = 12.0;
+
 }  // namespace at

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <memory>
 
 #include <opencv2/imgcodecs.hpp>
@@ -17,6 +19,7 @@
 #include "fit/pose_fitter.h"
 #include "fit/shape_fit.h"
 #include "target/photo_exif.h"
+#include "target/keyframes.h"
 #include "target/plate.h"
 #include "texture/uv_texture.h"
 
@@ -45,9 +48,39 @@ struct TargetBuilder::Impl {
   struct Fitted {
     TargetViewInput input;
     ViewFit fit;
+    bool isFitted = false;  // a video's keyframe is fitted at finish, once it is known to be kept
+    double sharpness = 1;
   };
-  std::vector<Fitted> fitted;
+  std::vector<Fitted> fitted;  // the photos, fitted as they come
+  // A target video: its keyframes so far, its frames for the background, and what its frames were like.
+  struct Video {
+    std::string file;
+    KeyframeSelector selector;
+    std::vector<Fitted> keyframes;  // by the selector's slot
+    BackgroundSamples background;
+    int frames = 0, withPerson = 0;
+    std::vector<int> cutOff, blurred, crowded;
+    std::map<int, int> crowdSize;  // most people seen in one frame
+    int person = 0;                // the identity followed (0: not tracked)
+    explicit Video(int keyframes) : selector(keyframes) {}
+  };
+  std::map<int, Video> videos;
+  std::vector<int> sourceOrder;  // sources in the order they first came
+  int photos = 0;
   Impl(const BodyModel& model, const TargetBuildOptions& o) : m(model), options(o) {}
+  void noteSource(int source) {
+    if (std::find(sourceOrder.begin(), sourceOrder.end(), source) == sourceOrder.end()) sourceOrder.push_back(source);
+  }
+  ViewFit fitOne(const TargetViewInput& in, const std::vector<double>& shape) const {
+    ViewFitOptions vo;
+    vo.prior = options.prior;
+    vo.focalPixels = in.focalPixels;
+    try {
+      return fitView(m, shape, in.landmarks, in.rgb.cols, in.rgb.rows, in.camera, vo);
+    } catch (const std::exception& e) {
+      throw InputError(in.photo, 0, (in.frame >= 0 ? "frame " + std::to_string(in.frame) + ": " : std::string()) + e.what());
+    }
+  }
 };
 
 TargetBuilder::TargetBuilder(const BodyModel& m, const TargetBuildOptions& options) : impl_(std::make_unique<Impl>(m, options)) {
@@ -61,31 +94,77 @@ TargetBuilder::~TargetBuilder() = default;
 
 void TargetBuilder::setOverlayContext(GlContext* context) { impl_->options.overlayContext = context; }
 
-int TargetBuilder::views() const { return static_cast<int>(impl_->fitted.size()); }
+int TargetBuilder::views() const {
+  int n = static_cast<int>(impl_->fitted.size());
+  for (const auto& [source, v] : impl_->videos) n += static_cast<int>(v.keyframes.size());
+  return n;
+}
 
 void TargetBuilder::addView(const TargetViewInput& in) {
+  if (in.frame >= 0) return addFrame(in);
   TargetBuild& b = impl_->build;
   const PoseLandmarks& l = in.landmarks;
   if (in.rgb.empty() || in.rgb.type() != CV_8UC3) throw InputError(in.photo, 0, "not an RGB image");
   if (!l.found) throw InputError(in.photo, 0, "no person found in the photo");
-  if (impl_->fitted.size() >= 8) throw InputError(in.photo, 0, "at most 8 photos make a target");
+  if (impl_->photos >= 8) throw InputError(in.photo, 0, "at most 8 photos make a target");
   if (in.people > 1)
     b.warnings.push_back(in.photo + ": " + std::to_string(in.people) +
                          " people in the photo; the target is the most likely one, the others may mark the texture");
   if (l.region.size < 0.25 * std::max(in.rgb.cols, in.rgb.rows))
     b.warnings.push_back(in.photo + ": the person is small in the photo; the texture will be coarse");
-  ViewFitOptions vo;
-  vo.prior = impl_->options.prior;
-  vo.focalPixels = in.focalPixels;
-  Impl::Fitted f{in, {}};
-  try {
-    f.fit = fitView(impl_->m, b.profile.shape, l, in.rgb.cols, in.rgb.rows, in.camera, vo);
-  } catch (const std::exception& e) {
-    throw InputError(in.photo, 0, e.what());
-  }
+  Impl::Fitted f{in, {}, true, 1.0};
+  f.fit = impl_->fitOne(in, b.profile.shape);
   if (f.fit.reprojectionRms > 0.05 * l.region.size)
     b.warnings.push_back(in.photo + ": the body fits the landmarks loosely (" + std::to_string(f.fit.reprojectionRms) + " px)");
+  impl_->noteSource(in.source);
   impl_->fitted.push_back(std::move(f));
+  ++impl_->photos;
+}
+
+// A video's frame: counted, offered to the keyframe choice, kept for the background.
+void TargetBuilder::addFrame(const TargetViewInput& in) {
+  if (in.rgb.empty() || in.rgb.type() != CV_8UC3) throw InputError(in.photo, 0, "frame " + std::to_string(in.frame) + ": not an RGB image");
+  auto it = impl_->videos.find(in.source);
+  if (it == impl_->videos.end()) {
+    it = impl_->videos.emplace(in.source, Impl::Video(std::clamp(impl_->options.keyframes, 1, kMaxKeyframes))).first;
+    it->second.file = in.photo;
+    impl_->noteSource(in.source);
+  }
+  Impl::Video& v = it->second;
+  ++v.frames;
+  const PoseLandmarks& l = in.landmarks;
+  if (in.people > 1) {
+    v.crowded.push_back(in.frame);
+    v.crowdSize[in.people]++;
+  }
+  if (!l.found) return;
+  ++v.withPerson;
+  if (l.person > 0) v.person = l.person;
+  const int w = in.rgb.cols, h = in.rgb.rows;
+  const cv::Rect box = personBox(l, w, h);
+  const double sharpness = frameSharpness(in.rgb, box);
+  const bool cut = cutOffByFrameEdge(l, w, h);
+  if (cut) v.cutOff.push_back(in.frame);
+  if (sharpness < kBlurredSharpness) v.blurred.push_back(in.frame);
+  // Where the person is, with a margin for the mask's soft edge and the shadow at the feet.
+  cv::Mat covered;
+  if (!l.mask.empty()) {
+    covered = l.mask > 0.5;
+  } else {
+    covered = cv::Mat::zeros(h, w, CV_8U);
+    cv::rectangle(covered, box, cv::Scalar(255), cv::FILLED);
+  }
+  const int grow = 2 * std::max(3, static_cast<int>(0.01 * box.height)) + 1;
+  cv::dilate(covered, covered, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(grow, grow)));
+  v.background.add(in.rgb, covered);
+  // A frame the edge cuts counts as a blurry one in the choice: an uncut frame alike wins.
+  const int slot = v.selector.offer(describeView(l, cut ? 0.25 * sharpness : sharpness));
+  if (slot < 0) return;
+  Impl::Fitted f{in, {}, false, sharpness};
+  f.input.rgb = in.rgb.clone();  // the caller's buffer may be reused
+  if (!l.mask.empty()) f.input.landmarks.mask = l.mask.clone();
+  if (slot == static_cast<int>(v.keyframes.size())) v.keyframes.push_back(std::move(f));
+  else v.keyframes[slot] = std::move(f);
 }
 
 // One shape for every photo (silhouettes and joints), then each photo's pose and camera again
@@ -121,11 +200,94 @@ void TargetBuilder::fitTheShape(TargetBuild& b) {
   }
 }
 
+// The videos' keyframes fitted and put among the photos, every input's views in the order the
+// inputs came (a video's most frontal, sharpest keyframe first); what the frames were like, said.
+void TargetBuilder::takeTheKeyframes(TargetBuild& b) {
+  std::vector<Impl::Fitted> views;
+  for (int source : impl_->sourceOrder) {
+    for (Impl::Fitted& f : impl_->fitted)
+      if (f.input.source == source) views.push_back(std::move(f));
+    auto it = impl_->videos.find(source);
+    if (it == impl_->videos.end()) continue;
+    Impl::Video& v = it->second;
+    const std::string& file = v.file;
+    if (v.withPerson == 0) throw InputError(file, 0, "nobody found in any of its " + std::to_string(v.frames) + " frames");
+    if (!v.crowded.empty()) {
+      int most = v.crowdSize.rbegin()->first;
+      b.warnings.push_back(file + ": " + std::to_string(most) + " people in frames " + frameRanges(v.crowded) +
+                           "; the target is " + (v.person > 0 ? "person " + std::to_string(v.person) : std::string("the most likely one")) +
+                           " (--person chooses; 'actiontransfer track' numbers them)");
+    }
+    if (static_cast<int>(v.cutOff.size()) == v.withPerson)
+      b.warnings.push_back(file + ": the frame's edge cuts the person off in every frame (" + frameRanges(v.cutOff) +
+                           "); what it hides is filled in, not seen");
+    else if (!v.cutOff.empty())
+      b.warnings.push_back(file + ": the frame's edge cuts the person off in frames " + frameRanges(v.cutOff) +
+                           " (used only where no whole view is alike)");
+    if (static_cast<int>(v.blurred.size()) == v.withPerson)
+      b.warnings.push_back(file + ": blurred throughout (frames " + frameRanges(v.blurred) +
+                           "): the texture will be soft; a video with less motion or a faster shutter gives more detail");
+    else if (!v.blurred.empty() && static_cast<int>(v.blurred.size()) * 4 >= v.withPerson)
+      b.warnings.push_back(file + ": blurred frames " + frameRanges(v.blurred) + " (sharper ones are preferred)");
+    std::vector<ViewDescriptor> kept = v.selector.kept();
+    std::vector<int> frames;
+    int fittedHere = 0;
+    for (int slot : viewOrder(kept)) {
+      Impl::Fitted& f = v.keyframes[slot];
+      try {
+        f.fit = impl_->fitOne(f.input, b.profile.shape);
+      } catch (const InputError& e) {
+        b.warnings.push_back(std::string(e.what()) + "; that keyframe is left out");
+        continue;
+      }
+      f.isFitted = true;
+      frames.push_back(f.input.frame);
+      ++fittedHere;
+      views.push_back(std::move(f));
+    }
+    if (fittedHere == 0) throw InputError(file, 0, "the body could not be fitted to any keyframe");
+    b.keyframeNotes.push_back(file + ": " + std::to_string(fittedHere) + " keyframes of " + std::to_string(v.frames) +
+                              " frames (" + std::to_string(v.withPerson) + " with the person): " + frameRanges(frames));
+  }
+  impl_->fitted = std::move(views);
+  impl_->videos.clear();  // their frames are the views' now; the background samples stay below
+}
+
+namespace {
+
+// The plate of a fixed camera's video: the median of its frames where the person does not stand,
+// what no frame shows inpainted. Empty when `main` is a photo or the camera moved.
+cv::Mat videoPlate(const TargetViewInput& main, std::map<int, BackgroundSamples>& backgrounds, std::string& how) {
+  if (main.frame < 0) return {};
+  auto it = backgrounds.find(main.source);
+  if (it == backgrounds.end() || it->second.size() < 3) return {};
+  const BackgroundSamples& samples = it->second;
+  const MedianBackground median = samples.median(std::min(3, samples.size()));
+  const double stray = samples.stray();
+  char text[256];
+  if (stray > kMovingCameraStray) {
+    std::snprintf(text, sizeof text, "%s, frame %d with the person inpainted (the camera moves: its frames differ by %.1f levels)",
+                  main.photo.c_str(), main.frame, stray);
+    how = text;
+    return {};
+  }
+  const cv::Mat unseen = median.seen == 0;
+  std::snprintf(text, sizeof text, "%s: the median of %d frames where the person is not (%.1f%% of the picture never clear, inpainted)",
+                main.photo.c_str(), samples.size(), 100.0 * cv::countNonZero(unseen) / unseen.total());
+  how = text;
+  return inpaintPlate(median.plate, unseen);
+}
+
+}  // namespace
+
 TargetBuild TargetBuilder::finish() {
-  if (impl_->fitted.empty()) throw InputError("", 0, "no photos of the target");
+  if (impl_->fitted.empty() && impl_->videos.empty()) throw InputError("", 0, "no photos of the target");
   const BodyModel& m = impl_->m;
   TargetBuild b = impl_->build;
   TargetProfile& p = b.profile;
+  std::map<int, BackgroundSamples> backgrounds;
+  for (auto& [source, v] : impl_->videos) backgrounds.emplace(source, std::move(v.background));
+  takeTheKeyframes(b);
   if (impl_->options.fitShape) fitTheShape(b);
   const Vertices shaped = shapedVertices(m, p.shape);
   const JointPositions rest = regressJoints(m, shaped);
@@ -162,7 +324,7 @@ TargetBuild TargetBuilder::finish() {
     const ViewFit& fit = impl_->fitted[i].fit;
     TargetView view;
     view.name = in.name;
-    view.photo = in.photo;
+    view.photo = in.frame >= 0 ? in.photo + "#frame=" + std::to_string(in.frame) : in.photo;
     view.camera = fit.camera;
     view.pose = fit.pose;
     view.translation = fit.translation;
@@ -174,6 +336,8 @@ TargetBuild TargetBuilder::finish() {
     tv.skin = skin(m, shaped, rest, posed, fit.pose);
     if (!in.landmarks.mask.empty()) tv.personMask = in.landmarks.mask > 0.5;
     samples.push_back(sampleView(m, map, tv));
+    // A blurred frame's colours weigh less than a sharp one's where both see the skin.
+    samples.back().weight *= std::max(0.1, impl_->fitted[i].sharpness);
     if (i == 0) {
       // Where the target stood: between the ankles, on the lowest skin point.
       const Eigen::Vector3d feet = 0.5 * (posed.joints[7] + posed.joints[8]);
@@ -182,9 +346,26 @@ TargetBuild TargetBuilder::finish() {
       cv::Mat hole = tv.personMask;
       if (hole.empty()) hole = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
       cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
-      b.background = inpaintPlate(in.rgb, hole);
+      b.background = videoPlate(in, backgrounds, b.backgroundSource);
+      if (b.background.empty()) {
+        b.background = inpaintPlate(in.rgb, hole);
+        if (b.backgroundSource.empty())
+          b.backgroundSource = view.photo + " with the person inpainted (" + plateInpaintName(kPlateInpaint) + ")";
+      }
     }
     if (overlayRenderer) b.overlays.push_back(fitOverlay(*overlayRenderer, fit, in.rgb));
+  }
+  {
+    cv::Mat seen = cv::Mat::zeros(map.size, map.size, CV_8U);
+    double area = 0;
+    for (float a : map.area) area += a;
+    for (size_t k = 0; k < samples.size(); ++k) {
+      seen |= samples[k].weight > 0;
+      double seenArea = 0;
+      for (int t = 0; t < map.size * map.size; ++t)
+        if (seen.data[t]) seenArea += map.area[t];
+      b.coverageByViews.push_back({static_cast<int>(k) + 1, area > 0 ? seenArea / area : 0});
+    }
   }
   const FusedTexture fused = fuseViews(map, samples, mirror);
   b.texture = fused.atlas;
@@ -194,38 +375,58 @@ TargetBuild TargetBuilder::finish() {
   return b;
 }
 
+bool isVideoFile(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* video : {".mp4", ".mov", ".mkv", ".webm", ".avi", ".m4v", ".mpg", ".mpeg", ".ogv", ".ts", ".y4m"})
+    if (ext == video) return true;
+  return false;
+}
+
+struct TargetPhotoReader::Impl {
+  PoseTracker tracker;
+  PoseDetector people;
+  static PoseTrackerOptions trackerOptions() {
+    PoseTrackerOptions to;
+    to.mask = true;
+    to.smoothing = false;
+    return to;
+  }
+  explicit Impl(const TargetBuildOptions& o)
+      : tracker(BlazePoseFiles::in(o.poseModelDir, o.variant), trackerOptions()),
+        people(BlazePoseFiles::in(o.poseModelDir, o.variant).detector) {}
+};
+
+TargetPhotoReader::TargetPhotoReader(const TargetBuildOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+TargetPhotoReader::~TargetPhotoReader() = default;
+
+TargetViewInput TargetPhotoReader::read(const TargetPhoto& photo, int source) {
+  const cv::Mat bgr = cv::imread(photo.path, cv::IMREAD_COLOR);
+  if (bgr.empty()) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(photo.path, ec);
+    if (!ec && size == 0) throw InputError(photo.path, 0, "empty file");
+    if (isVideoFile(photo.path)) throw InputError(photo.path, 0, "a video: its frames are read by the tool, not as a photo");
+    throw InputError(photo.path, 0, "not an image OpenCV can read (JPEG, PNG, TIFF, WebP, ...)");
+  }
+  TargetViewInput in;
+  in.photo = photo.path;
+  in.source = source;
+  in.name = photo.camera ? photo.camera->name : std::filesystem::path(photo.path).stem().string();
+  cv::cvtColor(bgr, in.rgb, cv::COLOR_BGR2RGB);
+  impl_->tracker.reset();  // every photo on its own
+  in.landmarks = impl_->tracker.process(in.rgb, 0.0);
+  in.people = static_cast<int>(impl_->people.detectAll(in.rgb).size());
+  if (photo.camera) in.camera = photo.camera->camera;
+  else if (const auto f = exifFocalPixels(photo.path, in.rgb.cols, in.rgb.rows)) in.focalPixels = *f;
+  return in;
+}
+
 TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& photos, const TargetBuildOptions& options) {
   if (photos.empty()) throw InputError("", 0, "no photos of the target");
   TargetBuilder builder(m, options);
-  PoseTrackerOptions to;
-  to.mask = true;
-  to.smoothing = false;
-  PoseTracker tracker(BlazePoseFiles::in(options.poseModelDir, options.variant), to);
-  PoseDetector people(BlazePoseFiles::in(options.poseModelDir, options.variant).detector);
-  for (const TargetPhoto& photo : photos) {
-    const cv::Mat bgr = cv::imread(photo.path, cv::IMREAD_COLOR);
-    if (bgr.empty()) {
-      std::error_code ec;
-      const auto size = std::filesystem::file_size(photo.path, ec);
-      if (!ec && size == 0) throw InputError(photo.path, 0, "empty file");
-      std::string ext = std::filesystem::path(photo.path).extension().string();
-      for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      for (const char* video : {".mp4", ".mov", ".mkv", ".webm", ".avi", ".m4v"})
-        if (ext == video)
-          throw InputError(photo.path, 0, "not a photo OpenCV can read (the target step takes photos: for a video, save some of its frames as PNG)");
-      throw InputError(photo.path, 0, "not an image OpenCV can read (JPEG, PNG, TIFF, WebP, ...)");
-    }
-    TargetViewInput in;
-    in.photo = photo.path;
-    in.name = photo.camera ? photo.camera->name : std::filesystem::path(photo.path).stem().string();
-    cv::cvtColor(bgr, in.rgb, cv::COLOR_BGR2RGB);
-    tracker.reset();  // every photo on its own
-    in.landmarks = tracker.process(in.rgb, 0.0);
-    in.people = static_cast<int>(people.detectAll(in.rgb).size());
-    if (photo.camera) in.camera = photo.camera->camera;
-    else if (const auto f = exifFocalPixels(photo.path, in.rgb.cols, in.rgb.rows)) in.focalPixels = *f;
-    builder.addView(in);
-  }
+  TargetPhotoReader reader(options);
+  for (size_t i = 0; i < photos.size(); ++i) builder.addView(reader.read(photos[i], static_cast<int>(i)));
   return builder.finish();
 }
 

@@ -25,6 +25,12 @@ struct ViewFit;
 class GlContext;
 class MeshRenderer;
 
+// A target video gives at most this many views by default (kMaxKeyframes at most): eight views
+// around a person turning once are 45 degrees apart, and each keyframe holds its frame and mask
+// (about 14 MB at 1080x1920) until the end.
+constexpr int kDefaultKeyframes = 8;
+constexpr int kMaxKeyframes = 16;
+
 struct TargetPhoto {
   std::string path;
   std::optional<CalibratedCamera> camera;  // from a calibration file, when there is one
@@ -37,6 +43,7 @@ struct TargetBuildOptions {
   int atlasSize = 1024;
   GlContext* overlayContext = nullptr;  // draws the fit overlays when given
   bool fitShape = true;                 // one body shape for all photos (else the average body)
+  int keyframes = kDefaultKeyframes;    // the views a target video gives at most (keyframes.h)
 };
 
 struct TargetBuild {
@@ -45,6 +52,15 @@ struct TargetBuild {
   cv::Mat background;              // RGB, the main photo without the person
   std::vector<cv::Mat> overlays;   // BGR, per photo (empty without an overlay context)
   double coverage = 0, mirroredCoverage = 0;
+  // The skin's area seen with the first 1, 3, ... views (in the views' order; the last: all).
+  struct CoverageStep {
+    int views = 0;
+    double area = 0;
+  };
+  std::vector<CoverageStep> coverageByViews;
+  // Per target video, which frames became views ("cam02.mp4: 8 keyframes of 100 frames: 0, 13, ...").
+  std::vector<std::string> keyframeNotes;
+  std::string backgroundSource;    // how the plate was made, for the report
   double silhouetteIouBefore = 0, silhouetteIouAfter = 0;  // mean over the photos, average body vs fitted shape
   // The main photo's floor as found from the target's body (uncalibrated), else none.
   std::optional<ViewFloor> floor;
@@ -60,6 +76,12 @@ struct TargetViewInput {
   std::optional<Camera> camera;    // from a calibration, when there is one
   int people = 1;                  // people the detector saw (more than one: a warning)
   double focalPixels = 0;          // without a camera: the photo's focal length when known (EXIF)
+  // Frames of a video: `source` numbers the video (frames of one video share it and, without a
+  // calibration, its camera is still fitted per frame), `frame` is the frame's number in it; the
+  // builder keeps the keyframes (keyframes.h) and the frames for the median background. A photo
+  // has frame -1. `photo` is then the video's file.
+  int source = 0;
+  int frame = -1;
 };
 
 // The target step one photo at a time (for the uvtexturefuse element and the tool alike):
@@ -70,16 +92,36 @@ class TargetBuilder {
   ~TargetBuilder();
   TargetBuilder(const TargetBuilder&) = delete;
   TargetBuilder& operator=(const TargetBuilder&) = delete;
-  // Throws InputError naming the photo when it shows no person or the body cannot be fitted.
+  // Throws InputError naming the photo when it shows no person or the body cannot be fitted. A
+  // video's frame without a person (or that cannot be fitted) is counted, not thrown: the error
+  // comes at finish() when none of its frames had the person.
   void addView(const TargetViewInput& view);
   int views() const;
   // Where finish() draws the fit overlays (a context made on the caller's thread); null: none.
   void setOverlayContext(GlContext* context);
-  // Throws InputError when no view was added.
+  // Throws InputError when no view was added, or a video gave no usable frame (naming it).
   TargetBuild finish();
 
  private:
+  void addFrame(const TargetViewInput& view);
+  void takeTheKeyframes(TargetBuild& b);
   void fitTheShape(TargetBuild& b);
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Whether a file is a video by its name (.mp4, .mov, .mkv, .webm, ...).
+bool isVideoFile(const std::string& path);
+
+// A photo read and looked at (BlazePose's landmarks and mask, the people in it, the camera or
+// the EXIF focal length), ready for addView. Throws InputError naming a file that is unreadable.
+class TargetPhotoReader {
+ public:
+  explicit TargetPhotoReader(const TargetBuildOptions& options);
+  ~TargetPhotoReader();
+  TargetViewInput read(const TargetPhoto& photo, int source);
+
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

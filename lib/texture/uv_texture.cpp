@@ -1,5 +1,7 @@
 #include "texture/uv_texture.h"
 
+#include <atomic>
+
 #include "render/atlas.h"
 
 #include <algorithm>
@@ -291,31 +293,61 @@ FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& vi
                        bool inpaint) {
   const int n = map.size;
   FusedTexture f;
-  cv::Mat sum(n, n, CV_32FC3, cv::Scalar(0, 0, 0)), total(n, n, CV_32F, cv::Scalar(0));
   cv::Mat best(n, n, CV_32F, cv::Scalar(0));
   for (const auto& v : views) best = cv::max(best, v.weight);
-  for (const auto& v : views)
-    for (int y = 0; y < n; ++y)
-      for (int x = 0; x < n; ++x) {
-        const float w = v.weight.at<float>(y, x);
-        if (w <= 0 || w < 0.5f * best.at<float>(y, x)) continue;
-        sum.at<cv::Vec3f>(y, x) += w * v.colour.at<cv::Vec3f>(y, x);
-        total.at<float>(y, x) += w;
-      }
   f.atlas = cv::Mat(n, n, CV_8UC3, cv::Scalar(128, 128, 128));
   f.seen = cv::Mat(n, n, CV_8U, cv::Scalar(0));
   const cv::Mat body = map.bodyMask();
-  int seen = 0;
-  for (int y = 0; y < n; ++y)
-    for (int x = 0; x < n; ++x) {
-      const float w = total.at<float>(y, x);
-      if (w <= 0) continue;
-      const cv::Vec3f c = sum.at<cv::Vec3f>(y, x) / w;
-      f.atlas.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<std::uint8_t>(c[0]), cv::saturate_cast<std::uint8_t>(c[1]),
-                                              cv::saturate_cast<std::uint8_t>(c[2]));
-      f.seen.at<std::uint8_t>(y, x) = 255;
-      ++seen;
-    }
+  // Per texel, the views weighing at least half the best one's. Of those, the weighted median
+  // (by brightness) and the views whose colour agrees with it are averaged: one view whose fit is
+  // off by a few pixels (an edge of the shorts, the background at the outline) is outvoted rather
+  // than averaged in, so no edge is doubled; of two that disagree, the better-facing one is kept.
+  std::atomic<int> seenTexels{0};
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& rows) {
+    struct Sample {
+      cv::Vec3f colour;
+      float weight, luma;
+    };
+    std::vector<Sample> s;
+    int seenHere = 0;
+    for (int y = rows.start; y < rows.end; ++y)
+      for (int x = 0; x < n; ++x) {
+        const float top = best.at<float>(y, x);
+        if (top <= 0) continue;
+        s.clear();
+        float total = 0;
+        for (const auto& v : views) {
+          const float w = v.weight.at<float>(y, x);
+          if (w <= 0 || w < 0.5f * top) continue;
+          const cv::Vec3f c = v.colour.at<cv::Vec3f>(y, x);
+          s.push_back({c, w, 0.299f * c[0] + 0.587f * c[1] + 0.114f * c[2]});
+          total += w;
+        }
+        if (s.empty()) continue;
+        std::sort(s.begin(), s.end(), [](const Sample& a, const Sample& b) { return a.luma < b.luma; });
+        size_t median = 0;
+        for (float acc = 0; median < s.size(); ++median)
+          if ((acc += s[median].weight) >= 0.5f * total) break;
+        median = std::min(median, s.size() - 1);
+        if (s.size() == 2) median = s[0].weight >= s[1].weight ? 0 : 1;  // of two, the better-facing
+        const cv::Vec3f m = s[median].colour;
+        cv::Vec3f sum(0, 0, 0);
+        float weight = 0;
+        for (const Sample& a : s) {
+          const cv::Vec3f d = a.colour - m;
+          if (std::max({std::abs(d[0]), std::abs(d[1]), std::abs(d[2])}) > kFuseAgreement) continue;
+          sum += a.weight * a.colour;
+          weight += a.weight;
+        }
+        const cv::Vec3f c = sum / weight;
+        f.atlas.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<std::uint8_t>(c[0]), cv::saturate_cast<std::uint8_t>(c[1]),
+                                                cv::saturate_cast<std::uint8_t>(c[2]));
+        f.seen.at<std::uint8_t>(y, x) = 255;
+        ++seenHere;
+      }
+    seenTexels += seenHere;
+  });
+  const int seen = seenTexels;
   const int texels = cv::countNonZero(body);
   f.coverage = texels ? static_cast<double>(seen) / texels : 0;
   // The paper's strong fill: a texel nobody saw takes its mirror's colour when that was seen.

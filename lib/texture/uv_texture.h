@@ -67,13 +67,16 @@ struct FusedTexture {
   // UV layout gives the face, mouth and ears far more texels per square metre than the body).
   double areaCoverage = 0, mirroredAreaCoverage = 0;
 };
-// Per texel, the views weighing at least half the best one's, averaged by weight; unseen texels
-// whose mirror was seen take its colour (`mirror` from buildMirrorTexels; empty: no mirror fill);
-// the rest filled from the known texels (pullPushFill), islands grown a few texels for seams.
 // Every texel not `known` (CV_8U) gets a smooth fill from the known ones only: a weighted pyramid
 // averaged down and filled back up (pull-push). Known texels keep their colour.
 cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known);
 
+// Per texel, the views weighing at least half the best one's; of those the weighted median by
+// brightness and the views within kFuseAgreement of it are averaged by weight (of two that
+// disagree, the heavier is kept). Unseen texels whose mirror was seen take its colour (`mirror`
+// from buildMirrorTexels; empty: no mirror fill); the rest are filled from the known texels
+// (pullPushFill), islands grown a few texels for seams.
+constexpr float kFuseAgreement = 40.0f;  // levels of 255 per channel: views this close are one colour
 FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views,
                        const std::vector<int>& mirror = {}, bool inpaint = true);
 
