@@ -13,6 +13,7 @@
 
 #include "render/gl_context.h"
 #include "render/mesh_renderer.h"
+#include "target/keyframes.h"
 #include "test_data.h"
 #include "test_model.h"
 #include "texture/uv_texture.h"
@@ -138,4 +139,113 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   // One view sees less than three.
   const FusedTexture front = fuseViews(map, {samples[0]});
   EXPECT_LT(front.coverage, fused.coverage - 0.2);
+}
+
+TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
+  NEED_MODEL();
+  const int atlasSize = 256;
+  auto context = createGlContext(GlBackend::Auto);
+  MeshRenderer renderer(*context, model(), model().defaultShape());
+  const cv::Mat truth = knownAtlas(atlasSize);
+  renderer.setAtlas(truth);
+  // Arms a little out and legs a little apart, as people stand to turn for a scan; a camera a
+  // little above chest height, as a phone is held. A frame every 10 degrees of the turn.
+  BodyPose pose = restPose();
+  pose[1] = Eigen::Vector3d(0, 0, 0.15);
+  pose[2] = Eigen::Vector3d(0, 0, -0.15);
+  pose[16] = Eigen::Vector3d(0, 0, 0.5);
+  pose[17] = Eigen::Vector3d(0, 0, -0.5);
+  const Eigen::Vector3d translation(0, 0.95, 0);
+  const PosedSkeleton posed = forwardKinematics(model(), renderer.restJoints(), pose, translation);
+  const Vertices skinned = skin(model(), renderer.shapedVertices(), renderer.restJoints(), posed, pose);
+  const UvTexelMap map = buildUvTexelMap(model(), atlasSize);
+  std::vector<ViewSamples> samples;
+  KeyframeSelector keyframes(8);
+  std::system("mkdir -p test-output");
+  std::vector<int> slotFrame(8, -1);
+  for (int frame = 0; frame < 36; ++frame) {
+    const double yaw = frame * 10.0;
+    const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
+    TextureView view;
+    view.camera = cameraFramingBody(480, 640, skinned, facing, 40.0, 20.0);
+    RenderSettings rs;
+    rs.mode = RenderMode::Texture;
+    const cv::Mat rgba = renderer.render(pose, translation, view.camera, rs);
+    cv::cvtColor(rgba, view.rgb, cv::COLOR_RGBA2RGB);
+    std::vector<cv::Mat> ch;
+    cv::split(rgba, ch);
+    view.personMask = ch[3] > 128;
+    view.skin = skinned;
+    samples.push_back(sampleView(model(), map, view));
+    if (frame % 9 == 0) {
+      cv::Mat bgr;
+      cv::cvtColor(view.rgb, bgr, cv::COLOR_RGB2BGR);
+      cv::imwrite("test-output/turn_" + std::to_string(frame) + ".png", bgr);
+    }
+    ViewDescriptor d;
+    d.yawDegrees = yaw > 180 ? yaw - 360 : yaw;
+    d.limbDegrees = {17, 17, 5, 5};
+    const int slot = keyframes.offer(d);
+    if (slot >= 0) slotFrame[slot] = frame;
+  }
+  const std::vector<int> mirror = buildMirrorTexels(model(), map);
+  const FusedTexture all = fuseViews(map, samples, mirror);
+  std::vector<ViewSamples> chosen;
+  for (int f : slotFrame) chosen.push_back(samples[f]);
+  const FusedTexture eight = fuseViews(map, chosen, mirror);
+  std::printf("a turn: keyframes at frames");
+  for (int f : slotFrame) std::printf(" %d", f);
+  std::printf("\n");
+  std::printf("a turn: skin area seen %.3f from 36 frames, %.3f from 8 keyframes (%.3f with the mirrored fill); texels %.3f\n",
+              all.areaCoverage, eight.areaCoverage, eight.mirroredAreaCoverage, eight.coverage);
+  if (std::getenv("AT_DEBUG_TEXTURE")) {
+    std::map<int, double> unseenByPart, allByPart;
+    for (int i = 0; i < atlasSize * atlasSize; ++i) {
+      const int t = map.triangle[i];
+      if (t < 0) continue;
+      const int part = static_cast<int>(model().parts[model().uvVertexSource[model().uvTriangles[t][2]]]);
+      allByPart[part] += map.area[i];
+      if (!all.seen.data[i]) unseenByPart[part] += map.area[i];
+    }
+    for (auto& [p, c] : allByPart) std::printf("part %s: %.4f m2, %.4f unseen\n", bodyPartName(static_cast<BodyPart>(p)), c, unseenByPart[p]);
+  }
+  // 92% of the skin's area: what no camera at chest height sees of a standing person is left, the
+  // soles (2.5% of the area), inside the mouth and under the chin (1.6%), the palms and the inner
+  // arms (3%); AT_DEBUG_TEXTURE=1 prints it by part. Eight keyframes see nearly all the turn does.
+  EXPECT_GE(all.areaCoverage, 0.92);
+  EXPECT_GE(eight.areaCoverage, all.areaCoverage - 0.02);
+  // And what they saw is right.
+  cv::Mat truthRgb;
+  cv::cvtColor(truth, truthRgb, cv::COLOR_RGBA2RGB);
+  double squared = 0;
+  int n = 0;
+  for (int i = 0; i < atlasSize * atlasSize; ++i) {
+    if (!eight.seen.data[i]) continue;
+    const cv::Vec3b a = eight.atlas.at<cv::Vec3b>(i / atlasSize, i % atlasSize), b = truthRgb.at<cv::Vec3b>(i / atlasSize, i % atlasSize);
+    for (int c = 0; c < 3; ++c) squared += (a[c] - b[c]) * (a[c] - b[c]);
+    n += 3;
+  }
+  const double psnr = 10 * std::log10(255.0 * 255.0 / (squared / n));
+  std::printf("a turn: PSNR on the seen texels %.2f dB\n", psnr);
+  EXPECT_GE(psnr, 25.0);
+  // A view whose colours are all wrong (a fit off by far, a flash) among views that agree is
+  // outvoted, not averaged in: the frame 10 degrees either side see the same skin.
+  const auto seenPsnr = [&](const FusedTexture& f) {
+    double sq = 0;
+    int count = 0;
+    for (int i = 0; i < atlasSize * atlasSize; ++i) {
+      if (!f.seen.data[i]) continue;
+      const cv::Vec3b a = f.atlas.at<cv::Vec3b>(i / atlasSize, i % atlasSize), b = truthRgb.at<cv::Vec3b>(i / atlasSize, i % atlasSize);
+      for (int c = 0; c < 3; ++c) sq += (a[c] - b[c]) * (a[c] - b[c]);
+      count += 3;
+    }
+    return 10 * std::log10(255.0 * 255.0 / (sq / count));
+  };
+  std::vector<ViewSamples> withWrong = samples;
+  ViewSamples wrong{samples[0].colour.clone(), samples[0].weight.clone()};
+  wrong.colour.setTo(cv::Scalar(255, 0, 255));
+  withWrong.push_back(wrong);
+  const double clean = seenPsnr(all), spoiled = seenPsnr(fuseViews(map, withWrong, mirror));
+  std::printf("a turn: PSNR on the seen texels with all 36 frames %.2f dB, with a wrong view added %.2f dB\n", clean, spoiled);
+  EXPECT_GT(spoiled, clean - 1.0);
 }
