@@ -75,7 +75,7 @@ test('live', live_exe, env : test_env, depends : [actiontransfer_exe, body_model
 cli_exe = executable('test_cli', 'test_cli.cpp',
   dependencies : [actiontransfer_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
-test('cli', cli_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models], timeout : 300)
+test('cli', cli_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models], timeout : 600)
 
 uvtexturefuse_exe = executable('test_uvtexturefuse', 'test_uvtexturefuse.cpp',
   dependencies : [plugin_static_dep, gtest_nomain_dep, gstcheck_dep])

@@ -288,3 +288,79 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
     EXPECT_NE(r.output.find("small in the photo"), std::string::npos) << r.output;
   }
 }
+
+// The target from a video (issue 14): keyframes, the coverage they give, the background as the
+// median of the frames, and a clear word for videos that cannot make a good target.
+TEST(Cli, TargetFromAVideoOfThePose2SimMan) {
+  AT_DATA_FILE(cam02, "multiview/pose2sim_single/videos/cam02.mp4");
+  const char* poseModels = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  if (!poseModels || !fileExists(std::string(poseModels) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  const std::string dir = writeTemp("p2svideo", "") + ".d";
+  std::system(("mkdir -p " + dir).c_str());
+  // Half a second of cam02 at half size, and videos made from it that show the problems.
+  const std::string encode = " ! videoconvert ! x264enc speed-preset=ultrafast pass=qual quantizer=12 ! mp4mux ! filesink location=";
+  const auto make = [&](const std::string& line, const std::string& name) {
+    ASSERT_EQ(runShell("gst-launch-1.0 -q " + line + encode + dir + "/" + name).code, 0) << name;
+  };
+  make("filesrc location=" + cam02 + " ! decodebin ! identity eos-after=30 ! videoconvert ! videoscale ! video/x-raw,width=540,height=960",
+       "man.mp4");
+  const std::string man = "filesrc location=" + dir + "/man.mp4 ! decodebin ! videoconvert";
+  make("videotestsrc pattern=ball num-buffers=20 ! video/x-raw,width=320,height=240", "nobody.mp4");
+  make(man + " ! videoscale ! video/x-raw,width=68,height=120 ! videoscale ! video/x-raw,width=540,height=960", "blurred.mp4");
+  make(man + " ! videocrop bottom=480", "cutoff.mp4");
+  make("compositor name=mix sink_1::xpos=540 " + man + " ! mix. " + man + " ! mix. mix.", "two.mp4");
+
+  Result r = run("target " + dir + "/man.mp4 --atlas 256 -o " + dir + "/man.target");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("8 keyframes of 29 frames (29 with the person"), std::string::npos) << r.output;
+  const at::TargetProfile p = at::loadTargetProfile(dir + "/man.target");
+  ASSERT_EQ(p.views.size(), 8u);
+  EXPECT_NE(p.views[0].photo.find("man.mp4#frame="), std::string::npos) << p.views[0].photo;
+  EXPECT_FALSE(cv::imread(dir + "/man.target/fit_" + p.views[0].name + ".jpg").empty()) << p.views[0].name;
+  // More views see more of him: the line says how much with 1, 3 and all 8.
+  const size_t seenAt = r.output.find("skin area seen: 1 view ");
+  ASSERT_NE(seenAt, std::string::npos) << r.output;
+  double one = 0, three = 0, all = 0;
+  ASSERT_EQ(std::sscanf(r.output.c_str() + seenAt, "skin area seen: 1 view %lf%%, 3 views %lf%%, 8 views %lf%%", &one, &three, &all), 3)
+      << r.output;
+  EXPECT_GT(one, 20.0);
+  EXPECT_GE(three, one);
+  EXPECT_GT(all, three);
+  // The background is the room from the other frames where he stood in the first: not him, and
+  // the room elsewhere as the frame shows it.
+  EXPECT_NE(r.output.find("background: " + dir + "/man.mp4: the median of"), std::string::npos) << r.output;
+  cv::VideoCapture video(dir + "/man.mp4");
+  cv::Mat frame0;
+  ASSERT_TRUE(video.read(frame0));
+  const cv::Mat plate = cv::imread(dir + "/man.target/background.png");
+  ASSERT_EQ(plate.size(), frame0.size());
+  cv::Mat diff;
+  cv::absdiff(plate, frame0, diff);
+  cv::cvtColor(diff, diff, cv::COLOR_BGR2GRAY);
+  const cv::Rect room(0, 0, 100, 300);  // the wall and a window, left of the man
+  EXPECT_LT(cv::mean(diff(room))[0], 6.0);
+
+  // Nobody in it: an error naming the video, and no profile.
+  r = run("target " + dir + "/nobody.mp4 -o " + dir + "/nobody.target");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find(dir + "/nobody.mp4: nobody found in any of its 20 frames"), std::string::npos) << r.output;
+  EXPECT_FALSE(fileExists(dir + "/nobody.target/profile.json"));
+  EXPECT_FALSE(fileExists(dir + "/nobody.target.part"));
+  // Blurred throughout, cut off by the frame in every frame, two people: made, with a warning
+  // that names the frames.
+  r = run("target " + dir + "/blurred.mp4 --atlas 128 --keyframes 4 -o " + dir + "/blurred.target");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(dir + "/blurred.mp4: blurred throughout (frames "), std::string::npos) << r.output;
+  r = run("target " + dir + "/cutoff.mp4 --atlas 128 --keyframes 4 -o " + dir + "/cutoff.target");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(dir + "/cutoff.mp4: the frame's edge cuts the person off in every frame (0-28)"), std::string::npos)
+      << r.output;
+  r = run("target " + dir + "/two.mp4 --atlas 128 --keyframes 4 -o " + dir + "/two.target");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(dir + "/two.mp4: 2 people in frames "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the target is person "), std::string::npos) << r.output;
+  r = run("target " + dir + "/man.mp4 --keyframes 17 -o " + dir + "/x.target");
+  EXPECT_EQ(r.code, 2) << r.output;
+  r = run("target " + dir + "/man.mp4 --person nobody -o " + dir + "/x.target");
+  EXPECT_EQ(r.code, 2) << r.output;
+}

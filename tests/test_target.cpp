@@ -358,9 +358,8 @@ TEST(Keyframes, TheFrameEdgeCutsOffAPersonWhoseLandmarksReachIt) {
   }
   EXPECT_FALSE(cutOffByFrameEdge(l, 640, 520));
   EXPECT_TRUE(cutOffByFrameEdge(l, 640, 480)) << "the feet below the frame";
-  l.presence[kBlazePoseLandmarks - 1] = l.presence[kBlazePoseLandmarks - 2] = 0.1;
-  l.presence[kBlazePoseLandmarks - 3] = l.presence[kBlazePoseLandmarks - 4] = 0.1;
-  EXPECT_FALSE(cutOffByFrameEdge(l, 640, 480)) << "landmarks the model does not place on the body do not count";
+  l.image[0].x() = 636;
+  EXPECT_TRUE(cutOffByFrameEdge(l, 640, 520)) << "the nose at the right edge";
   const cv::Rect box = personBox(l, 640, 520);
   EXPECT_LT(box.y, 100);
   EXPECT_GT(box.br().y, 100 + 32 * 12);

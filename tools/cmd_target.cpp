@@ -65,6 +65,7 @@ void addTargetVideo(at::TargetBuilder& builder, const std::string& video, const 
   po.choice = at::PersonChoice::parse(person);
   at::PeopleTracker tracker(at::BlazePoseFiles::in(o.poseModelDir, o.variant),
                             at::BlazePoseFiles::in(o.poseModelDir, at::BlazePoseVariant::Lite).landmarks, po);
+  at::PoseDetector people(at::BlazePoseFiles::in(o.poseModelDir, o.variant).detector);
   FramePuller frames("filesrc name=input location=" + inQuotes(video) + " ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB",
                      video);
   const std::string stem = std::filesystem::path(video).stem().string();
@@ -82,7 +83,10 @@ void addTargetVideo(at::TargetBuilder& builder, const std::string& video, const 
     if (camera) in.camera = camera->camera;
     const double seconds = GST_CLOCK_TIME_IS_VALID(pts) ? static_cast<double>(pts) / GST_SECOND : index / 30.0;
     at::PeopleFrame pf = tracker.process(rgb, seconds);
+    // The tracker confirms a newcomer over a few frames in a row; the detector, run now and then,
+    // counts everybody in the frame at once.
     in.people = static_cast<int>(pf.people.size());
+    if (index % 5 == 0) in.people = std::max(in.people, static_cast<int>(people.detectAll(rgb).size()));
     if (pf.chosen >= 0) in.landmarks = std::move(pf.people[pf.chosen]);
     builder.addView(in);
     ++index;

@@ -93,9 +93,10 @@ cv::Rect personBox(const PoseLandmarks& l, int width, int height) {
 }
 
 bool cutOffByFrameEdge(const PoseLandmarks& l, int width, int height) {
+  // BlazePose places every landmark, those the frame does not hold too (with a low presence):
+  // one outside the frame, or at its very edge, is a part of the person the frame cuts off.
   const double mx = 0.01 * width, my = 0.01 * height;
   for (int i = 0; i < kBlazePoseLandmarks; ++i) {
-    if (l.presence[i] <= 0.5) continue;
     const Eigen::Vector3d& p = l.image[i];
     if (p.x() < mx || p.y() < my || p.x() > width - mx || p.y() > height - my) return true;
   }

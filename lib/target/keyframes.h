@@ -37,8 +37,8 @@ double frameSharpness(const cv::Mat& rgb, const cv::Rect& box);
 constexpr double kBlurredSharpness = 0.45;
 
 // The person's box in the frame from the landmarks (head to feet, with a margin); whether the
-// frame's edge cuts the person off: a landmark the model places on the body (presence > 0.5)
-// lies outside the frame or within 1% of its edge.
+// frame's edge cuts the person off: a landmark lies outside the frame or within 1% of its edge
+// (BlazePose places the landmarks the frame does not hold too).
 cv::Rect personBox(const PoseLandmarks& l, int width, int height);
 bool cutOffByFrameEdge(const PoseLandmarks& l, int width, int height);
 

@@ -60,6 +60,8 @@ struct TargetBuilder::Impl {
     BackgroundSamples background;
     int frames = 0, withPerson = 0;
     std::vector<int> cutOff, blurred, crowded;
+    std::vector<double> sharpness;  // per frame with the person
+    std::vector<int> found;         // the frames with the person
     std::map<int, int> crowdSize;  // most people seen in one frame
     int person = 0;                // the identity followed (0: not tracked)
     explicit Video(int keyframes) : selector(keyframes) {}
@@ -139,6 +141,7 @@ void TargetBuilder::addFrame(const TargetViewInput& in) {
   }
   if (!l.found) return;
   ++v.withPerson;
+  v.found.push_back(in.frame);
   if (l.person > 0) v.person = l.person;
   const int w = in.rgb.cols, h = in.rgb.rows;
   const cv::Rect box = personBox(l, w, h);
@@ -146,6 +149,7 @@ void TargetBuilder::addFrame(const TargetViewInput& in) {
   const bool cut = cutOffByFrameEdge(l, w, h);
   if (cut) v.cutOff.push_back(in.frame);
   if (sharpness < kBlurredSharpness) v.blurred.push_back(in.frame);
+  v.sharpness.push_back(sharpness);
   // Where the person is, with a margin for the mask's soft edge and the shadow at the feet.
   cv::Mat covered;
   if (!l.mask.empty()) {
@@ -212,6 +216,15 @@ void TargetBuilder::takeTheKeyframes(TargetBuild& b) {
     Impl::Video& v = it->second;
     const std::string& file = v.file;
     if (v.withPerson == 0) throw InputError(file, 0, "nobody found in any of its " + std::to_string(v.frames) + " frames");
+    if (v.withPerson * 2 < v.frames) {
+      std::vector<int> missing;
+      for (int f = 0, k = 0; f < v.frames; ++f) {
+        while (k < static_cast<int>(v.found.size()) && v.found[k] < f) ++k;
+        if (k == static_cast<int>(v.found.size()) || v.found[k] != f) missing.push_back(f);
+      }
+      b.warnings.push_back(file + ": the person is found in only " + std::to_string(v.withPerson) + " of " + std::to_string(v.frames) +
+                           " frames (not in " + frameRanges(missing) + ")");
+    }
     if (!v.crowded.empty()) {
       int most = v.crowdSize.rbegin()->first;
       b.warnings.push_back(file + ": " + std::to_string(most) + " people in frames " + frameRanges(v.crowded) +
@@ -246,8 +259,12 @@ void TargetBuilder::takeTheKeyframes(TargetBuild& b) {
       views.push_back(std::move(f));
     }
     if (fittedHere == 0) throw InputError(file, 0, "the body could not be fitted to any keyframe");
+    std::vector<double> sharp = v.sharpness;
+    std::nth_element(sharp.begin(), sharp.begin() + sharp.size() / 2, sharp.end());
+    char median[64];
+    std::snprintf(median, sizeof median, "; median sharpness %.2f", sharp[sharp.size() / 2]);
     b.keyframeNotes.push_back(file + ": " + std::to_string(fittedHere) + " keyframes of " + std::to_string(v.frames) +
-                              " frames (" + std::to_string(v.withPerson) + " with the person): " + frameRanges(frames));
+                              " frames (" + std::to_string(v.withPerson) + " with the person" + median + "): " + frameRanges(frames));
   }
   impl_->fitted = std::move(views);
   impl_->videos.clear();  // their frames are the views' now; the background samples stay below
