@@ -136,6 +136,50 @@ TEST(UvTextureFuse, TwoCalibratedPhotosGiveTheAtlasAndAProfile) {
   EXPECT_LT(cv::mean(d)[0], 0.5);
 }
 
+TEST(UvTextureFuse, AVideoGivesItsKeyframesAndTheMedianBackground) {
+  NEED_MODEL();
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam02.mp4");
+  cv::VideoCapture capture(video);
+  std::vector<cv::Mat> frames;
+  cv::Mat bgr;
+  while (frames.size() < 24 && capture.read(bgr)) {
+    cv::Mat rgb;
+    cv::resize(bgr, bgr, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    frames.push_back(rgb);
+  }
+  ASSERT_EQ(frames.size(), 24u);
+  const std::string dir = "test-output/uvtexturefuse_video.target";
+  std::system(("rm -rf " + dir).c_str());
+  GstHarness* h = gst_harness_new_parse(("poseestimate mask=true ! uvtexturefuse atlas-size=128 keyframes=4 location=" + dir).c_str());
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  gst_object_unref(bus);
+  gst_harness_set_src_caps_str(h, videoCaps(frames[0], 60).c_str());
+  const cv::Mat empty(frames[0].rows, frames[0].cols, CV_8UC3, cv::Scalar(40, 40, 40));
+  for (int i = 0; i < 26; ++i)  // two frames without him at the end
+    ASSERT_EQ(gst_harness_push(h, rgbBuffer(i < 24 ? frames[i] : empty, i, 60)), GST_FLOW_OK);
+  ASSERT_TRUE(gst_harness_push_event(h, gst_event_new_eos()));
+  std::vector<GstBuffer*> out = pullAll(h);
+  EXPECT_EQ(out.size(), 1u);
+  unrefAll(out);
+  for (const auto& w : busMessages(h, GST_MESSAGE_WARNING))
+    EXPECT_EQ(w.find(": no person"), std::string::npos) << "a video's frames are not warned of one by one: " << w;
+  gst_harness_teardown(h);
+  const at::TargetProfile p = at::loadTargetProfile(dir);
+  ASSERT_EQ(p.views.size(), 4u);
+  EXPECT_EQ(p.views[0].name.rfind("video_f", 0), 0u) << p.views[0].name;
+  // The plate is the room: where he stands in frame 0 it is not frame 0.
+  cv::Mat plate = cv::imread(dir + "/background.png");
+  ASSERT_EQ(plate.size(), frames[0].size());
+  cv::cvtColor(plate, plate, cv::COLOR_BGR2RGB);
+  cv::Mat diff;
+  cv::absdiff(plate, frames[0], diff);
+  cv::cvtColor(diff, diff, cv::COLOR_RGB2GRAY);
+  EXPECT_LT(cv::mean(diff(cv::Rect(0, 0, 100, 300)))[0], 6.0) << "the wall left of him";
+}
+
 TEST(UvTextureFuse, NoUsablePhotoIsAnError) {
   NEED_MODEL();
   NEED_POSE_MODELS();

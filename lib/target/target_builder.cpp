@@ -139,7 +139,11 @@ void TargetBuilder::addFrame(const TargetViewInput& in) {
     v.crowded.push_back(in.frame);
     v.crowdSize[in.people]++;
   }
-  if (!l.found) return;
+  if (!l.found) {
+    // Nobody here: the whole room, unless somebody else is (the detector saw people).
+    if (in.people == 0) v.background.add(in.rgb, cv::Mat::zeros(in.rgb.size(), CV_8U));
+    return;
+  }
   ++v.withPerson;
   v.found.push_back(in.frame);
   if (l.person > 0) v.person = l.person;
