@@ -48,8 +48,7 @@ struct TargetBuilder::Impl {
   struct Fitted {
     TargetViewInput input;
     ViewFit fit;
-    bool isFitted = false;  // a video's keyframe is fitted at finish, once it is known to be kept
-    double sharpness = 1;
+    double sharpness = 1;  // a video's keyframe is fitted at finish, once it is known to be kept
   };
   std::vector<Fitted> fitted;  // the photos, fitted as they come
   // A target video: its keyframes so far, its frames for the background, and what its frames were like.
@@ -114,7 +113,7 @@ void TargetBuilder::addView(const TargetViewInput& in) {
                          " people in the photo; the target is the most likely one, the others may mark the texture");
   if (l.region.size < 0.25 * std::max(in.rgb.cols, in.rgb.rows))
     b.warnings.push_back(in.photo + ": the person is small in the photo; the texture will be coarse");
-  Impl::Fitted f{in, {}, true, 1.0};
+  Impl::Fitted f{in, {}, 1.0};
   f.fit = impl_->fitOne(in, b.profile.shape);
   if (f.fit.reprojectionRms > 0.05 * l.region.size)
     b.warnings.push_back(in.photo + ": the body fits the landmarks loosely (" + std::to_string(f.fit.reprojectionRms) + " px)");
@@ -168,7 +167,7 @@ void TargetBuilder::addFrame(const TargetViewInput& in) {
   // A frame the edge cuts counts as a blurry one in the choice: an uncut frame alike wins.
   const int slot = v.selector.offer(describeView(l, cut ? 0.25 * sharpness : sharpness));
   if (slot < 0) return;
-  Impl::Fitted f{in, {}, false, sharpness};
+  Impl::Fitted f{in, {}, sharpness};
   f.input.rgb = in.rgb.clone();  // the caller's buffer may be reused
   if (!l.mask.empty()) f.input.landmarks.mask = l.mask.clone();
   if (slot == static_cast<int>(v.keyframes.size())) v.keyframes.push_back(std::move(f));
@@ -257,7 +256,6 @@ void TargetBuilder::takeTheKeyframes(TargetBuild& b) {
         b.warnings.push_back(std::string(e.what()) + "; that keyframe is left out");
         continue;
       }
-      f.isFitted = true;
       frames.push_back(f.input.frame);
       ++fittedHere;
       views.push_back(std::move(f));
@@ -285,17 +283,19 @@ cv::Mat videoPlate(const TargetViewInput& main, std::map<int, BackgroundSamples>
   const BackgroundSamples& samples = it->second;
   const MedianBackground median = samples.median(std::min(3, samples.size()));
   const double stray = samples.stray();
-  char text[256];
+  const auto number = [](const char* format, double value) {
+    char text[32];
+    std::snprintf(text, sizeof text, format, value);
+    return std::string(text);
+  };
   if (stray > kMovingCameraStray) {
-    std::snprintf(text, sizeof text, "%s, frame %d with the person inpainted (the camera moves: its frames differ by %.1f levels)",
-                  main.photo.c_str(), main.frame, stray);
-    how = text;
+    how = main.photo + ", frame " + std::to_string(main.frame) + " with the person inpainted (the camera moves: its frames differ by " +
+          number("%.1f", stray) + " levels)";
     return {};
   }
   const cv::Mat unseen = median.seen == 0;
-  std::snprintf(text, sizeof text, "%s: the median of %d frames where the person is not (%.1f%% of the picture never clear, inpainted)",
-                main.photo.c_str(), samples.size(), 100.0 * cv::countNonZero(unseen) / unseen.total());
-  how = text;
+  how = main.photo + ": the median of " + std::to_string(samples.size()) + " frames where the person is not (" +
+        number("%.1f", 100.0 * cv::countNonZero(unseen) / unseen.total()) + "% of the picture never clear, inpainted)";
   return inpaintPlate(median.plate, unseen);
 }
 

@@ -1,8 +1,9 @@
-// The target step (the paper's shape generation and "Texture Rendering", issue 7): photos of one
-// person -> a target profile. Per photo: BlazePose landmarks and mask, the body's pose and the
-// camera (fit/view_fit), the photo sampled into UV space (texture/uv_texture); the views fused
-// into one texture with the mirrored fill; the main photo with the person inpainted away as the
-// background plate; a fit overlay per photo for people to check.
+// The target step (the paper's shape generation and "Texture Rendering", issues 7 and 14): photos
+// or videos of one person -> a target profile. Per view: BlazePose landmarks and mask, the body's
+// pose and the camera (fit/view_fit), the view sampled into UV space (texture/uv_texture); a
+// video gives its keyframes (target/keyframes) and its median background (target/plate); the
+// views fused into one texture with the mirrored fill; the background plate; a fit overlay per
+// view for people to check.
 #pragma once
 
 #include <memory>
