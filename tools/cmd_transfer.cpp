@@ -20,13 +20,14 @@ namespace {
 
 const char* kTransferUsage =
     "Usage: actiontransfer transfer --target DIR --motion FILE -o OUT [OPTIONS]\n"
-    "       actiontransfer transfer PHOTO... --motion FILE -o OUT [OPTIONS]   (one shot)\n"
+    "       actiontransfer transfer PHOTO|VIDEO... --motion FILE -o OUT [OPTIONS]   (one shot)\n"
     "\n"
     "Renders the target (a profile from 'actiontransfer target') performing a motion: a motion\n"
     "file (BVH, TRC, JSON) or a video of someone moving. By default in the main photo's camera,\n"
     "over that photo without the person, the feet starting where the target stood. Given photos\n"
-    "instead of --target, builds the profile first (into OUT's name + .target, kept for reuse;\n"
-    "the options of 'actiontransfer target' apply).\n"
+    "or videos of the target instead of --target, builds the profile first (into OUT's name +\n"
+    ".target, kept for reuse; the options of 'actiontransfer target' apply, --target-person for\n"
+    "its --person).\n"
     "\n"
     "Options:\n"
     "  --target DIR         the target profile\n"
