@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
@@ -357,7 +358,12 @@ TEST(Cli, TargetFromAVideoOfThePose2SimMan) {
       << r.output;
   r = run("target " + dir + "/two.mp4 --atlas 128 --keyframes 4 -o " + dir + "/two.target");
   EXPECT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find(dir + "/two.mp4: 2 people in frames "), std::string::npos) << r.output;
+  // Two men, and the woman by the wall behind each when the detector sees her: 2 or more.
+  const size_t crowd = r.output.find(" people in frames ");
+  ASSERT_NE(crowd, std::string::npos) << r.output;
+  const size_t said = r.output.rfind("two.mp4: ", crowd);
+  ASSERT_NE(said, std::string::npos) << r.output;
+  EXPECT_GE(std::atoi(r.output.c_str() + said + 9), 2) << r.output;
   EXPECT_NE(r.output.find("the target is person "), std::string::npos) << r.output;
   r = run("target " + dir + "/man.mp4 --keyframes 17 -o " + dir + "/x.target");
   EXPECT_EQ(r.code, 2) << r.output;
