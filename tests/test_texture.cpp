@@ -35,6 +35,51 @@ cv::Mat knownAtlas(int size) {
   return a;
 }
 
+// The body drawn with the renderer's atlas from `camera`, as a photo of it: the picture, the
+// person mask from its alpha, and the skin that was drawn.
+TextureView renderedView(MeshRenderer& renderer, const BodyPose& pose, const Eigen::Vector3d& translation,
+                         const Vertices& skinned, const Camera& camera) {
+  TextureView view;
+  view.camera = camera;
+  RenderSettings rs;
+  rs.mode = RenderMode::Texture;
+  const cv::Mat rgba = renderer.render(pose, translation, view.camera, rs);
+  cv::cvtColor(rgba, view.rgb, cv::COLOR_RGBA2RGB);
+  std::vector<cv::Mat> ch;
+  cv::split(rgba, ch);
+  view.personMask = ch[3] > 128;
+  view.skin = skinned;
+  return view;
+}
+
+// PSNR of a fused atlas against the true one (RGB) over the texels some view saw.
+double psnrOnSeen(const FusedTexture& f, const cv::Mat& truthRgb) {
+  double squared = 0;
+  int n = 0;
+  for (int y = 0; y < f.atlas.rows; ++y)
+    for (int x = 0; x < f.atlas.cols; ++x) {
+      if (!f.seen.at<std::uint8_t>(y, x)) continue;
+      const cv::Vec3b a = f.atlas.at<cv::Vec3b>(y, x), b = truthRgb.at<cv::Vec3b>(y, x);
+      for (int c = 0; c < 3; ++c) squared += (a[c] - b[c]) * (a[c] - b[c]);
+      n += 3;
+    }
+  return 10 * std::log10(255.0 * 255.0 / (squared / n));
+}
+
+// With AT_DEBUG_TEXTURE set: per body part, its skin area and how much of it is not `known`.
+void printUnknownByPart(const UvTexelMap& map, const cv::Mat& known) {
+  if (!std::getenv("AT_DEBUG_TEXTURE")) return;
+  std::map<int, double> unknownByPart, allByPart;
+  for (int i = 0; i < map.size * map.size; ++i) {
+    const int t = map.triangle[i];
+    if (t < 0) continue;
+    const int part = static_cast<int>(model().parts[model().uvVertexSource[model().uvTriangles[t][2]]]);
+    allByPart[part] += map.area[i];
+    if (!known.data[i]) unknownByPart[part] += map.area[i];
+  }
+  for (auto& [p, c] : allByPart) std::printf("part %s: %.4f m2, %.4f unseen\n", bodyPartName(static_cast<BodyPart>(p)), c, unknownByPart[p]);
+}
+
 }  // namespace
 
 TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
@@ -60,16 +105,8 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   for (const Eigen::Vector3d& facing : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, -1),
                                         Eigen::Vector3d(-1, 0, 0)}) {
     if (index == 3) break;  // front, left side, back: the paper's three photos
-    TextureView view;
-    view.camera = cameraFramingBody(720, 960, skinned, facing, 40.0, 15.0);  // a little above, as photos are taken
-    RenderSettings rs;
-    rs.mode = RenderMode::Texture;
-    const cv::Mat rgba = renderer.render(pose, translation, view.camera, rs);
-    cv::cvtColor(rgba, view.rgb, cv::COLOR_RGBA2RGB);
-    std::vector<cv::Mat> ch;
-    cv::split(rgba, ch);
-    view.personMask = ch[3] > 128;
-    view.skin = skinned;
+    // A little above, as photos are taken.
+    const TextureView view = renderedView(renderer, pose, translation, skinned, cameraFramingBody(720, 960, skinned, facing, 40.0, 15.0));
     samples.push_back(sampleView(model(), map, view));
     cv::Mat bgr;
     cv::cvtColor(view.rgb, bgr, cv::COLOR_RGB2BGR);
@@ -84,17 +121,7 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   cv::cvtColor(fused.atlas, bgr, cv::COLOR_RGB2BGR);
   cv::imwrite("test-output/texture_rebuilt.png", bgr);
   cv::imwrite("test-output/texture_seen.png", fused.seen | (fused.mirrored / 2));
-  // PSNR over the seen texels.
-  double squared = 0;
-  int n = 0;
-  for (int y = 0; y < atlasSize; ++y)
-    for (int x = 0; x < atlasSize; ++x) {
-      if (!fused.seen.at<std::uint8_t>(y, x)) continue;
-      const cv::Vec3b a = fused.atlas.at<cv::Vec3b>(y, x), b = truthRgb.at<cv::Vec3b>(y, x);
-      for (int c = 0; c < 3; ++c) squared += (a[c] - b[c]) * (a[c] - b[c]);
-      n += 3;
-    }
-  const double psnr = 10 * std::log10(255.0 * 255.0 / (squared / n));
+  const double psnr = psnrOnSeen(fused, truthRgb);
   // And over the texels filled from their mirror (the test pattern is not symmetric, so this
   // only says the fill is in place; it is not truth).
   std::printf("synthetic texture: texels seen %.3f, seen or mirrored %.3f; skin area seen %.3f, seen or mirrored %.3f; "
@@ -125,17 +152,7 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
     cv::hconcat(sides, sheet);
     cv::imwrite("test-output/texture_unseen_red_mirrored_blue.png", sheet);
   }
-  if (std::getenv("AT_DEBUG_TEXTURE")) {
-    std::map<int, double> unseenByPart, allByPart;
-    for (int i = 0; i < atlasSize * atlasSize; ++i) {
-      const int t = map.triangle[i];
-      if (t < 0) continue;
-      const int part = static_cast<int>(model().parts[model().uvVertexSource[model().uvTriangles[t][2]]]);
-      allByPart[part] += map.area[i];
-      if (!fused.seen.data[i] && !fused.mirrored.data[i]) unseenByPart[part] += map.area[i];
-    }
-    for (auto& [p, c] : allByPart) std::printf("part %s: %.4f m2, %.4f unseen\n", bodyPartName(static_cast<BodyPart>(p)), c, unseenByPart[p]);
-  }
+  printUnknownByPart(map, fused.seen | fused.mirrored);
   // One view sees less than three.
   const FusedTexture front = fuseViews(map, {samples[0]});
   EXPECT_LT(front.coverage, fused.coverage - 0.2);
@@ -166,16 +183,7 @@ TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
   for (int frame = 0; frame < 36; ++frame) {
     const double yaw = frame * 10.0;
     const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
-    TextureView view;
-    view.camera = cameraFramingBody(480, 640, skinned, facing, 40.0, 20.0);
-    RenderSettings rs;
-    rs.mode = RenderMode::Texture;
-    const cv::Mat rgba = renderer.render(pose, translation, view.camera, rs);
-    cv::cvtColor(rgba, view.rgb, cv::COLOR_RGBA2RGB);
-    std::vector<cv::Mat> ch;
-    cv::split(rgba, ch);
-    view.personMask = ch[3] > 128;
-    view.skin = skinned;
+    const TextureView view = renderedView(renderer, pose, translation, skinned, cameraFramingBody(480, 640, skinned, facing, 40.0, 20.0));
     samples.push_back(sampleView(model(), map, view));
     if (frame % 9 == 0) {
       cv::Mat bgr;
@@ -198,15 +206,7 @@ TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
   std::printf("\n");
   std::printf("a turn: skin area seen %.3f from 36 frames, %.3f from 8 keyframes (%.3f with the mirrored fill); texels %.3f\n",
               all.areaCoverage, eight.areaCoverage, eight.mirroredAreaCoverage, eight.coverage);
-  if (std::getenv("AT_DEBUG_TEXTURE")) {
-    std::map<int, double> unseenByPart, allByPart;
-    for (int i = 0; i < atlasSize * atlasSize; ++i) {
-      const int t = map.triangle[i];
-      if (t < 0) continue;
-      const int part = static_cast<int>(model().parts[model().uvVertexSource[model().uvTriangles[t][2]]]);
-      allByPart[part] += map.area[i];
-      if (!all.seen.data[i]) unseenByPart[part] += map.area[i];
-    }
+  printUnknownByPart(map, all.seen);
     for (auto& [p, c] : allByPart) std::printf("part %s: %.4f m2, %.4f unseen\n", bodyPartName(static_cast<BodyPart>(p)), c, unseenByPart[p]);
   }
   // 92% of the skin's area: what no camera at chest height sees of a standing person is left, the
@@ -217,35 +217,16 @@ TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
   // And what they saw is right.
   cv::Mat truthRgb;
   cv::cvtColor(truth, truthRgb, cv::COLOR_RGBA2RGB);
-  double squared = 0;
-  int n = 0;
-  for (int i = 0; i < atlasSize * atlasSize; ++i) {
-    if (!eight.seen.data[i]) continue;
-    const cv::Vec3b a = eight.atlas.at<cv::Vec3b>(i / atlasSize, i % atlasSize), b = truthRgb.at<cv::Vec3b>(i / atlasSize, i % atlasSize);
-    for (int c = 0; c < 3; ++c) squared += (a[c] - b[c]) * (a[c] - b[c]);
-    n += 3;
-  }
-  const double psnr = 10 * std::log10(255.0 * 255.0 / (squared / n));
+  const double psnr = psnrOnSeen(eight, truthRgb);
   std::printf("a turn: PSNR on the seen texels %.2f dB\n", psnr);
   EXPECT_GE(psnr, 25.0);
   // A view whose colours are all wrong (a fit off by far, a flash) among views that agree is
   // outvoted, not averaged in: the frame 10 degrees either side see the same skin.
-  const auto seenPsnr = [&](const FusedTexture& f) {
-    double sq = 0;
-    int count = 0;
-    for (int i = 0; i < atlasSize * atlasSize; ++i) {
-      if (!f.seen.data[i]) continue;
-      const cv::Vec3b a = f.atlas.at<cv::Vec3b>(i / atlasSize, i % atlasSize), b = truthRgb.at<cv::Vec3b>(i / atlasSize, i % atlasSize);
-      for (int c = 0; c < 3; ++c) sq += (a[c] - b[c]) * (a[c] - b[c]);
-      count += 3;
-    }
-    return 10 * std::log10(255.0 * 255.0 / (sq / count));
-  };
   std::vector<ViewSamples> withWrong = samples;
   ViewSamples wrong{samples[0].colour.clone(), samples[0].weight.clone()};
   wrong.colour.setTo(cv::Scalar(255, 0, 255));
   withWrong.push_back(wrong);
-  const double clean = seenPsnr(all), spoiled = seenPsnr(fuseViews(map, withWrong, mirror));
+  const double clean = psnrOnSeen(all, truthRgb), spoiled = psnrOnSeen(fuseViews(map, withWrong, mirror), truthRgb);
   std::printf("a turn: PSNR on the seen texels with all 36 frames %.2f dB, with a wrong view added %.2f dB\n", clean, spoiled);
   EXPECT_GT(spoiled, clean - 1.0);
 }

@@ -10,6 +10,10 @@
 
 std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
+std::string decodedVideoLine(const std::string& file) {
+  return "filesrc name=input location=" + inQuotes(file) + " ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB";
+}
+
 std::string env(const char* name, const char* fallback) {
   const char* v = std::getenv(name);
   return v ? v : fallback;

@@ -26,6 +26,9 @@ std::string env(const char* name, const char* fallback);
 
 // A value in double quotes, for a gst-launch description (a path with spaces stays one value).
 std::string inQuotes(const std::string& s);
+// A video file decoded to RGB frames, as a gst-launch description (elements named "input" and
+// "decode" for PipelineWatch's messages).
+std::string decodedVideoLine(const std::string& file);
 
 // Prints the problem and the usage, exits with status 2.
 [[noreturn]] void usageError(const std::string& what, const char* usage);

@@ -190,8 +190,7 @@ int cmdEval(int argc, char** argv) {
 
   // The real frames, and frame 0 as the reference.
   if (std::filesystem::is_regular_file(video) && std::filesystem::file_size(video) == 0) throw PipelineFailure(video + ": empty file");
-  FramePuller real("filesrc name=input location=" + inQuotes(video) + " ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB",
-                   video);
+  FramePuller real(decodedVideoLine(video), video);
   cv::Mat reference;
   if (!real.pull(reference)) throw PipelineFailure(video + ": no video frames (empty, truncated or damaged?)");
   // The calibration may say another width than the file (Pose2Sim's re-encoded cam01/02 are 8 px

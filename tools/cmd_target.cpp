@@ -66,8 +66,7 @@ void addTargetVideo(at::TargetBuilder& builder, const std::string& video, const 
   at::PeopleTracker tracker(at::BlazePoseFiles::in(o.poseModelDir, o.variant),
                             at::BlazePoseFiles::in(o.poseModelDir, at::BlazePoseVariant::Lite).landmarks, po);
   at::PoseDetector people(at::BlazePoseFiles::in(o.poseModelDir, o.variant).detector);
-  FramePuller frames("filesrc name=input location=" + inQuotes(video) + " ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB",
-                     video);
+  FramePuller frames(decodedVideoLine(video), video);
   const std::string stem = std::filesystem::path(video).stem().string();
   Progress progress;
   cv::Mat rgb;
