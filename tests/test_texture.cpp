@@ -207,8 +207,6 @@ TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
   std::printf("a turn: skin area seen %.3f from 36 frames, %.3f from 8 keyframes (%.3f with the mirrored fill); texels %.3f\n",
               all.areaCoverage, eight.areaCoverage, eight.mirroredAreaCoverage, eight.coverage);
   printUnknownByPart(map, all.seen);
-    for (auto& [p, c] : allByPart) std::printf("part %s: %.4f m2, %.4f unseen\n", bodyPartName(static_cast<BodyPart>(p)), c, unseenByPart[p]);
-  }
   // 92% of the skin's area: what no camera at chest height sees of a standing person is left, the
   // soles (2.5% of the area), inside the mouth and under the chin (1.6%), the palms and the inner
   // arms (3%); AT_DEBUG_TEXTURE=1 prints it by part. Eight keyframes see nearly all the turn does.
