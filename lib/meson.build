@@ -30,6 +30,7 @@ lib_sources = files(
   'fit/pose_prior.cpp',
   'fit/view_fit.cpp',
   'fit/shape_fit.cpp',
+  'fit/surface_offsets.cpp',
   'perception/blazepose.cpp',
   'perception/depthwise_convolution.cpp',
   'perception/left_right.cpp',

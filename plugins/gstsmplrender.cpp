@@ -19,6 +19,7 @@
 
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "common/error.h"
 #include "target/target_profile.h"
 
 GST_DEBUG_CATEGORY_STATIC(smplrender_debug);
@@ -97,12 +98,18 @@ static gboolean start(GstSmplRender* self) {
     st.atlas = s.texture.empty() ? cv::Mat() : at::loadRgbaImage(s.texture);
     st.background = at::parseBackground(s.background);
     st.target_camera.reset();
+    st.surface_offsets.clear();
     if (!s.target.empty()) {
       /* The target's texture, plate and main camera, unless properties say otherwise. */
       const at::TargetProfile p = at::loadTargetProfile(s.target);
       if (s.texture.empty()) st.atlas = at::loadRgbaImage(s.target + "/" + p.texture);
       if (!s.background_set) st.background = at::parseBackground(s.target + "/" + p.background);
       st.target_camera = p.views[p.mainView].camera;
+      if (!p.surfaceOffsets.empty() && static_cast<int>(p.surfaceOffsets.size()) != st.model->skinVertices)
+        throw at::InputError(s.target + "/profile.json", 0,
+                             "surface_offsets_mm has " + std::to_string(p.surfaceOffsets.size()) + " values, the body model " +
+                                 st.model->name + " " + std::to_string(st.model->skinVertices) + " skin vertices (made with another model?)");
+      st.surface_offsets = p.surfaceOffsets;
     }
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, READ, ("%s", e.what()), (nullptr));
@@ -205,6 +212,7 @@ static gboolean ensure_renderer(GstSmplRender* self, const std::vector<double>& 
       st.renderer.reset(new at::MeshRenderer(*st.context, *st.model, shape));
       if (!st.atlas.empty()) st.renderer->setAtlas(st.atlas);
       st.renderer->setBackground(st.background);
+      st.renderer->setSurfaceOffsets(st.surface_offsets);
     }
     st.renderer->setShape(shape);
   } catch (const std::exception& e) {

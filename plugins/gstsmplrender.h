@@ -43,6 +43,7 @@ struct AtSmplRenderState {
   std::unique_ptr<at::GlContext> context;
   std::unique_ptr<at::MeshRenderer> renderer;
   std::optional<at::Camera> target_camera;   // the target profile's main camera
+  std::vector<float> surface_offsets;        // the target profile's clothing and hair
   std::optional<at::Camera> camera;          // chosen at the first frame
   std::optional<at::FollowingCamera> follower;
   at::Camera view;                            // this frame's

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <map>
 
 #include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
@@ -11,6 +12,7 @@
 
 #include "fit/pose_prior.h"
 #include "fit/shape_fit.h"
+#include "fit/surface_offsets.h"
 #include "fit/view_fit.h"
 #include "perception/blazepose.h"
 #include "render/gl_context.h"
@@ -143,4 +145,64 @@ TEST(ShapeFit, RecoversAKnownBodyFromTwoCalibratedViews) {
   const ShapeFit again = fitShape(m, truth, views, o);
   EXPECT_GE(again.iouAfter, again.iouBefore - 0.005);
   EXPECT_NEAR(stature(again.shape), stature(truth), 0.01);
+}
+
+// Clothing over a known body: the masks of the body in loose shorts, a thick jumper and a cap
+// (offsets on those parts), seen by four cameras around it. Fitted from the bare body, the
+// offsets come back where the clothes are and stay near zero where the skin is bare, and the
+// outline meets the masks.
+TEST(SurfaceOffsets, ClothesOverAKnownBodyComeBackFromFourMasks) {
+  NEED_MODEL();
+  const BodyModel& m = testModel();
+  const std::vector<double> shape = m.defaultShape();
+  BodyPose pose = restPose();
+  pose[16] = Eigen::Vector3d(0, 0, -1.0);
+  pose[17] = Eigen::Vector3d(0, 0, 1.0);
+  pose[1] = Eigen::Vector3d(0, 0, 0.12);
+  pose[2] = Eigen::Vector3d(0, 0, -0.12);
+  std::vector<float> truth(m.skinVertices, 0.0f);
+  const std::map<BodyPart, float> clothes = {{BodyPart::LThigh, 0.03f}, {BodyPart::RThigh, 0.03f},
+                                             {BodyPart::Torso, 0.02f}, {BodyPart::Head, 0.025f}};
+  for (int i = 0; i < m.skinVertices; ++i)
+    if (auto it = clothes.find(m.parts[i]); it != clothes.end()) truth[i] = it->second;
+  const Vertices plain = shapedVertices(m, shape);
+  const Vertices dressed = withSurfaceOffsets(m, plain, truth);
+  const JointPositions rest = regressJoints(m, plain);
+  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
+  const PosedSkeleton posed = forwardKinematics(m, rest, pose, translation);
+  const Vertices skinned = skin(m, dressed, rest, posed, pose);
+  std::vector<ShapeFitView> views;
+  for (double yaw : {0.0, 70.0, 160.0, 250.0}) {
+    const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
+    ShapeFitView v;
+    v.camera = cameraFramingBody(480, 640, skinned, facing, 45);
+    v.pose = pose;
+    v.translation = translation;
+    v.mask = bodySilhouette(m, skinned, v.camera);
+    views.push_back(v);
+  }
+  const SurfaceOffsetFit fit = fitSurfaceOffsets(m, shape, views);
+  std::map<BodyPart, std::pair<double, int>> byPart;
+  for (int i = 0; i < m.skinVertices; ++i) {
+    byPart[m.parts[i]].first += fit.offsets[i];
+    ++byPart[m.parts[i]].second;
+  }
+  std::printf("surface offsets: IoU %.3f -> %.3f, %d matches; mean offset by part (truth):", fit.iouBefore, fit.iouAfter, fit.matches);
+  const auto mean = [&](BodyPart p) { return byPart[p].first / std::max(1, byPart[p].second); };
+  for (auto& [p, sum] : byPart) std::printf(" %s %.1f (%.1f) mm", bodyPartName(p), 1e3 * mean(p), clothes.count(p) ? 1e3 * clothes.at(p) : 0.0);
+  std::printf("\n");
+  EXPECT_LT(fit.iouBefore, 0.88);
+  EXPECT_GT(fit.iouAfter, 0.95);
+  for (auto& [p, offset] : clothes) EXPECT_NEAR(mean(p), offset, 0.01) << bodyPartName(p);
+  for (BodyPart bare : {BodyPart::LShin, BodyPart::RShin, BodyPart::LLowerArm, BodyPart::RLowerArm})
+    EXPECT_NEAR(mean(bare), 0.0, 0.008) << bodyPartName(bare);
+  // The bare body's masks leave it bare.
+  const Vertices bareSkin = skin(m, plain, rest, posed, pose);
+  for (ShapeFitView& v : views) v.mask = bodySilhouette(m, bareSkin, v.camera);
+  const SurfaceOffsetFit none = fitSurfaceOffsets(m, shape, views);
+  double largest = 0;
+  for (float d : none.offsets) largest = std::max(largest, std::abs(static_cast<double>(d)));
+  std::printf("surface offsets on the bare body: IoU %.3f -> %.3f, largest offset %.1f mm\n", none.iouBefore, none.iouAfter, 1e3 * largest);
+  EXPECT_GE(none.iouAfter, none.iouBefore - 0.005);
+  EXPECT_LT(largest, 0.01);
 }

@@ -42,6 +42,7 @@ const char* kTargetUsage =
     "  --atlas N            texture size in texels (default 1024)\n"
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
     "  --no-shape           keep the average body (no shape fit to the silhouettes)\n"
+    "  --no-clothing        the bare body: no offsets for clothes and hair fitted to the silhouettes\n"
     "  --keyframes N        views a video gives at most (1-16, default 8)\n"
     "  --person P           in a video: largest (default), a number ('actiontransfer track' numbers\n"
     "                       them) or x,y: who the target is ('transfer' calls it --target-person)\n"
@@ -130,6 +131,7 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
                                                                                   : at::BlazePoseVariant::Full;
   o.atlasSize = atlas;
   o.fitShape = !a.flag("--no-shape");
+  o.fitClothing = !a.flag("--no-clothing");
   o.keyframes = keyframes;
   const at::BodyModel m = at::loadAnyBodyModel(model);
   std::unique_ptr<at::PosePrior> prior;
@@ -175,6 +177,9 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   if (b.silhouetteIouAfter > 0)
     std::printf("shape fitted to the silhouettes: IoU %.3f with the average body, %.3f fitted\n", b.silhouetteIouBefore,
                 b.silhouetteIouAfter);
+  if (b.clothingIouAfter > 0)
+    std::printf("clothes and hair fitted to the silhouettes: IoU %.3f bare, %.3f dressed (at most %.0f mm over the body)\n",
+                b.clothingIouBefore, b.clothingIouAfter, 1e3 * b.largestClothingOffset);
   if (b.floor)
     std::printf("floor (from the body in %s): the camera %.2f m above it, looking %.1f degrees %s\n", photos[0].c_str(),
                 b.floor->cameraHeight, std::abs(b.floor->cameraPitchDegrees), b.floor->cameraPitchDegrees >= 0 ? "down" : "up");
@@ -203,7 +208,7 @@ int cmdTarget(int argc, char** argv) {
   std::vector<std::string> withValue = targetOptions();
   withValue.push_back("--output");
   withValue.push_back("--person");
-  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape"}, kTargetUsage, true);
+  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing"}, kTargetUsage, true);
   makeTarget(a.positional, a, a.outputs.empty() ? "" : a.outputs.back(), kTargetUsage);
   return 0;
 }

@@ -164,6 +164,31 @@ Vertices shapedVertices(const BodyModel& m, const std::vector<double>& shape) {
   return v;
 }
 
+std::vector<Eigen::Vector3f> skinNormals(const BodyModel& m, const Vertices& v) {
+  std::vector<Eigen::Vector3f> normals(m.skinVertices, Eigen::Vector3f::Zero());
+  for (const Eigen::Vector3i& t : m.triangles) {
+    const Eigen::Vector3f a = v.row(t[0]), b = v.row(t[1]), c = v.row(t[2]);
+    const Eigen::Vector3f n = (b - a).cross(c - a);  // twice the area, along the normal
+    for (int k = 0; k < 3; ++k) normals[t[k]] += n;
+  }
+  for (Eigen::Vector3f& n : normals) {
+    const float length = n.norm();
+    n = length > 0 ? Eigen::Vector3f(n / length) : Eigen::Vector3f::UnitY();
+  }
+  return normals;
+}
+
+Vertices withSurfaceOffsets(const BodyModel& m, const Vertices& shaped, const std::vector<float>& offsets) {
+  if (offsets.empty()) return shaped;
+  if (static_cast<int>(offsets.size()) != m.skinVertices)
+    throw std::invalid_argument("surface offsets: " + std::to_string(offsets.size()) + " values for a body of " +
+                                std::to_string(m.skinVertices) + " skin vertices");
+  const std::vector<Eigen::Vector3f> normals = skinNormals(m, shaped);
+  Vertices out = shaped;
+  for (int i = 0; i < m.skinVertices; ++i) out.row(i) += offsets[i] * normals[i].transpose();
+  return out;
+}
+
 JointPositions regressJoints(const BodyModel& m, const Vertices& v) {
   JointPositions j;
   for (int k = 0; k < kBodyJoints; ++k) {

@@ -90,6 +90,13 @@ inline BodyPose restPose() {
 
 // Shaped rest mesh (eq. 1 without the pose term): template + sum of weighted shape directions.
 Vertices shapedVertices(const BodyModel& m, const std::vector<double>& shape);
+// Area-weighted vertex normals of the closed skin surface (one per skin vertex, unit length).
+std::vector<Eigen::Vector3f> skinNormals(const BodyModel& m, const Vertices& v);
+// The shaped mesh with its skin moved along its normals by `offsets` (metres per skin vertex:
+// clothing and hair over the body, Video Avatars' offsets; empty: unchanged). The anchor vertices
+// stay, so the joints (regressJoints of the plain shaped mesh) do not move with the clothes.
+// Throws std::invalid_argument when the offsets are neither empty nor one per skin vertex.
+Vertices withSurfaceOffsets(const BodyModel& m, const Vertices& shaped, const std::vector<float>& offsets);
 // Joints regressed from a (shaped) mesh (eq. 3).
 JointPositions regressJoints(const BodyModel& m, const Vertices& v);
 

@@ -1,6 +1,7 @@
 #include "render/mesh_renderer.h"
 
 #include <algorithm>
+#include <stdexcept>
 #include <cstring>
 #include <string>
 
@@ -298,10 +299,22 @@ int MeshRenderer::liveObjects() const {
 void MeshRenderer::setShape(const std::vector<double>& shape) {
   if (!shape_.empty() && shape == shape_) return;
   shape_ = shape;
-  shaped_ = at::shapedVertices(model_, shape_);
-  restJoints_ = regressJoints(model_, shaped_);
+  const Vertices plain = at::shapedVertices(model_, shape_);
+  restJoints_ = regressJoints(model_, plain);
+  shaped_ = withSurfaceOffsets(model_, plain, offsets_);
   CurrentContext current(context_);
   uploadVertices(shaped_);
+}
+
+void MeshRenderer::setSurfaceOffsets(const std::vector<float>& offsets) {
+  if (offsets == offsets_) return;
+  if (!offsets.empty() && static_cast<int>(offsets.size()) != model_.skinVertices)
+    throw std::invalid_argument("surface offsets: " + std::to_string(offsets.size()) + " values for " + model_.name +
+                                " with " + std::to_string(model_.skinVertices) + " skin vertices");
+  offsets_ = offsets;
+  const std::vector<double> shape = shape_;
+  shape_.clear();
+  setShape(shape);
 }
 
 void MeshRenderer::uploadVertices(const Vertices& shaped) {

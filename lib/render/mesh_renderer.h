@@ -54,6 +54,9 @@ class MeshRenderer {
   MeshRenderer& operator=(const MeshRenderer&) = delete;
 
   void setShape(const std::vector<double>& shape);
+  // Clothing and hair over the shaped body (a target profile's surface offsets; empty: none).
+  // Throws std::invalid_argument when they do not fit the model (one per skin vertex).
+  void setSurfaceOffsets(const std::vector<float>& offsets);
   const std::vector<double>& shape() const { return shape_; }
   const Vertices& shapedVertices() const { return shaped_; }
   const JointPositions& restJoints() const { return restJoints_; }
@@ -78,6 +81,7 @@ class MeshRenderer {
   const GlFunctions& gl_;
   const BodyModel& model_;
   std::vector<double> shape_;
+  std::vector<float> offsets_;
   Vertices shaped_;
   JointPositions restJoints_{};
   GLuint program_ = 0, backgroundProgram_ = 0;

@@ -18,6 +18,7 @@
 #include "skeleton/bones.h"
 #include "fit/pose_fitter.h"
 #include "fit/shape_fit.h"
+#include "fit/surface_offsets.h"
 #include "target/photo_exif.h"
 #include "target/keyframes.h"
 #include "target/plate.h"
@@ -207,6 +208,27 @@ void TargetBuilder::fitTheShape(TargetBuild& b) {
   }
 }
 
+// Clothes and hair: offsets over the fitted shape from every view's person mask, its pose and
+// camera held.
+void TargetBuilder::fitTheClothing(TargetBuild& b) {
+  std::vector<ShapeFitView> views;
+  for (const Impl::Fitted& f : impl_->fitted) {
+    if (f.input.landmarks.mask.empty()) return;  // no silhouettes: the bare body
+    ShapeFitView v;
+    v.camera = f.fit.camera;
+    v.pose = f.fit.pose;
+    v.translation = f.fit.translation;
+    v.mask = f.input.landmarks.mask > 0.5;
+    views.push_back(v);
+  }
+  const SurfaceOffsetFit fit = fitSurfaceOffsets(impl_->m, b.profile.shape, views);
+  b.clothingIouBefore = fit.iouBefore;
+  b.clothingIouAfter = fit.iouAfter;
+  b.profile.surfaceOffsets = fit.offsets;
+  b.largestClothingOffset = 0;
+  for (float d : fit.offsets) b.largestClothingOffset = std::max(b.largestClothingOffset, static_cast<double>(d));
+}
+
 // The videos' keyframes fitted and put among the photos, every input's views in the order the
 // inputs came (a video's most frontal, sharpest keyframe first); what the frames were like, said.
 void TargetBuilder::takeTheKeyframes(TargetBuild& b) {
@@ -310,7 +332,11 @@ TargetBuild TargetBuilder::finish() {
   for (auto& [source, v] : impl_->videos) backgrounds.emplace(source, std::move(v.background));
   takeTheKeyframes(b);
   if (impl_->options.fitShape) fitTheShape(b);
+  if (impl_->options.fitClothing) fitTheClothing(b);
+  // The bare body places the joints, the floor and the stature; the dressed one is what the
+  // photos show, so the texture is sampled from it.
   const Vertices shaped = shapedVertices(m, p.shape);
+  const Vertices dressed = withSurfaceOffsets(m, shaped, p.surfaceOffsets);
   const JointPositions rest = regressJoints(m, shaped);
   // Without a calibration each photo's world is put on the target's own floor (level, the soles at
   // y = 0), so that a motion stands where the target stood.
@@ -339,7 +365,10 @@ TargetBuild TargetBuilder::finish() {
   const std::vector<int> mirror = buildMirrorTexels(m, map);
   std::vector<ViewSamples> samples;
   std::unique_ptr<MeshRenderer> overlayRenderer;  // one for all photos
-  if (impl_->options.overlayContext) overlayRenderer = std::make_unique<MeshRenderer>(*impl_->options.overlayContext, m, p.shape);
+  if (impl_->options.overlayContext) {
+    overlayRenderer = std::make_unique<MeshRenderer>(*impl_->options.overlayContext, m, p.shape);
+    overlayRenderer->setSurfaceOffsets(p.surfaceOffsets);
+  }
   for (size_t i = 0; i < impl_->fitted.size(); ++i) {
     const TargetViewInput& in = impl_->fitted[i].input;
     const ViewFit& fit = impl_->fitted[i].fit;
@@ -354,7 +383,7 @@ TargetBuild TargetBuilder::finish() {
     tv.rgb = in.rgb;
     tv.camera = fit.camera;
     const PosedSkeleton posed = forwardKinematics(m, rest, fit.pose, fit.translation);
-    tv.skin = skin(m, shaped, rest, posed, fit.pose);
+    tv.skin = skin(m, dressed, rest, posed, fit.pose);
     if (!in.landmarks.mask.empty()) tv.personMask = in.landmarks.mask > 0.5;
     samples.push_back(sampleView(m, map, tv));
     // A blurred frame's colours weigh less than a sharp one's where both see the skin.
@@ -362,7 +391,7 @@ TargetBuild TargetBuilder::finish() {
     if (i == 0) {
       // Where the target stood: between the ankles, on the lowest skin point.
       const Eigen::Vector3d feet = 0.5 * (posed.joints[7] + posed.joints[8]);
-      p.floorAnchor = Eigen::Vector3d(feet.x(), tv.skin.col(1).minCoeff(), feet.z());
+      p.floorAnchor = Eigen::Vector3d(feet.x(), skin(m, shaped, rest, posed, fit.pose).col(1).minCoeff(), feet.z());
       // The plate: the person (and a margin) inpainted away; without a mask, the fitted body's.
       cv::Mat hole = tv.personMask;
       if (hole.empty()) hole = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();

@@ -44,6 +44,7 @@ struct TargetBuildOptions {
   int atlasSize = 1024;
   GlContext* overlayContext = nullptr;  // draws the fit overlays when given
   bool fitShape = true;                 // one body shape for all photos (else the average body)
+  bool fitClothing = true;              // surface offsets for clothes and hair (surface_offsets.h)
   int keyframes = kDefaultKeyframes;    // the views a target video gives at most (keyframes.h)
 };
 
@@ -63,6 +64,8 @@ struct TargetBuild {
   std::vector<std::string> keyframeNotes;
   std::string backgroundSource;    // how the plate was made, for the report
   double silhouetteIouBefore = 0, silhouetteIouAfter = 0;  // mean over the photos, average body vs fitted shape
+  double clothingIouBefore = 0, clothingIouAfter = 0;      // the fitted shape bare and with the clothing offsets
+  double largestClothingOffset = 0;                        // metres
   // The main photo's floor as found from the target's body (uncalibrated), else none.
   std::optional<ViewFloor> floor;
   std::vector<std::string> warnings;
@@ -107,6 +110,7 @@ class TargetBuilder {
   void addFrame(const TargetViewInput& view);
   void takeTheKeyframes(TargetBuild& b);
   void fitTheShape(TargetBuild& b);
+  void fitTheClothing(TargetBuild& b);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -1,12 +1,15 @@
 #include "target/target_profile.h"
 
 #include <filesystem>
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "fit/surface_offsets.h"
 
 namespace at {
 
@@ -65,6 +68,8 @@ void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
     views.push_back({{"name", v.name}, {"photo", v.photo}, {"camera", cameraJson(v.camera)}, {"rotations", pose},
                      {"translation", vec(v.translation)}});
   }
+  json offsetsMm = json::array();
+  for (float d : p.surfaceOffsets) offsetsMm.push_back(std::round(d * 1e4) / 10);  // 0.1 mm
   const json doc = {{"format", "actiontransfer.target"},
                     {"version", 1},
                     {"body_model", p.bodyModel},
@@ -76,6 +81,7 @@ void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
                     {"floor_anchor", vec(p.floorAnchor)},
                     {"ankle_height", p.ankleHeight},
                     {"stature", p.stature},
+                    {"surface_offsets_mm", offsetsMm},
                     {"texture", p.texture},
                     {"background", p.background}};
   const std::string file = dir + "/profile.json";
@@ -126,6 +132,19 @@ TargetProfile loadTargetProfile(const std::string& dir) {
     p.stature = doc.value("stature", p.stature);
     if (!(p.ankleHeight >= 0 && p.ankleHeight < 0.3)) throw InputError(file, 0, "ankle_height must be 0..0.3 m");
     if (!(p.stature > 0.3 && p.stature < 3)) throw InputError(file, 0, "stature must be 0.3..3 m");
+    if (doc.contains("surface_offsets_mm")) {
+      const auto& offsets = doc.at("surface_offsets_mm");
+      if (!offsets.is_array()) throw InputError(file, 0, "surface_offsets_mm must be an array of millimetres");
+      for (size_t i = 0; i < offsets.size(); ++i) {
+        const double mm = offsets[i].get<double>();
+        if (!(mm >= -kMaxInwardOffset * 1e3 && mm <= kMaxOutwardOffset * 1e3)) {
+          char range[96];
+          std::snprintf(range, sizeof range, " is %g: offsets are %g..%g mm", mm, -kMaxInwardOffset * 1e3, kMaxOutwardOffset * 1e3);
+          throw InputError(file, 0, "surface_offsets_mm[" + std::to_string(i) + "]" + range);
+        }
+        p.surfaceOffsets.push_back(static_cast<float>(mm * 1e-3));
+      }
+    }
     p.texture = doc.value("texture", "texture.png");
     p.background = doc.value("background", "background.png");
   } catch (const json::exception& e) {

@@ -35,6 +35,9 @@ struct TargetProfile {
   Eigen::Vector3d floorAnchor = Eigen::Vector3d::Zero();  // between the feet where the target stood (world)
   double ankleHeight = 0.08;                 // the ankle joints above the soles, standing (metres)
   double stature = 1.75;                     // the body standing, soles to the top of the head (metres)
+  // Clothing and hair: per skin vertex of the body model, metres along the shaped body's normals
+  // (withSurfaceOffsets); empty: the bare body. Stored in millimetres as "surface_offsets_mm".
+  std::vector<float> surfaceOffsets;
   std::string texture = "texture.png";       // relative to the profile folder
   std::string background = "background.png";
 };
@@ -42,6 +45,7 @@ struct TargetProfile {
 // Writes DIR/profile.json (making DIR); the images are the caller's to write.
 void saveTargetProfile(const TargetProfile& p, const std::string& dir);
 // Reads DIR/profile.json; throws InputError naming the file and the field that is wrong.
+// (Whether the surface offsets fit the body model is checked where the model is known.)
 TargetProfile loadTargetProfile(const std::string& dir);
 
 }  // namespace at
