@@ -36,6 +36,7 @@ lib_sources = files(
   'perception/left_right.cpp',
   'perception/monocular_trajectory.cpp',
   'perception/people_tracker.cpp',
+  'perception/person_segmenter.cpp',
   'perception/pose_skeleton.cpp',
   'render/pose_overlay.cpp',
   'texture/uv_texture.cpp',

@@ -385,6 +385,44 @@ TEST(MeshRenderer, ShapeChangesTheBody) {
   EXPECT_GT(after, before * 1.1);
 }
 
+// The body meets the plate without a halo: over an image background its edge pixels are blends
+// of the body's colour and the plate's (MSAA coverage), never darker or lighter than both (a
+// dark or bright ring, as premultiplied alpha composited twice or a mask grown past the body
+// would give). A red body over a green plate: every pixel is red + green = 255, nothing blue.
+// Clothing offsets move the outline out, and the edge stays clean.
+TEST(MeshRenderer, TheBodysEdgeBlendsWithThePlateWithoutAHalo) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  x.renderer->setAtlas(cv::Mat(64, 64, CV_8UC4, cv::Scalar(255, 0, 0, 255)));
+  Background plate;
+  plate.kind = Background::Kind::Image;
+  plate.image = cv::Mat(240, 320, CV_8UC4, cv::Scalar(0, 255, 0, 255));
+  x.renderer->setBackground(plate);
+  const Scene s = makeScene(*x.renderer, 320, 240);
+  RenderSettings rs;
+  int bodyPixels = 0;
+  for (int dressed = 0; dressed < 2; ++dressed) {
+    if (dressed) x.renderer->setSurfaceOffsets(std::vector<float>(model().skinVertices, 0.02f));
+    const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+    save(dressed ? "render_edge_dressed" : "render_edge", img);
+    int worst = 0, here = 0, edge = 0;
+    for (int y = 0; y < img.rows; ++y)
+      for (int xx = 0; xx < img.cols; ++xx) {
+        const cv::Vec4b p = img.at<cv::Vec4b>(y, xx);
+        worst = std::max({worst, std::abs(p[0] + p[1] - 255), static_cast<int>(p[2])});
+        edge += p[0] > 20 && p[1] > 20;
+        here += p[0] > 128;
+      }
+    std::printf("edge against the plate%s: %d body pixels, %d blended, largest departure from a red-green blend %d\n",
+                dressed ? " (offsets 2 cm)" : "", here, edge, worst);
+    EXPECT_LE(worst, 3);    // rounding only
+    EXPECT_GT(edge, 100);   // anti-aliased: the edge is blended, not cut
+    if (dressed) EXPECT_GT(here, bodyPixels * 1.05);
+    bodyPixels = here;
+  }
+  EXPECT_THROW(x.renderer->setSurfaceOffsets(std::vector<float>(7, 0.0f)), std::invalid_argument);
+}
+
 TEST(Camera, ParsesAndRejects) {
   const Eigen::Matrix3d K = parseIntrinsics("500, 510, 320.5, 240");
   EXPECT_DOUBLE_EQ(K(0, 0), 500);

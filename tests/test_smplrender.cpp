@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <thread>
 
 #include <opencv2/imgcodecs.hpp>
@@ -14,6 +15,8 @@
 #include "bodyposestream.h"
 #include "gst_helpers.h"
 #include "plugin.h"
+#include "render/camera.h"
+#include "target/target_profile.h"
 #include "test_data.h"
 #include "test_model.h"
 
@@ -273,6 +276,49 @@ TEST(SmplRender, BadInputIsAnErrorNamingIt) {
                       "smplrender model=/no/model.atbm ! fakesink")
                 .find("/no/model.atbm"),
             std::string::npos);
+}
+
+// A target's clothing offsets dress the body it renders; offsets made for another model are an
+// error that names the profile's field.
+TEST(SmplRender, TheTargetsClothingOffsetsDressTheBody) {
+  NEED_MODEL();
+  const std::string dir = writeTemp("dressed.target", "") + ".d";
+  TargetProfile p;
+  p.bodyModel = model().name;
+  p.shape = model().defaultShape();
+  TargetView view;
+  view.name = view.photo = "front";
+  const AtBodyPoseFrame f = standing();
+  const JointPositions rest = regressJoints(model(), shapedVertices(model(), f.shape));
+  const Vertices body = skin(model(), shapedVertices(model(), f.shape), rest,
+                             forwardKinematics(model(), rest, f.rotations, f.translation), f.rotations);
+  view.camera = cameraFramingBody(160, 120, body, Eigen::Vector3d::UnitZ());
+  p.views.push_back(view);
+  saveTargetProfile(p, dir);
+  cv::imwrite(dir + "/texture.png", cv::Mat(64, 64, CV_8UC3, cv::Scalar(90, 120, 150)));
+  cv::imwrite(dir + "/background.png", cv::Mat(120, 160, CV_8UC3, cv::Scalar(0, 0, 0)));
+  auto bodyPixels = [&](const std::vector<float>& offsets) {
+    p.surfaceOffsets = offsets;
+    saveTargetProfile(p, dir);
+    GstHarness* h = renderHarness("target=" + dir + " background=transparent", "video/x-raw,width=160,height=120,framerate=30/1", 30);
+    EXPECT_EQ(pushPose(h, f, 0, 30), GST_FLOW_OK);
+    GstBuffer* b = gst_harness_pull(h);
+    cv::Mat alpha;
+    cv::extractChannel(frameOf(b, h), alpha, 3);
+    gst_buffer_unref(b);
+    gst_harness_teardown(h);
+    return cv::countNonZero(alpha > 127);
+  };
+  const int bare = bodyPixels({}), dressed = bodyPixels(std::vector<float>(model().skinVertices, 0.03f));
+  std::printf("smplrender: the bare body covers %d pixels, with 3 cm of clothing %d\n", bare, dressed);
+  EXPECT_GT(dressed, bare * 1.1);
+  p.surfaceOffsets = std::vector<float>(7, 0.01f);
+  saveTargetProfile(p, dir);
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  const std::string log = runLaunch("filesrc location=" + walk + " ! motionparse ! skelretarget target-model=default ! smplposegen ! "
+                                    "smplrender target=" + dir + " ! fakesink");
+  EXPECT_NE(log.find("surface_offsets_mm has 7 values"), std::string::npos) << log;
+  std::filesystem::remove_all(dir);
 }
 
 TEST(SmplRender, AThousandFramesAndRestartsInOneProcess) {

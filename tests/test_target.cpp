@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
 #include <vector>
 
@@ -94,6 +96,7 @@ TEST(TargetProfile, RoundTripsAndRejectsBrokenFiles) {
   }
   p.mainView = 1;
   p.floorAnchor = Eigen::Vector3d(0.2, 0, -0.05);
+  p.surfaceOffsets = {0.0f, 0.0123f, -0.02f, 0.08f};
   const std::string dir = writeTemp("person.target", "") + ".d";
   saveTargetProfile(p, dir);
   const TargetProfile q = loadTargetProfile(dir);
@@ -108,7 +111,23 @@ TEST(TargetProfile, RoundTripsAndRejectsBrokenFiles) {
   EXPECT_NEAR((q.views[0].pose[18] - p.views[0].pose[18]).norm(), 0, 1e-12);
   EXPECT_NEAR((q.floorAnchor - p.floorAnchor).norm(), 0, 1e-12);
   EXPECT_EQ(q.texture, "texture.png");
-  // Broken profiles name the file.
+  ASSERT_EQ(q.surfaceOffsets.size(), 4u);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(q.surfaceOffsets[i], p.surfaceOffsets[i], 1e-4);  // kept to 0.1 mm
+  // Broken profiles name the file, and what is wrong.
+  {
+    std::ifstream in(dir + "/profile.json");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t at = text.find("80", text.find("surface_offsets_mm"));
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 2, "800");  // 80 cm of clothing
+    std::ofstream(dir + "/profile.json") << text;
+    try {
+      loadTargetProfile(dir);
+      FAIL();
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("surface_offsets_mm[3] is 800"), std::string::npos) << e.what();
+    }
+  }
   std::ofstream(dir + "/profile.json") << R"({"format": "actiontransfer.target", "body_model": "x", "shape": [], "views": [], "floor_anchor": [0,0,0]})";
   try {
     loadTargetProfile(dir);

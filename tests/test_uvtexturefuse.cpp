@@ -6,6 +6,8 @@
 #include <gst/video/video.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cstdlib>
 
 #include <opencv2/imgcodecs.hpp>
@@ -103,6 +105,10 @@ TEST(UvTextureFuse, TwoCalibratedPhotosGiveTheAtlasAndAProfile) {
   EXPECT_EQ(p.views[0].name, "cam01");
   EXPECT_EQ(p.views[1].name, "cam02");
   EXPECT_LT((p.views[0].translation - p.views[1].translation).norm(), 0.3);
+  // His cap and shorts: clothing offsets over the fitted body, one per skin vertex, some of them
+  // outwards by more than a centimetre.
+  ASSERT_EQ(static_cast<int>(p.surfaceOffsets.size()), testModel().skinVertices);
+  EXPECT_GT(*std::max_element(p.surfaceOffsets.begin(), p.surfaceOffsets.end()), 0.01f);
   cv::Mat written = cv::imread(dir + "/texture.png");
   cv::cvtColor(written, written, cv::COLOR_BGR2RGB);
   EXPECT_EQ(cv::norm(written, atlas, cv::NORM_INF), 0.0);

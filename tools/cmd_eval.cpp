@@ -206,8 +206,7 @@ int cmdEval(int argc, char** argv) {
   const std::string line = "filesrc name=input location=" + inQuotes(motion) + source + " ! skelretarget target=" + inQuotes(target) +
                            " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) +
                            (imageWeight.empty() ? "" : " image-weight=" + imageWeight) + " ! smplrender model=" +
-                           inQuotes(model) + " texture=" + inQuotes(target + "/" + profile.texture) +
-                           " background=transparent intrinsics=" + intrinsics + " extrinsics=" + extrinsics +
+                           inQuotes(model) + " target=" + inQuotes(target) + " background=transparent intrinsics=" + intrinsics + " extrinsics=" + extrinsics +
                            " ! video/x-raw,format=RGBA,width=" + std::to_string(camera.width) + ",height=" +
                            std::to_string(camera.height) + (fps ? ",framerate=" + std::to_string(fps) + "/1" : "");
   FramePuller rendered(line, motion);

@@ -42,3 +42,7 @@ plate_bench = executable('plate_bench', 'plate_bench.cpp', dependencies : action
 if have_pose_models
   benchmark('plate', plate_bench, env : pose_bench_env, depends : pose_models, timeout : 1800)
 endif
+mask_bench = executable('mask_bench', 'mask_bench.cpp', dependencies : actiontransfer_dep, cpp_args : bench_args)
+if have_pose_models
+  benchmark('mask', mask_bench, env : pose_bench_env, depends : pose_models, timeout : 1800)
+endif
