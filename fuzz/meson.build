@@ -1,6 +1,6 @@
 # libFuzzer targets, one per parser (jobs: the batch job list, from tools/). Built only with -Dfuzz=true and clang++ (scripts/fuzz).
 if get_option('fuzz')
-  foreach name : ['bvh', 'trc', 'json', 'body', 'render', 'exif']
+  foreach name : ['bvh', 'trc', 'json', 'body', 'render', 'exif', 'profile']
     executable('fuzz_' + name, 'fuzz_' + name + '.cpp',
       dependencies : actiontransfer_dep,
       cpp_args : ['-fsanitize=fuzzer,address,undefined'],

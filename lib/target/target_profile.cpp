@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
@@ -96,9 +97,14 @@ TargetProfile loadTargetProfile(const std::string& dir) {
   const std::string file = dir + "/profile.json";
   std::ifstream in(file);
   if (!in) throw InputError(file, 0, "no target profile here (actiontransfer target makes one)");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parseTargetProfile(text, file);
+}
+
+TargetProfile parseTargetProfile(const std::string& text, const std::string& file) {
   json doc;
   try {
-    doc = json::parse(in);
+    doc = json::parse(text);
   } catch (const json::parse_error& e) {
     throw InputError(file, 0, std::string("not JSON: ") + e.what());
   }

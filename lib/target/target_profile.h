@@ -47,5 +47,7 @@ void saveTargetProfile(const TargetProfile& p, const std::string& dir);
 // Reads DIR/profile.json; throws InputError naming the file and the field that is wrong.
 // (Whether the surface offsets fit the body model is checked where the model is known.)
 TargetProfile loadTargetProfile(const std::string& dir);
+// The same from profile.json's text; `file` names it in errors.
+TargetProfile parseTargetProfile(const std::string& text, const std::string& file);
 
 }  // namespace at
