@@ -13,6 +13,7 @@
 
 #include "common/error.h"
 #include "perception/blazepose.h"
+#include "perception/person_segmenter.h"
 #include "perception/one_euro.h"
 #include "perception/people_tracker.h"
 #include "coco_pck.h"
@@ -210,6 +211,30 @@ TEST(BlazePose, Pose2SimCamerasFindTheMan) {
     ASSERT_EQ(frames, 40) << cam;
     EXPECT_GE(found, 38) << cam;
   }
+}
+
+// The selfie segmenter on BlazePose's region of the skier: a person mask over the skier, mostly
+// inside BlazePose's own, and nothing far from him; a missing model names the file.
+TEST(PersonSegmenter, FindsTheSkierWhereBlazePoseDoes) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
+  PoseTrackerOptions o;
+  o.mask = true;
+  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
+  const PoseLandmarks l = tracker.process(skier.rgb, 0.0);
+  ASSERT_TRUE(l.found);
+  PersonSegmenter segmenter(PersonSegmenter::fileIn(testPoseModelDir()));
+  const cv::Mat selfie = segmenter.segment(skier.rgb, l.region) > 0.5, blazepose = l.mask > 0.5;
+  ASSERT_EQ(selfie.size(), skier.rgb.size());
+  const double overlap = static_cast<double>(cv::countNonZero(selfie & blazepose)) / std::max(1, cv::countNonZero(selfie | blazepose));
+  cv::Mat far;
+  cv::dilate(blazepose, far, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(61, 61)));
+  const double outside = static_cast<double>(cv::countNonZero(selfie & ~far)) / std::max(1, cv::countNonZero(selfie));
+  std::printf("skier: selfie mask %d px, IoU with BlazePose's %.3f, %.3f of it far from him\n", cv::countNonZero(selfie), overlap, outside);
+  EXPECT_GT(overlap, 0.8);
+  EXPECT_LT(outside, 0.1);
+  EXPECT_THROW(PersonSegmenter("/no/such/selfie.pb"), InputError);
 }
 
 TEST(BlazePose, MissingAndCorruptModelsNameTheFile) {
