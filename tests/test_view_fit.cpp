@@ -196,6 +196,30 @@ TEST(SurfaceOffsets, ClothesOverAKnownBodyComeBackFromFourMasks) {
   for (auto& [p, offset] : clothes) EXPECT_NEAR(mean(p), offset, 0.01) << bodyPartName(p);
   for (BodyPart bare : {BodyPart::LShin, BodyPart::RShin, BodyPart::LLowerArm, BodyPart::RLowerArm})
     EXPECT_NEAR(mean(bare), 0.0, 0.008) << bodyPartName(bare);
+  // A view whose pose is a little wrong (his left arm 6 degrees higher there than in the fit) is one view against
+  // the others: the arm does not swell to cover it.
+  {
+    std::vector<ShapeFitView> wrong = views;
+    BodyPose raised = pose;
+    raised[16] = Eigen::Vector3d(0, 0, -0.9);  // 0.1 rad (6 degrees) higher
+    const PosedSkeleton other = forwardKinematics(m, rest, raised, translation);
+    wrong[1].mask = bodySilhouette(m, skin(m, dressed, rest, other, raised), wrong[1].camera);
+    for (double yaw : {110.0, 200.0, 290.0}) {  // and more views that agree with the fit
+      const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
+      ShapeFitView v = views[0];
+      v.camera = cameraFramingBody(480, 640, skinned, facing, 45);
+      v.mask = bodySilhouette(m, skinned, v.camera);
+      wrong.push_back(v);
+    }
+    const SurfaceOffsetFit robust = fitSurfaceOffsets(m, shape, wrong);
+    double arm = 0;
+    int count = 0;
+    for (int i = 0; i < m.skinVertices; ++i)
+      if (m.parts[i] == BodyPart::LUpperArm || m.parts[i] == BodyPart::LLowerArm) arm += robust.offsets[i], ++count;
+    std::printf("surface offsets with one view's arm wrong: IoU %.3f -> %.3f, left arm mean offset %.1f mm\n", robust.iouBefore,
+                robust.iouAfter, 1e3 * arm / count);
+    EXPECT_LT(arm / count, 0.01);
+  }
   // The bare body's masks leave it bare.
   const Vertices bareSkin = skin(m, plain, rest, posed, pose);
   for (ShapeFitView& v : views) v.mask = bodySilhouette(m, bareSkin, v.camera);

@@ -156,8 +156,12 @@ SurfaceOffsetFit fitSurfaceOffsets(const BodyModel& m, const std::vector<double>
   };
   out.iouBefore = iouOf(offsets);
   for (int round = 0; round < o.rounds; ++round) {
-    // Per vertex: the sum of the matches' weights and of weight * wanted offset.
-    Eigen::VectorXd weight = Eigen::VectorXd::Zero(n), wanted = Eigen::VectorXd::Zero(n);
+    // Per vertex, the offset each view wants (the mean of its matches there). Clothing is the
+    // same in every view and a pose error is one view's, so a vertex takes the median of its
+    // views, weighed by how many saw it.
+    std::vector<std::vector<float>> byView(n);
+    std::vector<double> viewSum(n, 0.0);
+    std::vector<int> viewCount(n, 0), touched;
     int matches = 0;
     const Vertices shaped = withSurfaceOffsets(m, plain, offsets);
     for (size_t v = 0; v < views.size(); ++v) {
@@ -170,8 +174,8 @@ SurfaceOffsetFit fitSurfaceOffsets(const BodyModel& m, const std::vector<double>
       const auto match = [&](const RimVertex& r, double pixels) {
         const double metres = pixels / r.pixelsPerMetre, want = offsets[r.vertex] + metres;
         if (want > upper[r.vertex] + o.matchBeyond || want < lower[r.vertex] - o.matchBeyond) return;  // a pose error
-        weight[r.vertex] += 1;
-        wanted[r.vertex] += std::clamp(want, lower[r.vertex], upper[r.vertex]);
+        if (viewCount[r.vertex]++ == 0) touched.push_back(r.vertex);
+        viewSum[r.vertex] += std::clamp(want, lower[r.vertex], upper[r.vertex]);
         ++matches;
       };
       // The body to the mask: out (or in) by the mask's signed distance at the rim, measured from
@@ -200,9 +204,24 @@ SurfaceOffsetFit fitSurfaceOffsets(const BodyModel& m, const std::vector<double>
         if (along <= 0 || along < 0.7 * gap.norm()) continue;  // not where its normal goes
         match(*best, along);
       }
+      for (int i : touched) {
+        byView[i].push_back(static_cast<float>(viewSum[i] / viewCount[i]));
+        viewSum[i] = 0, viewCount[i] = 0;
+      }
+      touched.clear();
     }
     out.matches = matches;
     if (matches == 0) break;
+    Eigen::VectorXd weight = Eigen::VectorXd::Zero(n), wanted = Eigen::VectorXd::Zero(n);
+    for (int i = 0; i < n; ++i) {
+      std::vector<float>& w = byView[i];
+      if (w.empty()) continue;
+      std::sort(w.begin(), w.end());
+      const size_t k = w.size();
+      const double median = k % 2 ? w[k / 2] : 0.5 * (w[k / 2 - 1] + w[k / 2]);
+      weight[i] = static_cast<double>(k);
+      wanted[i] = k * median;
+    }
     // (W + smoothness L'L + damping I) d = W wanted
     Eigen::SparseMatrix<double> A = smooth;
     for (int i = 0; i < n; ++i) A.coeffRef(i, i) += weight[i] + o.damping;
