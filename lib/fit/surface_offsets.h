@@ -5,7 +5,8 @@
 //   its normal by the mask's signed distance at its projection (the body to the mask);
 // - every mask boundary point outside the body pulls the nearest rim vertex out to it (the mask
 //   to the body: a cap's brim, hair, loose shorts that no rim vertex's distance sees);
-// then one sparse least-squares solve joins the matches with a Laplacian smoothness term and a
+// each vertex takes the median of what its views want (clothing is in every view, a pose error
+// in one); then one sparse least-squares solve joins them with a Laplacian smoothness term and a
 // pull towards the bare body where nothing is seen, and the offsets are bounded (clothes are
 // thin; a mask far from the body is a pose error, not clothing, and is not matched).
 // The poses, cameras and shape are held.
