@@ -86,6 +86,19 @@ TEST(ViewFit, NoPersonIsAClearError) {
 
 namespace {
 
+// A view of a posed body from a camera `yaw` degrees around it: the camera framing it and its
+// silhouette as the person mask.
+ShapeFitView maskedView(const BodyModel& m, const Vertices& skinned, const BodyPose& pose, const Eigen::Vector3d& translation,
+                        double yaw) {
+  const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
+  ShapeFitView v;
+  v.camera = cameraFramingBody(480, 640, skinned, facing, 45);
+  v.pose = pose;
+  v.translation = translation;
+  v.mask = bodySilhouette(m, skinned, v.camera);
+  return v;
+}
+
 // A body of a known shape seen by two cameras (front and side, as calibrated cameras would be):
 // its silhouettes and projected joints, the data fitShape takes from photos.
 std::vector<ShapeFitView> syntheticViews(const BodyModel& m, const std::vector<double>& shape, const BodyPose& pose) {
@@ -96,12 +109,7 @@ std::vector<ShapeFitView> syntheticViews(const BodyModel& m, const std::vector<d
   const Vertices skinned = skin(m, shaped, rest, posed, pose);
   std::vector<ShapeFitView> views;
   for (double yaw : {0.0, 80.0}) {
-    const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
-    ShapeFitView v;
-    v.camera = cameraFramingBody(480, 640, skinned, facing, 45);
-    v.pose = pose;
-    v.translation = translation;
-    v.mask = bodySilhouette(m, skinned, v.camera);
+    ShapeFitView v = maskedView(m, skinned, pose, translation, yaw);
     for (int j = 0; j < kBodyJoints; ++j) {
       v.joints[j] = v.camera.project(posed.joints[j]);
       v.confidence[j] = 1;
@@ -172,15 +180,7 @@ TEST(SurfaceOffsets, ClothesOverAKnownBodyComeBackFromFourMasks) {
   const PosedSkeleton posed = forwardKinematics(m, rest, pose, translation);
   const Vertices skinned = skin(m, dressed, rest, posed, pose);
   std::vector<ShapeFitView> views;
-  for (double yaw : {0.0, 70.0, 160.0, 250.0}) {
-    const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
-    ShapeFitView v;
-    v.camera = cameraFramingBody(480, 640, skinned, facing, 45);
-    v.pose = pose;
-    v.translation = translation;
-    v.mask = bodySilhouette(m, skinned, v.camera);
-    views.push_back(v);
-  }
+  for (double yaw : {0.0, 70.0, 160.0, 250.0}) views.push_back(maskedView(m, skinned, pose, translation, yaw));
   const SurfaceOffsetFit fit = fitSurfaceOffsets(m, shape, views);
   std::map<BodyPart, std::pair<double, int>> byPart;
   for (int i = 0; i < m.skinVertices; ++i) {
@@ -204,13 +204,7 @@ TEST(SurfaceOffsets, ClothesOverAKnownBodyComeBackFromFourMasks) {
     raised[16] = Eigen::Vector3d(0, 0, -0.9);  // 0.1 rad (6 degrees) higher
     const PosedSkeleton other = forwardKinematics(m, rest, raised, translation);
     wrong[1].mask = bodySilhouette(m, skin(m, dressed, rest, other, raised), wrong[1].camera);
-    for (double yaw : {110.0, 200.0, 290.0}) {  // and more views that agree with the fit
-      const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
-      ShapeFitView v = views[0];
-      v.camera = cameraFramingBody(480, 640, skinned, facing, 45);
-      v.mask = bodySilhouette(m, skinned, v.camera);
-      wrong.push_back(v);
-    }
+    for (double yaw : {110.0, 200.0, 290.0}) wrong.push_back(maskedView(m, skinned, pose, translation, yaw));  // agreeing
     const SurfaceOffsetFit robust = fitSurfaceOffsets(m, shape, wrong);
     double arm = 0;
     int count = 0;
