@@ -3,6 +3,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
@@ -214,7 +215,7 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   const std::string p2s = dataDir() + "/multiview/pose2sim_single";
   r = run("eval --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +
           " --calibration " + calibration + " --camera cam03 --video " + p2s + "/videos/cam03.mp4 --frames 1-3 --save-frames " +
-          dir + "/eval");
+          dir + "/eval --per-frame " + dir + "/eval.csv");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("frames   3"), std::string::npos) << r.output;
   for (const char* line : {"brenner  texture", "ssim     full  render", "ssim     full  reference", "ssim     full  warp",
@@ -236,6 +237,21 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   EXPECT_EQ(alphaMin, 0);    // transparent around the body
   EXPECT_EQ(alphaMax, 255);  // the body
   EXPECT_FALSE(cv::imread(dir + "/eval/compare_0003.jpg").empty());
+  // The per-frame table: a header and frames 1-3, whose box SSIM averages to the printed one.
+  std::ifstream table(dir + "/eval.csv");
+  std::string row;
+  ASSERT_TRUE(std::getline(table, row));
+  EXPECT_EQ(row.rfind("frame,ssim_box_render,", 0), 0u) << row;
+  double ssimBoxSum = 0;
+  int rows = 0;
+  while (std::getline(table, row)) {
+    EXPECT_EQ(std::stoi(row), rows + 1) << row;
+    ssimBoxSum += std::stod(row.substr(row.find(',') + 1));
+    ++rows;
+  }
+  EXPECT_EQ(rows, 3);
+  const double ssimBox = std::stod(r.output.substr(r.output.find("ssim     box   render") + 26));
+  EXPECT_NEAR(ssimBoxSum / 3, ssimBox, 2e-4);
   // The one-shot form on a short clip: photos and a video of someone moving -> a playable video
   // (the profile kept beside it).
   r = run("transfer " + dir + "/cam01.png " + dir + "/cam02.png --calibration " + calibration + " --atlas 256 --motion " + p2s +

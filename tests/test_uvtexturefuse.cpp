@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstdio>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -15,6 +17,8 @@
 
 #include "body/model_file.h"
 #include "fit/pose_prior.h"
+#include "motion/motion_stream.h"
+#include "skeleton/layout.h"
 #include "gst_helpers.h"
 #include "plugin.h"
 #include "target/calibration.h"
@@ -50,6 +54,29 @@ std::vector<std::string> busMessages(GstHarness* h, GstMessageType type) {
   }
   gst_object_unref(bus);
   return out;
+}
+
+// The library's target step on frame 0 of some Pose2Sim cameras, calibrated, as photos.
+at::TargetBuild buildFromFirstFrames(const std::vector<std::string>& cameras, at::TargetBuildOptions o) {
+  static const at::PosePrior prior = at::loadPosePrior(std::getenv("ACTIONTRANSFER_PRIOR"));
+  o.prior = &prior;
+  at::TargetBuilder builder(testModel(), o);
+  at::PoseTrackerOptions to;
+  to.mask = true;
+  at::PoseTracker tracker(at::BlazePoseFiles::in(testPoseModelDir(), at::BlazePoseVariant::Full), to);
+  const std::string calibration = dataDir() + "/" + kCalibration;
+  auto cams = at::readCalibration(calibration);
+  at::calibrationToYUp(cams);
+  for (const std::string& name : cameras) {
+    at::TargetViewInput in;
+    in.name = in.photo = name;
+    in.rgb = firstFrame(name);
+    tracker.reset();
+    in.landmarks = tracker.process(in.rgb, 0.0);
+    in.camera = at::calibratedCamera(cams, name, calibration).camera;
+    builder.addView(in);
+  }
+  return builder.finish();
 }
 
 GstHarness* fuseHarness(const std::string& properties) {
@@ -115,30 +142,53 @@ TEST(UvTextureFuse, TwoCalibratedPhotosGiveTheAtlasAndAProfile) {
   EXPECT_FALSE(cv::imread(dir + "/fit_cam02.jpg").empty());
 
   // The library's target step on the same frames gives the same texture.
-  const at::BodyModel& m = testModel();
-  const at::PosePrior prior = at::loadPosePrior(std::getenv("ACTIONTRANSFER_PRIOR"));
   at::TargetBuildOptions o;
-  o.prior = &prior;
   o.atlasSize = 256;
-  at::TargetBuilder builder(m, o);
-  at::PoseTrackerOptions to;
-  to.mask = true;
-  at::PoseTracker tracker(at::BlazePoseFiles::in(testPoseModelDir(), at::BlazePoseVariant::Full), to);
-  auto cams = at::readCalibration(calibration);
-  at::calibrationToYUp(cams);
-  for (const auto& [name, rgb] : {std::make_pair("cam01", cam01), std::make_pair("cam02", cam02)}) {
-    at::TargetViewInput in;
-    in.name = in.photo = name;
-    in.rgb = rgb;
-    tracker.reset();
-    in.landmarks = tracker.process(rgb, 0.0);
-    in.camera = at::calibratedCamera(cams, name, calibration).camera;
-    builder.addView(in);
-  }
-  const at::TargetBuild b = builder.finish();
+  const at::TargetBuild b = buildFromFirstFrames({"cam01", "cam02"}, o);
   cv::Mat d;
   cv::absdiff(b.texture, atlas, d);
   EXPECT_LT(cv::mean(d)[0], 0.5);
+}
+
+// Calibrated photos taken at one moment show one body in one pose: it is fitted to all of them
+// at once (triangulated), so its size is the images' own. Fitted one photo at a time, each body's
+// distance, and so its size, was a guess: 1.72 m from cam01+cam02 and 1.86 m from cam02+cam03.
+TEST(UvTextureFuse, CalibratedPhotosOfOneMomentGiveOneBodyOfTheMansOwnSize) {
+  NEED_MODEL();
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(trc, "multiview/pose2sim_single/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc");
+  const at::BodyModel& m = testModel();
+  // His own keypoints at frame 0, triangulated by Pose2Sim from all three cameras: the truth here.
+  const at::Skeleton truth = at::convertLayout(at::readMotionFile(trc).frames.at(0), at::jointLayout("smpl-24"));
+  const int limbs[] = {1, 2, 4, 5, 7, 8, 16, 17, 18, 19, 20, 21};  // hips, knees, ankles, shoulders, elbows, wrists
+  at::TargetBuildOptions o;
+  o.atlasSize = 128;
+  o.fitClothing = false;
+  std::vector<double> statures;
+  for (const std::vector<std::string>& pair : {std::vector<std::string>{"cam01", "cam02"}, std::vector<std::string>{"cam02", "cam03"}}) {
+    const at::TargetBuild b = buildFromFirstFrames(pair, o);
+    const at::TargetProfile& p = b.profile;
+    ASSERT_EQ(p.views.size(), 2u);
+    EXPECT_LT((p.views[0].translation - p.views[1].translation).norm(), 1e-9) << "one place";
+    for (int j = 0; j < at::kBodyJoints; ++j) EXPECT_LT((p.views[0].pose[j] - p.views[1].pose[j]).norm(), 1e-9) << "one pose";
+    const at::PosedSkeleton posed = at::forwardKinematics(m, at::regressJoints(m, at::shapedVertices(m, p.shape)),
+                                                          p.views[0].pose, p.views[0].translation);
+    double sum = 0;
+    int n = 0;
+    for (int j : limbs) {
+      if (!truth.valid(j)) continue;
+      sum += (posed.joints[j] - truth.position[j]).norm();
+      ++n;
+    }
+    ASSERT_GE(n, 10);
+    std::printf("%s+%s: stature %.3f m, limb joints %.1f cm from Pose2Sim's on average\n", pair[0].c_str(), pair[1].c_str(),
+                p.stature, 100 * sum / n);
+    // 7.0 and 7.4 cm here, mostly in depth along one camera pair's baseline, and partly how
+    // BlazePose and Pose2Sim's detector place a hip or a shoulder.
+    EXPECT_LT(sum / n, 0.09) << pair[0] << "+" << pair[1];
+    statures.push_back(p.stature);
+  }
+  EXPECT_NEAR(statures[0], statures[1], 0.03) << "his size does not depend on which two cameras saw him";
 }
 
 TEST(UvTextureFuse, AVideoGivesItsKeyframesAndTheMedianBackground) {

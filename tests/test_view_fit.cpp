@@ -155,6 +155,63 @@ TEST(ShapeFit, RecoversAKnownBodyFromTwoCalibratedViews) {
   EXPECT_NEAR(stature(again.shape), stature(truth), 0.01);
 }
 
+// One moment in two calibrated cameras: a known body's limb joints as BlazePose would report
+// them in each view. The one body fitted to both lands where it stood, in its pose, from a start
+// 30 cm away in the rest pose; landmarks that the views cannot share (one view's 150 px lower, as in
+// a photo of another moment) are refused, not fitted.
+TEST(ViewFit, OneMomentInTwoCalibratedCamerasIsOneBodyWhereItStood) {
+  NEED_MODEL();
+  const BodyModel& m = testModel();
+  const std::vector<double> shape = m.defaultShape();
+  const Vertices shaped = shapedVertices(m, shape);
+  const JointPositions rest = regressJoints(m, shaped);
+  BodyPose pose = restPose();
+  pose[16] = Eigen::Vector3d(0, 0, -1.0);  // arms down, one elbow bent, one knee raised
+  pose[17] = Eigen::Vector3d(0, 0, 1.0);
+  pose[19] = Eigen::Vector3d(0, -1.2, 0);
+  pose[4] = Eigen::Vector3d(0.8, 0, 0);
+  pose[1] = Eigen::Vector3d(-0.5, 0, 0);
+  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
+  const PosedSkeleton posed = forwardKinematics(m, rest, pose, translation);
+  const Vertices skinned = skin(m, shaped, rest, posed, pose);
+  // smpl-24 joints and the BlazePose landmarks at their places (as view_fit pairs them).
+  const std::pair<int, int> limbs[] = {{1, 23}, {2, 24}, {4, 25}, {5, 26}, {7, 27}, {8, 28},
+                                       {16, 11}, {17, 12}, {18, 13}, {19, 14}, {20, 15}, {21, 16}};
+  std::vector<PoseLandmarks> landmarks(2);
+  std::vector<MomentView> views;
+  for (int v = 0; v < 2; ++v) {
+    const Camera camera = maskedView(m, skinned, pose, translation, v ? 75.0 : 0.0).camera;
+    PoseLandmarks& l = landmarks[v];
+    l.found = true;
+    for (int i = 0; i < kBlazePoseLandmarks; ++i) l.image[i].setZero();
+    for (const auto& [joint, landmark] : limbs) {
+      l.image[landmark] << camera.project(posed.joints[joint]), 0;
+      l.visibility[landmark] = l.presence[landmark] = 1;
+    }
+    views.push_back({&l, camera});
+  }
+  ViewFit start;
+  start.translation = translation + Eigen::Vector3d(0.2, 0.1, 0.2);
+  const MomentFit fit = fitMoment(m, shape, views, start);
+  EXPECT_EQ(fit.triangulated, 12);
+  const PosedSkeleton found = forwardKinematics(m, rest, fit.pose, fit.translation);
+  double sum = 0;
+  for (const auto& [joint, landmark] : limbs) sum += (found.joints[joint] - posed.joints[joint]).norm();
+  std::printf("one moment: limb joints %.1f mm from the truth on average, reprojection %.2f / %.2f px\n", 1000 * sum / 12,
+              fit.reprojectionRms[0], fit.reprojectionRms[1]);
+  EXPECT_LT(sum / 12, 0.02);
+  for (double r : fit.reprojectionRms) EXPECT_LT(r, 3.0);
+  // Another moment in the second view, the body 150 px lower there: off the epipolar lines (a
+  // shift along them, sideways for cameras at one height, is only another depth).
+  for (auto& p : landmarks[1].image) p.y() += 150;
+  try {
+    fitMoment(m, shape, views, start);
+    ADD_FAILURE() << "two moments were fitted as one";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("one moment"), std::string::npos) << e.what();
+  }
+}
+
 // Clothing over a known body: the masks of the body in loose shorts, a thick jumper and a cap
 // (offsets on those parts), seen by four cameras around it. Fitted from the bare body, the
 // offsets come back where the clothes are and stay near zero where the skin is bare, and the

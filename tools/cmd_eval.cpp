@@ -64,6 +64,9 @@ const char* kEvalUsage =
     "  --camera NAME        the calibration's camera that filmed --video\n"
     "  --video FILE         the real video of that camera\n"
     "  --frames A-B         frames to compare (default 1 to the last)\n"
+    "  --per-frame FILE     write a CSV line per compared frame: box SSIM and PSNR of the three,\n"
+    "                       the silhouette IoU, and how far the rendered body's centre of area\n"
+    "                       lies from the real person's (px): where and why a figure drops\n"
     "  --save-frames DIR    write the rendered frames there (RGBA PNG, render_NNNN.png by frame), the\n"
     "                       plate, and compare_NNNN.jpg (real | render over the plate | warp)\n"
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
@@ -124,9 +127,11 @@ cv::Mat over(const cv::Mat& rgba, const cv::Mat& rgb) {
 
 struct Sums {
   double ssimFull = 0, psnrFull = 0, ssimBox = 0, psnrBox = 0, ssimMasked = 0, psnrMasked = 0;
-  void add(const at::FrameComparer& full, const at::FrameComparer& box, const cv::Mat& candidate) {
+  // Adds one frame's scores; returns the box's, for the per-frame table.
+  at::FrameScores add(const at::FrameComparer& full, const at::FrameComparer& box, const cv::Mat& candidate) {
     const at::FrameScores f = full.compare(candidate), b = box.compare(candidate);
     ssimFull += f.ssim, psnrFull += f.psnr, ssimBox += b.ssim, psnrBox += b.psnr;
+    return b;
   }
   void addMasked(const at::FrameScores& m) { ssimMasked += m.ssim, psnrMasked += m.psnr; }
 };
@@ -146,7 +151,7 @@ void textureMeasures(const std::string& target, const at::TargetProfile& p, cons
 int cmdEval(int argc, char** argv) {
   const Args a = parseArgs(argc, argv, 2,
                            {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
-                            "--save-frames", "--model", "--image-weight"},
+                            "--save-frames", "--model", "--image-weight", "--per-frame"},
                            {}, kEvalUsage);
   const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
   const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
@@ -168,6 +173,15 @@ int cmdEval(int argc, char** argv) {
   for (const std::string& f : {motion, video})
     if (!std::filesystem::exists(f)) throw std::runtime_error(f + ": no such file");
 
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> perFrame(nullptr, std::fclose);
+  if (a.flag("--per-frame")) {
+    const std::string path = a.get("--per-frame");
+    perFrame.reset(std::fopen(path.c_str(), "w"));
+    if (!perFrame) throw PipelineFailure(path + ": cannot write");
+    std::fprintf(perFrame.get(),
+                 "frame,ssim_box_render,ssim_box_reference,ssim_box_warp,psnr_box_render,psnr_box_reference,psnr_box_warp,"
+                 "iou,centre_dx,centre_dy\n");
+  }
   if (!save.empty()) {  // an unwritable place fails now, not after the first frames
     std::error_code ec;
     std::filesystem::create_directories(save, ec);
@@ -271,9 +285,10 @@ int cmdEval(int argc, char** argv) {
     const cv::Mat warpedMask = at::piecewiseAffineWarp(person, keypoints0, k);
     warpedPerson.copyTo(warped, warpedMask);
     const at::FrameComparer full(frame), inBox(frame, box);  // the real frame's statistics once for the three
-    ours.add(full, inBox, composed);
-    copy.add(full, inBox, reference);
-    warp.add(full, inBox, warped);
+    const at::FrameScores oursBox = ours.add(full, inBox, composed), copyBox = copy.add(full, inBox, reference),
+                          warpBox = warp.add(full, inBox, warped);
+    double iou = std::numeric_limits<double>::quiet_NaN();
+    cv::Point2d centreOffset(iou, iou);
     boxArea += box.area();
     if (seen.found) {  // the masked protocol: each person on black, against the real one on black
       const cv::Mat realMask = seen.mask > 0.5;
@@ -290,8 +305,11 @@ int cmdEval(int argc, char** argv) {
         cv::Mat alpha;
         cv::extractChannel(render, alpha, 3);
         const cv::Mat body = alpha > 127, real = seen.mask > 0.5;
-        iouSum += static_cast<double>(cv::countNonZero(body & real)) / std::max(1, cv::countNonZero(body | real));
+        iou = static_cast<double>(cv::countNonZero(body & real)) / std::max(1, cv::countNonZero(body | real));
+        iouSum += iou;
         ++iouFrames;
+        const cv::Moments b = cv::moments(body, true), r = cv::moments(real, true);
+        if (b.m00 > 0 && r.m00 > 0) centreOffset = {b.m10 / b.m00 - r.m10 / r.m00, b.m01 / b.m00 - r.m01 / r.m00};
       }
     }
     if (!save.empty()) {
@@ -309,6 +327,10 @@ int cmdEval(int argc, char** argv) {
       std::snprintf(name, sizeof name, "/compare_%04d.jpg", i);
       writeImage(save + name, sheet);
     }
+    if (perFrame)
+      std::fprintf(perFrame.get(), "%d,%.4f,%.4f,%.4f,%.2f,%.2f,%.2f,%.4f,%.1f,%.1f\n", i, oursBox.ssim, copyBox.ssim, warpBox.ssim,
+                   oursBox.psnr, copyBox.psnr, warpBox.psnr, iou, centreOffset.x, centreOffset.y);
+    if (perFrame) std::fflush(perFrame.get());  // a long run can be watched
     ++compared;
     const int total = keypoints ? std::min(last >= 0 ? last : motionFrames - 1, motionFrames - 1) - first + 1
                                 : (last >= 0 ? last - first + 1 : -1);

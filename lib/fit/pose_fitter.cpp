@@ -66,11 +66,13 @@ struct Residuals {
   const PosePrior* prior;
   double limit;
   std::array<std::vector<int>, kBodyJoints> ancestors;  // strict ancestors of each joint
-  const ImageJoints* image = nullptr;
-  double imageScale = 0.0;  // sqrt(lambda_2d) / (joints in view), relative to the 3D rows
+  // The views of this moment: each one's image joints and the scale of its rows (a pixel as the
+  // metres it spans at the subject's depth, times sqrt(lambda_2d)), relative to the 3D rows.
+  std::vector<const ImageJoints*> images;
+  std::vector<double> imageScales;
 
   int inputs() const { return kParams; }
-  int values() const { return 3 * kBodyJoints + 3 * kBodyJoints + kBodyJoints + (image ? 2 * kBodyJoints : 0); }
+  int values() const { return 7 * kBodyJoints + 2 * kBodyJoints * static_cast<int>(images.size()); }
 
   // Smoothed L1 as a least-squares residual: r = sign(e) sqrt(2 rho(e)), rho = sqrt(e^2 + d^2) - d.
   static double l1(double e, double d) { return (e < 0 ? -1.0 : 1.0) * std::sqrt(2.0 * (std::sqrt(e * e + d * d) - d)); }
@@ -92,19 +94,22 @@ struct Residuals {
     else f.segment(3 * kBodyJoints + 3, PosePrior::kDims) = root * (body - terms.bodyCenter);
     for (int j = 0; j < kBodyJoints; ++j)
       f[6 * kBodyJoints + j] = limit * std::max(0.0, x.segment<3>(3 + 3 * j).norm() - kAngleLimit[j]);
-    if (image)
+    for (std::size_t v = 0; v < images.size(); ++v) {
+      const ImageJoints* image = images[v];
+      const int row0 = 7 * kBodyJoints + 2 * kBodyJoints * static_cast<int>(v);
       for (int k = 0; k < kBodyJoints; ++k) {
         const Eigen::Vector3d p = image->R * posed.joints[k] + image->t;
-        const double w = imageScale * std::sqrt(image->confidence[k]);
+        const double w = imageScales[v] * std::sqrt(image->confidence[k]);
         if (w == 0.0 || p.z() < 1e-6) {
-          f.segment<2>(7 * kBodyJoints + 2 * k).setZero();
+          f.segment<2>(row0 + 2 * k).setZero();
           continue;
         }
         const Eigen::Vector3d q = image->K * p;
         const Eigen::Vector2d e = q.head<2>() / q.z() - image->pixels[k];
-        f[7 * kBodyJoints + 2 * k] = w * l1(e.x(), image->smoothing);
-        f[7 * kBodyJoints + 2 * k + 1] = w * l1(e.y(), image->smoothing);
+        f[row0 + 2 * k] = w * l1(e.x(), image->smoothing);
+        f[row0 + 2 * k + 1] = w * l1(e.y(), image->smoothing);
       }
+    }
     return 0;
   }
 
@@ -129,10 +134,12 @@ struct Residuals {
       const Eigen::Vector3d t = x.segment<3>(3 + 3 * j);
       if (t.norm() > kAngleLimit[j]) jac.block<1, 3>(6 * kBodyJoints + j, 3 + 3 * j) = limit * t.normalized().transpose();
     }
-    if (image)
+    for (std::size_t v = 0; v < images.size(); ++v) {
+      const ImageJoints* image = images[v];
+      const int row0 = 7 * kBodyJoints + 2 * kBodyJoints * static_cast<int>(v);
       for (int k = 0; k < kBodyJoints; ++k) {
         const Eigen::Vector3d p = image->R * posed.joints[k] + image->t;
-        const double w = imageScale * std::sqrt(image->confidence[k]);
+        const double w = imageScales[v] * std::sqrt(image->confidence[k]);
         if (w == 0.0 || p.z() < 1e-6) continue;
         const Eigen::Vector3d q = image->K * p;
         const Eigen::Vector2d e = q.head<2>() / q.z() - image->pixels[k];
@@ -143,10 +150,11 @@ struct Residuals {
         Eigen::Matrix<double, 2, 3> d = dq * image->R;
         d.row(0) *= w * l1Slope(e.x(), image->smoothing);
         d.row(1) *= w * l1Slope(e.y(), image->smoothing);
-        jac.block<2, 3>(7 * kBodyJoints + 2 * k, 0) = d;
+        jac.block<2, 3>(row0 + 2 * k, 0) = d;
         for (int a : ancestors[k])
-          jac.block<2, 3>(7 * kBodyJoints + 2 * k, 3 + 3 * a) = -d * skew(posed.joints[k] - posed.joints[a]) * frame[a];
+          jac.block<2, 3>(row0 + 2 * k, 3 + 3 * a) = -d * skew(posed.joints[k] - posed.joints[a]) * frame[a];
       }
+    }
     return 0;
   }
 };
@@ -175,6 +183,13 @@ PoseFitter::~PoseFitter() = default;
 
 void PoseFitter::reset() { havePrevious_ = false; }
 
+void PoseFitter::warmStart(const BodyPose& pose, const Eigen::Vector3d& translation) {
+  previous_ = PoseFit{};
+  previous_.pose = pose;
+  previous_.translation = translation;
+  havePrevious_ = true;
+}
+
 Skeleton PoseFitter::restSkeleton() const {
   Skeleton s(jointLayout("smpl-24"));
   for (int j = 0; j < kBodyJoints; ++j) {
@@ -185,6 +200,10 @@ Skeleton PoseFitter::restSkeleton() const {
 }
 
 PoseFit PoseFitter::fit(const Skeleton& input, const ImageJoints* image) {
+  return image ? fit(input, std::vector<ImageJoints>{*image}) : fit(input, std::vector<ImageJoints>{});
+}
+
+PoseFit PoseFitter::fit(const Skeleton& input, const std::vector<ImageJoints>& images) {
   const JointLayout& smpl = jointLayout("smpl-24");
   const Skeleton s = convertLayout(input, smpl);
   JointPositions target;
@@ -226,19 +245,19 @@ PoseFit PoseFitter::fit(const Skeleton& input, const ImageJoints* image) {
     terms.bodyCenter.setZero();
   }
   Residuals r{model_, rest_, target, weight, terms, prior, std::sqrt(options_.limitWeight), {}};
-  if (image) {
+  for (const ImageJoints& image : images) {
     // A pixel counts as the metres it spans at the subject's depth (Z / f), so the L1 image term
     // (lambda_2d |e|) and the L2 joint term meet in one unit whatever the image size.
     double depth = 0;
     int seen = 0;
     for (int j = 0; j < kBodyJoints; ++j)
       if (weight[j] > 0) {
-        depth += (image->R * target[j] + image->t).z();
+        depth += (image.R * target[j] + image.t).z();
         ++seen;
       }
     depth = seen ? std::max(0.1, depth / seen) : 3.0;
-    r.image = image;
-    r.imageScale = std::sqrt(image->weight * depth / std::max(1.0, image->K(0, 0)));
+    r.images.push_back(&image);
+    r.imageScales.push_back(std::sqrt(image.weight * depth / std::max(1.0, image.K(0, 0))));
   }
   for (int k = 0; k < kBodyJoints; ++k)
     for (int a = model_.parents[k]; a >= 0; a = model_.parents[a]) r.ancestors[k].push_back(a);

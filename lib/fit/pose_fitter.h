@@ -59,7 +59,13 @@ class PoseFitter {
   // Fits one frame of a stream. The skeleton may be in any layout (it is read through smpl-24
   // landmarks); joints with confidence 0 are left out.
   PoseFit fit(const Skeleton& target, const ImageJoints* image = nullptr);
+  // The same with several views of the frame (calibrated cameras that saw one moment): each
+  // view's image term as eq. 10, summed.
+  PoseFit fit(const Skeleton& target, const std::vector<ImageJoints>& images);
   void reset();
+  // The next fit starts from this pose and place (as from a previous frame: with the temporal
+  // term, it also pulls).
+  void warmStart(const BodyPose& pose, const Eigen::Vector3d& translation);
 
   const JointPositions& restJoints() const { return rest_; }
   // The model's rest skeleton as a smpl-24 Skeleton (its bone lengths are what skelretarget needs).

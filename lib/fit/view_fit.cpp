@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <opencv2/calib3d.hpp>
 
 #include "fit/pose_fitter.h"
@@ -150,6 +152,86 @@ ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const Pose
     out.camera.R = known->R;  // exactly the calibration's, not a product's rounding
     out.camera.t = known->t;
   }
+  return out;
+}
+
+namespace {
+
+// The point that the views' rays through `pixels` pass closest to, in the algebraic (DLT) sense;
+// nullopt when it is behind a camera or its reprojection strays (the views disagree on it).
+std::optional<Eigen::Vector3d> triangulate(const std::vector<const Camera*>& cameras, const std::vector<Eigen::Vector2d>& pixels) {
+  Eigen::MatrixXd a(2 * cameras.size(), 4);
+  for (std::size_t v = 0; v < cameras.size(); ++v) {
+    Eigen::Matrix<double, 3, 4> p;
+    p << cameras[v]->R, cameras[v]->t;
+    p = cameras[v]->K * p;
+    // Rows scaled by the focal length, so views of other sizes weigh alike.
+    const double f = std::max(1.0, cameras[v]->K(0, 0));
+    a.row(2 * v) = (pixels[v].x() * p.row(2) - p.row(0)) / f;
+    a.row(2 * v + 1) = (pixels[v].y() * p.row(2) - p.row(1)) / f;
+  }
+  const Eigen::Vector4d h = Eigen::JacobiSVD<Eigen::MatrixXd>(a, Eigen::ComputeFullV).matrixV().col(3);
+  if (std::abs(h.w()) < 1e-12) return std::nullopt;
+  const Eigen::Vector3d x = h.head<3>() / h.w();
+  for (std::size_t v = 0; v < cameras.size(); ++v) {
+    const Eigen::Vector3d c = cameras[v]->R * x + cameras[v]->t;
+    if (c.z() <= 0.05) return std::nullopt;
+    // A landmark the views put more than 3% of the image apart is not one point.
+    if ((cameras[v]->project(x) - pixels[v]).norm() > 0.03 * std::max(cameras[v]->width, cameras[v]->height)) return std::nullopt;
+  }
+  return x;
+}
+
+}  // namespace
+
+MomentFit fitMoment(const BodyModel& m, const std::vector<double>& shape, const std::vector<MomentView>& views,
+                    const ViewFit& start, const ViewFitOptions& options) {
+  Skeleton seen(jointLayout("blazepose-33"));
+  MomentFit out;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    std::vector<const Camera*> cameras;
+    std::vector<Eigen::Vector2d> pixels;
+    double visibility = 0;
+    for (const MomentView& v : views) {
+      const PoseLandmarks& l = *v.landmarks;
+      const double vis = std::min(l.visibility[i], l.presence[i]);
+      if (!l.found || vis < options.minVisibility) continue;
+      cameras.push_back(&v.camera);
+      pixels.push_back(l.image[i].head<2>());
+      visibility += vis;
+    }
+    seen.confidence[i] = 0;
+    if (cameras.size() < 2) continue;
+    const std::optional<Eigen::Vector3d> x = triangulate(cameras, pixels);
+    if (!x) continue;
+    seen.position[i] = *x;
+    seen.confidence[i] = visibility / cameras.size();
+    ++out.triangulated;
+  }
+  int limbs = 0;
+  for (const auto& [joint, landmark] : kJointLandmarks) limbs += seen.confidence[landmark] > 0;
+  if (limbs < 6)
+    throw std::runtime_error("the views agree on only " + std::to_string(limbs) +
+                             " of 12 limb joints: they do not show one moment, or the calibration does not fit them");
+  std::vector<ImageJoints> images;
+  for (const MomentView& v : views) {
+    ImageJoints image;
+    image.K = v.camera.K;
+    image.R = v.camera.R;
+    image.t = v.camera.t;
+    imageJointTargets(*v.landmarks, options.minVisibility, image.pixels, image.confidence);
+    images.push_back(image);
+  }
+  PoseFitOptions fo;
+  fo.prior = options.prior;
+  fo.temporalWeight = 0;
+  PoseFitter fitter(m, shape, fo);
+  fitter.warmStart(start.pose, start.translation);
+  const PoseFit fit = fitter.fit(seen, images);
+  out.pose = fit.pose;
+  out.translation = fit.translation;
+  out.landmarks = seen;
+  for (const ImageJoints& image : images) out.reprojectionRms.push_back(imageJointsError(image, fit.joints));
   return out;
 }
 

@@ -69,4 +69,24 @@ ViewFloor levelViewOnFloor(const BodyModel& m, const Vertices& shaped, const Joi
 ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const PoseLandmarks& pose, int width, int height,
                 const std::optional<Camera>& known = std::nullopt, const ViewFitOptions& options = {});
 
+// Views of one moment in calibrated cameras (photos taken together, synchronised cameras): one
+// pose and place for all of them. BlazePose's image landmarks are triangulated (DLT) where two
+// or more views see them, and the body is fitted to those points in the calibration's world and
+// to every view's image joints (eq. 10), starting from `start` (e.g. one view's own fit). The
+// body's size is then the images' own, not a monocular guess. Throws std::runtime_error when
+// fewer than 6 of the limb joints can be triangulated.
+struct MomentView {
+  const PoseLandmarks* landmarks = nullptr;
+  Camera camera;
+};
+struct MomentFit {
+  BodyPose pose = restPose();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  std::vector<double> reprojectionRms;  // pixels, per view, over the limb joints it sees
+  Skeleton landmarks;                   // the triangulated landmarks (blazepose-33, the world)
+  int triangulated = 0;                 // BlazePose landmarks seen by two or more views
+};
+MomentFit fitMoment(const BodyModel& m, const std::vector<double>& shape, const std::vector<MomentView>& views,
+                    const ViewFit& start, const ViewFitOptions& options = {});
+
 }  // namespace at

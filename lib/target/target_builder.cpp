@@ -73,6 +73,39 @@ struct TargetBuilder::Impl {
   void noteSource(int source) {
     if (std::find(sourceOrder.begin(), sourceOrder.end(), source) == sourceOrder.end()) sourceOrder.push_back(source);
   }
+  // Calibrated photos show one moment (the cameras are the calibration's, taken together):
+  // fitted as one body in one pose, whose size the views triangulate. False when the views are
+  // not that (video keyframes are moments of their own) or do not agree (said in a warning).
+  bool oneMoment() const {
+    if (fitted.size() < 2) return false;
+    for (const Fitted& f : fitted)
+      if (!f.input.camera || f.input.frame >= 0) return false;
+    return true;
+  }
+  bool fitTheMoment(const std::vector<double>& shape, TargetBuild& b) {
+    if (!oneMoment()) return false;
+    std::vector<MomentView> views;
+    for (const Fitted& f : fitted) views.push_back({&f.input.landmarks, *f.input.camera});
+    ViewFitOptions vo;
+    vo.prior = options.prior;
+    MomentFit moment;
+    try {
+      moment = fitMoment(m, shape, views, fitted[0].fit, vo);
+    } catch (const std::exception& e) {
+      b.warnings.push_back(fitted[0].input.photo + " and the other calibrated photos: " + e.what() + "; each photo is fitted on its own");
+      return false;
+    }
+    for (std::size_t v = 0; v < fitted.size(); ++v) {
+      ViewFit& fit = fitted[v].fit;
+      fit.pose = moment.pose;
+      fit.translation = moment.translation;
+      fit.camera = *fitted[v].input.camera;
+      fit.camera.width = fitted[v].input.rgb.cols;
+      fit.camera.height = fitted[v].input.rgb.rows;
+      fit.reprojectionRms = moment.reprojectionRms[v];
+    }
+    return true;
+  }
   ViewFit fitOne(const TargetViewInput& in, const std::vector<double>& shape) const {
     ViewFitOptions vo;
     vo.prior = options.prior;
@@ -196,6 +229,7 @@ void TargetBuilder::fitTheShape(TargetBuild& b) {
   b.silhouetteIouBefore = s.iouBefore;
   b.silhouetteIouAfter = s.iouAfter;
   b.profile.shape = s.shape;
+  if (impl_->fitTheMoment(s.shape, b)) return;
   for (Impl::Fitted& f : impl_->fitted) {
     ViewFitOptions vo;
     vo.prior = impl_->options.prior;
@@ -331,6 +365,7 @@ TargetBuild TargetBuilder::finish() {
   std::map<int, BackgroundSamples> backgrounds;
   for (auto& [source, v] : impl_->videos) backgrounds.emplace(source, std::move(v.background));
   takeTheKeyframes(b);
+  impl_->fitTheMoment(b.profile.shape, b);
   if (impl_->options.fitShape) fitTheShape(b);
   if (impl_->options.fitClothing) fitTheClothing(b);
   // The bare body places the joints, the floor and the stature; the dressed one is what the

@@ -1,6 +1,7 @@
 // Benchmark of the target step and of transfer: seconds to build a profile from 3 photos (frame 0
 // of the three calibrated Pose2Sim cameras; with the calibration and without it), split into
-// pose estimation, body fits, shape fit + texture; the texture's Brenner gradient against the
+// pose estimation, body fits, shape fit + clothing + texture (and without the shape fit, and
+// without the clothing offsets); the texture's Brenner gradient against the
 // number of views (1, 2, 3); and frames/s of the transfer pipeline with that profile (CMU walk
 // -> the main photo's camera, at two output sizes).
 // Usage: target_bench   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_MODEL, _PRIOR, _POSE_MODELS)
@@ -63,7 +64,7 @@ at::TargetBuild build(const at::BodyModel& m, const std::vector<Photo>& photos, 
   at::TargetBuild b = builder.finish();
   const double finish = since(t);
   if (report)
-    std::printf("  %zu photos%s: %.2f s (BlazePose %.2f s, body fits %.2f s, shape fit + refits + texture %.2f s); "
+    std::printf("  %zu photos%s: %.2f s (BlazePose %.2f s, body fits %.2f s, shape fit + refits + clothing + texture %.2f s); "
                 "silhouette IoU %.3f -> %.3f, seen %.0f%%\n",
                 photos.size(), cams ? ", calibrated" : "", since(start), perception, fits, finish, b.silhouetteIouBefore,
                 b.silhouetteIouAfter, 100 * b.coverage);
@@ -133,6 +134,10 @@ int benchMain(int argc, char** argv) {
   std::printf("  without the shape fit:\n");
   build(m, photos, &cams, o, true);
   o.fitShape = true;
+  o.fitClothing = false;
+  std::printf("  without the clothing offsets (the difference is their fit):\n");
+  build(m, photos, &cams, o, true);
+  o.fitClothing = true;
 
   std::printf("texture sharpness (Brenner gradient on the body's texels) against the number of views:\n");
   for (size_t n = 1; n <= photos.size(); ++n) {
