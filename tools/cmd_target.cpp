@@ -178,8 +178,8 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
     std::printf("shape fitted to the silhouettes: IoU %.3f with the average body, %.3f fitted\n", b.silhouetteIouBefore,
                 b.silhouetteIouAfter);
   if (b.clothingIouAfter > 0)
-    std::printf("clothes and hair fitted to the silhouettes: IoU %.3f bare, %.3f dressed (at most %.0f mm over the body)\n",
-                b.clothingIouBefore, b.clothingIouAfter, 1e3 * b.largestClothingOffset);
+    std::printf("clothes and hair fitted to the silhouettes: IoU %.3f bare, %.3f dressed (at most %.0f mm over the body; %.1f s)\n",
+                b.clothingIouBefore, b.clothingIouAfter, 1e3 * b.largestClothingOffset, b.clothingSeconds);
   if (b.floor)
     std::printf("floor (from the body in %s): the camera %.2f m above it, looking %.1f degrees %s\n", photos[0].c_str(),
                 b.floor->cameraHeight, std::abs(b.floor->cameraPitchDegrees), b.floor->cameraPitchDegrees >= 0 ? "down" : "up");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cstdio>
 
 #include <filesystem>
@@ -255,7 +256,9 @@ void TargetBuilder::fitTheClothing(TargetBuild& b) {
     v.mask = f.input.landmarks.mask > 0.5;
     views.push_back(v);
   }
+  const auto start = std::chrono::steady_clock::now();
   const SurfaceOffsetFit fit = fitSurfaceOffsets(impl_->m, b.profile.shape, views);
+  b.clothingSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   b.clothingIouBefore = fit.iouBefore;
   b.clothingIouAfter = fit.iouAfter;
   b.profile.surfaceOffsets = fit.offsets;

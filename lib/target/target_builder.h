@@ -66,6 +66,7 @@ struct TargetBuild {
   double silhouetteIouBefore = 0, silhouetteIouAfter = 0;  // mean over the photos, average body vs fitted shape
   double clothingIouBefore = 0, clothingIouAfter = 0;      // the fitted shape bare and with the clothing offsets
   double largestClothingOffset = 0;                        // metres
+  double clothingSeconds = 0;                              // the clothing fit's own time
   // The main photo's floor as found from the target's body (uncalibrated), else none.
   std::optional<ViewFloor> floor;
   std::vector<std::string> warnings;

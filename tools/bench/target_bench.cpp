@@ -65,9 +65,9 @@ at::TargetBuild build(const at::BodyModel& m, const std::vector<Photo>& photos, 
   const double finish = since(t);
   if (report)
     std::printf("  %zu photos%s: %.2f s (BlazePose %.2f s, body fits %.2f s, shape fit + refits + clothing + texture %.2f s); "
-                "silhouette IoU %.3f -> %.3f, seen %.0f%%\n",
+                "silhouette IoU %.3f -> %.3f, clothing fit %.2f s, seen %.0f%%\n",
                 photos.size(), cams ? ", calibrated" : "", since(start), perception, fits, finish, b.silhouetteIouBefore,
-                b.silhouetteIouAfter, 100 * b.coverage);
+                b.silhouetteIouAfter, b.clothingSeconds, 100 * b.coverage);
   return b;
 }
 
@@ -135,7 +135,7 @@ int benchMain(int argc, char** argv) {
   build(m, photos, &cams, o, true);
   o.fitShape = true;
   o.fitClothing = false;
-  std::printf("  without the clothing offsets (the difference is their fit):\n");
+  std::printf("  without the clothing offsets:\n");
   build(m, photos, &cams, o, true);
   o.fitClothing = true;
 
