@@ -77,8 +77,9 @@ struct TargetBuilder::Impl {
   // Calibrated photos show one moment (the cameras are the calibration's, taken together):
   // fitted as one body in one pose, whose size the views triangulate. False when the views are
   // not that (video keyframes are moments of their own) or do not agree (said in a warning).
+  bool momentRefused = false;  // the views did not agree once: not tried again (nor warned twice)
   bool oneMoment() const {
-    if (fitted.size() < 2) return false;
+    if (fitted.size() < 2 || momentRefused) return false;
     for (const Fitted& f : fitted)
       if (!f.input.camera || f.input.frame >= 0) return false;
     return true;
@@ -94,6 +95,7 @@ struct TargetBuilder::Impl {
       moment = fitMoment(m, shape, views, fitted[0].fit, vo);
     } catch (const std::exception& e) {
       b.warnings.push_back(fitted[0].input.photo + " and the other calibrated photos: " + e.what() + "; each photo is fitted on its own");
+      momentRefused = true;
       return false;
     }
     for (std::size_t v = 0; v < fitted.size(); ++v) {
