@@ -52,6 +52,28 @@ TextureView renderedView(MeshRenderer& renderer, const BodyPose& pose, const Eig
   return view;
 }
 
+// Arms out and legs apart, as a person poses for a scan, so that three views see most skin.
+struct ScanPose {
+  BodyPose pose = restPose();
+  Eigen::Vector3d translation{0, 0.95, 0};
+  Vertices skinned;
+  explicit ScanPose(const MeshRenderer& renderer) {
+    pose[1] = Eigen::Vector3d(0, 0, 0.3);
+    pose[2] = Eigen::Vector3d(0, 0, -0.3);
+    const PosedSkeleton posed = forwardKinematics(model(), renderer.restJoints(), pose, translation);
+    skinned = skin(model(), renderer.shapedVertices(), renderer.restJoints(), posed, pose);
+  }
+  // The paper's three photos of the body wearing `atlas`: front, left side, back, a little above.
+  std::vector<TextureView> threePhotos(MeshRenderer& renderer, const cv::Mat& atlas) const {
+    renderer.setAtlas(atlas);
+    std::system("mkdir -p test-output");
+    std::vector<TextureView> views;
+    for (const Eigen::Vector3d& facing : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, -1)})
+      views.push_back(renderedView(renderer, pose, translation, skinned, cameraFramingBody(720, 960, skinned, facing, 40.0, 15.0)));
+    return views;
+  }
+};
+
 // PSNR of a fused atlas against the true one (RGB) over the texels some view saw.
 double psnrOnSeen(const FusedTexture& f, const cv::Mat& truthRgb) {
   double squared = 0;
@@ -88,30 +110,20 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   auto context = createGlContext(GlBackend::Auto);
   MeshRenderer renderer(*context, model(), model().defaultShape());
   const cv::Mat truth = knownAtlas(atlasSize);
-  renderer.setAtlas(truth);
-  // Arms out and legs apart, as a person poses for a scan, so that three views see most skin.
-  BodyPose pose = restPose();
-  pose[1] = Eigen::Vector3d(0, 0, 0.3);
-  pose[2] = Eigen::Vector3d(0, 0, -0.3);
-  const Eigen::Vector3d translation(0, 0.95, 0);
-  const PosedSkeleton posed = forwardKinematics(model(), renderer.restJoints(), pose, translation);
-  const Vertices skinned = skin(model(), renderer.shapedVertices(), renderer.restJoints(), posed, pose);
-
+  const ScanPose scan(renderer);
   const UvTexelMap map = buildUvTexelMap(model(), atlasSize);
   ASSERT_GT(map.texels(), atlasSize * atlasSize / 4);
   std::vector<ViewSamples> samples;
-  std::system("mkdir -p test-output");
   int index = 0;
-  for (const Eigen::Vector3d& facing : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, -1),
-                                        Eigen::Vector3d(-1, 0, 0)}) {
-    if (index == 3) break;  // front, left side, back: the paper's three photos
-    // A little above, as photos are taken.
-    const TextureView view = renderedView(renderer, pose, translation, skinned, cameraFramingBody(720, 960, skinned, facing, 40.0, 15.0));
+  for (const TextureView& view : scan.threePhotos(renderer, truth)) {
     samples.push_back(sampleView(model(), map, view));
     cv::Mat bgr;
     cv::cvtColor(view.rgb, bgr, cv::COLOR_RGB2BGR);
     cv::imwrite("test-output/texture_view" + std::to_string(index++) + ".png", bgr);
   }
+  const BodyPose& pose = scan.pose;
+  const Eigen::Vector3d& translation = scan.translation;
+  const Vertices& skinned = scan.skinned;
   const std::vector<int> mirror = buildMirrorTexels(model(), map);
   const int withMirror = static_cast<int>(std::count_if(mirror.begin(), mirror.end(), [](int j) { return j >= 0; }));
   EXPECT_GT(withMirror, 0.97 * map.texels()) << "the MakeHuman mesh is symmetric";
@@ -156,6 +168,48 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   // One view sees less than three.
   const FusedTexture front = fuseViews(map, {samples[0]});
   EXPECT_LT(front.coverage, fused.coverage - 0.2);
+}
+
+TEST(UvTexture, ViewsFromCamerasOfAnotherWhiteBalanceAreMadeToAgree) {
+  NEED_MODEL();
+  const int atlasSize = 256;
+  auto context = createGlContext(GlBackend::Auto);
+  MeshRenderer renderer(*context, model(), model().defaultShape());
+  const cv::Mat truth = knownAtlas(atlasSize);
+  const ScanPose scan(renderer);
+  const UvTexelMap map = buildUvTexelMap(model(), atlasSize);
+  std::vector<TextureView> views = scan.threePhotos(renderer, truth);
+  // The side photo from a camera that sees everything warmer: red up 15%, blue down 15%.
+  const cv::Vec3f cast(1.15f, 1.0f, 0.85f);
+  views[1].rgb.forEach<cv::Vec3b>([&](cv::Vec3b& p, const int*) {
+    for (int c = 0; c < 3; ++c) p[c] = cv::saturate_cast<std::uint8_t>(p[c] * cast[c]);
+  });
+  std::vector<ViewSamples> samples;
+  for (const TextureView& view : views) samples.push_back(sampleView(model(), map, view));
+  const FusedTexture unbalanced = fuseViews(map, samples);
+  const std::vector<cv::Vec3f> gains = balanceViewColours(samples);
+  ASSERT_EQ(gains.size(), 3u);
+  const FusedTexture balanced = fuseViews(map, samples);
+  cv::Mat truthRgb;
+  cv::cvtColor(truth, truthRgb, cv::COLOR_RGBA2RGB);
+  std::printf("gains: front %.3f %.3f %.3f, side %.3f %.3f %.3f, back %.3f %.3f %.3f; PSNR %.2f dB unbalanced, %.2f balanced\n",
+              gains[0][0], gains[0][1], gains[0][2], gains[1][0], gains[1][1], gains[1][2], gains[2][0], gains[2][1], gains[2][2],
+              psnrOnSeen(unbalanced, truthRgb), psnrOnSeen(balanced, truthRgb));
+  for (int c = 0; c < 3; ++c) {
+    // The side view's cast is undone relative to the others, and the two true cameras agree.
+    EXPECT_NEAR(gains[1][c] / gains[0][c], 1.0f / cast[c], 0.02f) << "channel " << c;
+    EXPECT_NEAR(gains[2][c] / gains[0][c], 1.0f, 0.02f) << "channel " << c;
+    // The gains' geometric mean is 1: the texture takes no camera's colour in particular.
+    EXPECT_NEAR(std::log(gains[0][c]) + std::log(gains[1][c]) + std::log(gains[2][c]), 0.0f, 1e-3f);
+  }
+  // With the cast taken out, the side's texels agree with the others' (the whole texture is then
+  // off by the cast's cube root, which stays well under the seam it removes).
+  EXPECT_GT(psnrOnSeen(balanced, truthRgb), psnrOnSeen(unbalanced, truthRgb) + 0.5);
+  // Views that share no texel say nothing of each other: the gains stay 1.
+  std::vector<ViewSamples> apart = {samples[0], samples[2]};
+  apart[0].weight.setTo(0, apart[1].weight > 0);
+  for (const cv::Vec3f& g : balanceViewColours(apart))
+    for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(g[c], 1.0f);
 }
 
 TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {

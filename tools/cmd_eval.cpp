@@ -262,7 +262,7 @@ int cmdEval(int argc, char** argv) {
   if (keypoints) keypoints0 = project(camera, keypoints->frames.at(0));
   const int motionFrames = keypoints ? static_cast<int>(keypoints->frames.size()) : std::numeric_limits<int>::max();
   Sums ours, copy, warp;
-  int compared = 0, iouFrames = 0, maskedFrames = 0;
+  int compared = 0, maskedFrames = 0;  // masked: the frames BlazePose found the man in (also the IoU's)
   double boxArea = 0, iouSum = 0;
   cv::Mat frame, render;
   Progress progress;
@@ -290,27 +290,22 @@ int cmdEval(int argc, char** argv) {
     double iou = std::numeric_limits<double>::quiet_NaN();
     cv::Point2d centreOffset(iou, iou);
     boxArea += box.area();
-    if (seen.found) {  // the masked protocol: each person on black, against the real one on black
+    if (seen.found) {
       const cv::Mat realMask = seen.mask > 0.5;
       cv::Mat alpha;
       cv::extractChannel(render, alpha, 3);
+      // The masked protocol: each person on black, against the real one on black.
       ours.addMasked(at::compareMasked(frame, realMask, over(render, cv::Mat::zeros(frame.size(), frame.type())),
                                        alpha > 0, box));
       copy.addMasked(at::compareMasked(frame, realMask, reference, person, box));
       warp.addMasked(at::compareMasked(frame, realMask, warpedPerson, warpedMask, box));
       ++maskedFrames;
-    }
-    if (seen.found) {  // how well the rendered body covers the real one: IoU with BlazePose's person mask
-      {
-        cv::Mat alpha;
-        cv::extractChannel(render, alpha, 3);
-        const cv::Mat body = alpha > 127, real = seen.mask > 0.5;
-        iou = static_cast<double>(cv::countNonZero(body & real)) / std::max(1, cv::countNonZero(body | real));
-        iouSum += iou;
-        ++iouFrames;
-        const cv::Moments b = cv::moments(body, true), r = cv::moments(real, true);
-        if (b.m00 > 0 && r.m00 > 0) centreOffset = {b.m10 / b.m00 - r.m10 / r.m00, b.m01 / b.m00 - r.m01 / r.m00};
-      }
+      // How well the rendered body covers the real one: IoU with BlazePose's person mask.
+      const cv::Mat body = alpha > 127;
+      iou = static_cast<double>(cv::countNonZero(body & realMask)) / std::max(1, cv::countNonZero(body | realMask));
+      iouSum += iou;
+      const cv::Moments b = cv::moments(body, true), r = cv::moments(realMask, true);
+      if (b.m00 > 0 && r.m00 > 0) centreOffset = {b.m10 / b.m00 - r.m10 / r.m00, b.m01 / b.m00 - r.m01 / r.m00};
     }
     if (!save.empty()) {
       char name[64];
@@ -327,10 +322,11 @@ int cmdEval(int argc, char** argv) {
       std::snprintf(name, sizeof name, "/compare_%04d.jpg", i);
       writeImage(save + name, sheet);
     }
-    if (perFrame)
+    if (perFrame) {
       std::fprintf(perFrame.get(), "%d,%.4f,%.4f,%.4f,%.2f,%.2f,%.2f,%.4f,%.1f,%.1f\n", i, oursBox.ssim, copyBox.ssim, warpBox.ssim,
                    oursBox.psnr, copyBox.psnr, warpBox.psnr, iou, centreOffset.x, centreOffset.y);
-    if (perFrame) std::fflush(perFrame.get());  // a long run can be watched
+      std::fflush(perFrame.get());  // a long run can be watched
+    }
     ++compared;
     const int total = keypoints ? std::min(last >= 0 ? last : motionFrames - 1, motionFrames - 1) - first + 1
                                 : (last >= 0 ? last - first + 1 : -1);
@@ -352,7 +348,8 @@ int cmdEval(int argc, char** argv) {
     for (const auto& [name, s] : methods)
       std::printf("psnr     mask  %-9s  %.2f\n", name, s->psnrMasked / maskedFrames);
   }
-  if (iouFrames) std::printf("iou      body  render     %.4f  (silhouette against BlazePose's mask, %d frames)\n", iouSum / iouFrames, iouFrames);
+  if (maskedFrames)
+    std::printf("iou      body  render     %.4f  (silhouette against BlazePose's mask, %d frames)\n", iouSum / maskedFrames, maskedFrames);
   return 0;
 }
 

@@ -195,6 +195,13 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
                     100 * b.coverageByViews[k].area);
     std::printf("\n");
   }
+  if (b.viewColourGains.size() > 1) {
+    // The views' colours made to agree (exposure, white balance): how far apart they were.
+    float low = 1, high = 1;
+    for (const cv::Vec3f& g : b.viewColourGains)
+      for (int c = 0; c < 3; ++c) low = std::min(low, g[c]), high = std::max(high, g[c]);
+    std::printf("colours of the views balanced: gains %.2f to %.2f\n", low, high);
+  }
   if (!b.backgroundSource.empty()) std::printf("background: %s\n", b.backgroundSource.c_str());
 }
 

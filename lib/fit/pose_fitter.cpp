@@ -199,11 +199,13 @@ Skeleton PoseFitter::restSkeleton() const {
   return s;
 }
 
-PoseFit PoseFitter::fit(const Skeleton& input, const ImageJoints* image) {
-  return image ? fit(input, std::vector<ImageJoints>{*image}) : fit(input, std::vector<ImageJoints>{});
-}
+PoseFit PoseFitter::fit(const Skeleton& input, const ImageJoints* image) { return fitViews(input, image, image ? 1 : 0); }
 
 PoseFit PoseFitter::fit(const Skeleton& input, const std::vector<ImageJoints>& images) {
+  return fitViews(input, images.data(), images.size());
+}
+
+PoseFit PoseFitter::fitViews(const Skeleton& input, const ImageJoints* images, std::size_t views) {
   const JointLayout& smpl = jointLayout("smpl-24");
   const Skeleton s = convertLayout(input, smpl);
   JointPositions target;
@@ -245,7 +247,8 @@ PoseFit PoseFitter::fit(const Skeleton& input, const std::vector<ImageJoints>& i
     terms.bodyCenter.setZero();
   }
   Residuals r{model_, rest_, target, weight, terms, prior, std::sqrt(options_.limitWeight), {}};
-  for (const ImageJoints& image : images) {
+  for (std::size_t v = 0; v < views; ++v) {
+    const ImageJoints& image = images[v];
     // A pixel counts as the metres it spans at the subject's depth (Z / f), so the L1 image term
     // (lambda_2d |e|) and the L2 joint term meet in one unit whatever the image size.
     double depth = 0;

@@ -72,6 +72,8 @@ class PoseFitter {
   Skeleton restSkeleton() const;
 
  private:
+  // Both fits: `views` image terms from `images` on (none: the 3D joints alone).
+  PoseFit fitViews(const Skeleton& target, const ImageJoints* images, std::size_t views);
   const BodyModel& model_;
   PoseFitOptions options_;
   JointPositions rest_;

@@ -63,6 +63,15 @@ void imageJointTargets(const PoseLandmarks& l, double minVisibility, std::array<
   }
 }
 
+ImageJoints landmarkImageJoints(const PoseLandmarks& l, const Camera& camera, double minVisibility) {
+  ImageJoints image;
+  image.K = camera.K;
+  image.R = camera.R;
+  image.t = camera.t;
+  imageJointTargets(l, minVisibility, image.pixels, image.confidence);
+  return image;
+}
+
 ImageJoints imageJointsOf(const Skeleton& image, const Camera& camera, double weight) {
   const JointLayout& smpl = jointLayout("smpl-24");
   const Skeleton s = convertLayout(image, smpl);
@@ -127,11 +136,7 @@ ViewFit fitView(const BodyModel& m, const std::vector<double>& shape, const Pose
     cam.t = p.t;
     if (pass == options.refinements) break;
     // The image joints in this camera pull the pose (eq. 10).
-    ImageJoints image;
-    image.K = cam.K;
-    image.R = cam.R;
-    image.t = cam.t;
-    imageJointTargets(l, options.minVisibility, image.pixels, image.confidence);
+    const ImageJoints image = landmarkImageJoints(l, cam, options.minVisibility);
     fitter.reset();
     fit = fitter.fit(target, &image);
   }
@@ -214,14 +219,7 @@ MomentFit fitMoment(const BodyModel& m, const std::vector<double>& shape, const 
     throw std::runtime_error("the views agree on only " + std::to_string(limbs) +
                              " of 12 limb joints: they do not show one moment, or the calibration does not fit them");
   std::vector<ImageJoints> images;
-  for (const MomentView& v : views) {
-    ImageJoints image;
-    image.K = v.camera.K;
-    image.R = v.camera.R;
-    image.t = v.camera.t;
-    imageJointTargets(*v.landmarks, options.minVisibility, image.pixels, image.confidence);
-    images.push_back(image);
-  }
+  for (const MomentView& v : views) images.push_back(landmarkImageJoints(*v.landmarks, v.camera, options.minVisibility));
   PoseFitOptions fo;
   fo.prior = options.prior;
   fo.temporalWeight = 0;

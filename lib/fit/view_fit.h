@@ -39,6 +39,8 @@ struct ViewFit {
 // their image positions and 1 where the landmark is visible enough, else 0 (other joints: 0).
 void imageJointTargets(const PoseLandmarks& l, double minVisibility, std::array<Eigen::Vector2d, kBodyJoints>& pixels,
                        std::array<double, kBodyJoints>& confidence);
+// Those joints with the camera that saw them: the pose fit's image term (eq. 10) for one view.
+ImageJoints landmarkImageJoints(const PoseLandmarks& l, const Camera& camera, double minVisibility);
 
 // The image-joint term from a skeleton in image space (any layout) and the camera that saw it:
 // the smpl-24 joints the skeleton's layout has itself (derived ones, such as spine points, are

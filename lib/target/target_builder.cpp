@@ -457,6 +457,7 @@ TargetBuild TargetBuilder::finish() {
       b.coverageByViews.push_back({static_cast<int>(k) + 1, area > 0 ? seenArea / area : 0});
     }
   }
+  b.viewColourGains = balanceViewColours(samples);
   const FusedTexture fused = fuseViews(map, samples, mirror);
   b.texture = fused.atlas;
   b.coverage = fused.coverage;

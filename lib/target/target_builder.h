@@ -67,6 +67,7 @@ struct TargetBuild {
   double clothingIouBefore = 0, clothingIouAfter = 0;      // the fitted shape bare and with the clothing offsets
   double largestClothingOffset = 0;                        // metres
   double clothingSeconds = 0;                              // the clothing fit's own time
+  std::vector<cv::Vec3f> viewColourGains;                  // per view, RGB (balanceViewColours)
   // The main photo's floor as found from the target's body (uncalibrated), else none.
   std::optional<ViewFloor> floor;
   std::vector<std::string> warnings;

@@ -11,6 +11,7 @@
 #include <map>
 #include <tuple>
 
+#include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
@@ -287,6 +288,63 @@ cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known) {
   result.convertTo(out, CV_8UC3);
   rgb.copyTo(out, known);
   return out;
+}
+
+std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views) {
+  const int count = static_cast<int>(views.size());
+  std::vector<cv::Vec3f> gains(count, cv::Vec3f(1, 1, 1));
+  if (count < 2) return gains;
+  // Texels both views see squarely enough, and bright enough that a ratio means something.
+  constexpr float kMinWeight = 0.2f, kMinLevel = 12.0f;
+  constexpr int kMinShared = 400;  // fewer shared texels than this say nothing about two views
+  const double logBound = std::log(kMaxViewGain);
+  // Per channel: the normal equations of sum over pairs n_uv (x_u - x_v - d_uv)^2, x the log gains,
+  // plus a small pull of every x to 0 (a view tied to no other keeps gain 1) and the mean at 0.
+  std::array<Eigen::MatrixXd, 3> normal;
+  std::array<Eigen::VectorXd, 3> rhs;
+  for (int c = 0; c < 3; ++c) {
+    normal[c] = Eigen::MatrixXd::Identity(count, count) * 1e-3 + Eigen::MatrixXd::Constant(count, count, 1.0 / count);
+    rhs[c] = Eigen::VectorXd::Zero(count);
+  }
+  std::array<std::vector<float>, 3> logRatio;
+  bool anyPair = false;
+  for (int u = 0; u < count; ++u)
+    for (int v = u + 1; v < count; ++v) {
+      for (auto& r : logRatio) r.clear();
+      const cv::Mat& wu = views[u].weight;
+      const cv::Mat& wv = views[v].weight;
+      for (int y = 0; y < wu.rows; ++y)
+        for (int x = 0; x < wu.cols; ++x) {
+          if (wu.at<float>(y, x) < kMinWeight || wv.at<float>(y, x) < kMinWeight) continue;
+          const cv::Vec3f a = views[u].colour.at<cv::Vec3f>(y, x), b = views[v].colour.at<cv::Vec3f>(y, x);
+          if (std::min({a[0], a[1], a[2], b[0], b[1], b[2]}) < kMinLevel) continue;
+          for (int c = 0; c < 3; ++c) logRatio[c].push_back(std::log(b[c] / a[c]));
+        }
+      const int shared = static_cast<int>(logRatio[0].size());
+      if (shared < kMinShared) continue;
+      anyPair = true;
+      // Weighed by the square root of the shared area, so that one large overlap does not decide alone.
+      const double w = std::sqrt(static_cast<double>(shared));
+      for (int c = 0; c < 3; ++c) {
+        std::vector<float>& r = logRatio[c];
+        std::nth_element(r.begin(), r.begin() + shared / 2, r.end());
+        const double d = r[shared / 2];  // log(colour_v / colour_u): x_v - x_u should undo it
+        normal[c](u, u) += w, normal[c](v, v) += w, normal[c](u, v) -= w, normal[c](v, u) -= w;
+        rhs[c](u) += w * d, rhs[c](v) -= w * d;
+      }
+    }
+  if (!anyPair) return gains;
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::VectorXd x = normal[c].ldlt().solve(rhs[c]);
+    for (int k = 0; k < count; ++k) gains[k][c] = static_cast<float>(std::exp(std::clamp(x(k), -logBound, logBound)));
+  }
+  for (int k = 0; k < count; ++k) {
+    cv::Mat& colour = views[k].colour;
+    colour.forEach<cv::Vec3f>([&](cv::Vec3f& p, const int*) {
+      for (int c = 0; c < 3; ++c) p[c] = std::min(255.0f, p[c] * gains[k][c]);
+    });
+  }
+  return gains;
 }
 
 FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views, const std::vector<int>& mirror,

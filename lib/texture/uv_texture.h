@@ -71,6 +71,16 @@ struct FusedTexture {
 // averaged down and filled back up (pull-push). Known texels keep their colour.
 cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known);
 
+// Cameras differ in exposure and white balance (and one camera's exposure drifts over a video),
+// so the same skin has another colour in each view, and where fusion passes from one view to the
+// next that shows as a seam. Per view one gain per channel is found from the texels two views
+// both see well (per pair, the median log ratio of their colours; then the gains that best agree
+// with all pairs, their geometric mean kept at 1) and applied to the view's samples. A view that
+// shares too few texels with the others keeps gain 1; gains are bounded to [1/kMaxViewGain,
+// kMaxViewGain]. Returns the gains, per view, RGB.
+constexpr float kMaxViewGain = 1.5f;
+std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views);
+
 // Per texel, the views weighing at least half the best one's; of those the weighted median by
 // brightness and the views within kFuseAgreement of it are averaged by weight (of two that
 // disagree, the heavier is kept). Unseen texels whose mirror was seen take its colour (`mirror`
