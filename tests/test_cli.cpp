@@ -242,11 +242,16 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   std::string row;
   ASSERT_TRUE(std::getline(table, row));
   EXPECT_EQ(row.rfind("frame,ssim_box_render,", 0), 0u) << row;
+  EXPECT_NE(row.find(",area_ratio"), std::string::npos) << row;
   double ssimBoxSum = 0;
   int rows = 0;
   while (std::getline(table, row)) {
     EXPECT_EQ(std::stoi(row), rows + 1) << row;
     ssimBoxSum += std::stod(row.substr(row.find(',') + 1));
+    // The rendered body and the man BlazePose finds are of one size, within a third.
+    const double areaRatio = std::stod(row.substr(row.rfind(',') + 1));
+    EXPECT_GT(areaRatio, 0.67) << row;
+    EXPECT_LT(areaRatio, 1.5) << row;
     ++rows;
   }
   EXPECT_EQ(rows, 3);

@@ -65,8 +65,9 @@ const char* kEvalUsage =
     "  --video FILE         the real video of that camera\n"
     "  --frames A-B         frames to compare (default 1 to the last)\n"
     "  --per-frame FILE     write a CSV line per compared frame: box SSIM and PSNR of the three,\n"
-    "                       the silhouette IoU, and how far the rendered body's centre of area\n"
-    "                       lies from the real person's (px): where and why a figure drops\n"
+    "                       the silhouette IoU, how far the rendered body's centre of area lies\n"
+    "                       from the real person's (px) and the ratio of their areas: where a\n"
+    "                       figure drops, and whether the body is misplaced or misshapen\n"
     "  --save-frames DIR    write the rendered frames there (RGBA PNG, render_NNNN.png by frame), the\n"
     "                       plate, and compare_NNNN.jpg (real | render over the plate | warp)\n"
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
@@ -180,7 +181,7 @@ int cmdEval(int argc, char** argv) {
     if (!perFrame) throw PipelineFailure(path + ": cannot write");
     std::fprintf(perFrame.get(),
                  "frame,ssim_box_render,ssim_box_reference,ssim_box_warp,psnr_box_render,psnr_box_reference,psnr_box_warp,"
-                 "iou,centre_dx,centre_dy\n");
+                 "iou,centre_dx,centre_dy,area_ratio\n");
   }
   if (!save.empty()) {  // an unwritable place fails now, not after the first frames
     std::error_code ec;
@@ -289,6 +290,7 @@ int cmdEval(int argc, char** argv) {
                           warpBox = warp.add(full, inBox, warped);
     double iou = std::numeric_limits<double>::quiet_NaN();
     cv::Point2d centreOffset(iou, iou);
+    double areaRatio = iou;
     boxArea += box.area();
     if (seen.found) {
       const cv::Mat realMask = seen.mask > 0.5;
@@ -306,6 +308,7 @@ int cmdEval(int argc, char** argv) {
       iouSum += iou;
       const cv::Moments b = cv::moments(body, true), r = cv::moments(realMask, true);
       if (b.m00 > 0 && r.m00 > 0) centreOffset = {b.m10 / b.m00 - r.m10 / r.m00, b.m01 / b.m00 - r.m01 / r.m00};
+      if (r.m00 > 0) areaRatio = b.m00 / r.m00;  // over 1: the body is drawn bigger than the man
     }
     if (!save.empty()) {
       char name[64];
@@ -323,8 +326,8 @@ int cmdEval(int argc, char** argv) {
       writeImage(save + name, sheet);
     }
     if (perFrame) {
-      std::fprintf(perFrame.get(), "%d,%.4f,%.4f,%.4f,%.2f,%.2f,%.2f,%.4f,%.1f,%.1f\n", i, oursBox.ssim, copyBox.ssim, warpBox.ssim,
-                   oursBox.psnr, copyBox.psnr, warpBox.psnr, iou, centreOffset.x, centreOffset.y);
+      std::fprintf(perFrame.get(), "%d,%.4f,%.4f,%.4f,%.2f,%.2f,%.2f,%.4f,%.1f,%.1f,%.3f\n", i, oursBox.ssim, copyBox.ssim, warpBox.ssim,
+                   oursBox.psnr, copyBox.psnr, warpBox.psnr, iou, centreOffset.x, centreOffset.y, areaRatio);
       std::fflush(perFrame.get());  // a long run can be watched
     }
     ++compared;
