@@ -290,6 +290,36 @@ cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known) {
   return out;
 }
 
+namespace {
+
+// The log ratio most texels of two views agree on: the peak of their histogram, refined by the
+// mean around it. Where a fit is a few pixels off, a texel pairs skin with shorts or the room and
+// its ratio is anything; the texels that pair like with like share one ratio, the cameras'. A
+// median would be pulled by the first kind, the peak is not.
+double commonLogRatio(const std::vector<float>& logRatio) {
+  constexpr int kBins = 70;
+  const double range = std::log(2.0), width = 2 * range / kBins;
+  std::array<double, kBins> count{};
+  for (float r : logRatio) {
+    const int b = static_cast<int>(std::floor((r + range) / width));
+    if (b >= 0 && b < kBins) count[b] += 1;
+  }
+  int peak = 0;
+  double best = -1;
+  for (int b = 0; b < kBins; ++b) {
+    const double smoothed = 2 * count[b] + (b > 0 ? count[b - 1] : 0) + (b + 1 < kBins ? count[b + 1] : 0);
+    if (smoothed > best) best = smoothed, peak = b;
+  }
+  const double low = -range + (peak - 1) * width, high = -range + (peak + 2) * width;
+  double sum = 0;
+  int n = 0;
+  for (float r : logRatio)
+    if (r >= low && r < high) sum += r, ++n;
+  return n ? sum / n : 0.0;
+}
+
+}  // namespace
+
 std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views) {
   const int count = static_cast<int>(views.size());
   std::vector<cv::Vec3f> gains(count, cv::Vec3f(1, 1, 1));
@@ -326,9 +356,7 @@ std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views) {
       // Weighed by the square root of the shared area, so that one large overlap does not decide alone.
       const double w = std::sqrt(static_cast<double>(shared));
       for (int c = 0; c < 3; ++c) {
-        std::vector<float>& r = logRatio[c];
-        std::nth_element(r.begin(), r.begin() + shared / 2, r.end());
-        const double d = r[shared / 2];  // log(colour_v / colour_u): x_v - x_u should undo it
+        const double d = commonLogRatio(logRatio[c]);  // log(colour_v / colour_u): x_v - x_u should undo it
         normal[c](u, u) += w, normal[c](v, v) += w, normal[c](u, v) -= w, normal[c](v, u) -= w;
         rhs[c](u) += w * d, rhs[c](v) -= w * d;
       }
