@@ -187,8 +187,21 @@ TEST(UvTexture, ViewsFromCamerasOfAnotherWhiteBalanceAreMadeToAgree) {
   std::vector<ViewSamples> samples;
   for (const TextureView& view : views) samples.push_back(sampleView(model(), map, view));
   const FusedTexture unbalanced = fuseViews(map, samples);
-  const std::vector<cv::Vec3f> gains = balanceViewColours(samples);
+  // The gains come from samples of which the side view's are, two texels in five, the dark of
+  // something else (a fit a few pixels off samples the shorts for skin): the cast must still be
+  // found, where a median of the ratios would be pulled down.
+  std::vector<ViewSamples> misregistered;
+  for (const ViewSamples& v : samples) misregistered.push_back({v.colour.clone(), v.weight.clone()});
+  {
+    cv::Mat& colour = misregistered[1].colour;
+    cv::RNG rng(7);
+    for (int y = 0; y < colour.rows; ++y)
+      for (int x = 0; x < colour.cols; ++x)
+        if (rng.uniform(0.0, 1.0) < 0.4) colour.at<cv::Vec3f>(y, x) = cv::Vec3f(rng.uniform(20.f, 60.f), rng.uniform(20.f, 60.f), rng.uniform(20.f, 60.f));
+  }
+  const std::vector<cv::Vec3f> gains = balanceViewColours(misregistered);
   ASSERT_EQ(gains.size(), 3u);
+  EXPECT_EQ(balanceViewColours(samples).size(), 3u);  // the clean samples balanced, for the texture below
   const FusedTexture balanced = fuseViews(map, samples);
   cv::Mat truthRgb;
   cv::cvtColor(truth, truthRgb, cv::COLOR_RGBA2RGB);
