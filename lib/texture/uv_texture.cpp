@@ -328,7 +328,7 @@ std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views) {
   constexpr float kMinWeight = 0.2f, kMinLevel = 12.0f;
   constexpr int kMinShared = 400;  // fewer shared texels than this say nothing about two views
   const double logBound = std::log(kMaxViewGain);
-  // Per channel: the normal equations of sum over pairs n_uv (x_u - x_v - d_uv)^2, x the log gains,
+  // Per channel: the normal equations of sum over pairs w_uv (x_u - x_v - d_uv)^2, x the log gains,
   // plus a small pull of every x to 0 (a view tied to no other keeps gain 1) and the mean at 0.
   std::array<Eigen::MatrixXd, 3> normal;
   std::array<Eigen::VectorXd, 3> rhs;

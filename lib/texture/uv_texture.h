@@ -71,15 +71,14 @@ struct FusedTexture {
 // averaged down and filled back up (pull-push). Known texels keep their colour.
 cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known);
 
-// Cameras differ in exposure and white balance (and one camera's exposure drifts over a video),
-// so the same skin has another colour in each view, and where fusion passes from one view to the
+// Cameras differ in exposure and white balance (and a phone's exposure drifts over a video), so
+// the same skin has another colour in each view, and where fusion passes from one view to the
 // next that shows as a seam. Per view one gain per channel is found from the texels two views
-// both see well (per pair, the log ratio of their colours that most of those texels share, the
-// peak of its histogram: misregistered texels, skin against shorts, spread out and do not move
-// it; then the gains that best agree with all pairs, their geometric mean kept at 1) and applied
-// to the view's samples. A view that
-// shares too few texels with the others keeps gain 1; gains are bounded to [1/kMaxViewGain,
-// kMaxViewGain]. Returns the gains, per view, RGB.
+// both see well: per pair, the log ratio of their colours that most of those texels share (the
+// peak of its histogram; misregistered texels, skin against shorts, spread out and do not move
+// it), then the gains that best agree with all pairs, their geometric mean kept at 1. They are
+// applied to the views' samples. A view that shares too few texels with the others keeps gain 1;
+// gains are bounded to [1/kMaxViewGain, kMaxViewGain]. Returns the gains, per view, RGB.
 constexpr float kMaxViewGain = 1.5f;
 std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views);
 
