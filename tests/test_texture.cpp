@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <map>
+#include <memory>
 #include <cmath>
 #include <cstdlib>
 
@@ -74,6 +75,17 @@ struct ScanPose {
   }
 };
 
+// The synthetic set-up of the texture tests: the body wearing a known 256-texel atlas, posed for
+// a scan, in a renderer of its own.
+struct KnownTextureScan {
+  const int atlasSize = 256;
+  std::unique_ptr<GlContext> context = createGlContext(GlBackend::Auto);
+  MeshRenderer renderer{*context, model(), model().defaultShape()};
+  const cv::Mat truth = knownAtlas(atlasSize);
+  const ScanPose scan{renderer};
+  const UvTexelMap map = buildUvTexelMap(model(), atlasSize);
+};
+
 // PSNR of a fused atlas against the true one (RGB) over the texels some view saw.
 double psnrOnSeen(const FusedTexture& f, const cv::Mat& truthRgb) {
   double squared = 0;
@@ -106,12 +118,12 @@ void printUnknownByPart(const UvTexelMap& map, const cv::Mat& known) {
 
 TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   NEED_MODEL();
-  const int atlasSize = 256;
-  auto context = createGlContext(GlBackend::Auto);
-  MeshRenderer renderer(*context, model(), model().defaultShape());
-  const cv::Mat truth = knownAtlas(atlasSize);
-  const ScanPose scan(renderer);
-  const UvTexelMap map = buildUvTexelMap(model(), atlasSize);
+  KnownTextureScan known;
+  const int atlasSize = known.atlasSize;
+  MeshRenderer& renderer = known.renderer;
+  const cv::Mat& truth = known.truth;
+  const ScanPose& scan = known.scan;
+  const UvTexelMap& map = known.map;
   ASSERT_GT(map.texels(), atlasSize * atlasSize / 4);
   std::vector<ViewSamples> samples;
   int index = 0;
@@ -172,13 +184,10 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
 
 TEST(UvTexture, ViewsFromCamerasOfAnotherWhiteBalanceAreMadeToAgree) {
   NEED_MODEL();
-  const int atlasSize = 256;
-  auto context = createGlContext(GlBackend::Auto);
-  MeshRenderer renderer(*context, model(), model().defaultShape());
-  const cv::Mat truth = knownAtlas(atlasSize);
-  const ScanPose scan(renderer);
-  const UvTexelMap map = buildUvTexelMap(model(), atlasSize);
-  std::vector<TextureView> views = scan.threePhotos(renderer, truth);
+  KnownTextureScan known;
+  const cv::Mat& truth = known.truth;
+  const UvTexelMap& map = known.map;
+  std::vector<TextureView> views = known.scan.threePhotos(known.renderer, truth);
   // The side photo from a camera that sees everything warmer: red up 15%, blue down 15%.
   const cv::Vec3f cast(1.15f, 1.0f, 0.85f);
   views[1].rgb.forEach<cv::Vec3b>([&](cv::Vec3b& p, const int*) {

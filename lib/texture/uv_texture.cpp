@@ -295,7 +295,7 @@ namespace {
 // The log ratio most texels of two views agree on: the peak of their histogram, refined by the
 // mean around it. Where a fit is a few pixels off, a texel pairs skin with shorts or the room and
 // its ratio is anything; the texels that pair like with like share one ratio, the cameras'. A
-// median would be pulled by the first kind, the peak is not.
+// median is pulled by the first kind when they lean one way; the peak is not.
 double commonLogRatio(const std::vector<float>& logRatio) {
   constexpr int kBins = 70;
   const double range = std::log(2.0), width = 2 * range / kBins;
