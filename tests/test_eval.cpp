@@ -103,6 +103,38 @@ TEST(Eval, BoxAroundPoints) {
   EXPECT_TRUE(at::boxAround({{nan, nan}}, cv::Size(10, 10)).empty());
 }
 
+// A person-like mask: head, trunk, two legs.
+cv::Mat figure(cv::Size size, cv::Point at) {
+  cv::Mat m = cv::Mat::zeros(size, CV_8UC1);
+  cv::circle(m, at + cv::Point(0, -170), 30, 255, -1);
+  cv::rectangle(m, cv::Rect(at.x - 50, at.y - 140, 100, 150), 255, -1);
+  cv::rectangle(m, cv::Rect(at.x - 45, at.y + 10, 35, 180), 255, -1);
+  cv::rectangle(m, cv::Rect(at.x + 10, at.y + 10, 35, 180), 255, -1);
+  return m;
+}
+
+TEST(Eval, TheShiftThatRegistersARenderedBodyOnThePersonIsFound) {
+  const cv::Size size(540, 960);
+  const cv::Mat person = figure(size, {270, 480});
+  // The same body rendered 13 px right and 7 px up of him, an arm more and a little wider: the
+  // shape differs, the shift is still the one that undoes the offset.
+  cv::Mat rendered = figure(size, {283, 473});
+  cv::rectangle(rendered, cv::Rect(283 + 50, 473 - 130, 90, 22), 255, -1);
+  cv::dilate(rendered, rendered, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  const at::MaskShift s = at::bestMaskShift(rendered, person, 40);
+  EXPECT_NEAR(s.shift.x, -13, 1);
+  EXPECT_NEAR(s.shift.y, 7, 1);
+  EXPECT_LT(s.iouBefore, 0.8);
+  EXPECT_GT(s.iouAfter, s.iouBefore + 0.1);
+  // Beyond the range the search stops at its edge; an empty mask asks for no shift.
+  EXPECT_EQ(at::bestMaskShift(rendered, person, 6).shift.x, -6);
+  const at::MaskShift none = at::bestMaskShift(cv::Mat::zeros(size, CV_8UC1), person, 40);
+  EXPECT_EQ(none.shift, cv::Point(0, 0));
+  // A body that lies on the person already stays.
+  EXPECT_EQ(at::bestMaskShift(person, person, 40).shift, cv::Point(0, 0));
+  EXPECT_THROW(at::bestMaskShift(person, cv::Mat::zeros(10, 10, CV_8UC1), 4), std::invalid_argument);
+}
+
 TEST(Eval, PiecewiseWarpMovesTheBodyAndKeepsTheRoom) {
   // A bright square around the keypoints; the keypoints move 20 px right.
   cv::Mat image(300, 300, CV_8UC3, cv::Scalar(20, 20, 20));

@@ -64,6 +64,9 @@ const char* kEvalUsage =
     "  --camera NAME        the calibration's camera that filmed --video\n"
     "  --video FILE         the real video of that camera\n"
     "  --frames A-B         frames to compare (default 1 to the last)\n"
+    "  --keep-calibration   with a motion file: the camera as calibrated (by default it is first\n"
+    "                       registered on frame 0: moved by the few pixels that lay the rendered\n"
+    "                       body best on the person there, as the baselines' frame 0 has him)\n"
     "  --per-frame FILE     write a CSV line per compared frame: box SSIM and PSNR of the three,\n"
     "                       the silhouette IoU, how far the rendered body's centre of area lies\n"
     "                       from the real person's (px) and the ratio of their areas: where a\n"
@@ -153,7 +156,7 @@ int cmdEval(int argc, char** argv) {
   const Args a = parseArgs(argc, argv, 2,
                            {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
                             "--save-frames", "--model", "--image-weight", "--per-frame"},
-                           {}, kEvalUsage);
+                           {"--keep-calibration"}, kEvalUsage);
   const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
   const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
   const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), up = a.get("--calibration-up", "z");
@@ -212,21 +215,23 @@ int cmdEval(int argc, char** argv) {
   // narrower); the projection holds as it is, so the render takes the file's size and the K.
   camera.width = reference.cols;
   camera.height = reference.rows;
-  const std::string intrinsics = cameraIntrinsics(camera), extrinsics = cameraExtrinsics(camera);
+  const std::string extrinsics = cameraExtrinsics(camera);
   const int fps = keypoints ? std::max(1, static_cast<int>(std::lround(keypoints->fps))) : 0;
   // The target keeps the motion's own place (start-position empty: no re-anchoring).
   const std::string source = motionVideo ? " ! decodebin ! videoconvert ! poseestimate calibration=" + inQuotes(calibration) +
                                                " camera=" + inQuotes(cameraName) + " calibration-up=" + up
                                          : std::string(" ! motionparse");
-  const std::string line = "filesrc name=input location=" + inQuotes(motion) + source + " ! skelretarget target=" + inQuotes(target) +
-                           " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) +
-                           (imageWeight.empty() ? "" : " image-weight=" + imageWeight) + " ! smplrender model=" +
-                           inQuotes(model) + " target=" + inQuotes(target) + " background=transparent intrinsics=" + intrinsics + " extrinsics=" + extrinsics +
-                           " ! video/x-raw,format=RGBA,width=" + std::to_string(camera.width) + ",height=" +
-                           std::to_string(camera.height) + (fps ? ",framerate=" + std::to_string(fps) + "/1" : "");
-  FramePuller rendered(line, motion);
+  auto renderLine = [&](const at::Camera& c) {
+    return "filesrc name=input location=" + inQuotes(motion) + source + " ! skelretarget target=" + inQuotes(target) +
+           " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) +
+           (imageWeight.empty() ? "" : " image-weight=" + imageWeight) + " ! smplrender model=" + inQuotes(model) +
+           " target=" + inQuotes(target) + " background=transparent intrinsics=" + cameraIntrinsics(c) + " extrinsics=" + extrinsics +
+           " ! video/x-raw,format=RGBA,width=" + std::to_string(c.width) + ",height=" + std::to_string(c.height) +
+           (fps ? ",framerate=" + std::to_string(fps) + "/1" : "");
+  };
+  auto rendered = std::make_unique<FramePuller>(renderLine(camera), motion);
   cv::Mat render0;
-  if (!rendered.pull(render0)) throw at::InputError(motion, 0, "the motion gave no frames");
+  if (!rendered->pull(render0)) throw at::InputError(motion, 0, "the motion gave no frames");
 
   // The plate: frame 0 without the person (BlazePose's mask, else the rendered body; grown).
   cv::Mat hole, person;
@@ -252,6 +257,24 @@ int cmdEval(int argc, char** argv) {
     std::fprintf(stderr, "actiontransfer: warning: the plate uses the rendered body only (%s)\n", e.what());
   }
   if (motionVideo && keypoints0.empty()) throw at::InputError(video, 0, "nobody found in the reference frame");
+  // The camera registered on frame 0, the frame the baselines are made of: a calibration a few
+  // pixels off (or a video cropped after it was made) puts every rendered frame beside the person
+  // by as much, which the warp, moving frame 0's own person, never suffers. The shift that lays
+  // the frame-0 body best on the person there moves the principal point, for the render, the box
+  // and the warp alike. A video motion is fitted in the camera's own images and needs none.
+  if (keypoints && !keypoints0.empty() && !a.flag("--keep-calibration")) {
+    cv::Mat body;
+    cv::extractChannel(render0, body, 3);
+    const at::MaskShift s = at::bestMaskShift(body > 127, person, std::max(8, camera.height / 32));
+    std::printf("camera   %s registered on frame 0: the body moved %+d, %+d px (IoU %.3f -> %.3f there)\n", cameraName.c_str(),
+                s.shift.x, s.shift.y, s.iouBefore, s.iouAfter);
+    if (s.shift != cv::Point(0, 0)) {
+      camera.K(0, 2) += s.shift.x;
+      camera.K(1, 2) += s.shift.y;
+      rendered = std::make_unique<FramePuller>(renderLine(camera), motion);
+      if (!rendered->pull(render0)) throw at::InputError(motion, 0, "the motion gave no frames");
+    }
+  }
   cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
   const cv::Mat plate = at::inpaintPlate(reference, hole);
   if (!save.empty()) {
@@ -267,7 +290,7 @@ int cmdEval(int argc, char** argv) {
   double boxArea = 0, iouSum = 0;
   cv::Mat frame, render;
   Progress progress;
-  for (int i = 1; real.pull(frame) && rendered.pull(render); ++i) {
+  for (int i = 1; real.pull(frame) && rendered->pull(render); ++i) {
     if (i < first) continue;
     if (last >= 0 && i > last) break;
     if (i >= motionFrames) break;

@@ -173,4 +173,58 @@ cv::Mat piecewiseAffineWarp(const cv::Mat& image, const std::vector<cv::Point2f>
   return out;
 }
 
+namespace {
+// IoU of `a` moved by `d` against `b` (both binary 0/1, the same size).
+double shiftedIou(const cv::Mat& a, const cv::Mat& b, cv::Point d) {
+  const cv::Rect all(0, 0, a.cols, a.rows);
+  const cv::Rect from = (all + d) & all;  // where the moved a lands inside the frame
+  long both = 0;
+  if (!from.empty()) both = cv::countNonZero(a(from - d) & b(from));
+  const long union_ = cv::countNonZero(a(from - d)) + cv::countNonZero(b) - both;
+  return union_ > 0 ? static_cast<double>(both) / union_ : 0.0;
+}
+}  // namespace
+
+MaskShift bestMaskShift(const cv::Mat& moving, const cv::Mat& fixed, int maxShift) {
+  if (moving.size() != fixed.size() || moving.type() != CV_8UC1 || fixed.type() != CV_8UC1)
+    throw std::invalid_argument("bestMaskShift: two 8-bit masks of one size");
+  MaskShift out;
+  const cv::Mat a = moving > 0, b = fixed > 0;
+  if (!cv::countNonZero(a) || !cv::countNonZero(b)) return out;
+  // Work in the box holding both, grown by the search range, so the time follows the person.
+  const cv::Rect box = (cv::boundingRect(a) | cv::boundingRect(b));
+  const cv::Rect grown = cv::Rect(box.x - maxShift, box.y - maxShift, box.width + 2 * maxShift, box.height + 2 * maxShift) &
+                         cv::Rect(0, 0, a.cols, a.rows);
+  const cv::Mat ca = a(grown) / 255, cb = b(grown) / 255;
+  out.iouBefore = shiftedIou(ca, cb, {0, 0});
+  cv::Mat qa, qb;
+  cv::resize(ca * 255, qa, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+  cv::resize(cb * 255, qb, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+  qa = qa > 127, qb = qb > 127;
+  cv::Point coarse(0, 0);
+  double best = -1;
+  const int q = (maxShift + 3) / 4;
+  for (int dy = -q; dy <= q; ++dy)
+    for (int dx = -q; dx <= q; ++dx) {
+      const double v = shiftedIou(qa, qb, {dx, dy});
+      // Ties go to the smaller shift: the calibration is trusted where the masks cannot tell.
+      if (v > best + 1e-9 || (std::abs(v - best) <= 1e-9 && std::abs(dx) + std::abs(dy) < std::abs(coarse.x) + std::abs(coarse.y)))
+        best = v, coarse = {dx, dy};
+    }
+  // To the pixel; where several shifts tie (one mask holds the other with room), their middle.
+  best = -1;
+  cv::Point2d tied(0, 0);
+  int ties = 0;
+  for (int dy = 4 * coarse.y - 4; dy <= 4 * coarse.y + 4; ++dy)
+    for (int dx = 4 * coarse.x - 4; dx <= 4 * coarse.x + 4; ++dx) {
+      if (std::abs(dx) > maxShift || std::abs(dy) > maxShift) continue;
+      const double v = shiftedIou(ca, cb, {dx, dy});
+      if (v > best + 1e-9) best = v, tied = {0, 0}, ties = 0;
+      if (v >= best - 1e-9) tied += cv::Point2d(dx, dy), ++ties;
+    }
+  out.shift = {static_cast<int>(std::lround(tied.x / ties)), static_cast<int>(std::lround(tied.y / ties))};
+  out.iouAfter = shiftedIou(ca, cb, out.shift);
+  return out;
+}
+
 }  // namespace at

@@ -59,4 +59,15 @@ cv::Rect boxAround(const std::vector<cv::Point2f>& points, cv::Size size, double
 cv::Mat piecewiseAffineWarp(const cv::Mat& image, const std::vector<cv::Point2f>& from,
                             const std::vector<cv::Point2f>& to);
 
+// The shift (whole pixels, each way at most `maxShift`) that, applied to mask `moving`, makes it
+// overlap mask `fixed` best (silhouette IoU; 8-bit, non-zero: inside), and the IoU before and
+// after. Searched at a quarter of the size, then to the pixel around the best. Empty masks: no
+// shift. Used to register a calibrated camera on a frame it saw (the body it renders against the
+// person it filmed), since a calibration a few pixels off is as common as a fit a few pixels off.
+struct MaskShift {
+  cv::Point shift{0, 0};
+  double iouBefore = 0, iouAfter = 0;
+};
+MaskShift bestMaskShift(const cv::Mat& moving, const cv::Mat& fixed, int maxShift);
+
 }  // namespace at
