@@ -180,9 +180,6 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   if (b.clothingIouAfter > 0)
     std::printf("clothes and hair fitted to the silhouettes: IoU %.3f bare, %.3f dressed (at most %.0f mm over the body; %.1f s)\n",
                 b.clothingIouBefore, b.clothingIouAfter, 1e3 * b.largestClothingOffset, b.clothingSeconds);
-  for (const auto& c : b.cameraShifts)
-    std::printf("camera %s registered on its photo: %+d, %+d px (the body's IoU there %.3f -> %.3f)\n", c.view.c_str(), c.shift.x,
-                c.shift.y, c.iouBefore, c.iouAfter);
   if (b.floor)
     std::printf("floor (from the body in %s): the camera %.2f m above it, looking %.1f degrees %s\n", photos[0].c_str(),
                 b.floor->cameraHeight, std::abs(b.floor->cameraPitchDegrees), b.floor->cameraPitchDegrees >= 0 ? "down" : "up");

@@ -14,7 +14,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/error.h"
-#include "eval/image_metrics.h"
 #include "fit/view_fit.h"
 #include "render/mesh_renderer.h"
 #include "skeleton/bones.h"
@@ -108,10 +107,8 @@ struct TargetBuilder::Impl {
       fit.camera.height = fitted[v].input.rgb.rows;
       fit.reprojectionRms = moment.reprojectionRms[v];
     }
-    fittedAsMoment = true;
     return true;
   }
-  bool fittedAsMoment = false;  // the calibrated photos share one body in one pose
   ViewFit fitOne(const TargetViewInput& in, const std::vector<double>& shape) const {
     ViewFitOptions vo;
     vo.prior = options.prior;
@@ -248,28 +245,6 @@ void TargetBuilder::fitTheShape(TargetBuild& b) {
   }
 }
 
-// Calibrated photos fitted as one moment: each camera moved by the few pixels that lay the shared
-// body best on that photo's person. A calibration off by that much (or a photo cropped after it)
-// otherwise leaves the one body beside the person in every view, by as much as the views disagree,
-// and the clothing would be fitted to, and the texture sampled from, the room beside him. The
-// pose and shape stay as fitted; only what each view's pixels mean moves.
-void TargetBuilder::registerTheCameras(TargetBuild& b) {
-  if (!impl_->fittedAsMoment) return;
-  const BodyModel& m = impl_->m;
-  const Vertices shaped = shapedVertices(m, b.profile.shape);
-  const JointPositions rest = regressJoints(m, shaped);
-  for (Impl::Fitted& f : impl_->fitted) {
-    if (f.input.landmarks.mask.empty()) continue;
-    ViewFit& fit = f.fit;
-    const PosedSkeleton posed = forwardKinematics(m, rest, fit.pose, fit.translation);
-    const cv::Mat body = depthBuffer(m, skin(m, shaped, rest, posed, fit.pose), fit.camera) < std::numeric_limits<float>::infinity();
-    const MaskShift s = bestMaskShift(body, f.input.landmarks.mask > 0.5, std::max(8, f.input.rgb.rows / 32));
-    fit.camera.K(0, 2) += s.shift.x;
-    fit.camera.K(1, 2) += s.shift.y;
-    b.cameraShifts.push_back({f.input.name, s.shift, s.iouBefore, s.iouAfter});
-  }
-}
-
 // Clothes and hair: offsets over the fitted shape from every view's person mask, its pose and
 // camera held.
 void TargetBuilder::fitTheClothing(TargetBuild& b) {
@@ -397,7 +372,6 @@ TargetBuild TargetBuilder::finish() {
   takeTheKeyframes(b);
   impl_->fitTheMoment(b.profile.shape, b);
   if (impl_->options.fitShape) fitTheShape(b);
-  registerTheCameras(b);
   if (impl_->options.fitClothing) fitTheClothing(b);
   // The bare body places the joints, the floor and the stature; the dressed one is what the
   // photos show, so the texture is sampled from it.

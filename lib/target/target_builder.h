@@ -68,14 +68,6 @@ struct TargetBuild {
   double largestClothingOffset = 0;                        // metres
   double clothingSeconds = 0;                              // the clothing fit's own time
   std::vector<cv::Vec3f> viewColourGains;                  // per view, RGB (balanceViewColours)
-  // Calibrated photos fitted as one moment: how far each camera was moved to lay the body on the
-  // person there (pixels), and that view's silhouette IoU before and after.
-  struct CameraShift {
-    std::string view;
-    cv::Point shift;
-    double iouBefore = 0, iouAfter = 0;
-  };
-  std::vector<CameraShift> cameraShifts;
   // The main photo's floor as found from the target's body (uncalibrated), else none.
   std::optional<ViewFloor> floor;
   std::vector<std::string> warnings;
@@ -120,7 +112,6 @@ class TargetBuilder {
   void addFrame(const TargetViewInput& view);
   void takeTheKeyframes(TargetBuild& b);
   void fitTheShape(TargetBuild& b);
-  void registerTheCameras(TargetBuild& b);
   void fitTheClothing(TargetBuild& b);
   struct Impl;
   std::unique_ptr<Impl> impl_;
