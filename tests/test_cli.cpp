@@ -257,14 +257,15 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   EXPECT_EQ(rows, 3);
   const double ssimBox = std::stod(r.output.substr(r.output.find("ssim     box   render") + 26));
   EXPECT_NEAR(ssimBoxSum / 3, ssimBox, 2e-4);
-  // cam03 was registered on frame 0 first; kept as calibrated, the body covers the man less.
-  EXPECT_NE(r.output.find("camera   cam03 registered on frame 0: the body moved "), std::string::npos) << r.output;
-  const double iouRegistered = std::stod(r.output.substr(r.output.find("iou      body  render") + 26));
-  const Result kept = run("eval --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +
-                          " --calibration " + calibration + " --camera cam03 --video " + p2s + "/videos/cam03.mp4 --frames 1-3 --keep-calibration");
-  ASSERT_EQ(kept.code, 0) << kept.output;
-  EXPECT_EQ(kept.output.find("registered"), std::string::npos) << kept.output;
-  EXPECT_GT(iouRegistered, std::stod(kept.output.substr(kept.output.find("iou      body  render") + 26))) << r.output << kept.output;
+  // Registered on frame 0 first (--register-camera), the body covers the man better.
+  EXPECT_EQ(r.output.find("registered"), std::string::npos) << r.output;
+  const double iouKept = std::stod(r.output.substr(r.output.find("iou      body  render") + 26));
+  const Result registered = run("eval --target " + dir + "/man.target --motion " + p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc" +
+                                " --calibration " + calibration + " --camera cam03 --video " + p2s + "/videos/cam03.mp4 --frames 1-3 --register-camera");
+  ASSERT_EQ(registered.code, 0) << registered.output;
+  EXPECT_NE(registered.output.find("camera   cam03 registered on frame 0: the body moved "), std::string::npos) << registered.output;
+  const double iouRegistered = std::stod(registered.output.substr(registered.output.find("iou      body  render") + 26));
+  EXPECT_GT(iouRegistered, iouKept) << r.output << registered.output;
   // The one-shot form on a short clip: photos and a video of someone moving -> a playable video
   // (the profile kept beside it).
   r = run("transfer " + dir + "/cam01.png " + dir + "/cam02.png --calibration " + calibration + " --atlas 256 --motion " + p2s +

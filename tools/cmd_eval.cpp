@@ -64,9 +64,9 @@ const char* kEvalUsage =
     "  --camera NAME        the calibration's camera that filmed --video\n"
     "  --video FILE         the real video of that camera\n"
     "  --frames A-B         frames to compare (default 1 to the last)\n"
-    "  --keep-calibration   with a motion file: the camera as calibrated (by default it is first\n"
-    "                       registered on frame 0: moved by the few pixels that lay the rendered\n"
-    "                       body best on the person there, as the baselines' frame 0 has him)\n"
+    "  --register-camera    with a motion file: first move the camera by the few pixels that lay\n"
+    "                       the rendered frame-0 body best on the person there (silhouette IoU):\n"
+    "                       how much of a gap is where the body lands, not what it looks like\n"
     "  --per-frame FILE     write a CSV line per compared frame: box SSIM and PSNR of the three,\n"
     "                       the silhouette IoU, how far the rendered body's centre of area lies\n"
     "                       from the real person's (px) and the ratio of their areas: where a\n"
@@ -156,7 +156,7 @@ int cmdEval(int argc, char** argv) {
   const Args a = parseArgs(argc, argv, 2,
                            {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
                             "--save-frames", "--model", "--image-weight", "--per-frame"},
-                           {"--keep-calibration"}, kEvalUsage);
+                           {"--register-camera"}, kEvalUsage);
   const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
   const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
   const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), up = a.get("--calibration-up", "z");
@@ -257,12 +257,13 @@ int cmdEval(int argc, char** argv) {
     std::fprintf(stderr, "actiontransfer: warning: the plate uses the rendered body only (%s)\n", e.what());
   }
   if (motionVideo && keypoints0.empty()) throw at::InputError(video, 0, "nobody found in the reference frame");
-  // The camera registered on frame 0, the frame the baselines are made of: a calibration a few
-  // pixels off (or a video cropped after it was made) puts every rendered frame beside the person
-  // by as much, which the warp, moving frame 0's own person, never suffers. The shift that lays
-  // the frame-0 body best on the person there moves the principal point, for the render, the box
-  // and the warp alike. A video motion is fitted in the camera's own images and needs none.
-  if (keypoints && !keypoints0.empty() && !a.flag("--keep-calibration")) {
+  // On request the camera is registered on frame 0, the frame the baselines are made of: the
+  // shift that lays the frame-0 body best on the person there moves the principal point, for the
+  // render, the box and the warp alike. It tells how much of a gap is the body's place in this
+  // camera (a calibration a few pixels off, a target whose two-view fit put its outline to one
+  // side) rather than its shape or texture; one frame's pose error moves it too, so it is a
+  // diagnosis, not the protocol. A video motion is fitted in the camera's own images.
+  if (keypoints && !keypoints0.empty() && a.flag("--register-camera")) {
     cv::Mat body;
     cv::extractChannel(render0, body, 3);
     const at::MaskShift s = at::bestMaskShift(body > 127, person, std::max(8, camera.height / 32));
