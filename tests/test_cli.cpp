@@ -341,9 +341,16 @@ TEST(Cli, TargetFromAVideoOfThePose2SimMan) {
   make(man + " ! videocrop bottom=480", "cutoff.mp4");
   make("compositor name=mix sink_1::xpos=540 " + man + " ! mix. " + man + " ! mix. mix.", "two.mp4");
 
+  // The frames that reached the file (the encoder may hold back the last at EOS): every one is read.
+  int frames = 0;
+  {
+    cv::VideoCapture made(dir + "/man.mp4");
+    for (cv::Mat f; made.read(f);) ++frames;
+  }
+  EXPECT_GE(frames, 29);
   Result r = run("target " + dir + "/man.mp4 --atlas 256 -o " + dir + "/man.target");
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("8 keyframes of 29 frames ("), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("8 keyframes of " + std::to_string(frames) + " frames ("), std::string::npos) << r.output;
   const at::TargetProfile p = at::loadTargetProfile(dir + "/man.target");
   ASSERT_EQ(p.views.size(), 8u);
   EXPECT_NE(p.views[0].photo.find("man.mp4#frame="), std::string::npos) << p.views[0].photo;
