@@ -174,7 +174,7 @@ cv::Mat piecewiseAffineWarp(const cv::Mat& image, const std::vector<cv::Point2f>
 }
 
 namespace {
-// IoU of `a` moved by `d` against `b` (both binary 0/1, the same size).
+// IoU of mask `a` moved by `d` against mask `b` (the same size; non-zero: inside).
 double shiftedIou(const cv::Mat& a, const cv::Mat& b, cv::Point d) {
   const cv::Rect all(0, 0, a.cols, a.rows);
   const cv::Rect from = (all + d) & all;  // where the moved a lands inside the frame
@@ -195,11 +195,11 @@ MaskShift bestMaskShift(const cv::Mat& moving, const cv::Mat& fixed, int maxShif
   const cv::Rect box = (cv::boundingRect(a) | cv::boundingRect(b));
   const cv::Rect grown = cv::Rect(box.x - maxShift, box.y - maxShift, box.width + 2 * maxShift, box.height + 2 * maxShift) &
                          cv::Rect(0, 0, a.cols, a.rows);
-  const cv::Mat ca = a(grown) / 255, cb = b(grown) / 255;
+  const cv::Mat ca = a(grown), cb = b(grown);
   out.iouBefore = shiftedIou(ca, cb, {0, 0});
   cv::Mat qa, qb;
-  cv::resize(ca * 255, qa, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
-  cv::resize(cb * 255, qb, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+  cv::resize(ca, qa, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+  cv::resize(cb, qb, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
   qa = qa > 127, qb = qb > 127;
   cv::Point coarse(0, 0);
   double best = -1;
@@ -207,7 +207,7 @@ MaskShift bestMaskShift(const cv::Mat& moving, const cv::Mat& fixed, int maxShif
   for (int dy = -q; dy <= q; ++dy)
     for (int dx = -q; dx <= q; ++dx) {
       const double v = shiftedIou(qa, qb, {dx, dy});
-      // Ties go to the smaller shift: the calibration is trusted where the masks cannot tell.
+      // Ties go to the smaller shift; the fine search below takes the middle of its own ties.
       if (v > best + 1e-9 || (std::abs(v - best) <= 1e-9 && std::abs(dx) + std::abs(dy) < std::abs(coarse.x) + std::abs(coarse.y)))
         best = v, coarse = {dx, dy};
     }

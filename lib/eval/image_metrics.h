@@ -62,8 +62,7 @@ cv::Mat piecewiseAffineWarp(const cv::Mat& image, const std::vector<cv::Point2f>
 // The shift (whole pixels, each way at most `maxShift`) that, applied to mask `moving`, makes it
 // overlap mask `fixed` best (silhouette IoU; 8-bit, non-zero: inside), and the IoU before and
 // after. Searched at a quarter of the size, then to the pixel around the best. Empty masks: no
-// shift. Used to register a calibrated camera on a frame it saw (the body it renders against the
-// person it filmed), since a calibration a few pixels off is as common as a fit a few pixels off.
+// shift. `eval --register-camera` lays a rendered body on the filmed person with it.
 struct MaskShift {
   cv::Point shift{0, 0};
   double iouBefore = 0, iouAfter = 0;
