@@ -31,6 +31,8 @@ lib_sources = files(
   'fit/view_fit.cpp',
   'fit/shape_fit.cpp',
   'fit/surface_offsets.cpp',
+  'fit/silhouette_match.cpp',
+  'fit/silhouette_pose.cpp',
   'perception/blazepose.cpp',
   'perception/depthwise_convolution.cpp',
   'perception/left_right.cpp',

@@ -187,6 +187,12 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
                  "/man.target");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("2 views"), std::string::npos) << r.output;
+  {  // the moment's pose refined against both photos' silhouettes before the clothing
+    const size_t at = r.output.find("poses refined against the silhouettes: IoU ");
+    ASSERT_NE(at, std::string::npos) << r.output;
+    const double before = std::stod(r.output.substr(at + 43)), after = std::stod(r.output.substr(r.output.find(", ", at + 43) + 2));
+    EXPECT_GT(after, before + 0.02) << r.output;
+  }
   const at::TargetProfile p = at::loadTargetProfile(dir + "/man.target");
   ASSERT_EQ(p.views.size(), 2u);
   EXPECT_EQ(p.views[1].name, "cam02");
@@ -218,6 +224,7 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
           dir + "/eval --per-frame " + dir + "/eval.csv");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("frames   3"), std::string::npos) << r.output;
+  const std::string calibratedEval = r.output;
   for (const char* line : {"brenner  texture", "ssim     full  render", "ssim     full  reference", "ssim     full  warp",
                            "psnr     full  render", "psnr     box   warp", "ssim     box   render", "iou      body  render",
                            "ssim     mask  render", "psnr     mask  warp"})
@@ -266,6 +273,39 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   EXPECT_NE(registered.output.find("camera   cam03 registered on frame 0: the body moved "), std::string::npos) << registered.output;
   const double iouRegistered = std::stod(registered.output.substr(registered.output.find("iou      body  render") + 26));
   EXPECT_GT(iouRegistered, iouKept) << r.output << registered.output;
+  // The motion refined against the two cameras the target came from (frames 1-3), judged by the
+  // third: the outline meets the man better where it was fitted; the refined motion is a smpl-24
+  // skeleton of all 100 frames, which eval takes, judged in the TRC's box.
+  const std::string trc = p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc";
+  r = run("refine --motion " + trc + " --performer " + dir + "/man.target --calibration " + calibration + " --view cam01=" + p2s +
+          "/videos/cam01.mp4,cam02=" + p2s + "/videos/cam02.mp4 --check cam03=" + p2s + "/videos/cam03.mp4 --frames 1-3 -o " + dir +
+          "/refined.json");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("frames   100  (3 refined"), std::string::npos) << r.output;
+  for (const char* cam : {"cam01", "cam02"}) {
+    const size_t at = r.output.find(std::string("iou      ") + cam);
+    ASSERT_NE(at, std::string::npos) << r.output;
+    const double before = std::stod(r.output.substr(at + 18)), after = std::stod(r.output.substr(r.output.find("-> ", at) + 3));
+    EXPECT_GT(after, before + 0.02) << cam << "\n" << r.output;
+  }
+  EXPECT_NE(r.output.find("cam03"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("judged, not fitted"), std::string::npos) << r.output;
+  const at::SkeletonSequence refined = at::readMotionFile(dir + "/refined.json");
+  EXPECT_EQ(refined.frames.size(), 100u);
+  EXPECT_EQ(refined.layout->name, "smpl-24");
+  r = run("eval --target " + dir + "/man.target --motion " + dir + "/refined.json --keypoints " + trc + " --calibration " + calibration +
+          " --camera cam03 --video " + p2s + "/videos/cam03.mp4 --frames 1-3");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto frameLine = [](const std::string& out) { return out.substr(out.find("frames   "), out.find('\n', out.find("frames   ")) - out.find("frames   ")); };
+  EXPECT_EQ(frameLine(r.output), frameLine(calibratedEval));  // the same box: the TRC's
+  EXPECT_NE(r.output.find("iou      body  render"), std::string::npos) << r.output;
+  r = run("refine --motion " + trc + " --performer " + dir + "/man.target --calibration " + calibration + " --view cam01 -o " + dir + "/x.json");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("CAM=VIDEO"), std::string::npos) << r.output;
+  r = run("refine --motion " + trc + " --performer " + dir + "/man.target --calibration " + calibration + " --view cam09=" + p2s +
+          "/videos/cam01.mp4 -o " + dir + "/x.json");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("cam09"), std::string::npos) << r.output;
   // The one-shot form on a short clip: photos and a video of someone moving -> a playable video
   // (the profile kept beside it).
   r = run("transfer " + dir + "/cam01.png " + dir + "/cam02.png --calibration " + calibration + " --atlas 256 --motion " + p2s +

@@ -12,6 +12,8 @@
 
 #include "fit/pose_prior.h"
 #include "fit/shape_fit.h"
+#include "fit/silhouette_match.h"
+#include "fit/silhouette_pose.h"
 #include "fit/surface_offsets.h"
 #include "fit/view_fit.h"
 #include "perception/blazepose.h"
@@ -210,6 +212,72 @@ TEST(ViewFit, OneMomentInTwoCalibratedCamerasIsOneBodyWhereItStood) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("one moment"), std::string::npos) << e.what();
   }
+}
+
+// A pose that keypoints put a little off (the left arm 11 degrees low, the right elbow less
+// bent, the back straight where it bends), against the masks of the true pose in two calibrated
+// cameras: refined, the outline meets them, the arm comes back to its angle, a third camera that
+// was not fitted sees the body better too, and the feet stay where they stood. A pose that is
+// right stays as it is.
+TEST(SilhouettePose, LimbsOffTheirMasksComeBackAndTheFeetStay) {
+  NEED_MODEL();
+  const BodyModel& m = testModel();
+  const Vertices shaped = shapedVertices(m, m.defaultShape());
+  const JointPositions rest = regressJoints(m, shaped);
+  BodyPose truth = restPose();
+  truth[16] = Eigen::Vector3d(0, 0, -1.0);
+  truth[17] = Eigen::Vector3d(0, 0, 1.0);
+  truth[19] = Eigen::Vector3d(0, 0.9, 0);
+  truth[3] = Eigen::Vector3d(0.2, 0, 0.1);
+  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
+  const PosedSkeleton posedTruth = forwardKinematics(m, rest, truth, translation);
+  const Vertices skinned = skin(m, shaped, rest, posedTruth, truth);
+  std::vector<SilhouetteView> fitted, judged;
+  for (double yaw : {20.0, 100.0}) {
+    const ShapeFitView v = maskedView(m, skinned, truth, translation, yaw);
+    fitted.push_back({v.camera, v.mask});
+  }
+  const ShapeFitView judge = maskedView(m, skinned, truth, translation, 215.0);
+  BodyPose start = truth;
+  start[16] = Eigen::Vector3d(0, 0, -0.8);
+  start[19] = Eigen::Vector3d(0, 0.5, 0);
+  start[3] = Eigen::Vector3d(0, 0, 0);
+  const SilhouettePoseFit fit = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted);
+  const auto judgedIou = [&](const BodyPose& p, const Eigen::Vector3d& t) {
+    const PreparedMask pm = prepareMask(judge.camera, judge.mask, 360);
+    return silhouetteIou(bodySilhouette(m, skin(m, shaped, rest, forwardKinematics(m, rest, p, t), p), pm.camera), pm.mask);
+  };
+  const double judgedBefore = judgedIou(start, translation), judgedAfter = judgedIou(fit.pose, fit.translation);
+  const PosedSkeleton posedStart = forwardKinematics(m, rest, start, translation),
+                      posedFit = forwardKinematics(m, rest, fit.pose, fit.translation);
+  // The left elbow's place is what the arm's angle shows in the images.
+  const double elbowBefore = (posedStart.joints[18] - posedTruth.joints[18]).norm(), elbowAfter = (posedFit.joints[18] - posedTruth.joints[18]).norm();
+  const double wristBefore = (posedStart.joints[21] - posedTruth.joints[21]).norm(), wristAfter = (posedFit.joints[21] - posedTruth.joints[21]).norm();
+  double feet = 0;
+  for (int j : {7, 8, 10, 11}) feet = std::max(feet, (posedFit.joints[j] - posedTruth.joints[j]).norm());
+  std::printf("silhouette pose: IoU %.3f -> %.3f in the fitted views, %.3f -> %.3f in the other; left elbow %.0f -> %.0f mm, "
+              "right wrist %.0f -> %.0f mm off; feet moved %.1f mm\n",
+              fit.iouBefore, fit.iouAfter, judgedBefore, judgedAfter, 1e3 * elbowBefore, 1e3 * elbowAfter, 1e3 * wristBefore,
+              1e3 * wristAfter, 1e3 * feet);
+  EXPECT_TRUE(fit.kept);
+  ASSERT_EQ(fit.viewIouAfter.size(), 2u);
+  EXPECT_GT(fit.iouAfter, fit.iouBefore + 0.03);
+  EXPECT_GT(fit.iouAfter, 0.93);
+  EXPECT_GT(judgedAfter, judgedBefore + 0.02);
+  EXPECT_LT(elbowAfter, 0.5 * elbowBefore);
+  EXPECT_LT(wristAfter, 0.9 * wristBefore);  // a forearm seen end-on moves its outline little
+  EXPECT_LT(feet, 0.01);
+  // The next frame, held near this correction: the same masks keep the same pose.
+  const SilhouettePoseFit again = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted, &fit.correction);
+  EXPECT_GT(again.iouAfter, fit.iouAfter - 0.01);
+  // Right already: nothing to move.
+  const SilhouettePoseFit right = refinePoseToSilhouettes(m, shaped, rest, truth, translation, fitted);
+  const PosedSkeleton posedRight = forwardKinematics(m, rest, right.pose, right.translation);
+  double moved = 0;
+  for (int j = 0; j < kBodyJoints; ++j) moved = std::max(moved, (posedRight.joints[j] - posedTruth.joints[j]).norm());
+  EXPECT_GE(right.iouAfter, right.iouBefore);
+  EXPECT_LT(moved, 0.01);
+  EXPECT_THROW(refinePoseToSilhouettes(m, shaped, rest, truth, translation, {}), std::invalid_argument);
 }
 
 // Clothing over a known body: the masks of the body in loose shorts, a thick jumper and a cap

@@ -44,6 +44,7 @@ const char* kUsage =
     "  target     photos of a person -> a target profile (pose, camera, UV texture, background)\n"
     "  transfer   a target profile + a motion file or video -> a video of the target moving\n"
     "  eval       measure a target: texture sharpness; self-reenactment against real frames\n"
+    "  refine     a motion made to agree with calibrated videos of its performer (silhouettes)\n"
     "  track      the people in a video, with the numbers --person takes\n"
     "  batch      a list of transfers, N at a time, resumable, shared out by a cluster's job array\n"
     "  live       a camera drives the target as it comes: to a window, a file, RTP or a virtual camera\n"
@@ -451,6 +452,8 @@ int cmdTransfer(int argc, char** argv);  // cmd_transfer.cpp
 const char* transferUsage();
 int cmdEval(int argc, char** argv);  // cmd_eval.cpp
 const char* evalUsage();
+int cmdRefine(int argc, char** argv);  // cmd_refine.cpp
+const char* refineUsage();
 int cmdTrack(int argc, char** argv);  // cmd_track.cpp
 const char* trackUsage();
 int cmdBatch(int argc, char** argv);  // cmd_batch.cpp
@@ -499,6 +502,7 @@ int main(int argc, char** argv) {
     else if (argc > 2 && std::string(argv[2]) == "target") std::fputs(targetUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "transfer") std::fputs(transferUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "eval") std::fputs(evalUsage(), stdout);
+    else if (argc > 2 && std::string(argv[2]) == "refine") std::fputs(refineUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "track") std::fputs(trackUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "batch") std::fputs(batchUsage(), stdout);
     else if (argc > 2 && std::string(argv[2]) == "live") std::fputs(liveUsage(), stdout);
@@ -515,6 +519,7 @@ int main(int argc, char** argv) {
   if (cmd == "target") return flushed(runReportingErrors(cmdTarget, argc, argv));
   if (cmd == "transfer") return flushed(runReportingErrors(cmdTransfer, argc, argv));
   if (cmd == "eval") return flushed(runReportingErrors(cmdEval, argc, argv));
+  if (cmd == "refine") return flushed(runReportingErrors(cmdRefine, argc, argv));
   if (cmd == "track") return flushed(runReportingErrors(cmdTrack, argc, argv));
   if (cmd == "batch") return flushed(runReportingErrors(cmdBatch, argc, argv));
   if (cmd == "live") return flushed(runReportingErrors(cmdLive, argc, argv));

@@ -64,6 +64,8 @@ const char* kEvalUsage =
     "  --camera NAME        the calibration's camera that filmed --video\n"
     "  --video FILE         the real video of that camera\n"
     "  --frames A-B         frames to compare (default 1 to the last)\n"
+    "  --keypoints FILE     with a motion file: the keypoints the box and the warp follow, when the\n"
+    "                       motion is another (a motion from 'refine', judged in the TRC's box)\n"
     "  --register-camera    with a motion file: first move the camera by the few pixels that lay\n"
     "                       the rendered frame-0 body best on the person there (silhouette IoU):\n"
     "                       how much of a gap is where the body lands, not what it looks like\n"
@@ -155,7 +157,7 @@ void textureMeasures(const std::string& target, const at::TargetProfile& p, cons
 int cmdEval(int argc, char** argv) {
   const Args a = parseArgs(argc, argv, 2,
                            {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
-                            "--save-frames", "--model", "--image-weight", "--per-frame"},
+                            "--save-frames", "--model", "--image-weight", "--per-frame", "--keypoints"},
                            {"--register-camera"}, kEvalUsage);
   const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
   const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
@@ -204,7 +206,10 @@ int cmdEval(int argc, char** argv) {
     if (!at::parseFiniteDouble(imageWeight, w) || w < 0 || w > 10) usageError("--image-weight: a number from 0 to 10", kEvalUsage);
   }
   std::optional<at::SkeletonSequence> keypoints;
-  if (!motionVideo) keypoints = at::readMotionFile(motion);
+  const std::string keypointFile = a.get("--keypoints");
+  if (!keypointFile.empty() && motionVideo) usageError("--keypoints is for a motion file, not the video " + motion, kEvalUsage);
+  if (!keypointFile.empty() && !std::filesystem::exists(keypointFile)) throw std::runtime_error(keypointFile + ": no such file");
+  if (!motionVideo) keypoints = at::readMotionFile(keypointFile.empty() ? motion : keypointFile);
 
   // The real frames, and frame 0 as the reference.
   if (std::filesystem::is_regular_file(video) && std::filesystem::file_size(video) == 0) throw PipelineFailure(video + ": empty file");

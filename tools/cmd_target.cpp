@@ -43,6 +43,7 @@ const char* kTargetUsage =
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
     "  --no-shape           keep the average body (no shape fit to the silhouettes)\n"
     "  --no-clothing        the bare body: no offsets for clothes and hair fitted to the silhouettes\n"
+    "  --no-pose-refinement each view's pose as the landmarks give it (not refined against its silhouette)\n"
     "  --keyframes N        views a video gives at most (1-16, default 8)\n"
     "  --person P           in a video: largest (default), a number ('actiontransfer track' numbers\n"
     "                       them) or x,y: who the target is ('transfer' calls it --target-person)\n"
@@ -132,6 +133,7 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   o.atlasSize = atlas;
   o.fitShape = !a.flag("--no-shape");
   o.fitClothing = !a.flag("--no-clothing");
+  o.refinePoses = !a.flag("--no-pose-refinement");
   o.keyframes = keyframes;
   const at::BodyModel m = at::loadAnyBodyModel(model);
   std::unique_ptr<at::PosePrior> prior;
@@ -177,6 +179,8 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   if (b.silhouetteIouAfter > 0)
     std::printf("shape fitted to the silhouettes: IoU %.3f with the average body, %.3f fitted\n", b.silhouetteIouBefore,
                 b.silhouetteIouAfter);
+  if (b.poseIouAfter > 0)
+    std::printf("poses refined against the silhouettes: IoU %.3f from the landmarks, %.3f refined\n", b.poseIouBefore, b.poseIouAfter);
   if (b.clothingIouAfter > 0)
     std::printf("clothes and hair fitted to the silhouettes: IoU %.3f bare, %.3f dressed (at most %.0f mm over the body; %.1f s)\n",
                 b.clothingIouBefore, b.clothingIouAfter, 1e3 * b.largestClothingOffset, b.clothingSeconds);
@@ -215,7 +219,7 @@ int cmdTarget(int argc, char** argv) {
   std::vector<std::string> withValue = targetOptions();
   withValue.push_back("--output");
   withValue.push_back("--person");
-  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing"}, kTargetUsage, true);
+  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement"}, kTargetUsage, true);
   makeTarget(a.positional, a, a.outputs.empty() ? "" : a.outputs.back(), kTargetUsage);
   return 0;
 }

@@ -4,7 +4,7 @@ if makehuman_dir == ''
   makehuman_dir = data_dir / 'makehuman' / 'makehuman' / 'data'
 endif
 
-actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp', 'cli.cpp', 'cmd_target.cpp', 'cmd_transfer.cpp', 'cmd_eval.cpp', 'cmd_track.cpp', 'cmd_batch.cpp', 'batch_jobs.cpp', 'cmd_live.cpp', 'pipeline_watch.cpp',
+actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp', 'cli.cpp', 'cmd_target.cpp', 'cmd_transfer.cpp', 'cmd_eval.cpp', 'cmd_refine.cpp', 'cmd_track.cpp', 'cmd_batch.cpp', 'batch_jobs.cpp', 'cmd_live.cpp', 'pipeline_watch.cpp',
   dependencies : [plugin_static_dep, dependency('gstreamer-app-1.0'), dependency('gstreamer-pbutils-1.0')],
   cpp_args : ['-DAT_DEFAULT_MODEL="' + default_model + '"', '-DAT_DEFAULT_PRIOR="' + default_prior + '"',
               '-DAT_DEFAULT_POSE_MODELS="' + default_pose_models + '"'],

@@ -399,7 +399,7 @@ FramePuller::~FramePuller() {
   gst_object_unref(pipeline_);
 }
 
-bool FramePuller::pull(cv::Mat& out, const std::function<void(GstBuffer*)>& inspect) {
+bool FramePuller::pullSample(const std::function<void(GstSample*)>& use) {
   GstSample* sample = nullptr;
   while (!(sample = gst_app_sink_try_pull_sample(GST_APP_SINK(sink_), 200 * GST_MSECOND))) {
     if (gst_app_sink_is_eos(GST_APP_SINK(sink_))) {
@@ -409,17 +409,23 @@ bool FramePuller::pull(cv::Mat& out, const std::function<void(GstBuffer*)>& insp
     if (watch_->poll(0)) return false;
   }
   watch_->progressed();
-  GstVideoInfo info;
-  gst_video_info_from_caps(&info, gst_sample_get_caps(sample));
-  GstBuffer* buffer = gst_sample_get_buffer(sample);
-  if (inspect) inspect(buffer);
-  GstMapInfo map;
-  gst_buffer_map(buffer, &map, GST_MAP_READ);
-  const int channels = GST_VIDEO_INFO_N_COMPONENTS(&info);
-  cv::Mat(GST_VIDEO_INFO_HEIGHT(&info), GST_VIDEO_INFO_WIDTH(&info), CV_8UC(channels), map.data,
-          GST_VIDEO_INFO_PLANE_STRIDE(&info, 0))
-      .copyTo(out);
-  gst_buffer_unmap(buffer, &map);
+  use(sample);
   gst_sample_unref(sample);
   return true;
+}
+
+bool FramePuller::pull(cv::Mat& out, const std::function<void(GstBuffer*)>& inspect) {
+  return pullSample([&](GstSample* sample) {
+    GstVideoInfo info;
+    gst_video_info_from_caps(&info, gst_sample_get_caps(sample));
+    GstBuffer* buffer = gst_sample_get_buffer(sample);
+    if (inspect) inspect(buffer);
+    GstMapInfo map;
+    gst_buffer_map(buffer, &map, GST_MAP_READ);
+    const int channels = GST_VIDEO_INFO_N_COMPONENTS(&info);
+    cv::Mat(GST_VIDEO_INFO_HEIGHT(&info), GST_VIDEO_INFO_WIDTH(&info), CV_8UC(channels), map.data,
+            GST_VIDEO_INFO_PLANE_STRIDE(&info, 0))
+        .copyTo(out);
+    gst_buffer_unmap(buffer, &map);
+  });
 }

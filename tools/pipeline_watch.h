@@ -142,6 +142,8 @@ class FramePuller {
   // The next frame (a copy; 3 or 4 channels as the caps say); false at the end. `inspect` sees
   // the buffer first (its metas). Throws PipelineFailure on errors.
   bool pull(cv::Mat& out, const std::function<void(GstBuffer*)>& inspect = {});
+  // The next sample of any kind, handed to `use` (which must not keep it); false at the end.
+  bool pullSample(const std::function<void(GstSample*)>& use);
 
  private:
   GstElement* pipeline_;

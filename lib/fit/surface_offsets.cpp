@@ -8,82 +8,11 @@
 #include <Eigen/SparseCholesky>
 #include <opencv2/imgproc.hpp>
 
+#include "fit/silhouette_match.h"
+
 namespace at {
 
 namespace {
-
-struct PreparedMask {
-  Camera camera;          // at the comparison size
-  cv::Mat mask;           // CV_8U 0/255
-  cv::Mat signedDistance; // CV_32F pixels: + outside the mask, - inside
-  std::vector<cv::Point> boundary;
-};
-
-// The distance to the mask's edge, which lies half a pixel past its outermost pixels' centres.
-cv::Mat signedDistanceTo(const cv::Mat& mask) {
-  cv::Mat outside, inside;
-  cv::distanceTransform(mask == 0, outside, cv::DIST_L2, 3);
-  cv::distanceTransform(mask != 0, inside, cv::DIST_L2, 3);
-  cv::Mat d = outside - inside;
-  cv::add(d, cv::Scalar(0.5), d, mask);
-  cv::subtract(d, cv::Scalar(0.5), d, mask == 0);
-  return d;
-}
-
-float sampleBilinear(const cv::Mat& f, double x, double y) {
-  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, f.cols - 2), y0 = std::clamp(static_cast<int>(std::floor(y)), 0, f.rows - 2);
-  const double ax = std::clamp(x - x0, 0.0, 1.0), ay = std::clamp(y - y0, 0.0, 1.0);
-  const float* r0 = f.ptr<float>(y0);
-  const float* r1 = f.ptr<float>(y0 + 1);
-  return static_cast<float>((1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]));
-}
-
-std::vector<cv::Point> boundaryOf(const cv::Mat& mask) {
-  cv::Mat eroded;
-  cv::erode(mask, eroded, cv::Mat());
-  std::vector<cv::Point> points;
-  cv::findNonZero(mask & ~eroded, points);
-  return points;
-}
-
-// A skin vertex on the body's outline in one view, and how its normal moves it there.
-struct RimVertex {
-  int vertex;
-  Eigen::Vector2d pixel;      // its projection
-  Eigen::Vector2d direction;  // unit: where the normal moves the projection (outwards)
-  double pixelsPerMetre;      // how far
-};
-
-std::vector<RimVertex> rimVertices(const BodyModel& m, const Vertices& skinned, const Camera& c, const cv::Mat& body) {
-  const std::vector<Eigen::Vector3f> normals = skinNormals(m, skinned);
-  const Eigen::Vector3d eye = c.centre();
-  std::vector<RimVertex> rim;
-  for (int i = 0; i < m.skinVertices; ++i) {
-    const Eigen::Vector3d x = skinned.row(i).cast<double>().transpose();
-    const Eigen::Vector3d n = normals[i].cast<double>();
-    // Across the line of sight: the outline's vertices (a normal facing the camera moves the
-    // outline little; its depth is what moves).
-    if (std::abs(n.dot((x - eye).normalized())) > 0.35) continue;
-    const Eigen::Vector3d p = c.toCamera(x);
-    if (p.z() < 1e-2) continue;
-    const double fx = c.K(0, 0), fy = c.K(1, 1);
-    const Eigen::Vector2d pixel(fx * p.x() / p.z() + c.K(0, 2), fy * p.y() / p.z() + c.K(1, 2));
-    const Eigen::Vector3d nc = c.R * n;
-    const Eigen::Vector2d u(fx * (nc.x() - p.x() / p.z() * nc.z()) / p.z(), fy * (nc.y() - p.y() / p.z() * nc.z()) / p.z());
-    const double length = u.norm();
-    if (length < 1e-6) continue;
-    const Eigen::Vector2d g = u / length;
-    // On the outline: inside the body at the vertex, outside a step along the normal (this also
-    // leaves out vertices hidden behind the body near its outline, whose normals point inwards).
-    const auto at = [&](const Eigen::Vector2d& q) {
-      const int qx = static_cast<int>(std::lround(q.x())), qy = static_cast<int>(std::lround(q.y()));
-      return qx >= 0 && qy >= 0 && qx < body.cols && qy < body.rows && body.at<std::uint8_t>(qy, qx) != 0;
-    };
-    if (!at(pixel - 0.75 * g) || at(pixel + 2.0 * g)) continue;
-    rim.push_back({i, pixel, g, length});
-  }
-  return rim;
-}
 
 // The uniform graph Laplacian of the skin's edges.
 Eigen::SparseMatrix<double> skinLaplacian(const BodyModel& m) {
@@ -116,16 +45,11 @@ SurfaceOffsetFit fitSurfaceOffsets(const BodyModel& m, const std::vector<double>
   const JointPositions rest = regressJoints(m, plain);
   std::vector<PreparedMask> masks;
   for (const ShapeFitView& v : views) {
-    if (v.mask.empty() || v.mask.cols != v.camera.width || v.mask.rows != v.camera.height)
+    try {
+      masks.push_back(prepareMask(v.camera, v.mask, o.silhouetteHeight));
+    } catch (const std::invalid_argument&) {
       throw std::invalid_argument("fitSurfaceOffsets: a view's mask is not at its camera's size");
-    PreparedMask p;
-    const double s = static_cast<double>(o.silhouetteHeight) / v.camera.height;
-    p.camera = resizedCamera(v.camera, std::max(1, static_cast<int>(std::lround(v.camera.width * s))), o.silhouetteHeight);
-    cv::resize(v.mask, p.mask, cv::Size(p.camera.width, p.camera.height), 0, 0, cv::INTER_AREA);
-    p.mask = p.mask > 127;
-    p.signedDistance = signedDistanceTo(p.mask);
-    p.boundary = boundaryOf(p.mask);
-    masks.push_back(std::move(p));
+    }
   }
   // Bounds per vertex: thin at the feet and hands; the soles not below the bare body.
   std::vector<double> lower(n, -o.maxInward), upper(n, o.maxOutward);
@@ -150,7 +74,7 @@ SurfaceOffsetFit fitSurfaceOffsets(const BodyModel& m, const std::vector<double>
     for (size_t v = 0; v < views.size(); ++v) {
       const PosedSkeleton posed = forwardKinematics(m, rest, views[v].pose, views[v].translation);
       const cv::Mat body = bodySilhouette(m, skin(m, shaped, rest, posed, views[v].pose), masks[v].camera);
-      iou += static_cast<double>(cv::countNonZero(body & masks[v].mask)) / std::max(1, cv::countNonZero(body | masks[v].mask));
+      iou += silhouetteIou(body, masks[v].mask);
     }
     return iou / views.size();
   };
@@ -178,32 +102,7 @@ SurfaceOffsetFit fitSurfaceOffsets(const BodyModel& m, const std::vector<double>
         viewSum[r.vertex] += std::clamp(want, lower[r.vertex], upper[r.vertex]);
         ++matches;
       };
-      // The body to the mask: out (or in) by the mask's signed distance at the rim, measured from
-      // the body's own outline there (a vertex a little inside it is not the outline).
-      const cv::Mat bodySigned = signedDistanceTo(body);
-      for (const RimVertex& r : rim) {
-        const double own = sampleBilinear(bodySigned, r.pixel.x(), r.pixel.y());
-        if (std::abs(own) > 0.75) continue;
-        match(r, own - sampleBilinear(p.signedDistance, r.pixel.x(), r.pixel.y()));
-      }
-      // The mask to the body: a mask boundary point outside the body, to the nearest rim vertex
-      // that its normal moves towards it.
-      cv::Mat bodyDistance;
-      cv::distanceTransform(body == 0, bodyDistance, cv::DIST_L2, 3);
-      for (const cv::Point& q : p.boundary) {
-        if (bodyDistance.at<float>(q) < 1.5f) continue;  // the body's outline is here already
-        const Eigen::Vector2d target(q.x, q.y);
-        const RimVertex* best = nullptr;
-        double bestDistance = 1e18;
-        for (const RimVertex& r : rim) {
-          const double d = (target - r.pixel).squaredNorm();
-          if (d < bestDistance) bestDistance = d, best = &r;
-        }
-        const Eigen::Vector2d gap = target - best->pixel;
-        const double along = gap.dot(best->direction);
-        if (along <= 0 || along < 0.7 * gap.norm()) continue;  // not where its normal goes
-        match(*best, along);
-      }
+      for (const OutlineMatch& q : matchOutline(p, body, rim)) match(*q.rim, q.pixels);
       for (int i : touched) {
         byView[i].push_back(static_cast<float>(viewSum[i] / viewCount[i]));
         viewSum[i] = 0, viewCount[i] = 0;

@@ -19,6 +19,7 @@
 #include "skeleton/bones.h"
 #include "fit/pose_fitter.h"
 #include "fit/shape_fit.h"
+#include "fit/silhouette_pose.h"
 #include "fit/surface_offsets.h"
 #include "target/photo_exif.h"
 #include "target/keyframes.h"
@@ -245,6 +246,38 @@ void TargetBuilder::fitTheShape(TargetBuild& b) {
   }
 }
 
+// Each moment's pose against its views' person masks, before the clothing is fitted over it: the
+// landmarks put limbs a few centimetres off, and clothing fitted over that error would carry it
+// (an arm's offsets swollen on one side), as would the texture sampled through it. Calibrated
+// photos of one moment share one pose, refined in all their views; every other view is a moment
+// of its own.
+void TargetBuilder::refineThePoses(TargetBuild& b) {
+  const BodyModel& m = impl_->m;
+  const Vertices shaped = shapedVertices(m, b.profile.shape);
+  const JointPositions rest = regressJoints(m, shaped);
+  std::vector<std::vector<Impl::Fitted*>> moments;
+  for (Impl::Fitted& f : impl_->fitted) {
+    if (f.input.landmarks.mask.empty()) return;  // no silhouettes: the landmarks' poses
+    if (impl_->oneMoment()) {
+      if (moments.empty()) moments.emplace_back();
+      moments[0].push_back(&f);
+    } else {
+      moments.push_back({&f});
+    }
+  }
+  double before = 0, after = 0;
+  int views = 0;
+  for (const std::vector<Impl::Fitted*>& moment : moments) {
+    std::vector<SilhouetteView> masks;
+    for (const Impl::Fitted* f : moment) masks.push_back({f->fit.camera, f->input.landmarks.mask > 0.5});
+    const ViewFit& fit = moment[0]->fit;
+    const SilhouettePoseFit refined = refinePoseToSilhouettes(m, shaped, rest, fit.pose, fit.translation, masks);
+    for (Impl::Fitted* f : moment) f->fit.pose = refined.pose, f->fit.translation = refined.translation;
+    before += refined.iouBefore * masks.size(), after += refined.iouAfter * masks.size(), views += masks.size();
+  }
+  if (views) b.poseIouBefore = before / views, b.poseIouAfter = after / views;
+}
+
 // Clothes and hair: offsets over the fitted shape from every view's person mask, its pose and
 // camera held.
 void TargetBuilder::fitTheClothing(TargetBuild& b) {
@@ -372,6 +405,7 @@ TargetBuild TargetBuilder::finish() {
   takeTheKeyframes(b);
   impl_->fitTheMoment(b.profile.shape, b);
   if (impl_->options.fitShape) fitTheShape(b);
+  if (impl_->options.refinePoses) refineThePoses(b);
   if (impl_->options.fitClothing) fitTheClothing(b);
   // The bare body places the joints, the floor and the stature; the dressed one is what the
   // photos show, so the texture is sampled from it.

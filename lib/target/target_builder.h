@@ -45,6 +45,7 @@ struct TargetBuildOptions {
   GlContext* overlayContext = nullptr;  // draws the fit overlays when given
   bool fitShape = true;                 // one body shape for all photos (else the average body)
   bool fitClothing = true;              // surface offsets for clothes and hair (surface_offsets.h)
+  bool refinePoses = true;              // each view's pose refined against its person mask (silhouette_pose.h)
   int keyframes = kDefaultKeyframes;    // the views a target video gives at most (keyframes.h)
 };
 
@@ -64,6 +65,7 @@ struct TargetBuild {
   std::vector<std::string> keyframeNotes;
   std::string backgroundSource;    // how the plate was made, for the report
   double silhouetteIouBefore = 0, silhouetteIouAfter = 0;  // mean over the photos, average body vs fitted shape
+  double poseIouBefore = 0, poseIouAfter = 0;              // the fitted shape bare, before and after the poses' refinement
   double clothingIouBefore = 0, clothingIouAfter = 0;      // the fitted shape bare and with the clothing offsets
   double largestClothingOffset = 0;                        // metres
   double clothingSeconds = 0;                              // the clothing fit's own time
@@ -112,6 +114,7 @@ class TargetBuilder {
   void addFrame(const TargetViewInput& view);
   void takeTheKeyframes(TargetBuild& b);
   void fitTheShape(TargetBuild& b);
+  void refineThePoses(TargetBuild& b);
   void fitTheClothing(TargetBuild& b);
   struct Impl;
   std::unique_ptr<Impl> impl_;
