@@ -93,6 +93,7 @@ int cmdRefine(int argc, char** argv) {
   }
   for (const std::string& f : {motion, calibration})
     if (!std::filesystem::exists(f)) throw std::runtime_error(f + ": no such file");
+  OutputFile file(output);  // refused now if it cannot be written; .NAME.part until complete
 
   std::vector<at::CalibratedCamera> cameras = at::readCalibration(calibration);
   if (up == "z") at::calibrationToYUp(cameras);
@@ -137,7 +138,7 @@ int cmdRefine(int argc, char** argv) {
                         " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(performer) + " model=" + inQuotes(model),
                     motion);
 
-  std::ofstream out(output);
+  std::ofstream out(file.writePath());
   if (!out) throw PipelineFailure(output + ": cannot write");
   const at::JointLayout& smpl = at::jointLayout("smpl-24");
   std::optional<at::PoseCorrection> previous;
@@ -211,6 +212,7 @@ int cmdRefine(int argc, char** argv) {
   out << at::jsonSequenceFooter();
   out.close();
   if (!out) throw PipelineFailure(output + ": cannot write");
+  file.commit();
   std::printf("frames   %d  (%d refined; the others kept as the keypoints put them)\n", frame, refined);
   for (const View& v : views)
     if (v.seen) std::printf("iou      %-8s %.4f -> %.4f  (silhouette against BlazePose's mask, %d frames%s)\n", v.name.c_str(),
