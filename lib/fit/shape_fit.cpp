@@ -8,6 +8,8 @@
 #include <opencv2/core/optim.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "fit/lm_functor.h"
+
 namespace at {
 
 namespace {
@@ -19,12 +21,7 @@ Camera scaled(const Camera& c, double s) {
 
 // The image joints' reprojection (robust beyond `huber` pixels) as a function of the body's
 // translation, for Eigen's Levenberg-Marquardt.
-struct TranslationResiduals {
-  using Scalar = double;
-  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
-  using InputType = Eigen::VectorXd;
-  using ValueType = Eigen::VectorXd;
-  using JacobianType = Eigen::MatrixXd;
+struct TranslationResiduals : DynamicLmFunctor {
   std::vector<Eigen::Vector3d> joints;
   std::vector<Eigen::Vector2d> pixels;
   std::vector<double> weights;

@@ -9,6 +9,7 @@
 #include <unsupported/Eigen/NumericalDiff>
 
 #include "fit/shape_fit.h"
+#include "fit/lm_functor.h"
 #include "fit/silhouette_match.h"
 
 namespace at {
@@ -32,13 +33,7 @@ struct MatchTarget {
 
 // The refinement's residuals for fixed matches, as a function of the free parameters
 // (root translation, then the free joints' axis-angles).
-struct Residuals {
-  using Scalar = double;
-  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
-  using InputType = Eigen::VectorXd;
-  using ValueType = Eigen::VectorXd;
-  using JacobianType = Eigen::MatrixXd;
-
+struct Residuals : DynamicLmFunctor {
   const BodyModel* model;
   const JointPositions* rest;
   BodyPose start;

@@ -255,15 +255,12 @@ void TargetBuilder::refineThePoses(TargetBuild& b) {
   const BodyModel& m = impl_->m;
   const Vertices shaped = shapedVertices(m, b.profile.shape);
   const JointPositions rest = regressJoints(m, shaped);
+  const bool oneMoment = impl_->oneMoment();
   std::vector<std::vector<Impl::Fitted*>> moments;
   for (Impl::Fitted& f : impl_->fitted) {
     if (f.input.landmarks.mask.empty()) return;  // no silhouettes: the landmarks' poses
-    if (impl_->oneMoment()) {
-      if (moments.empty()) moments.emplace_back();
-      moments[0].push_back(&f);
-    } else {
-      moments.push_back({&f});
-    }
+    if (!oneMoment || moments.empty()) moments.emplace_back();
+    moments.back().push_back(&f);
   }
   double before = 0, after = 0;
   int views = 0;
