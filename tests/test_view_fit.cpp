@@ -270,6 +270,15 @@ TEST(SilhouettePose, LimbsOffTheirMasksComeBackAndTheFeetStay) {
   // The next frame, held near this correction: the same masks keep the same pose.
   const SilhouettePoseFit again = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted, &fit.correction);
   EXPECT_GT(again.iouAfter, fit.iouAfter - 0.01);
+  // A frame the refinement misses (here: no rounds at all) takes the previous frame's correction
+  // where it keeps the IoU, instead of jumping back to the keypoints' pose.
+  SilhouettePoseOptions none;
+  none.rounds = 0;
+  const SilhouettePoseFit missed = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted, &fit.correction, none);
+  EXPECT_FALSE(missed.kept);
+  EXPECT_TRUE(missed.carried);
+  EXPECT_NEAR(missed.iouAfter, fit.iouAfter, 0.005);
+  EXPECT_FALSE(refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted, nullptr, none).carried);
   // Right already: nothing to move.
   const SilhouettePoseFit right = refinePoseToSilhouettes(m, shaped, rest, truth, translation, fitted);
   const PosedSkeleton posedRight = forwardKinematics(m, rest, right.pose, right.translation);
@@ -278,6 +287,66 @@ TEST(SilhouettePose, LimbsOffTheirMasksComeBackAndTheFeetStay) {
   EXPECT_GE(right.iouAfter, right.iouBefore);
   EXPECT_LT(moved, 0.01);
   EXPECT_THROW(refinePoseToSilhouettes(m, shaped, rest, truth, translation, {}), std::invalid_argument);
+}
+
+// Two cameras that face each other share a line of sight, and an outline says nothing about depth
+// along it: the hold keeps that depth where the start put it, while what they do see is fitted. A
+// camera at right angles to both, not fitted, sees the depth, so it must not get worse.
+TEST(SilhouettePose, WhatTwoFacingCamerasCannotSeeStaysWhereTheStartPutIt) {
+  NEED_MODEL();
+  const BodyModel& m = testModel();
+  const Vertices shaped = shapedVertices(m, m.defaultShape());
+  const JointPositions rest = regressJoints(m, shaped);
+  BodyPose truth = restPose();
+  truth[16] = Eigen::Vector3d(0, 0, -1.0);
+  truth[17] = Eigen::Vector3d(0, 0, 1.0);
+  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
+  const PosedSkeleton posedTruth = forwardKinematics(m, rest, truth, translation);
+  const Vertices skinned = skin(m, shaped, rest, posedTruth, truth);
+  const ShapeFitView front = maskedView(m, skinned, truth, translation, 0.0), back = maskedView(m, skinned, truth, translation, 180.0),
+                     side = maskedView(m, skinned, truth, translation, 90.0);
+  const Eigen::Vector3d chest = posedTruth.joints[9];
+  const Eigen::Vector3d axis = (chest - front.camera.centre()).normalized();
+  const Eigen::Vector3d across = axis.cross(Eigen::Vector3d::UnitY()).normalized();
+  const Eigen::Matrix3d facing = unseenMotionHold({front.camera, back.camera}, chest);
+  EXPECT_NEAR((facing * axis).norm(), 1.0, 0.05) << "their common line of sight is held";
+  EXPECT_LT((facing * across).norm(), 0.05) << "across it they see";
+  EXPECT_LT((facing * Eigen::Vector3d::UnitY()).norm(), 0.05);
+  const Eigen::Matrix3d square = unseenMotionHold({front.camera, side.camera}, chest);
+  EXPECT_LT(square.norm(), 0.1) << "two cameras at right angles see every direction";
+  const Eigen::Matrix3d one = unseenMotionHold({front.camera}, chest);
+  EXPECT_NEAR((one * axis).norm(), 1.0, 0.01) << "one camera's depth is held";
+
+  // The left arm 0.2 rad high (seen by both) and swung 0.3 rad towards the front camera (seen by neither).
+  BodyPose start = truth;
+  start[16] = Eigen::Vector3d(0, 0.3, -0.8);
+  const std::vector<SilhouetteView> fitted = {{front.camera, front.mask}, {back.camera, back.mask}};
+  const SilhouettePoseFit fit = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted);
+  SilhouettePoseOptions free;
+  free.unseenWeight = 0;
+  const SilhouettePoseFit unheld = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted, nullptr, free);
+  const PosedSkeleton posedStart = forwardKinematics(m, rest, start, translation);
+  const auto elbow = [&](const SilhouettePoseFit& f) { return forwardKinematics(m, rest, f.pose, f.translation).joints[18]; };
+  const auto judgedIou = [&](const BodyPose& p, const Eigen::Vector3d& t) {
+    const PreparedMask pm = prepareMask(side.camera, side.mask, 360);
+    return silhouetteIou(bodySilhouette(m, skin(m, shaped, rest, forwardKinematics(m, rest, p, t), p), pm.camera), pm.mask);
+  };
+  const Eigen::Vector3d moved = elbow(fit) - posedStart.joints[18], movedFree = elbow(unheld) - posedStart.joints[18];
+  const Eigen::Matrix3d seen = Eigen::Matrix3d::Identity() - axis * axis.transpose();
+  const double seenBefore = (seen * (posedStart.joints[18] - posedTruth.joints[18])).norm(),
+               seenAfter = (seen * (elbow(fit) - posedTruth.joints[18])).norm();
+  const double judgedBefore = judgedIou(start, translation), judgedAfter = judgedIou(fit.pose, fit.translation),
+               judgedFree = judgedIou(unheld.pose, unheld.translation);
+  std::printf("facing cameras: IoU %.3f -> %.3f fitted; the elbow %.0f -> %.0f mm off across the line of sight, moved %.1f mm along the common "
+              "line of sight (%.1f mm without the hold); the side camera's IoU %.3f -> %.3f (%.3f without the hold)\n",
+              fit.iouBefore, fit.iouAfter, 1e3 * seenBefore, 1e3 * seenAfter, 1e3 * std::abs(moved.dot(axis)),
+              1e3 * std::abs(movedFree.dot(axis)), judgedBefore, judgedAfter, judgedFree);
+  EXPECT_TRUE(fit.kept);
+  EXPECT_GT(fit.iouAfter, fit.iouBefore + 0.01);
+  EXPECT_LT(seenAfter, 0.5 * seenBefore);
+  EXPECT_LT(std::abs(moved.dot(axis)), 0.01);
+  EXPECT_LT(std::abs(moved.dot(axis)), 0.5 * std::abs(movedFree.dot(axis))) << "what the hold keeps";
+  EXPECT_GE(judgedAfter, judgedBefore - 0.005);
 }
 
 // Clothing over a known body: the masks of the body in loose shorts, a thick jumper and a cap

@@ -144,7 +144,7 @@ int cmdRefine(int argc, char** argv) {
   std::optional<at::PoseCorrection> previous;
   at::SilhouettePoseOptions options;
   Progress progress;
-  int frame = 0, refined = 0;
+  int frame = 0, refined = 0, carried = 0;
   bool more = true;
   while (more) {
     AtBodyPoseFrame pose;
@@ -198,6 +198,7 @@ int cmdRefine(int argc, char** argv) {
         p = f.pose, t = f.translation;
         previous = f.correction;
         refined += f.kept;
+        carried += f.carried;
       }
       const at::PosedSkeleton posed = at::forwardKinematics(m, rest, p, t);
       for (int j = 0; j < at::kBodyJoints; ++j) s.position[j] = posed.joints[j], s.confidence[j] = 1;
@@ -213,7 +214,8 @@ int cmdRefine(int argc, char** argv) {
   out.close();
   if (!out) throw PipelineFailure(output + ": cannot write");
   file.commit();
-  std::printf("frames   %d  (%d refined; the others kept as the keypoints put them)\n", frame, refined);
+  std::printf("frames   %d  (%d refined, %d with the previous frame's correction; the others as the keypoints put them)\n", frame,
+              refined, carried);
   for (const View& v : views)
     if (v.seen) std::printf("iou      %-8s %.4f -> %.4f  (silhouette against BlazePose's mask, %d frames%s)\n", v.name.c_str(),
                             v.iouBefore / v.seen, v.iouAfter / v.seen, v.seen, v.judgeOnly ? "; judged, not fitted" : "");

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/NonLinearOptimization>
 #include <unsupported/Eigen/NumericalDiff>
 
@@ -45,9 +46,12 @@ struct Residuals : DynamicLmFunctor {
   std::vector<Eigen::Vector3d> restPositions;               // theirs, shaped (and pose-blended at the start)
   std::vector<MatchTarget> targets;
   JointPositions startJoints;
+  std::array<Eigen::Matrix3d, kBodyJoints> unseen;  // unseenMotionHold at each start joint, times the root of its weight
 
   int inputs() const { return 3 + 3 * kFree; }
-  int values() const { return static_cast<int>(targets.size()) + 3 * kFree + 3 + 3 * kAnchoredJoints.size() + (previous ? 3 * kFree + 3 : 0); }
+  int values() const {
+    return static_cast<int>(targets.size()) + 3 * kFree + 3 + 3 * kAnchoredJoints.size() + 3 * kBodyJoints + (previous ? 3 * kFree + 3 : 0);
+  }
 
   BodyPose poseOf(const Eigen::VectorXd& x) const {
     BodyPose p = start;
@@ -88,6 +92,10 @@ struct Residuals : DynamicLmFunctor {
       f.segment<3>(r) = sf * (posed.joints[j] - startJoints[j]);
       r += 3;
     }
+    for (int j = 0; j < kBodyJoints; ++j) {
+      f.segment<3>(r) = unseen[j] * (posed.joints[j] - startJoints[j]);
+      r += 3;
+    }
     if (previous) {
       const double s = std::sqrt(options->temporalWeight);
       for (int k = 0; k < kFree; ++k) {
@@ -102,6 +110,25 @@ struct Residuals : DynamicLmFunctor {
 };
 
 }  // namespace
+
+// A camera sees motion across its line of sight (I - r r^T for the ray r), the views add up, and
+// each direction of the sum's eigenbasis seen less than half as well as the best is held, in
+// proportion to how much less.
+Eigen::Matrix3d unseenMotionHold(const std::vector<Camera>& cameras, const Eigen::Vector3d& point) {
+  Eigen::Matrix3d seen = Eigen::Matrix3d::Zero();
+  for (const Camera& c : cameras) {
+    const Eigen::Vector3d ray = (point - c.centre()).normalized();
+    seen += Eigen::Matrix3d::Identity() - ray * ray.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> e(seen);
+  const double best = e.eigenvalues().maxCoeff();
+  Eigen::Matrix3d hold = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < 3; ++i) {
+    const double held = best > 0 ? std::max(0.0, 1.0 - 2.0 * e.eigenvalues()[i] / best) : 1.0;
+    hold += held * e.eigenvectors().col(i) * e.eigenvectors().col(i).transpose();
+  }
+  return hold;
+}
 
 SilhouettePoseFit refinePoseToSilhouettes(const BodyModel& m, const Vertices& shaped, const JointPositions& rest,
                                          const BodyPose& start, const Eigen::Vector3d& translation,
@@ -135,6 +162,7 @@ SilhouettePoseFit refinePoseToSilhouettes(const BodyModel& m, const Vertices& sh
   r.options = &o;
   for (const PreparedMask& p : masks) r.cameras.push_back(p.camera);
   r.startJoints = forwardKinematics(m, rest, start, translation).joints;
+  for (int j = 0; j < kBodyJoints; ++j) r.unseen[j] = std::sqrt(o.unseenWeight) * unseenMotionHold(r.cameras, r.startJoints[j]);
   Eigen::VectorXd x(r.inputs());
   x.head<3>() = translation;
   for (int k = 0; k < kFree; ++k) x.segment<3>(3 + 3 * k) = start[kFreeJoints[k]];
@@ -187,7 +215,19 @@ SilhouettePoseFit refinePoseToSilhouettes(const BodyModel& m, const Vertices& sh
     out.translation = translation;
     out.iouAfter = out.iouBefore;
     out.viewIouAfter = out.viewIouBefore;
-    if (previous) out.correction = *previous;  // what the next frame is held near stays as it was
+    if (!previous) return out;
+    out.correction = *previous;  // what the next frame is held near stays as it was
+    BodyPose carried = start;
+    for (int j = 0; j < kBodyJoints; ++j) carried[j] += previous->rotation[j];
+    std::vector<double> ious;
+    const double iou = silhouettes(carried, translation + previous->translation, bodies, skinned, &ious);
+    if (iou >= out.iouBefore) {
+      out.pose = carried;
+      out.translation = translation + previous->translation;
+      out.iouAfter = iou;
+      out.viewIouAfter = ious;
+      out.carried = true;
+    }
     return out;
   }
   out.pose = refined;

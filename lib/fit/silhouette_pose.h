@@ -8,7 +8,8 @@
 // Levenberg-Marquardt over the root translation and the rotations of the trunk, head and limbs
 // down to the knees and elbows (masks are rough at hands and feet), held near the start pose,
 // near the previous frame's correction, and with the ankles and feet where they were (the
-// retargeting stood them on the floor). The shape and clothing offsets are held.
+// retargeting stood them on the floor), and what no view sees (depth along a line of sight the
+// cameras share) where the start put it. The shape and clothing offsets are held.
 #pragma once
 
 #include <vector>
@@ -36,6 +37,10 @@ struct SilhouettePoseOptions {
   // 1/30 rad costs about a squared pixel of mean outline error (the masks' own jitter stays out).
   double temporalWeight = 1000;
   double footWeight = 2000;      // per squared metre the ankles and feet move
+  // Per squared metre a joint moves along a direction the views do not see: two cameras that face
+  // each other share one line of sight, and an outline says nothing about depth along it, so what
+  // the silhouettes cannot place stays where the start put it (0: no hold).
+  double unseenWeight = 1000;
   double robustPixels = 2;       // matches further than this count less (Huber, at the comparison size)
   double maxMatchFraction = 1.0 / 30;  // of the comparison height: a match further than this is a wrong mask, not a pose error
 };
@@ -54,8 +59,17 @@ struct SilhouettePoseFit {
   double iouBefore = 0, iouAfter = 0;  // mean over the views, at the comparison size
   std::vector<double> viewIouBefore, viewIouAfter;  // each view's
   int matches = 0;                     // outline matches in the last round, all views
-  bool kept = false;                   // false: the refinement did not raise the IoU, the start is returned
+  // false: the refinement did not raise the IoU; the start is returned, or where the previous
+  // frame's correction applied to it keeps the IoU, that (`carried`), so a frame the refinement
+  // misses does not jump back to the keypoints' pose.
+  bool kept = false;
+  bool carried = false;
 };
+
+// How poorly calibrated cameras see a point move, as a symmetric matrix H: |H d|^2 is the hold
+// on a motion d, 1 along a direction no view sees (one camera's depth; the common line of sight of
+// two cameras that face each other), 0 across what they see, nothing for two at right angles.
+Eigen::Matrix3d unseenMotionHold(const std::vector<Camera>& cameras, const Eigen::Vector3d& point);
 
 // `shaped`: the body's skin vertices with any clothing offsets (withSurfaceOffsets); `rest`: the
 // rest joints of the bare shaped body (regressJoints); `start`, `translation`: the pose to refine.
