@@ -302,6 +302,10 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   r = run("refine --motion " + trc + " --performer " + dir + "/man.target --calibration " + calibration + " --view cam01 -o " + dir + "/x.json");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("CAM=VIDEO"), std::string::npos) << r.output;
+  r = run("refine --motion " + trc + " --performer " + dir + "/man.target --calibration " + calibration + " --view cam01=" + p2s +
+          "/videos/cam01.mp4 --smooth 2x -o " + dir + "/x.json");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--smooth"), std::string::npos) << r.output;
   r = run("refine --motion " + trc + " --performer " + dir + "/man.target --calibration " + calibration + " --view cam09=" + p2s +
           "/videos/cam01.mp4 -o " + dir + "/x.json");
   EXPECT_EQ(r.code, 1) << r.output;

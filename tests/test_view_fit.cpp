@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "fit/correction_smoother.h"
 #include "fit/pose_prior.h"
 #include "fit/shape_fit.h"
 #include "fit/silhouette_match.h"
@@ -347,6 +348,53 @@ TEST(SilhouettePose, WhatTwoFacingCamerasCannotSeeStaysWhereTheStartPutIt) {
   EXPECT_LT(std::abs(moved.dot(axis)), 0.01);
   EXPECT_LT(std::abs(moved.dot(axis)), 0.5 * std::abs(movedFree.dot(axis))) << "what the hold keeps";
   EXPECT_GE(judgedAfter, judgedBefore - 0.005);
+}
+
+// The two-sided smoothing of a streamed refinement's corrections: jitter around a steady correction
+// is averaged out a fixed lag behind, the frames come out in order with what went in with them,
+// nothing is averaged across a frame without a correction, and radius 0 changes nothing.
+TEST(CorrectionSmoother, AveragesJitterAFixedLagBehindAndNotAcrossAGap) {
+  const auto correction = [](double x) {
+    PoseCorrection c;
+    c.rotation[16] = Eigen::Vector3d(0, 0, x);
+    c.translation = Eigen::Vector3d(x, 0, 0);
+    return c;
+  };
+  CorrectionSmoother<int> smoother(3);
+  std::vector<double> in, out;
+  std::vector<int> order;
+  for (int i = 0; i < 40; ++i) {
+    const bool gap = i == 20;
+    const double x = (i < 20 ? 0.1 : 0.3) + (i % 2 ? 0.02 : -0.02);  // a step at the gap, jitter of 0.02
+    in.push_back(x);
+    smoother.push(gap ? std::nullopt : std::optional<PoseCorrection>(correction(x)), i);
+    EXPECT_EQ(smoother.ready(false), i >= 3) << "frame " << i;
+    while (smoother.ready(false)) {
+      auto [c, frame] = smoother.pop();
+      order.push_back(frame);
+      EXPECT_EQ(c.has_value(), frame != 20);
+      out.push_back(c ? c->rotation[16].z() : 0);
+      if (c) EXPECT_NEAR(c->translation.x(), c->rotation[16].z(), 1e-12);
+    }
+  }
+  EXPECT_EQ(order.size(), 37u);  // three wait for what follows them
+  while (smoother.ready(true)) {
+    auto [c, frame] = smoother.pop();
+    order.push_back(frame);
+    out.push_back(c ? c->rotation[16].z() : 0);
+  }
+  ASSERT_EQ(order.size(), 40u);
+  for (int i = 0; i < 40; ++i) EXPECT_EQ(order[i], i);
+  for (int i = 4; i < 16; ++i) EXPECT_NEAR(out[i], 0.1, 0.004) << "frame " << i;  // the jitter, 0.02, mostly gone
+  for (int i = 24; i < 36; ++i) EXPECT_NEAR(out[i], 0.3, 0.004) << "frame " << i;
+  EXPECT_NEAR(out[19], 0.1, 0.02) << "the frame before the gap takes nothing from after it";
+  EXPECT_NEAR(out[21], 0.3, 0.02) << "nor the frame after from before";
+  CorrectionSmoother<int> none(0);
+  none.push(correction(0.25), 7);
+  ASSERT_TRUE(none.ready(false));
+  auto [c, frame] = none.pop();
+  EXPECT_EQ(frame, 7);
+  EXPECT_DOUBLE_EQ(c->rotation[16].z(), 0.25);
 }
 
 // Clothing over a known body: the masks of the body in loose shorts, a thick jumper and a cap

@@ -22,6 +22,7 @@
 #include "bodyposestream.h"
 #include "cli.h"
 #include "common/error.h"
+#include "fit/correction_smoother.h"
 #include "fit/shape_fit.h"
 #include "fit/silhouette_match.h"
 #include "fit/silhouette_pose.h"
@@ -55,6 +56,8 @@ const char* kRefineUsage =
     "  --view CAM=VIDEO,... the calibration's cameras and their videos, frame-synchronous with the motion\n"
     "  --check CAM=VIDEO,.. cameras that judge and are not fitted: their IoU before and after is printed\n"
     "  --frames A-B         refine these frames only (0-based); the others are written as the keypoints put them\n"
+    "  --smooth N           each frame's correction averaged with the N frames either side (Gaussian, default 4;\n"
+    "                       0: none); the output lags N frames behind\n"
     "  -o, --output FILE    the refined motion (.json)\n"
     "  --model FILE         body model (default: $ACTIONTRANSFER_MODEL or the built one)\n"
     "\n"
@@ -75,7 +78,7 @@ struct View {
 }  // namespace
 
 int cmdRefine(int argc, char** argv) {
-  const Args a = parseArgs(argc, argv, 2, {"--motion", "--performer", "--calibration", "--calibration-up", "--view", "--check", "--frames", "--model", "--output"}, {},
+  const Args a = parseArgs(argc, argv, 2, {"--motion", "--performer", "--calibration", "--calibration-up", "--view", "--check", "--frames", "--smooth", "--model", "--output"}, {},
                            kRefineUsage);
   const std::string motion = a.get("--motion"), performer = a.get("--performer"), calibration = a.get("--calibration");
   const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), up = a.get("--calibration-up", "z");
@@ -90,6 +93,13 @@ int cmdRefine(int argc, char** argv) {
     const std::string f = a.get("--frames");
     if (std::sscanf(f.c_str(), "%d-%d", &first, &last) != 2 || first < 0 || last < first)
       usageError("--frames wants A-B with 0 <= A <= B", kRefineUsage);
+  }
+  int smoothRadius = 4;
+  if (a.flag("--smooth")) {
+    const std::string r = a.get("--smooth");
+    char rest = 0;
+    if (std::sscanf(r.c_str(), "%d%c", &smoothRadius, &rest) != 1 || smoothRadius < 0 || smoothRadius > 60)
+      usageError("--smooth wants a number of frames from 0 to 60, not '" + r + "'", kRefineUsage);
   }
   for (const std::string& f : {motion, calibration})
     if (!std::filesystem::exists(f)) throw std::runtime_error(f + ": no such file");
@@ -142,9 +152,46 @@ int cmdRefine(int argc, char** argv) {
   if (!out) throw PipelineFailure(output + ": cannot write");
   const at::JointLayout& smpl = at::jointLayout("smpl-24");
   std::optional<at::PoseCorrection> previous;
-  at::SilhouettePoseOptions options;
+  const at::SilhouettePoseOptions options;
+  // What a frame takes to the smoother and out again: its start, and its masks (at the comparison
+  // size) to measure the written pose against.
+  struct Pending {
+    bool gap = false;
+    at::BodyPose start = at::restPose();
+    Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+    std::vector<at::PreparedMask> masks;
+    std::vector<View*> by;
+    std::vector<double> before;  // each mask's IoU with the start
+  };
+  at::CorrectionSmoother<Pending> smoother(smoothRadius);
   Progress progress;
-  int frame = 0, refined = 0, carried = 0;
+  int frame = 0, written = 0, refined = 0, carried = 0;
+  const auto writeReady = [&](bool ended) {
+    while (smoother.ready(ended)) {
+      auto [correction, p] = smoother.pop();
+      at::Skeleton s(smpl);
+      if (!p.gap) {
+        at::BodyPose pose = p.start;
+        Eigen::Vector3d t = p.translation;
+        if (correction) {
+          for (int j = 0; j < at::kBodyJoints; ++j) pose[j] += correction->rotation[j];
+          t += correction->translation;
+        }
+        const at::PosedSkeleton posed = at::forwardKinematics(m, rest, pose, t);
+        if (!p.masks.empty()) {  // every view's IoU, with the pose as written
+          const at::Vertices skinned = at::skin(m, shaped, rest, posed, pose);
+          for (size_t k = 0; k < p.masks.size(); ++k) {
+            p.by[k]->iouBefore += p.before[k];
+            p.by[k]->iouAfter += at::silhouetteIou(at::bodySilhouette(m, skinned, p.masks[k].camera), p.masks[k].mask);
+            ++p.by[k]->seen;
+          }
+        }
+        for (int j = 0; j < at::kBodyJoints; ++j) s.position[j] = posed.joints[j], s.confidence[j] = 1;
+      }
+      out << at::jsonSequenceFrame(s, written == 0);
+      ++written;
+    }
+  };
   bool more = true;
   while (more) {
     AtBodyPoseFrame pose;
@@ -163,8 +210,13 @@ int cmdRefine(int argc, char** argv) {
     if (!more) break;
     if (!ok) throw PipelineFailure(motion + ": the pose stream is not what smplposegen writes");
     if (frame == 0) out << at::jsonSequenceHeader(smpl, at::SkeletonSpace::World, fps > 0 ? fps : 30);
-    std::vector<at::SilhouetteView> seen, judged;
-    std::vector<View*> seenBy, judgedBy;
+    std::vector<at::SilhouetteView> seen;
+    Pending p;
+    p.gap = gap;
+    p.start = pose.rotations;
+    p.translation = pose.translation;
+    std::vector<View*> judgedBy;
+    std::vector<at::PreparedMask> judged;
     for (View& v : views) {
       cv::Mat rgb;
       if (!v.frames->pull(rgb)) continue;  // this video has ended: the others go on
@@ -173,41 +225,41 @@ int cmdRefine(int argc, char** argv) {
       if (frame < first || frame > last) continue;
       const at::PoseLandmarks l = v.tracker->process(rgb, frame / (fps > 0 ? fps : 30));
       if (!l.found || gap) continue;
-      (v.judgeOnly ? judged : seen).push_back({v.camera, l.mask > 0.5});
-      (v.judgeOnly ? judgedBy : seenBy).push_back(&v);
-    }
-    at::Skeleton s(smpl);
-    if (!gap) {
-      at::BodyPose p = pose.rotations;
-      Eigen::Vector3d t = pose.translation;
-      if (!seen.empty()) {
-        const at::SilhouettePoseFit f =
-            at::refinePoseToSilhouettes(m, shaped, rest, p, t, seen, previous ? &*previous : nullptr, options);
-        for (size_t k = 0; k < seen.size(); ++k) ++seenBy[k]->seen;
-        for (size_t k = 0; k < seen.size(); ++k) seenBy[k]->iouBefore += f.viewIouBefore[k], seenBy[k]->iouAfter += f.viewIouAfter[k];
-        if (!judged.empty()) {  // the cameras that judge: the same measure, on the poses before and after
-          const at::Vertices before = at::skin(m, shaped, rest, at::forwardKinematics(m, rest, p, t), p);
-          const at::Vertices after = at::skin(m, shaped, rest, at::forwardKinematics(m, rest, f.pose, f.translation), f.pose);
-          for (size_t k = 0; k < judged.size(); ++k) {
-            const at::PreparedMask pm = at::prepareMask(judged[k].camera, judged[k].mask, at::SilhouettePoseOptions{}.silhouetteHeight);
-            judgedBy[k]->iouBefore += at::silhouetteIou(at::bodySilhouette(m, before, pm.camera), pm.mask);
-            judgedBy[k]->iouAfter += at::silhouetteIou(at::bodySilhouette(m, after, pm.camera), pm.mask);
-            ++judgedBy[k]->seen;
-          }
-        }
-        p = f.pose, t = f.translation;
-        previous = f.correction;
-        refined += f.kept;
-        carried += f.carried;
+      const cv::Mat mask = l.mask > 0.5;
+      if (v.judgeOnly) {
+        judged.push_back(at::prepareMask(v.camera, mask, options.silhouetteHeight));
+        judgedBy.push_back(&v);
+      } else {
+        seen.push_back({v.camera, mask});
+        p.masks.push_back(at::prepareMask(v.camera, mask, options.silhouetteHeight));
+        p.by.push_back(&v);
       }
-      const at::PosedSkeleton posed = at::forwardKinematics(m, rest, p, t);
-      for (int j = 0; j < at::kBodyJoints; ++j) s.position[j] = posed.joints[j], s.confidence[j] = 1;
+    }
+    std::optional<at::PoseCorrection> correction;
+    if (!gap && !seen.empty()) {
+      const at::SilhouettePoseFit f =
+          at::refinePoseToSilhouettes(m, shaped, rest, p.start, p.translation, seen, previous ? &*previous : nullptr, options);
+      p.before = f.viewIouBefore;
+      if (f.kept || f.carried) correction = f.correction;
+      previous = f.correction;
+      refined += f.kept;
+      carried += f.carried;
     }
     if (gap || seen.empty()) previous.reset();  // the temporal term does not reach across a gap
-    out << at::jsonSequenceFrame(s, frame == 0);
+    if (!judged.empty() && !seen.empty()) {  // the cameras that judge: measured on the start here, on the pose as written later
+      const at::Vertices before = at::skin(m, shaped, rest, at::forwardKinematics(m, rest, p.start, p.translation), p.start);
+      for (size_t k = 0; k < judged.size(); ++k) {
+        p.before.push_back(at::silhouetteIou(at::bodySilhouette(m, before, judged[k].camera), judged[k].mask));
+        p.masks.push_back(std::move(judged[k]));
+        p.by.push_back(judgedBy[k]);
+      }
+    }
+    smoother.push(correction, std::move(p));
+    writeReady(false);
     ++frame;
     progress.update(std::to_string(frame) + " frames refined", -1);
   }
+  writeReady(true);
   progress.finish();
   if (!frame) throw at::InputError(motion, 0, "the motion gave no frames");
   out << at::jsonSequenceFooter();
