@@ -294,6 +294,36 @@ TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
   const double psnr = psnrOnSeen(eight, truthRgb);
   std::printf("a turn: PSNR on the seen texels %.2f dB\n", psnr);
   EXPECT_GE(psnr, 25.0);
+  // The same turn filmed a second time with the phone held low (at knee height, looking up 5
+  // degrees; `target chest.mp4 low.mp4`, eight keyframes from each video): the second height sees
+  // under the chin, the palms and the inner arms, which no number of frames from one height does
+  // (the 36 above: 92%); what is left is the soles and inside the mouth.
+  std::vector<ViewSamples> twice = chosen;
+  KeyframeSelector lowKeyframes(8);
+  std::vector<ViewSamples> low;
+  std::vector<int> lowSlot(8, -1);
+  double lowest = 1e9;
+  for (int frame = 0; frame < 36; ++frame) {
+    const double yaw = frame * 10.0 + 5;
+    const Eigen::Vector3d facing(std::sin(yaw * M_PI / 180), 0, std::cos(yaw * M_PI / 180));
+    const Camera camera = cameraFramingBody(480, 640, skinned, facing, 40.0, -5.0);
+    lowest = std::min(lowest, camera.centre().y() - skinned.col(1).minCoeff());
+    low.push_back(sampleView(model(), map, renderedView(renderer, pose, translation, skinned, camera)));
+    ViewDescriptor d;
+    d.yawDegrees = yaw > 180 ? yaw - 360 : yaw;
+    d.limbDegrees = {17, 17, 5, 5};
+    const int slot = lowKeyframes.offer(d);
+    if (slot >= 0) lowSlot[slot] = frame;
+  }
+  for (int f : lowSlot) twice.push_back(low[f]);
+  const FusedTexture both = fuseViews(map, twice, mirror);
+  const double bothPsnr = psnrOnSeen(both, truthRgb);
+  std::printf("a turn filmed at two heights (the low camera %.2f m above the soles): skin area seen %.3f from 16 keyframes, "
+              "PSNR on the seen texels %.2f dB\n", lowest, both.areaCoverage, bothPsnr);
+  printUnknownByPart(map, both.seen);
+  EXPECT_GT(lowest, 0.4) << "a phone at knee height";
+  EXPECT_GE(both.areaCoverage, 0.95);
+  EXPECT_GE(bothPsnr, 25.0);
   // A view whose colours are all wrong (a fit off by far, a flash) among views that agree is
   // outvoted, not averaged in: the frame 10 degrees either side see the same skin.
   std::vector<ViewSamples> withWrong = samples;
