@@ -102,6 +102,38 @@ ShapeFitView maskedView(const BodyModel& m, const Vertices& skinned, const BodyP
   return v;
 }
 
+// The silhouette pose tests' truth: the default body, its arms down and `more` joints set, at one
+// place; and how well a pose of it covers a view's mask (the refinement's comparison size).
+struct KnownPose {
+  const BodyModel& m;
+  Vertices shaped;
+  JointPositions rest;
+  BodyPose truth;
+  Eigen::Vector3d translation;
+  PosedSkeleton posedTruth;
+  Vertices skinned;
+};
+
+KnownPose armsDown(const std::vector<std::pair<int, Eigen::Vector3d>>& more = {}) {
+  const BodyModel& m = testModel();
+  Vertices shaped = shapedVertices(m, m.defaultShape());
+  JointPositions rest = regressJoints(m, shaped);
+  BodyPose truth = restPose();
+  truth[16] = Eigen::Vector3d(0, 0, -1.0);
+  truth[17] = Eigen::Vector3d(0, 0, 1.0);
+  for (const auto& [joint, rotation] : more) truth[joint] = rotation;
+  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
+  PosedSkeleton posed = forwardKinematics(m, rest, truth, translation);
+  Vertices skinned = skin(m, shaped, rest, posed, truth);
+  return {m, std::move(shaped), std::move(rest), truth, translation, std::move(posed), std::move(skinned)};
+}
+
+double iouInView(const KnownPose& k, const ShapeFitView& view, const BodyPose& pose, const Eigen::Vector3d& translation) {
+  const PreparedMask pm = prepareMask(view.camera, view.mask, 360);
+  const Vertices skinned = skin(k.m, k.shaped, k.rest, forwardKinematics(k.m, k.rest, pose, translation), pose);
+  return silhouetteIou(bodySilhouette(k.m, skinned, pm.camera), pm.mask);
+}
+
 // A body of a known shape seen by two cameras (front and side, as calibrated cameras would be):
 // its silhouettes and projected joints, the data fitShape takes from photos.
 std::vector<ShapeFitView> syntheticViews(const BodyModel& m, const std::vector<double>& shape, const BodyPose& pose) {
@@ -222,17 +254,8 @@ TEST(ViewFit, OneMomentInTwoCalibratedCamerasIsOneBodyWhereItStood) {
 // right stays as it is.
 TEST(SilhouettePose, LimbsOffTheirMasksComeBackAndTheFeetStay) {
   NEED_MODEL();
-  const BodyModel& m = testModel();
-  const Vertices shaped = shapedVertices(m, m.defaultShape());
-  const JointPositions rest = regressJoints(m, shaped);
-  BodyPose truth = restPose();
-  truth[16] = Eigen::Vector3d(0, 0, -1.0);
-  truth[17] = Eigen::Vector3d(0, 0, 1.0);
-  truth[19] = Eigen::Vector3d(0, 0.9, 0);
-  truth[3] = Eigen::Vector3d(0.2, 0, 0.1);
-  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
-  const PosedSkeleton posedTruth = forwardKinematics(m, rest, truth, translation);
-  const Vertices skinned = skin(m, shaped, rest, posedTruth, truth);
+  const KnownPose known = armsDown({{19, Eigen::Vector3d(0, 0.9, 0)}, {3, Eigen::Vector3d(0.2, 0, 0.1)}});
+  const auto& [m, shaped, rest, truth, translation, posedTruth, skinned] = known;
   std::vector<SilhouetteView> fitted, judged;
   for (double yaw : {20.0, 100.0}) {
     const ShapeFitView v = maskedView(m, skinned, truth, translation, yaw);
@@ -244,10 +267,7 @@ TEST(SilhouettePose, LimbsOffTheirMasksComeBackAndTheFeetStay) {
   start[19] = Eigen::Vector3d(0, 0.5, 0);
   start[3] = Eigen::Vector3d(0, 0, 0);
   const SilhouettePoseFit fit = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted);
-  const auto judgedIou = [&](const BodyPose& p, const Eigen::Vector3d& t) {
-    const PreparedMask pm = prepareMask(judge.camera, judge.mask, 360);
-    return silhouetteIou(bodySilhouette(m, skin(m, shaped, rest, forwardKinematics(m, rest, p, t), p), pm.camera), pm.mask);
-  };
+  const auto judgedIou = [&](const BodyPose& p, const Eigen::Vector3d& t) { return iouInView(known, judge, p, t); };
   const double judgedBefore = judgedIou(start, translation), judgedAfter = judgedIou(fit.pose, fit.translation);
   const PosedSkeleton posedStart = forwardKinematics(m, rest, start, translation),
                       posedFit = forwardKinematics(m, rest, fit.pose, fit.translation);
@@ -295,15 +315,8 @@ TEST(SilhouettePose, LimbsOffTheirMasksComeBackAndTheFeetStay) {
 // camera at right angles to both, not fitted, sees the depth, so it must not get worse.
 TEST(SilhouettePose, WhatTwoFacingCamerasCannotSeeStaysWhereTheStartPutIt) {
   NEED_MODEL();
-  const BodyModel& m = testModel();
-  const Vertices shaped = shapedVertices(m, m.defaultShape());
-  const JointPositions rest = regressJoints(m, shaped);
-  BodyPose truth = restPose();
-  truth[16] = Eigen::Vector3d(0, 0, -1.0);
-  truth[17] = Eigen::Vector3d(0, 0, 1.0);
-  const Eigen::Vector3d translation(0.1, 0.0, -0.2);
-  const PosedSkeleton posedTruth = forwardKinematics(m, rest, truth, translation);
-  const Vertices skinned = skin(m, shaped, rest, posedTruth, truth);
+  const KnownPose known = armsDown();
+  const auto& [m, shaped, rest, truth, translation, posedTruth, skinned] = known;
   const ShapeFitView front = maskedView(m, skinned, truth, translation, 0.0), back = maskedView(m, skinned, truth, translation, 180.0),
                      side = maskedView(m, skinned, truth, translation, 90.0);
   const Eigen::Vector3d chest = posedTruth.joints[9];
@@ -327,11 +340,9 @@ TEST(SilhouettePose, WhatTwoFacingCamerasCannotSeeStaysWhereTheStartPutIt) {
   free.unseenWeight = 0;
   const SilhouettePoseFit unheld = refinePoseToSilhouettes(m, shaped, rest, start, translation, fitted, nullptr, free);
   const PosedSkeleton posedStart = forwardKinematics(m, rest, start, translation);
-  const auto elbow = [&](const SilhouettePoseFit& f) { return forwardKinematics(m, rest, f.pose, f.translation).joints[18]; };
-  const auto judgedIou = [&](const BodyPose& p, const Eigen::Vector3d& t) {
-    const PreparedMask pm = prepareMask(side.camera, side.mask, 360);
-    return silhouetteIou(bodySilhouette(m, skin(m, shaped, rest, forwardKinematics(m, rest, p, t), p), pm.camera), pm.mask);
-  };
+  // known.m and known.rest: a C++17 lambda cannot capture structured bindings
+  const auto elbow = [&](const SilhouettePoseFit& f) { return forwardKinematics(known.m, known.rest, f.pose, f.translation).joints[18]; };
+  const auto judgedIou = [&](const BodyPose& p, const Eigen::Vector3d& t) { return iouInView(known, side, p, t); };
   const Eigen::Vector3d moved = elbow(fit) - posedStart.joints[18], movedFree = elbow(unheld) - posedStart.joints[18];
   const Eigen::Matrix3d seen = Eigen::Matrix3d::Identity() - axis * axis.transpose();
   const double seenBefore = (seen * (posedStart.joints[18] - posedTruth.joints[18])).norm(),
@@ -374,7 +385,9 @@ TEST(CorrectionSmoother, AveragesJitterAFixedLagBehindAndNotAcrossAGap) {
       order.push_back(frame);
       EXPECT_EQ(c.has_value(), frame != 20);
       out.push_back(c ? c->rotation[16].z() : 0);
-      if (c) EXPECT_NEAR(c->translation.x(), c->rotation[16].z(), 1e-12);
+      if (c) {
+        EXPECT_NEAR(c->translation.x(), c->rotation[16].z(), 1e-12);
+      }
     }
   }
   EXPECT_EQ(order.size(), 37u);  // three wait for what follows them
