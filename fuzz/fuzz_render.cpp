@@ -5,7 +5,7 @@
 #include <exception>
 #include <string>
 
-#include "render/camera.h"
+#include "common/camera.h"
 #include "render/mesh_renderer.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -23,12 +23,13 @@
 #include <cmath>
 #include <sstream>
 
+#include "render/body_framing.h"
 #include "body/model_file.h"
 #include "bodyposestream.h"
 #include "imagejointsmeta.h"
 #include "target/target_profile.h"
 #include "motion/motion_stream.h"
-#include "motion/text_lines.h"
+#include "common/text.h"
 
 GST_DEBUG_CATEGORY_STATIC(skelretarget_debug);
 #define GST_CAT_DEFAULT skelretarget_debug

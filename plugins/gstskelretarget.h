@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "render/camera.h"
+#include "common/camera.h"
 #include "skeleton/retarget.h"
 #include "skeletonstream.h"
 

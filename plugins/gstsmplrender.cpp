@@ -17,6 +17,7 @@
 
 #include <chrono>
 
+#include "render/body_framing.h"
 #include "body/model_file.h"
 #include "bodyposestream.h"
 #include "common/error.h"

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "body/body_model.h"
-#include "render/camera.h"
+#include "common/camera.h"
 #include "render/gl_context.h"
 #include "processing_latency.h"
 #include "render/mesh_renderer.h"

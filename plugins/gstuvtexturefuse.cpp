@@ -24,7 +24,7 @@
 #include "body/model_file.h"
 #include "bodyposestream.h"
 #include "fit/pose_prior.h"
-#include "motion/text_lines.h"
+#include "common/text.h"
 #include "posemeta.h"
 #include "videoframe.h"
 #include "render/gl_context.h"

@@ -10,7 +10,7 @@
 
 #include <gst/gst.h>
 
-#include "render/camera.h"
+#include "common/camera.h"
 #include "skeleton/skeleton.h"
 
 G_BEGIN_DECLS

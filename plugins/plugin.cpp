@@ -1,7 +1,10 @@
 /* The actiontransfer GStreamer plugin: its elements and the typefinders for motion files. */
 #include <gst/gst.h>
 
+#include <cstdlib>
 #include <cstring>
+
+#include <opencv2/core/utils/logger.hpp>
 
 #include "plugin.h"
 #include "gstmotionenc.h"
@@ -46,6 +49,11 @@ static void trc_type_find(GstTypeFind* tf, gpointer) {
 }
 
 gboolean actiontransfer_plugin_init(GstPlugin* plugin) {
+  /* OpenCV's own log lines ("[ WARN:0@0.1] global ... imread_(...)") are not for the user: every
+     problem they signal reaches the application as the element's error, naming the file. They
+     are shown when asked for: OPENCV_LOG_LEVEL, or GST_DEBUG set to anything. */
+  if (!std::getenv("OPENCV_LOG_LEVEL") && !std::getenv("GST_DEBUG"))
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   gboolean ok = TRUE;
   ok &= gst_element_register(plugin, "motionparse", GST_RANK_PRIMARY, AT_TYPE_MOTION_PARSE);
   ok &= gst_element_register(plugin, "motionenc", GST_RANK_NONE, AT_TYPE_MOTION_ENC);

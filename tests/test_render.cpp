@@ -13,7 +13,8 @@
 
 #include "body/model_file.h"
 #include "render/atlas.h"
-#include "render/camera.h"
+#include "common/camera.h"
+#include "render/body_framing.h"
 #include "render/gl_context.h"
 #include "render/mesh_renderer.h"
 #include "test_data.h"

@@ -7,7 +7,7 @@
 #include "skeleton/foot_contact.h"
 #include "skeleton/retarget.h"
 #include "skeleton/trajectory.h"
-#include "render/camera.h"
+#include "common/camera.h"
 #include "test_data.h"
 
 using namespace at;

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "render/body_framing.h"
 #include "render/gl_context.h"
 #include "render/mesh_renderer.h"
 #include "target/keyframes.h"

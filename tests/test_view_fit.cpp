@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "render/body_framing.h"
 #include "fit/correction_smoother.h"
 #include "fit/pose_prior.h"
 #include "fit/shape_fit.h"

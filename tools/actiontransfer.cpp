@@ -10,6 +10,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -49,7 +50,9 @@ const char* kUsage =
     "  batch      a list of transfers, N at a time, resumable, shared out by a cluster's job array\n"
     "  live       a camera drives the target as it comes: to a window, a file, RTP or a virtual camera\n"
     "  layouts    list the joint layouts and their joints\n"
-    "  help CMD   show a command's options and examples\n";
+    "  help CMD   show a command's options and examples\n"
+    "\n"
+    "--verbose (with any command) also shows the libraries' own log lines (OpenCV, GStreamer).\n";
 
 const char* kRetargetUsage =
     "Usage: actiontransfer retarget --motion FILE [--target-skeleton FILE] -o OUT.{bvh,json} [OPTIONS]\n"
@@ -117,6 +120,18 @@ int cmdRetarget(int argc, char** argv) {
     return 1;
   }
 
+  // Every output under a temporary name until the run is complete; none may be an input.
+  std::vector<std::unique_ptr<OutputFile>> files;
+  try {
+    for (const auto& o : a.outputs) {
+      if (std::count(a.outputs.begin(), a.outputs.end(), o) > 1) usageError("-o " + o + " is given twice", kRetargetUsage);
+      files.push_back(std::make_unique<OutputFile>(o, std::vector<std::string>{a.get("--motion"), a.get("--target-skeleton")}));
+    }
+  } catch (const PipelineFailure& e) {
+    std::fprintf(stderr, "actiontransfer: error: %s\n", e.what());
+    return 1;
+  }
+
   GstElement* pipeline = gst_pipeline_new("retarget");
   GstElement* src = make("filesrc", pipeline, "input");
   GstElement* parse = make("motionparse", pipeline);
@@ -140,12 +155,13 @@ int cmdRetarget(int argc, char** argv) {
     g_object_set(retarget, "smoothing", s, nullptr);
   }
   gst_element_link_many(src, parse, retarget, tee, nullptr);
-  for (const auto& o : a.outputs) {
+  for (std::size_t i = 0; i < a.outputs.size(); ++i) {
+    const std::string& o = a.outputs[i];
     GstElement* q = make("queue", pipeline);
     GstElement* enc = make("motionenc", pipeline);
     GstElement* sink = make("filesink", pipeline);
     setEnum(enc, "format", g_str_has_suffix(o.c_str(), ".bvh") ? "bvh" : "json");
-    g_object_set(sink, "location", o.c_str(), nullptr);
+    g_object_set(sink, "location", files[i]->writePath().c_str(), nullptr);
     gst_element_link_many(tee, q, enc, sink, nullptr);
   }
   guint64 frames = 0;
@@ -155,6 +171,7 @@ int cmdRetarget(int argc, char** argv) {
 
   try {
     runPipeline(pipeline, {a.get("--motion"), a.outputs.size() == 1 ? a.outputs[0] : ""}, frames);
+    for (auto& f : files) f->commit();
   } catch (const PipelineFailure& e) {
     std::fprintf(stderr, "actiontransfer: error: %s\n", e.what());
     gst_object_unref(pipeline);
@@ -232,9 +249,10 @@ int cmdPreview(int argc, char** argv) {
     std::vector<at::SkeletonSequence> seqs;
     at::MotionReadOptions ro;
     ro.layout = &at::jointLayout(layout);
+    refuseOutputOverInputs(out, files);
     for (const auto& f : files) seqs.push_back(at::readMotionFile(f, ro));
     const cv::Mat sheet = at::drawSkeletonSheet(seqs, files, o);
-    if (!cv::imwrite(out, sheet)) throw std::runtime_error(out + ": cannot write the image");
+    writeImageFile(out, sheet, files);
     std::printf("wrote %s (%dx%d)\n", out.c_str(), sheet.cols, sheet.rows);
     return 0;
   } catch (const std::exception& e) {
@@ -323,12 +341,15 @@ int cmdModel(int argc, char** argv) {
         const char* data = g_getenv("ACTIONTRANSFER_DATA");
         makehuman = mh ? mh : std::string(data ? data : "../shared/data") + "/makehuman/makehuman/data";
       }
+      OutputFile file(out, {});
       const at::BodyModel m = at::importMakeHuman(makehuman);
-      at::saveBodyModel(m, out);
+      at::saveBodyModel(m, file.writePath());
+      file.commit();
       std::printf("wrote %s: %d skin vertices, %zu triangles, %zu shape directions\n", out.c_str(), m.skinVertices,
                   m.triangles.size(), m.shapeDirections.size());
       return 0;
     }
+    refuseOutputOverInputs(out, {model, pose});
     const at::BodyModel m = at::loadAnyBodyModel(model);
     std::string shapeText;
     for (const auto& entry : shape) shapeText += entry + ",";
@@ -361,6 +382,7 @@ int cmdModel(int argc, char** argv) {
         }
       }
       if (files.empty()) throw at::InputError(mocap.front(), 0, "no BVH files to learn from");
+      OutputFile file(out, files);  // refused now if it is an input or cannot be written
       at::PoseFitter fitter(m, values);
       at::RetargetOptions ro;
       ro.targetBranches = true;
@@ -379,7 +401,8 @@ int cmdModel(int argc, char** argv) {
       }
       Eigen::MatrixXd data(static_cast<Eigen::Index>(samples.size()), at::PosePrior::kDims);
       for (std::size_t i = 0; i < samples.size(); ++i) data.row(i) = samples[i].transpose();
-      at::savePosePrior(at::learnPosePrior(data, 8), out);
+      at::savePosePrior(at::learnPosePrior(data, 8), file.writePath());
+      file.commit();
       std::printf("wrote %s: 8 components from %zu poses of %zu files\n", out.c_str(), samples.size(), files.size());
       return 0;
     }
@@ -418,9 +441,11 @@ int cmdModel(int argc, char** argv) {
         const at::Vertices v = at::skin(m, shaped, rest, posed, frames[f].rotations);
         const std::string name = sequence ? framePath(out, static_cast<int>(f)) : out;
         if (png) {
-          if (!cv::imwrite(name, at::drawBodyViews(m, v))) throw at::InputError(name, 0, "cannot write the image");
+          writeImageFile(name, at::drawBodyViews(m, v), {model, pose});
         } else {
-          at::writeObj(name, m, v, sequence ? "frame " + std::to_string(f) : "");
+          OutputFile file(name, {model, pose});
+          at::writeObj(file.writePath(), m, v, sequence ? "frame " + std::to_string(f) : "");
+          file.commit();
         }
         if (!sequence || f + 1 == frames.size())
           std::printf("wrote %s%s\n", name.c_str(), sequence ? (" (" + std::to_string(frames.size()) + " frames)").c_str() : "");
@@ -489,7 +514,32 @@ int flushed(int status) {
   return status;
 }
 
+// --verbose, anywhere on the line: the libraries' own log lines too (OpenCV's warnings, GLib's
+// and GStreamer's warnings and criticals). Without it, only the tool speaks; what those lines
+// would signal, the tool says as an error naming the file.
+bool takeVerbose(int& argc, char** argv) {
+  bool verbose = false;
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--verbose")) verbose = true;
+    else argv[kept++] = argv[i];
+  }
+  argv[kept] = nullptr;
+  argc = kept;
+  return verbose;
+}
+
+void quietLibraryLog(const gchar*, GLogLevelFlags, const gchar*, gpointer) {}
+
 int main(int argc, char** argv) {
+  if (takeVerbose(argc, argv)) {
+    g_setenv("OPENCV_LOG_LEVEL", "INFO", FALSE);  // the plugin leaves OpenCV's log on when it is set
+  } else if (!g_getenv("GST_DEBUG") && !g_getenv("G_MESSAGES_DEBUG")) {
+    g_log_set_default_handler(quietLibraryLog, nullptr);
+    for (const char* domain : {"GStreamer", "GLib", "GLib-GObject", "GLib-GIO"})
+      g_log_set_handler(domain, static_cast<GLogLevelFlags>(G_LOG_LEVEL_WARNING | G_LOG_LEVEL_CRITICAL | G_LOG_LEVEL_MESSAGE),
+                        quietLibraryLog, nullptr);
+  }
   if (argc < 2 || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "--help")) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;

@@ -1,8 +1,9 @@
+#include <filesystem>
 #include "cli.h"
 
 #include <Eigen/Geometry>
 
-#include "render/camera.h"
+#include "common/camera.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -12,6 +13,14 @@ std::string inQuotes(const std::string& s) { return "\"" + s + "\""; }
 
 std::string decodedVideoLine(const std::string& file) {
   return "filesrc name=input location=" + inQuotes(file) + " ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB";
+}
+
+std::vector<std::string> filesInFolder(const std::string& dir) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.is_regular_file(ec)) files.push_back(e.path().string());
+  return files;
 }
 
 std::string env(const char* name, const char* fallback) {

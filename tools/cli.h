@@ -21,6 +21,9 @@ struct Args {
   }
 };
 
+// The regular files directly in `dir` (a target profile's), for an output's check against its inputs.
+std::vector<std::string> filesInFolder(const std::string& dir);
+
 // The environment variable's value, or `fallback` when it is not set.
 std::string env(const char* name, const char* fallback);
 

@@ -130,12 +130,12 @@ pid_t spawnTransfer(const BatchJob& j, const std::string& log) {
   return rc == 0 ? pid : -1;
 }
 
-void writeSummary(const std::string& path, const std::vector<BatchJob*>& jobs) {
+void writeSummary(const std::string& path, const std::vector<BatchJob*>& jobs, const std::vector<std::string>& inputs) {
   nlohmann::json doc = nlohmann::json::array();
   for (const BatchJob* j : jobs)
     doc.push_back({{"row", j->row}, {"line", j->line}, {"target", j->target}, {"motion", j->motion}, {"output", j->output},
                    {"status", j->status}, {"reason", j->reason}, {"seconds", j->seconds}});
-  OutputFile out(path);
+  OutputFile out(path, inputs);
   std::ofstream f(out.writePath());
   f << doc.dump(1) << "\n";
   f.close();
@@ -170,6 +170,10 @@ int cmdBatch(int argc, char** argv) {
   std::vector<BatchJob> jobs = parseJobList(list, text);
   if (jobs.empty()) throw at::InputError(list, 0, "no jobs in the list");
   checkJobs(jobs, std::filesystem::absolute(list).parent_path());
+  // The summary is never the list, nor a job's input or output; said now, before any job runs.
+  std::vector<std::string> summaryInputs = {list};
+  for (const BatchJob& j : jobs) summaryInputs.insert(summaryInputs.end(), {j.motion, j.output});
+  if (a.flag("--summary")) refuseOutputOverInputs(a.get("--summary"), summaryInputs);
 
   std::vector<BatchJob*> mine;
   for (BatchJob& j : jobs)
@@ -250,7 +254,7 @@ int cmdBatch(int argc, char** argv) {
   std::printf("summary: %d done, %d skipped, %d failed, %d not run\n", done, skipped, failed, unrun);
   for (BatchJob* j : mine)
     if (j->status == "failed") std::printf("  failed: row %d (%s): %s\n", j->row, j->output.c_str(), j->reason.c_str());
-  if (a.flag("--summary")) writeSummary(a.get("--summary"), mine);
+  if (a.flag("--summary")) writeSummary(a.get("--summary"), mine, summaryInputs);
   return failed || unrun ? 1 : 0;
 }
 

@@ -24,9 +24,10 @@
 #include "body/model_file.h"
 #include "cli.h"
 #include "common/error.h"
+#include "common/image_file.h"
 #include "eval/image_metrics.h"
 #include "motion/motion_stream.h"
-#include "motion/text_lines.h"
+#include "common/text.h"
 #include "perception/blazepose.h"
 #include "target/calibration.h"
 #include "target/plate.h"
@@ -84,16 +85,6 @@ const char* kEvalUsage =
 
 
 
-// cv::imwrite that says when it could not write.
-void writeImage(const std::string& path, const cv::Mat& image) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, image);
-  } catch (const cv::Exception&) {
-  }
-  if (!ok) throw PipelineFailure(path + ": cannot write");
-}
-
 std::vector<cv::Point2f> project(const at::Camera& c, const at::Skeleton& s) {
   std::vector<cv::Point2f> out;
   for (int j = 0; j < s.size(); ++j) {
@@ -143,8 +134,7 @@ struct Sums {
 };
 
 void textureMeasures(const std::string& target, const at::TargetProfile& p, const std::string& modelPath) {
-  const cv::Mat bgr = cv::imread(target + "/" + p.texture, cv::IMREAD_COLOR);
-  if (bgr.empty()) throw at::InputError(target + "/" + p.texture, 0, "not an image OpenCV can read");
+  const cv::Mat bgr = at::readImageFile(target + "/" + p.texture, cv::IMREAD_COLOR);
   if (bgr.cols != bgr.rows) throw at::InputError(target + "/" + p.texture, 0, "the texture is not square");
   const at::BodyModel m = at::loadAnyBodyModel(modelPath);
   cv::Mat rgb;
@@ -179,10 +169,15 @@ int cmdEval(int argc, char** argv) {
   for (const std::string& f : {motion, video})
     if (!std::filesystem::exists(f)) throw std::runtime_error(f + ": no such file");
 
+  // What eval reads, which nothing it writes may be.
+  std::vector<std::string> inputs = filesInFolder(target);
+  inputs.insert(inputs.end(), {motion, video, calibration, a.get("--keypoints"), model});
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> perFrame(nullptr, std::fclose);
+  std::optional<OutputFile> perFrameFile;  // renamed into place when every frame is written
   if (a.flag("--per-frame")) {
     const std::string path = a.get("--per-frame");
-    perFrame.reset(std::fopen(path.c_str(), "w"));
+    perFrameFile.emplace(path, inputs);
+    perFrame.reset(std::fopen(perFrameFile->writePath().c_str(), "w"));
     if (!perFrame) throw PipelineFailure(path + ": cannot write");
     std::fprintf(perFrame.get(),
                  "frame,ssim_box_render,ssim_box_reference,ssim_box_warp,psnr_box_render,psnr_box_reference,psnr_box_warp,"
@@ -190,6 +185,7 @@ int cmdEval(int argc, char** argv) {
   }
   if (!save.empty()) {  // an unwritable place fails now, not after the first frames
     std::error_code ec;
+    refuseOutputOverInputs(save, inputs);
     std::filesystem::create_directories(save, ec);
     if (ec) throw PipelineFailure(save + ": cannot write here (" + ec.message() + ")");
   }
@@ -286,7 +282,7 @@ int cmdEval(int argc, char** argv) {
   if (!save.empty()) {
     cv::Mat bgr;
     cv::cvtColor(plate, bgr, cv::COLOR_RGB2BGR);
-    writeImage(save + "/plate.png", bgr);
+    writeImageFile(save + "/plate.png", bgr, inputs);
   }
 
   if (keypoints) keypoints0 = project(camera, keypoints->frames.at(0));
@@ -344,7 +340,7 @@ int cmdEval(int argc, char** argv) {
       std::snprintf(name, sizeof name, "/render_%04d.png", i);
       cv::Mat bgra;
       cv::cvtColor(render, bgra, cv::COLOR_RGBA2BGRA);
-      writeImage(save + name, bgra);
+      writeImageFile(save + name, bgra, inputs);
       // Real | render over the plate | warp baseline, the box drawn, at a quarter size: to look at.
       cv::Mat sheet;
       cv::hconcat(std::vector<cv::Mat>{frame, composed, warped}, sheet);
@@ -352,7 +348,7 @@ int cmdEval(int argc, char** argv) {
       cv::resize(sheet, sheet, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
       cv::cvtColor(sheet, sheet, cv::COLOR_RGB2BGR);
       std::snprintf(name, sizeof name, "/compare_%04d.jpg", i);
-      writeImage(save + name, sheet);
+      writeImageFile(save + name, sheet, inputs);
     }
     if (perFrame) {
       std::fprintf(perFrame.get(), "%d,%.4f,%.4f,%.4f,%.2f,%.2f,%.2f,%.4f,%.1f,%.1f,%.3f\n", i, oursBox.ssim, copyBox.ssim, warpBox.ssim,
@@ -366,6 +362,12 @@ int cmdEval(int argc, char** argv) {
   }
   progress.finish();
   if (!compared) throw at::InputError(video, first, "no frames to compare");
+  if (perFrame) {
+    const bool written = std::fflush(perFrame.get()) == 0 && !std::ferror(perFrame.get());
+    perFrame.reset();
+    if (!written) throw PipelineFailure(a.get("--per-frame") + ": cannot write");
+    perFrameFile->commit();
+  }
   std::printf("frames   %d  (from %d, camera %s, %dx%d, box %.0f%% of the frame)\n", compared, first, cameraName.c_str(),
               frame.cols, frame.rows, 100.0 * boxArea / compared / (frame.cols * frame.rows));
   const std::pair<const char*, const Sums*> methods[] = {{"render", &ours}, {"reference", &copy}, {"warp", &warp}};

@@ -376,7 +376,9 @@ int cmdLive(int argc, char** argv) {
   const std::string h264 = " ! video/x-raw,format=I420 ! x264enc name=encode tune=zerolatency speed-preset=ultrafast "
                            "key-int-max=" + std::to_string(fps);
   if (!out.empty()) {
-    file.emplace(out);
+    std::vector<std::string> inputs = filesInFolder(target);
+    inputs.push_back(a.get("--file"));
+    file.emplace(out, inputs);
     outputName = out;
     if (format == "webm") line += " ! vp8enc name=encode deadline=1 cpu-used=8 lag-in-frames=0 ! webmmux name=mux";
     else line += h264 + " ! h264parse ! " + (format == "mp4" ? "mp4mux" : "matroskamux") + " name=mux";
@@ -526,7 +528,7 @@ int cmdLive(int argc, char** argv) {
       {"loops", camera ? camera->loops() : 0},
       {"error", failure}};
   if (a.flag("--report")) {
-    std::ofstream(a.get("--report")) << report.dump(1) << "\n";
+    writeFileWhole(a.get("--report"), report.dump(1) + "\n", {a.get("--file"), out});
   }
   std::printf("%s: %.1f s, %llu frames taken (%.1f/s), %llu shown (%.1f/s), latency median %.0f ms, p95 %.0f ms "
               "(the pipeline reports %.0f ms)\n",

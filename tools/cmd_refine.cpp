@@ -22,6 +22,7 @@
 #include "bodyposestream.h"
 #include "cli.h"
 #include "common/error.h"
+#include "common/text.h"
 #include "fit/correction_smoother.h"
 #include "fit/shape_fit.h"
 #include "fit/silhouette_match.h"
@@ -103,7 +104,11 @@ int cmdRefine(int argc, char** argv) {
   }
   for (const std::string& f : {motion, calibration})
     if (!std::filesystem::exists(f)) throw std::runtime_error(f + ": no such file");
-  OutputFile file(output);  // refused now if it cannot be written; .NAME.part until complete
+  std::vector<std::string> inputs = filesInFolder(performer);
+  inputs.insert(inputs.end(), {motion, calibration, model});
+  for (const std::string& v : at::splitList(a.get("--view"))) inputs.push_back(v.substr(v.find('=') + 1));
+  for (const std::string& v : at::splitList(a.get("--check"))) inputs.push_back(v.substr(v.find('=') + 1));
+  OutputFile file(output, inputs);  // refused now if it cannot be written; .NAME.part until complete
 
   std::vector<at::CalibratedCamera> cameras = at::readCalibration(calibration);
   if (up == "z") at::calibrationToYUp(cameras);

@@ -13,7 +13,7 @@
 #include "cli.h"
 #include "common/error.h"
 #include "fit/pose_prior.h"
-#include "motion/text_lines.h"
+#include "common/text.h"
 #include "perception/people_tracker.h"
 #include "render/gl_context.h"
 #include "target/target_builder.h"
@@ -125,7 +125,9 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
                    " photos",
                usage);
   if (variant != "lite" && variant != "full" && variant != "heavy") usageError("--pose-model: lite, full or heavy", usage);
-  OutputFolder folder(out);  // an unwritable place fails now, not after the build
+  std::vector<std::string> inputs = photos;
+  inputs.insert(inputs.end(), {calibration, model});
+  OutputFolder folder(out, inputs);  // an unwritable place fails now, not after the build
   at::TargetBuildOptions o;
   o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.variant = variant == "lite" ? at::BlazePoseVariant::Lite : variant == "heavy" ? at::BlazePoseVariant::Heavy

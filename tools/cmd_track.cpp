@@ -63,7 +63,7 @@ int cmdTrack(int argc, char** argv) {
   }
   if (!std::filesystem::exists(video)) throw std::runtime_error(video + ": no such file");
   if (std::filesystem::is_regular_file(video) && std::filesystem::file_size(video) == 0) throw PipelineFailure(video + ": empty file");
-  OutputFile output(picture.empty() ? "/dev/null" : picture);  // the place checked before any work
+  OutputFile output(picture.empty() ? "/dev/null" : picture, {video});  // the place checked before any work
 
   FramePuller frames("filesrc name=input location=\"" + video +
                          "\" ! decodebin name=decode ! videoconvert ! video/x-raw,format=RGB ! poseestimate model=" + model +

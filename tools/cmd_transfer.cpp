@@ -105,7 +105,10 @@ int cmdTransfer(int argc, char** argv) {
     usageError("-o " + out + ": name it .mp4, .webm, .mkv or a PNG pattern with %d, or say --format mp4|webm|mkv",
                kTransferUsage);
   if (format == "png" && out.find('%') == std::string::npos) usageError("-o: a PNG output is a pattern with %d", kTransferUsage);
-  OutputFile output(out);  // fails now if the place cannot be written
+  std::vector<std::string> inputs = a.positional;
+  if (!target.empty()) inputs = filesInFolder(target);
+  inputs.insert(inputs.end(), {motion, calibration, background});
+  OutputFile output(out, inputs);  // fails now if the place cannot be written
   if (target.empty()) {  // the one-shot form: the profile first, next to the output
     target = std::filesystem::path(out).replace_extension(".target").string();
     if (out.find('%') != std::string::npos) target = (std::filesystem::path(out).parent_path() / "target.target").string();

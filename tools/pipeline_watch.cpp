@@ -4,6 +4,8 @@
 #include <gst/pbutils/missing-plugins.h>
 #include <gst/video/video.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include <unistd.h>
 
 #include <cerrno>
@@ -275,8 +277,47 @@ void runPipeline(GstElement* pipeline, const PipelineFiles& files, const guint64
   if (frames == 0) throw PipelineFailure(fileName(files.input) + ": no frames came out of it (empty, truncated or damaged?)");
 }
 
-OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
+namespace {
+// The same file: one inode, or one path once links and dots are resolved (for names that do not
+// exist yet, the folder's links).
+bool sameFile(const std::string& a, const std::string& b) {
+  struct stat sa {}, sb {};
+  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  std::error_code ea, eb;
+  const std::filesystem::path pa = std::filesystem::weakly_canonical(a, ea), pb = std::filesystem::weakly_canonical(b, eb);
+  return !ea && !eb && pa == pb;
+}
+}  // namespace
+
+void refuseOutputOverInputs(const std::string& output, const std::vector<std::string>& inputs) {
+  if (output.empty()) return;
+  struct stat st {};
+  // Devices and pipes (/dev/null, /dev/stdout) are not files a run could destroy.
+  if (::stat(output.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode)) return;
+  const bool pattern = output.find('%') != std::string::npos;
+  for (const std::string& input : inputs) {
+    if (input.empty()) continue;
+    bool same = sameFile(output, input);
+    if (!same && pattern) {  // frame_%04d.png against frame_0003.png
+      const std::filesystem::path in(input), out(output);
+      std::error_code ec;
+      if (std::filesystem::weakly_canonical(in.parent_path().empty() ? "." : in.parent_path(), ec) ==
+          std::filesystem::weakly_canonical(out.parent_path().empty() ? "." : out.parent_path(), ec)) {
+        const std::string name = out.filename().string(), inName = in.filename().string();
+        const auto at = name.find('%');
+        const auto d = name.find('d', at);
+        same = d != std::string::npos && inName.size() > at + (name.size() - d - 1) && inName.compare(0, at, name, 0, at) == 0 &&
+               inName.compare(inName.size() - (name.size() - d - 1), std::string::npos, name, d + 1) == 0;
+      }
+    }
+    if (same)
+      throw PipelineFailure(output + ": is the input " + input + "; writing it would destroy the input (give another output name)");
+  }
+}
+
+OutputFile::OutputFile(std::string path, const std::vector<std::string>& inputs) : path_(std::move(path)) {
   namespace fs = std::filesystem;
+  refuseOutputOverInputs(path_, inputs);
   pattern_ = path_.find('%') != std::string::npos;
   struct stat st {};
   const bool exists = ::stat(path_.c_str(), &st) == 0;
@@ -319,8 +360,31 @@ void OutputFile::commit() {
   committed_ = true;
 }
 
-OutputFolder::OutputFolder(std::string path) : path_(std::move(path)) {
+void writeFileWhole(const std::string& path, const std::string& bytes, const std::vector<std::string>& inputs) {
+  OutputFile out(path, inputs);
+  FILE* f = std::fopen(out.writePath().c_str(), "wb");
+  if (!f) throw PipelineFailure(path + ": cannot write here (" + std::strerror(errno) + ")");
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  const int error = errno;
+  if (std::fclose(f) != 0 || !written) throw PipelineFailure(path + ": cannot write (" + std::strerror(written ? errno : error) + ")");
+  out.commit();
+}
+
+void writeImageFile(const std::string& path, const cv::Mat& image, const std::vector<std::string>& inputs) {
+  const std::string ext = std::filesystem::path(path).extension().string();
+  std::vector<uchar> bytes;
+  bool ok = false;
+  try {
+    ok = !ext.empty() && cv::imencode(ext, image, bytes);
+  } catch (const cv::Exception&) {
+  }
+  if (!ok) throw PipelineFailure(path + ": cannot write an image of that kind (name it .png or .jpg)");
+  writeFileWhole(path, std::string(bytes.begin(), bytes.end()), inputs);
+}
+
+OutputFolder::OutputFolder(std::string path, const std::vector<std::string>& inputs) : path_(std::move(path)) {
   namespace fs = std::filesystem;
+  refuseOutputOverInputs(path_, inputs);
   std::error_code ec;
   if (fs::exists(path_, ec) && !fs::is_directory(path_, ec)) throw PipelineFailure(path_ + ": exists and is not a folder");
   fs::path p = fs::path(path_).lexically_normal();

@@ -14,6 +14,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 // A failure of a pipeline, said in one line for the user ("cam03.mp4: no decoder for ...").
 struct PipelineFailure : std::runtime_error {
@@ -74,14 +75,21 @@ class PipelineWatch {
 void runPipeline(GstElement* pipeline, const PipelineFiles& files, const guint64& frames,
                  const std::function<void()>& tick = {});
 
+// Throws PipelineFailure, naming both, when `output` is the same file as one of `inputs` (the
+// same inode, or the same path once links are resolved): writing it would destroy the input.
+// Empty names are skipped. For a pattern (frame_%04d.png) every input is compared with the pattern's
+// frame files by name.
+void refuseOutputOverInputs(const std::string& output, const std::vector<std::string>& inputs);
+
 // An output file written under a temporary name beside it (NAME.part) and renamed when complete,
 // so that a failed or killed run never leaves a file that looks finished. Devices and pipes
 // (/dev/null, /dev/stdout) are written directly. A PNG pattern (frame_%04d.png) is written in
 // place and its frames removed on failure.
 class OutputFile {
  public:
-  // Checks at once that the place can be written (throws PipelineFailure naming it).
-  explicit OutputFile(std::string path);
+  // Checks at once that the place can be written and is none of `inputs` (throws PipelineFailure
+  // naming it).
+  OutputFile(std::string path, const std::vector<std::string>& inputs);
   ~OutputFile();  // not committed: removes what was written
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
@@ -92,11 +100,18 @@ class OutputFile {
   bool committed_ = false, pattern_ = false;
 };
 
+// `bytes` written to `path` through an OutputFile (a temporary name, renamed when complete),
+// after refusing an input's name; throws PipelineFailure naming the file.
+void writeFileWhole(const std::string& path, const std::string& bytes, const std::vector<std::string>& inputs);
+// An image encoded by its name's extension (.png, .jpg) and written as writeFileWhole does.
+void writeImageFile(const std::string& path, const cv::Mat& image, const std::vector<std::string>& inputs);
+
 // An output folder (a target profile) written as NAME.part beside it and put in place when
 // complete, replacing an older one only then.
 class OutputFolder {
  public:
-  explicit OutputFolder(std::string path);  // checks at once that it can be made
+  // Checks at once that it can be made and is none of `inputs`.
+  OutputFolder(std::string path, const std::vector<std::string>& inputs);
   ~OutputFolder();                          // not committed: removes the partial folder
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;

@@ -7,7 +7,7 @@
 #include <stdexcept>
 
 #include "common/error.h"
-#include "motion/text_lines.h"
+#include "common/text.h"
 
 namespace at {
 

@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
-#include "motion/text_lines.h"
+#include "common/text.h"
 
 namespace at {
 

@@ -9,7 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "body/body_model.h"
-#include "render/camera.h"
+#include "common/camera.h"
 
 namespace at {
 

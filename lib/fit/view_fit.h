@@ -13,7 +13,7 @@
 #include "body/body_model.h"
 #include "fit/pose_fitter.h"
 #include "perception/blazepose.h"
-#include "render/camera.h"
+#include "common/camera.h"
 
 namespace at {
 

@@ -7,6 +7,8 @@
 #include <string_view>
 #include <vector>
 
+#include "common/text.h"
+
 namespace at {
 
 class LineSplitter {
@@ -30,12 +32,5 @@ class LineSplitter {
   int lineNumber_ = 0;
   std::size_t maxLine_;
 };
-
-// Whitespace-separated fields of a line.
-std::vector<std::string_view> splitWhitespace(std::string_view line);
-// The non-empty items of a `separator`-separated list ("a,,b" -> a, b).
-std::vector<std::string> splitList(std::string_view text, char separator = ',');
-// Parses a finite number (no NaN/inf); returns false when the text is not one.
-bool parseFiniteDouble(std::string_view text, double& value);
 
 }  // namespace at

@@ -15,7 +15,7 @@
 #include <Eigen/Core>
 
 #include "perception/blazepose.h"
-#include "render/camera.h"
+#include "common/camera.h"
 
 namespace at {
 

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/error.h"
+#include "common/image_file.h"
 #include "render/atlas.h"
 
 namespace at {
@@ -497,8 +498,7 @@ cv::Mat MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& transl
 namespace at {
 
 cv::Mat loadRgbaImage(const std::string& path) {
-  const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (img.empty()) throw InputError(path, 0, "not an image OpenCV can read");
+  const cv::Mat img = readImageFile(path, cv::IMREAD_UNCHANGED);
   cv::Mat rgba;
   if (img.depth() != CV_8U) throw InputError(path, 0, "only 8-bit images are supported");
   switch (img.channels()) {

@@ -14,7 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include "body/body_model.h"
-#include "render/camera.h"
+#include "common/camera.h"
 #include "render/gl_context.h"
 
 namespace at {

@@ -3,7 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "motion/text_lines.h"
+#include "common/text.h"
 
 namespace at {
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "render/camera.h"
+#include "common/camera.h"
 
 namespace at {
 

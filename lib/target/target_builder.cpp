@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/error.h"
+#include "common/image_file.h"
 #include "fit/view_fit.h"
 #include "render/mesh_renderer.h"
 #include "skeleton/bones.h"
@@ -523,13 +524,14 @@ TargetPhotoReader::TargetPhotoReader(const TargetBuildOptions& options) : impl_(
 TargetPhotoReader::~TargetPhotoReader() = default;
 
 TargetViewInput TargetPhotoReader::read(const TargetPhoto& photo, int source) {
-  const cv::Mat bgr = cv::imread(photo.path, cv::IMREAD_COLOR);
-  if (bgr.empty()) {
+  cv::Mat bgr;
+  try {
+    bgr = readImageFile(photo.path, cv::IMREAD_COLOR);
+  } catch (const InputError& e) {
     std::error_code ec;
-    const auto size = std::filesystem::file_size(photo.path, ec);
-    if (!ec && size == 0) throw InputError(photo.path, 0, "empty file");
-    if (isVideoFile(photo.path)) throw InputError(photo.path, 0, "a video: its frames are read by the tool, not as a photo");
-    throw InputError(photo.path, 0, "not an image OpenCV can read (JPEG, PNG, TIFF, WebP, ...)");
+    if (isVideoFile(photo.path) && std::filesystem::file_size(photo.path, ec) > 0 && !ec)
+      throw InputError(photo.path, 0, "a video: its frames are read by the tool, not as a photo");
+    throw;
   }
   TargetViewInput in;
   in.photo = photo.path;

@@ -11,7 +11,7 @@
 #include <Eigen/Core>
 
 #include "body/body_model.h"
-#include "render/camera.h"
+#include "common/camera.h"
 
 namespace at {
 

@@ -14,7 +14,8 @@
 #include "fit/pose_prior.h"
 #include "fit/shape_fit.h"
 #include "fit/silhouette_pose.h"
-#include "render/camera.h"
+#include "common/camera.h"
+#include "render/body_framing.h"
 #include "motion/motion_stream.h"
 #include "skeleton/retarget.h"
 

@@ -15,7 +15,8 @@
 
 #include "body/model_file.h"
 #include "plugin.h"
-#include "render/camera.h"
+#include "common/camera.h"
+#include "render/body_framing.h"
 #include "render/gl_context.h"
 #include "render/mesh_renderer.h"
 

@@ -35,7 +35,7 @@
 #include "fit/pose_prior.h"
 #include "perception/blazepose.h"
 #include "plugin.h"
-#include "render/camera.h"
+#include "common/camera.h"
 #include "target/calibration.h"
 #include "target/target_builder.h"
 
