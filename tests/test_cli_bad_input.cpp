@@ -8,6 +8,8 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -211,4 +213,158 @@ TEST_F(BadInput, ProgressIsOneLinePerTenthInALog) {
   EXPECT_EQ(tty.code, 0) << tty.output;
   EXPECT_NE(tty.output.find("\r"), std::string::npos) << tty.output;
   EXPECT_NE(tty.output.find("\033[K"), std::string::npos) << tty.output;
+}
+
+namespace {
+
+std::string md5(const std::string& file) { return shell("md5sum < '" + file + "'"); }
+
+// A run refused before any work because its output is one of its inputs: status 1, quickly, the
+// error naming the output and the input, the input unchanged byte for byte.
+void expectRefusedOverInput(const std::string& args, const std::string& output, const std::string& input) {
+  const std::string before = md5(input);
+  const Result r = run(args);
+  EXPECT_EQ(r.code, 1) << args << "\n" << r.output;
+  EXPECT_LT(r.seconds, 30.0) << args << ": took " << r.seconds << " s";
+  EXPECT_NE(r.output.find("error: " + output + ": is the input " + input + ";"), std::string::npos) << args << "\n" << r.output;
+  EXPECT_EQ(md5(input), before) << args << ": the input changed";
+  EXPECT_EQ(r.output.find("terminate called"), std::string::npos) << r.output;
+}
+
+// Runs the tool with `args` in the background until `part` (its output's temporary name) exists,
+// then kills it with SIGKILL; true when the run was under way and killed, not finished.
+bool killedUnderWay(const std::string& args, const std::string& part) {
+  const Result r = runLine("(" + std::string(ACTIONTRANSFER_EXE) + " " + args + " >/dev/null 2>&1 & pid=$!; " +
+                           "while kill -0 $pid 2>/dev/null && [ ! -e '" + part + "' ]; do sleep 0.01; done; " +
+                           "kill -9 $pid 2>/dev/null; wait $pid; echo status=$?)");
+  return r.output.find("status=137") != std::string::npos;
+}
+
+}  // namespace
+
+// `-o` naming an input (the same path, another path to it, a link to it) is refused by every
+// command that writes, before it reads or writes anything.
+TEST_F(BadInput, NoCommandWritesOverItsInput) {
+  const std::string d = dir_ + "/over";
+  fs::create_directories(d);
+  const std::string walk = d + "/my walk.bvh";
+  fs::copy_file(dataDir() + "/mocap/cmu/02_01.bvh", walk, fs::copy_options::overwrite_existing);
+  const std::string q = "'" + walk + "'";
+  expectRefusedOverInput("retarget --motion " + q + " -o " + q, walk, walk);
+  expectRefusedOverInput("retarget --motion " + q + " -o '" + d + "/../over/my walk.bvh'", d + "/../over/my walk.bvh", walk);
+  const std::string link = d + "/link.bvh";
+  fs::remove(link);
+  fs::create_symlink(walk, link);
+  expectRefusedOverInput("retarget --motion " + link + " -o " + d + "/fine.json -o " + q, walk, link);
+  // Images by a link named as an image: the link's target is the input.
+  const std::string sheet = d + "/sheet.png";
+  fs::remove(sheet);
+  fs::create_symlink(walk, sheet);
+  expectRefusedOverInput("preview " + q + " -o " + sheet, sheet, walk);
+
+  ASSERT_EQ(run("retarget --motion " + q + " -o " + d + "/walk.json").code, 0);
+  const std::string json = d + "/walk.json";
+  const std::string p2s = dataDir() + "/multiview/pose2sim_single";
+  const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml", cam01 = p2s + "/videos/cam01.mp4";
+  const std::string target = dir_ + "/skier.target";
+  const std::string texture = target + "/texture.png";
+  expectRefusedOverInput("transfer --target " + target + " --motion " + q + " -o " + texture + " --format mp4", texture, texture);
+  const std::string clip = dir_ + "/truncated.mp4";
+  expectRefusedOverInput("transfer --target " + target + " --motion " + clip + " -o " + clip, clip, clip);
+  const std::string photo = d + "/me.jpg";
+  fs::copy_file(dataDir() + "/images/coco_skier/000000000785.jpg", photo, fs::copy_options::overwrite_existing);
+  expectRefusedOverInput("target " + photo + " -o " + photo, photo, photo);
+  if (fileExists(calibration) && fileExists(cam01)) {
+    expectRefusedOverInput("refine --motion " + json + " --performer " + target + " --calibration " + calibration +
+                               " --view cam01=" + cam01 + " -o " + json,
+                           json, json);
+    expectRefusedOverInput("eval --target " + target + " --motion " + json + " --calibration " + calibration +
+                               " --camera cam01 --video " + cam01 + " --frames 1-2 --per-frame " + json,
+                           json, json);
+  }
+  const std::string picture = d + "/people.png";
+  fs::remove(picture);
+  fs::create_symlink(clip, picture);
+  expectRefusedOverInput("track " + clip + " --picture " + picture, picture, clip);
+  const std::string jobs = d + "/jobs.csv";
+  std::ofstream(jobs) << "target,motion,output\n" << target << "," << json << "," << d << "/job.webm\n";
+  expectRefusedOverInput("batch " + jobs + " --summary " + jobs, jobs, jobs);
+  expectRefusedOverInput("batch " + jobs + " --summary " + json, json, json);
+  expectRefusedOverInput("live --target " + target + " --file " + clip + " --report " + clip + " -o " + d + "/live.mkv", clip, clip);
+  expectRefusedOverInput("live --target " + target + " --file " + clip + " -o " + clip, clip, clip);
+  const std::string poses = d + "/poses.json";
+  std::ofstream(poses) << "{\"frames\": [{\"rotations\": [], \"translation\": [0, 0, 0]}]}\n";
+  expectRefusedOverInput("model export --pose " + poses + " -o " + poses, poses, poses);
+}
+
+// A run killed half way leaves the output it would replace as it was: it writes under a
+// temporary name until it is complete. The inputs here are named pipes that nobody writes, so
+// each run is held under way, deterministically, until it is killed.
+TEST_F(BadInput, AKilledRunLeavesTheOldOutputIntact) {
+  const std::string d = dir_ + "/killed";
+  fs::create_directories(d);
+  const std::string walk = dataDir() + "/mocap/cmu/02_01.bvh";
+  const std::string old = d + "/walk.json";
+  ASSERT_EQ(run("retarget --motion " + walk + " -o " + old).code, 0);
+  const std::string before = md5(old);
+  const std::string pipe = d + "/held.bvh";
+  ASSERT_EQ(runLine("rm -f " + pipe + " && mkfifo " + pipe).code, 0);
+  EXPECT_TRUE(killedUnderWay("retarget --motion " + pipe + " -o " + old, d + "/.walk.json.part"));
+  EXPECT_EQ(md5(old), before) << "retarget";
+  // The next run replaces it, the stale temporary name no obstacle.
+  ASSERT_EQ(run("retarget --motion " + walk + " --smoothing 0.5 -o " + old).code, 0);
+  EXPECT_NE(md5(old), before);
+  EXPECT_FALSE(fileExists(d + "/.walk.json.part"));
+
+  const std::string video = d + "/walk.webm";
+  ASSERT_EQ(run("transfer --target " + dir_ + "/skier.target --motion " + walk + " --size 64x48 -o " + video).code, 0);
+  const std::string rendered = md5(video);
+  const std::string heldVideo = d + "/held.mp4";
+  ASSERT_EQ(runLine("rm -f " + heldVideo + " && mkfifo " + heldVideo).code, 0);
+  EXPECT_TRUE(killedUnderWay("transfer --target " + dir_ + "/skier.target --motion " + heldVideo + " --size 64x48 -o " + video,
+                             d + "/.walk.webm.part"));
+  EXPECT_EQ(md5(video), rendered) << "transfer";
+
+  // A target profile: the old folder stays whole until the new one is complete.
+  const std::string profile = dir_ + "/skier.target/profile.json";
+  const std::string copy = d + "/skier.target";
+  fs::remove_all(copy);
+  fs::copy(dir_ + "/skier.target", copy);
+  const std::string profileBefore = md5(copy + "/profile.json");
+  const std::string clip = dataDir() + "/multiview/pose2sim_single/videos/cam02.mp4";
+  if (fileExists(clip)) {
+    EXPECT_TRUE(killedUnderWay("target " + clip + " --atlas 64 -o " + copy, d + "/.skier.target.part"));
+    EXPECT_EQ(md5(copy + "/profile.json"), profileBefore) << "target";
+    EXPECT_TRUE(fileExists(copy + "/texture.png"));
+  }
+}
+
+// OpenCV's and GStreamer's own log lines stay out of a user's way; the tool names the problem.
+TEST_F(BadInput, OnlyTheToolSpeaks) {
+  const std::string walk = dataDir() + "/mocap/cmu/02_01.bvh";
+  const std::string missing = dir_ + "/notexture.target", garbled = dir_ + "/garbled.target";
+  for (const std::string& t : {missing, garbled}) {
+    fs::remove_all(t);
+    fs::copy(dir_ + "/skier.target", t);
+    fs::remove(t + "/texture.png");
+  }
+  // A PNG cut short: libpng has its own say about it, past OpenCV's log.
+  std::ofstream(garbled + "/texture.png", std::ios::binary) << readText(dir_ + "/skier.target/texture.png").substr(0, 300);
+  for (const auto& [target, what] : {std::pair<std::string, std::string>{missing, "no such file"}, {garbled, "not an image"}}) {
+    for (const std::string& args : {"transfer --target " + target + " --motion " + walk + " -o " + dir_ + "/nt.webm",
+                                    "eval --target " + target}) {
+      const Result r = run(args);
+      EXPECT_EQ(r.code, 1) << args << "\n" << r.output;
+      EXPECT_NE(r.output.find(target + "/texture.png: " + what), std::string::npos) << args << "\n" << r.output;
+      // Every line is the tool's own: no "[ WARN:0@0.1] global ... imread_(...)".
+      std::istringstream lines(r.output);
+      for (std::string line; std::getline(lines, line);)
+        if (!line.empty()) EXPECT_EQ(line.rfind("actiontransfer: ", 0), 0u) << args << ": '" << line << "'";
+    }
+  }
+  // --verbose lets the library's own line through as well.
+  const Result v = run("--verbose eval --target " + garbled);
+  EXPECT_EQ(v.code, 1) << v.output;
+  EXPECT_NE(v.output.find("libpng error"), std::string::npos) << v.output;
+  EXPECT_NE(v.output.find(garbled + "/texture.png: not an image"), std::string::npos) << v.output;
 }

@@ -115,7 +115,8 @@ int cmdRetarget(int argc, char** argv) {
     const bool bvh = g_str_has_suffix(o.c_str(), ".bvh"), json = g_str_has_suffix(o.c_str(), ".json");
     if (!bvh && !json) usageError("output '" + o + "' must end in .bvh or .json", kRetargetUsage);
   }
-  if (!g_file_test(a.get("--motion").c_str(), G_FILE_TEST_IS_REGULAR)) {
+  // Any file that can be read in sequence (a named pipe too), not a folder.
+  if (!g_file_test(a.get("--motion").c_str(), G_FILE_TEST_EXISTS) || g_file_test(a.get("--motion").c_str(), G_FILE_TEST_IS_DIR)) {
     std::fprintf(stderr, "actiontransfer: error: %s: no such file\n", a.get("--motion").c_str());
     return 1;
   }

@@ -288,6 +288,8 @@ int cmdLive(int argc, char** argv) {
   if (sources > 1) usageError("give one source: --device, --source or --file", kLiveUsage);
   if (a.flag("--loop") && !a.flag("--file")) usageError("--loop is for --file", kLiveUsage);
   const std::string out = a.outputs.empty() ? "" : a.outputs.back();
+  // The report is written at the end: its name is checked now, before the camera starts.
+  if (a.flag("--report")) refuseOutputOverInputs(a.get("--report"), {a.get("--file"), out});
   const bool haveDisplay = std::getenv("DISPLAY") || std::getenv("WAYLAND_DISPLAY");
   const int outputs = !out.empty() + a.flag("--udp") + a.flag("--v4l2") + a.flag("--window");
   if (outputs > 1) usageError("give one output: --window, -o FILE, --udp HOST:PORT or --v4l2 DEVICE", kLiveUsage);

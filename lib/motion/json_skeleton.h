@@ -1,4 +1,4 @@
-// Our JSON skeleton-sequence format (documented in README.md):
+// Our JSON skeleton-sequence format (documented in docs/formats.md):
 // {"format": "actiontransfer.skeleton", "version": 1, "layout": "smpl-24", "space": "world",
 //  "fps": 120, "joints": ["pelvis", ...], "frames": [[[x, y, z, confidence], ...], ...]}
 // The writer emits it piece by piece so an encoder can stream it.

@@ -1,4 +1,4 @@
-// Keyframes of a target video (issue 14): of a person turning in front of a camera, the few frames
+// Keyframes of a target video: of a person turning in front of a camera, the few frames
 // that add views of the body — a body yaw or a limb pose the kept frames do not have — and are
 // sharp. The choice streams: frames are offered one at a time and at most `capacity` are kept, so
 // time and memory do not grow with the video's length.

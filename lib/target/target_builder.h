@@ -1,4 +1,4 @@
-// The target step (the paper's shape generation and "Texture Rendering", issues 7 and 14): photos
+// The target step (the paper's shape generation and "Texture Rendering"): photos
 // or videos of one person -> a target profile. Per view: BlazePose landmarks and mask, the body's
 // pose and the camera (fit/view_fit), the view sampled into UV space (texture/uv_texture); a
 // video gives its keyframes (target/keyframes) and its median background (target/plate); the

@@ -134,7 +134,7 @@ TargetProfile parseTargetProfile(const std::string& text, const std::string& fil
     if (p.views.empty() || p.mainView < 0 || p.mainView >= static_cast<int>(p.views.size()))
       throw InputError(file, 0, "main_view " + std::to_string(p.mainView) + " is not one of the views");
     p.floorAnchor = vec3(doc.at("floor_anchor"), file, "floor_anchor");
-    p.ankleHeight = doc.value("ankle_height", p.ankleHeight);  // older profiles: a typical adult's
+    p.ankleHeight = doc.value("ankle_height", p.ankleHeight);  // absent: a typical adult's
     p.stature = doc.value("stature", p.stature);
     if (!(p.ankleHeight >= 0 && p.ankleHeight < 0.3)) throw InputError(file, 0, "ankle_height must be 0..0.3 m");
     if (!(p.stature > 0.3 && p.stature < 3)) throw InputError(file, 0, "stature must be 0.3..3 m");

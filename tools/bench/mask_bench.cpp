@@ -1,4 +1,4 @@
-// Benchmark of the person masks the target step can use (issue 14: the mask that agrees best
+// Benchmark of the person masks the target step can use (which mask agrees best
 // with the image): BlazePose's own mask, the selfie segmenter run on BlazePose's region, and the
 // two joined (their mean, either, both), judged on the Pose2Sim videos against the person as the
 // camera saw him: where a frame differs from the room, the median of the frames in which he does

@@ -1,5 +1,5 @@
-// Does a one-shot transfer from ordinary photos look right by default (issue: on the floor, in
-// view, facing as the target did)? Prints, for targets made from single uncalibrated photos (the
+// Does a one-shot transfer from ordinary photos look right by default (on the floor, in view,
+// facing as the target did)? Prints, for targets made from single uncalibrated photos (the
 // Pose2Sim frames, the COCO skier) and a calibrated one:
 //   - the floor found from the body against the calibration's (camera height, pitch, the angle
 //     between the two floor normals in the camera);
