@@ -100,3 +100,11 @@ one_shot_exe = executable('test_one_shot', 'test_one_shot.cpp',
   dependencies : [plugin_static_dep, gtest_dep],
   cpp_args : ['-DACTIONTRANSFER_EXE="' + actiontransfer_exe.full_path() + '"'])
 test('one_shot', one_shot_exe, env : test_env, depends : [actiontransfer_exe, body_model, pose_prior, pose_models], timeout : 300)
+
+# docs/elements.md is generated from the built plugin by scripts/elements-doc (pads, caps,
+# properties with ranges and defaults, a launch line per element); this fails when the file and
+# the built elements disagree, or an element has no launch line or one that sets a property it
+# lacks. Fix: scripts/elements-doc build > docs/elements.md
+test('elements_doc', find_program('../scripts/elements-doc'),
+  args : [meson.project_build_root(), '--check', meson.project_source_root() / 'docs' / 'elements.md'],
+  depends : gst_plugin, suite : 'docs', timeout : 120)

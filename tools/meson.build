@@ -10,6 +10,9 @@ actiontransfer_exe = executable('actiontransfer', 'actiontransfer.cpp', 'cli.cpp
               '-DAT_DEFAULT_POSE_MODELS="' + default_pose_models + '"'],
   install : true)
 
+# The README's picture of a result (scripts/demo makes it): photos, motion and output frames.
+contact_sheet_exe = executable('contact_sheet', 'contact_sheet.cpp', dependencies : opencv_dep)
+
 fs = import('fs')
 have_body_model = fs.is_dir(makehuman_dir)
 if have_body_model
