@@ -123,7 +123,7 @@ TEST_F(Batch, ShardsShareTheListOutEveryJobRunsOnceAndASecondRunSkipsThem) {
                                    "/again JOB_COMPLETION_INDEX=0 SHARDS=1 " + kExamples + "/run-shard.sh " + list);
   EXPECT_EQ(again.code, 1) << again.output;  // some jobs failed
   EXPECT_NE(again.output.find("summary: 0 done, 4 skipped, 4 failed, 0 not run"), std::string::npos) << again.output;
-  EXPECT_LT(again.seconds, 10.0) << "nothing was rendered again";
+  EXPECT_LT(again.seconds, 60.0) << "nothing was rendered again";  // a render of the 4 jobs takes minutes
   // The Kubernetes example runs the same script, with SHARDS equal to its completions.
   const std::string job = readText(kExamples + "/indexed-job.yaml");
   EXPECT_NE(job.find("completionMode: Indexed"), std::string::npos);
@@ -183,7 +183,7 @@ TEST_F(Batch, AStoppedBatchLeavesNoOutputThatLooksFinished) {
     _exit(127);
   }
   // Stopped while it renders (the scheduler's SIGTERM: scancel, a pod deleted).
-  for (int i = 0; i < 100 && !fs::exists(dir_ + "/stopped/.long.mp4.part"); ++i)
+  for (int i = 0; i < 600 && !fs::exists(dir_ + "/stopped/.long.mp4.part"); ++i)  // a busy machine starts slowly
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   kill(pid, SIGTERM);

@@ -272,7 +272,7 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   ASSERT_EQ(registered.code, 0) << registered.output;
   EXPECT_NE(registered.output.find("camera   cam03 registered on frame 0: the body moved "), std::string::npos) << registered.output;
   const double iouRegistered = std::stod(registered.output.substr(registered.output.find("iou      body  render") + 26));
-  EXPECT_GT(iouRegistered, iouKept) << r.output << registered.output;
+  EXPECT_GT(iouRegistered, iouKept) << r.output << registered.output;  // 0.697 -> 0.739 on frames 1-3
   // The motion refined against the two cameras the target came from (frames 1-3), judged by the
   // third: the outline meets the man better where it was fitted; the refined motion is a smpl-24
   // skeleton of all 100 frames, which eval takes, judged in the TRC's box.
@@ -373,7 +373,10 @@ TEST(Cli, TargetFromAVideoOfThePose2SimMan) {
   const std::string dir = writeTemp("p2svideo", "") + ".d";
   std::system(("mkdir -p " + dir).c_str());
   // Half a second of cam02 at half size, and videos made from it that show the problems.
-  const std::string encode = " ! videoconvert ! x264enc speed-preset=ultrafast pass=qual quantizer=12 ! mp4mux ! filesink location=";
+  // One encoder thread: x264's frame decisions then do not depend on the machine's core count.
+  const std::string encode =
+      " ! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=ultrafast pass=qual quantizer=12 threads=1 ! mp4mux ! "
+      "filesink location=";
   const auto make = [&](const std::string& line, const std::string& name) {
     ASSERT_EQ(runShell("gst-launch-1.0 -q " + line + encode + dir + "/" + name).code, 0) << name;
   };
@@ -383,7 +386,15 @@ TEST(Cli, TargetFromAVideoOfThePose2SimMan) {
   make("videotestsrc pattern=ball num-buffers=20 ! video/x-raw,width=320,height=240", "nobody.mp4");
   make(man + " ! videoscale ! video/x-raw,width=68,height=120 ! videoscale ! video/x-raw,width=540,height=960", "blurred.mp4");
   make(man + " ! videocrop bottom=480", "cutoff.mp4");
-  make("compositor name=mix sink_1::xpos=540 " + man + " ! mix. " + man + " ! mix. mix.", "two.mp4");
+  // Two of him side by side, each cropped to him so that the detector sees both in every frame:
+  // in the whole 540x960 frame he is a third of its height, at the detector's 224 px a figure it
+  // finds in some frames and not in others, by a margin that float rounding on another CPU moves.
+  // One decoder teed to both of the compositor's pads, linked before the pipeline starts (with a
+  // decoder per pad the second could be linked after the canvas was fixed).
+  make("compositor name=mix sink_1::xpos=300 " + man +
+           " ! videocrop left=126 right=114 top=190 bottom=370 ! tee name=both both. ! queue ! mix.sink_0 both. ! queue ! mix.sink_1"
+           " mix. ! video/x-raw,width=600,height=400",
+       "two.mp4");
 
   // The frames that reached the file (the encoder may hold back the last at EOS): every one is read.
   int frames = 0;
@@ -445,6 +456,7 @@ TEST(Cli, TargetFromAVideoOfThePose2SimMan) {
   const size_t said = r.output.rfind("two.mp4: ", crowd);
   ASSERT_NE(said, std::string::npos) << r.output;
   EXPECT_GE(std::atoi(r.output.c_str() + said + 9), 2) << r.output;
+  EXPECT_NE(r.output.find(" people in frames 0-"), std::string::npos) << "crowded from the first frame on\n" << r.output;
   EXPECT_NE(r.output.find("the target is person "), std::string::npos) << r.output;
   r = run("target " + dir + "/man.mp4 --keyframes 17 -o " + dir + "/x.target");
   EXPECT_EQ(r.code, 2) << r.output;

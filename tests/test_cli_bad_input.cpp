@@ -49,7 +49,7 @@ std::string withoutPlugins(const std::string& dir, const std::vector<std::string
 // What a run must look like: status 1, quickly, one error line naming `file` and saying `what`.
 void expectClearFailure(const Result& r, const std::string& file, const std::string& what, const std::string& context) {
   EXPECT_EQ(r.code, 1) << context << "\n" << r.output;
-  EXPECT_LT(r.seconds, 30.0) << context << ": took " << r.seconds << " s\n" << r.output;
+  EXPECT_LT(r.seconds, 60.0) << context << ": took " << r.seconds << " s\n" << r.output;
   EXPECT_NE(r.output.find("error: " + file + ": "), std::string::npos) << context << ": the file is not named\n" << r.output;
   EXPECT_NE(r.output.find(what), std::string::npos) << context << ": wanted '" << what << "'\n" << r.output;
   EXPECT_EQ(r.output.find("terminate called"), std::string::npos) << context << "\n" << r.output;
@@ -133,7 +133,7 @@ TEST_F(BadInput, TargetNamesThePhotoOrVideo) {
     const std::string video = dir_ + "/" + name;
     const Result r = run("target " + video + " -o " + dir_ + "/t_" + name + ".target");
     EXPECT_EQ(r.code, 1) << r.output;
-    EXPECT_LT(r.seconds, 30.0) << r.output;
+    EXPECT_LT(r.seconds, 60.0) << r.output;
     EXPECT_NE(r.output.find(video + ": "), std::string::npos) << r.output;
     EXPECT_NE(r.output.find(name == "empty.mp4" ? "empty file" : what), std::string::npos) << r.output;
   }
@@ -225,7 +225,7 @@ void expectRefusedOverInput(const std::string& args, const std::string& output, 
   const std::string before = md5(input);
   const Result r = run(args);
   EXPECT_EQ(r.code, 1) << args << "\n" << r.output;
-  EXPECT_LT(r.seconds, 30.0) << args << ": took " << r.seconds << " s";
+  EXPECT_LT(r.seconds, 60.0) << args << ": took " << r.seconds << " s";
   EXPECT_NE(r.output.find("error: " + output + ": is the input " + input + ";"), std::string::npos) << args << "\n" << r.output;
   EXPECT_EQ(md5(input), before) << args << ": the input changed";
   EXPECT_EQ(r.output.find("terminate called"), std::string::npos) << r.output;

@@ -126,13 +126,15 @@ TEST_F(Live, TheRtpStreamReachesAReceiver) {
   const std::string received = dir_ + "/received.mkv";
   const int port = 15000 + static_cast<int>(getpid() % 1000);
   // The receiver first, ended by SIGINT with -e so that its file is finished.
-  const std::string receiver = "timeout -s INT 25 gst-launch-1.0 -e -q udpsrc port=" + std::to_string(port) +
+  // It is stopped once the sender is done, however long that took; 120 s is the last resort.
+  const std::string pidFile = dir_ + "/receiver.pid";
+  const std::string receiver = "timeout -s INT 120 gst-launch-1.0 -e -q udpsrc port=" + std::to_string(port) +
                                " caps=application/x-rtp,media=video,encoding-name=H264,clock-rate=90000 ! rtph264depay ! "
-                               "h264parse ! matroskamux ! filesink location=" + received + " > /dev/null 2>&1 &";
+                               "h264parse ! matroskamux ! filesink location=" + received + " > /dev/null 2>&1 & echo $! > " + pidFile;
   ASSERT_EQ(std::system(receiver.c_str()), 0);
   const CliResult r = runCli("live " + target() + " --file " + camera_ + " --duration 12 --udp 127.0.0.1:" + std::to_string(port));
+  std::system(("p=$(cat " + pidFile + "); kill -INT $p; for i in $(seq 200); do kill -0 $p 2>/dev/null || break; sleep 0.1; done").c_str());
   ASSERT_EQ(r.code, 0) << r.output;
-  std::system("sleep 14");  // the receiver's timeout
   EXPECT_GT(framesOf(received), 3) << "the receiver decoded too few frames";
 }
 

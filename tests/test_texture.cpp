@@ -156,7 +156,7 @@ TEST(UvTexture, RebuildsAKnownTextureFromThreeRenderedViews) {
   // Three views at chest height cannot see the soles, the inner thighs, the armpits or inside the
   // mouth (texture_unseen_red_mirrored_blue.png shows where the rest is): about 79% is seen,
   // 86% with the mirrored fill (arms raised and legs wider give no more: the hands and the inner
-  // arms turn away instead). Issue 7 asks for 95%; see its note. The rest is inpainted.
+  // arms turn away instead). The rest is inpainted.
   EXPECT_GE(fused.coverage, 0.75);
   EXPECT_GE(fused.mirroredCoverage, 0.84);
   {  // Where the unseen skin is, for people to look at: red on the body, from four sides.

@@ -152,7 +152,7 @@ TEST(UvTextureFuse, TwoCalibratedPhotosGiveTheAtlasAndAProfile) {
 
 // Calibrated photos taken at one moment show one body in one pose: it is fitted to all of them
 // at once (triangulated), so its size is the images' own. Fitted one photo at a time, each body's
-// distance, and so its size, was a guess: 1.72 m from cam01+cam02 and 1.86 m from cam02+cam03.
+// distance, and so its size, is a guess: 1.72 m from cam01+cam02 and 1.86 m from cam02+cam03.
 TEST(UvTextureFuse, CalibratedPhotosOfOneMomentGiveOneBodyOfTheMansOwnSize) {
   NEED_MODEL();
   NEED_POSE_MODELS();

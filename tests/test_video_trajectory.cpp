@@ -346,11 +346,10 @@ TEST(VideoTrajectory, Pose2SimEachCameraOnItsOwnAgainstTheLabKeypoints) {
     EXPECT_LT(calibrated.median, 0.20) << cam;
     EXPECT_LT(median(soles), 0.05) << cam;
     EXPECT_LT(median(soles2), 0.05) << cam;
-    // Without calibration the depth along the ray jumps by some 15 cm at one frame of cam02 (the
-    // frame moves with float rounding in the pose network: 7.7 cm before the depthwise layer of
-    // lib/perception/depthwise_convolution, 10.1 cm after, while cam03 went 16.2 -> 13.7 cm with
-    // calibration), so the guard has that much room.
-    EXPECT_LT(aligned.median, 0.11) << cam;
+    // Without calibration the depth along the ray jumps by some 15 cm at one frame of cam02, and
+    // which frame moves with float rounding in the pose network (AVX2 and AVX-512 round apart): the
+    // aligned median measures 5.7-10.1 cm across the cameras, and the guard leaves 3 cm for that.
+    EXPECT_LT(aligned.median, 0.13) << cam;
   }
 }
 
@@ -383,7 +382,7 @@ TEST(VideoTrajectory, Sports2dTheWalkTravelsOnTheFloor) {
   EXPECT_GT(forward, 0.9 * (forward + backward));
   // On the roof of the box (frames 30..150) his feet are on the floor found from them. After he
   // jumps down, the grass becomes the floor, but with the default field of view (half the real
-  // focal length here) his running feet end up well off it: printed, not yet asserted (issue 13).
+  // focal length here) his running feet end up well off it: printed, not asserted.
   std::vector<double> onRoof;
   for (std::size_t i = 30; i < 150; ++i)
     if (hasPerson(frames[i])) onRoof.push_back(lowerSole(frames[i]));
@@ -394,7 +393,7 @@ TEST(VideoTrajectory, Sports2dTheWalkTravelsOnTheFloor) {
     if (hasPerson(frames[i])) onGrass.push_back(lowerSole(frames[i]));
   std::printf("Sports2D, frames 205.. (on the grass): lower sole %.1f cm from the floor (median)\n", 100 * median(onGrass));
 
-  // trajectory=false: today's hips-centred skeletons.
+  // trajectory=false: hips-centred skeletons.
   const auto centred = estimate(video, "trajectory=false");
   for (std::size_t i = 0; i < centred.size(); i += 20)
     if (hasPerson(centred[i])) {
