@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <chrono>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -24,7 +25,10 @@ inline std::string readText(const std::string& p) {
 
 inline std::string writeTemp(const std::string& name, const std::string& text) {
   const char* tmp = std::getenv("TMPDIR");
-  std::string p = std::string(tmp ? tmp : "/tmp") + "/at_test_" + std::to_string(::getpid()) + "_" + name;
+  // The process id and its start time: a later process given the same id finds nothing of this one's.
+  static const std::string run = std::to_string(::getpid()) + "_" +
+                                 std::to_string(std::chrono::system_clock::now().time_since_epoch().count() % 1000000007);
+  std::string p = std::string(tmp ? tmp : "/tmp") + "/at_test_" + run + "_" + name;
   std::ofstream(p, std::ios::binary) << text;
   return p;
 }

@@ -77,12 +77,12 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < photos.size(); ++i) {
     const cv::Mat p = cv::imread(photos[i], cv::IMREAD_COLOR);
     if (p.empty()) fail(photos[i] + ": not an image");
-    top.push_back(tile(p, "photo " + std::to_string(i + 1) + " of the target"));
+    top.push_back(tile(p, "photo " + std::to_string(i + 1)));
   }
   if (!motion.empty()) {
     const cv::Mat m = cv::imread(motion, cv::IMREAD_COLOR);
     if (m.empty()) fail(motion + ": not an image");
-    top.push_back(tile(m, "the source motion"));
+    top.push_back(tile(m, "source motion"));
   }
   cv::VideoCapture capture(video);
   std::vector<cv::Mat> all;
@@ -90,7 +90,7 @@ int main(int argc, char** argv) {
   if (all.empty()) fail(video + ": no frames could be read");
   for (int k = 0; k < frames; ++k) {
     const std::size_t index = frames == 1 ? 0 : (all.size() - 1) * k / (frames - 1);
-    bottom.push_back(tile(all[index], "output, frame " + std::to_string(index)));
+    bottom.push_back(tile(all[index], "output " + std::to_string(index)));
   }
   const int width = std::max(rowWidth(top), rowWidth(bottom));
   std::vector<cv::Mat> rows;
