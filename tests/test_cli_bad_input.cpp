@@ -324,6 +324,20 @@ TEST_F(BadInput, AKilledRunLeavesTheOldOutputIntact) {
   EXPECT_TRUE(killedUnderWay("transfer --target " + dir_ + "/skier.target --motion " + heldVideo + " --size 64x48 -o " + video,
                              d + "/.walk.webm.part"));
   EXPECT_EQ(md5(video), rendered) << "transfer";
+  // PNG frames: the earlier run's stay as they are until the new run's are all written.
+  const std::string frames = d + "/f%04d.png";
+  ASSERT_EQ(run("transfer --target " + dir_ + "/skier.target --motion " + walk + " --size 64x48 -o " + frames).code, 0);
+  const std::string first = md5(d + "/f0000.png");
+  ASSERT_TRUE(fileExists(d + "/f0085.png"));
+  EXPECT_TRUE(killedUnderWay("transfer --target " + dir_ + "/skier.target --motion " + heldVideo + " --size 64x48 -o " + frames,
+                             d + "/.f_04d.png.part"));
+  EXPECT_EQ(md5(d + "/f0000.png"), first) << "transfer to PNG frames";
+  EXPECT_TRUE(fileExists(d + "/f0085.png"));
+  // A complete run of fewer frames leaves only its own.
+  ASSERT_EQ(run("transfer --target " + dir_ + "/skier.target --motion " + walk + " --fps 10 --size 64x48 -o " + frames).code, 0);
+  EXPECT_TRUE(fileExists(d + "/f0020.png"));
+  EXPECT_FALSE(fileExists(d + "/f0085.png"));
+  EXPECT_FALSE(fs::exists(d + "/.f_04d.png.part"));
 
   // A target profile: the old folder stays whole until the new one is complete.
   const std::string profile = dir_ + "/skier.target/profile.json";

@@ -192,7 +192,7 @@ int cmdTransfer(int argc, char** argv) {
   else if (format == "webm")
     line += " ! vp8enc deadline=1 cpu-used=8 ! webmmux name=mux" + sink;
   else
-    line += " ! video/x-raw,format=RGBA ! pngenc ! multifilesink name=output location=" + inQuotes(out);
+    line += " ! video/x-raw,format=RGBA ! pngenc ! multifilesink name=output location=" + inQuotes(output.writePath());
 
   GstElement* pipeline = launchPipeline(line);
   struct Unref {

@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -315,6 +316,15 @@ void refuseOutputOverInputs(const std::string& output, const std::vector<std::st
   }
 }
 
+namespace {
+// The name of frame `i` of a pattern (frame_%04d.png); the pattern's one number is all it takes.
+std::string patternFrame(const std::string& pattern, int i) {
+  char name[4096];
+  std::snprintf(name, sizeof name, pattern.c_str(), i);
+  return name;
+}
+}  // namespace
+
 OutputFile::OutputFile(std::string path, const std::vector<std::string>& inputs) : path_(std::move(path)) {
   namespace fs = std::filesystem;
   refuseOutputOverInputs(path_, inputs);
@@ -322,41 +332,60 @@ OutputFile::OutputFile(std::string path, const std::vector<std::string>& inputs)
   struct stat st {};
   const bool exists = ::stat(path_.c_str(), &st) == 0;
   if (exists && S_ISDIR(st.st_mode)) throw PipelineFailure(path_ + ": is a folder, not a file");
-  if (pattern_ || (exists && !S_ISREG(st.st_mode))) {
-    write_ = path_;  // a device, a pipe, or a pattern: written where it is
+  const fs::path p(path_);
+  if (pattern_) {
+    // The frames go to a hidden folder beside them, and into place when all are written: the
+    // frames of an earlier run stay as they were until then.
+    if (p.parent_path().string().find('%') != std::string::npos)
+      throw PipelineFailure(path_ + ": the frame number goes in the file's name, not in a folder's");
+    const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+    if (!fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
+      throw PipelineFailure(path_ + ": cannot write here (" + dir.string() + " is not a writable folder)");
+    std::string folder = "." + p.filename().string() + ".part";
+    std::replace(folder.begin(), folder.end(), '%', '_');
+    partFolder_ = (dir / folder).string();
+    std::error_code ec;
+    fs::remove_all(partFolder_, ec);
+    if (!fs::create_directory(partFolder_, ec) || ec)
+      throw PipelineFailure(path_ + ": cannot write here (" + (ec ? ec.message() : std::string("cannot make a folder")) + ")");
+    write_ = (fs::path(partFolder_) / p.filename()).string();
+    return;
+  }
+  if (exists && !S_ISREG(st.st_mode)) {
+    write_ = path_;  // a device or a pipe: written where it is
   } else {
-    const fs::path p(path_);
     write_ = (p.parent_path() / ("." + p.filename().string() + ".part")).string();
   }
   // Can the place be written at all? Say so now, not after the first frames.
-  FILE* f = nullptr;
-  if (pattern_) {
-    const fs::path dir = fs::path(path_).parent_path().empty() ? fs::path(".") : fs::path(path_).parent_path();
-    if (!fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
-      throw PipelineFailure(path_ + ": cannot write here (" + dir.string() + " is not a writable folder)");
-    return;
-  }
-  f = std::fopen(write_.c_str(), write_ == path_ ? "a" : "w");
+  FILE* f = std::fopen(write_.c_str(), write_ == path_ ? "a" : "w");
   if (!f) throw PipelineFailure(path_ + ": cannot write here (" + std::strerror(errno) + ")");
   std::fclose(f);
 }
 
 OutputFile::~OutputFile() {
   if (committed_) return;
-  if (pattern_) {  // the frames of this run: multifilesink counts from 0
-    for (int i = 0;; ++i) {
-      char name[4096];
-      std::snprintf(name, sizeof name, path_.c_str(), i);
-      if (std::remove(name) != 0) break;
-    }
-  } else if (write_ != path_) {
-    std::remove(write_.c_str());
-  }
+  std::error_code ec;
+  if (pattern_) std::filesystem::remove_all(partFolder_, ec);
+  else if (write_ != path_) std::remove(write_.c_str());
 }
 
 void OutputFile::commit() {
-  if (write_ != path_ && std::rename(write_.c_str(), path_.c_str()) != 0)
+  if (pattern_) {
+    // This run's frames (multifilesink counts from 0) into place, then the earlier run's frames
+    // past them removed: the frames there are this run's alone.
+    int i = 0;
+    for (;; ++i) {
+      const std::string from = patternFrame(write_, i);
+      if (::access(from.c_str(), F_OK) != 0) break;
+      if (std::rename(from.c_str(), patternFrame(path_, i).c_str()) != 0)
+        throw PipelineFailure(patternFrame(path_, i) + ": cannot write (" + std::strerror(errno) + ")");
+    }
+    while (std::remove(patternFrame(path_, i).c_str()) == 0) ++i;
+    std::error_code ec;
+    std::filesystem::remove_all(partFolder_, ec);
+  } else if (write_ != path_ && std::rename(write_.c_str(), path_.c_str()) != 0) {
     throw PipelineFailure(path_ + ": cannot write (" + std::strerror(errno) + ")");
+  }
   committed_ = true;
 }
 

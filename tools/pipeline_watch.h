@@ -83,8 +83,8 @@ void refuseOutputOverInputs(const std::string& output, const std::vector<std::st
 
 // An output file written under a temporary name beside it (NAME.part) and renamed when complete,
 // so that a failed or killed run never leaves a file that looks finished. Devices and pipes
-// (/dev/null, /dev/stdout) are written directly. A PNG pattern (frame_%04d.png) is written in
-// place and its frames removed on failure.
+// (/dev/null, /dev/stdout) are written directly. A PNG pattern (frame_%04d.png) is written into a
+// hidden folder beside it (.frame__04d.png.part/) and its frames moved into place when complete.
 class OutputFile {
  public:
   // Checks at once that the place can be written and is none of `inputs` (throws PipelineFailure
@@ -96,7 +96,7 @@ class OutputFile {
   const std::string& writePath() const { return write_; }  // where the pipeline writes
   void commit();                                            // the run succeeded
  private:
-  std::string path_, write_;
+  std::string path_, write_, partFolder_;
   bool committed_ = false, pattern_ = false;
 };
 
