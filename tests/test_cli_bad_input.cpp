@@ -217,7 +217,11 @@ TEST_F(BadInput, ProgressIsOneLinePerTenthInALog) {
 
 namespace {
 
-std::string md5(const std::string& file) { return shell("md5sum < '" + file + "'"); }
+// The file's digest; a missing file fails the test (and digests to nothing alike).
+std::string md5(const std::string& file) {
+  EXPECT_TRUE(fileExists(file)) << file;
+  return fileExists(file) ? shell("md5sum < '" + file + "'") : "missing " + file;
+}
 
 // A run refused before any work because its output is one of its inputs: status 1, quickly, the
 // error naming the output and the input, the input unchanged byte for byte.
@@ -274,6 +278,14 @@ TEST_F(BadInput, NoCommandWritesOverItsInput) {
   const std::string photo = d + "/me.jpg";
   fs::copy_file(dataDir() + "/images/coco_skier/000000000785.jpg", photo, fs::copy_options::overwrite_existing);
   expectRefusedOverInput("target " + photo + " -o " + photo, photo, photo);
+  // A profile folder is replaced whole: photos inside it would go with the old one.
+  const std::string inside = d + "/me.target";
+  fs::create_directories(inside);
+  fs::copy_file(photo, inside + "/front.jpg", fs::copy_options::overwrite_existing);
+  const Result held = run("target " + inside + "/front.jpg -o " + inside);
+  EXPECT_EQ(held.code, 1) << held.output;
+  EXPECT_NE(held.output.find("error: " + inside + ": holds the input " + inside + "/front.jpg;"), std::string::npos) << held.output;
+  EXPECT_TRUE(fileExists(inside + "/front.jpg"));
   if (fileExists(calibration) && fileExists(cam01)) {
     expectRefusedOverInput("refine --motion " + json + " --performer " + target + " --calibration " + calibration +
                                " --view cam01=" + cam01 + " -o " + json,
@@ -295,6 +307,28 @@ TEST_F(BadInput, NoCommandWritesOverItsInput) {
   const std::string poses = d + "/poses.json";
   std::ofstream(poses) << "{\"frames\": [{\"rotations\": [], \"translation\": [0, 0, 0]}]}\n";
   expectRefusedOverInput("model export --pose " + poses + " -o " + poses, poses, poses);
+}
+
+// Outputs that are not files in a folder are written as they are: a named pipe to its reader,
+// /dev/stdout to wherever it leads.
+TEST_F(BadInput, PipesAndStandardOutputAreWrittenDirectly) {
+  const std::string d = dir_ + "/direct";
+  fs::create_directories(d);
+  const std::string walk = dataDir() + "/mocap/cmu/02_01.bvh";
+  const std::string pipe = d + "/walk.json";
+  ASSERT_EQ(runLine("rm -f " + pipe + " && mkfifo " + pipe).code, 0);
+  const Result r = runLine("timeout 60 cat " + pipe + " > " + d + "/got.json & timeout 60 " + std::string(ACTIONTRANSFER_EXE) +
+                           " retarget --motion " + walk + " -o " + pipe + "; wait");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(readText(d + "/got.json").find("\"frames\""), std::string::npos) << r.output;
+  EXPECT_FALSE(fileExists(d + "/.walk.json.part"));
+  const Result o = runLine(std::string(ACTIONTRANSFER_EXE) + " model export -o /dev/stdout > " + d + "/body.obj");
+  EXPECT_EQ(o.code, 0) << o.output;
+  EXPECT_NE(readText(d + "/body.obj").find("\nv "), std::string::npos);
+  // A usage error after the output was opened leaves no temporary name.
+  const Result u = run("retarget --motion " + walk + " -o " + d + "/w.json --smoothing 2");
+  EXPECT_EQ(u.code, 2) << u.output;
+  EXPECT_FALSE(fileExists(d + "/.w.json.part"));
 }
 
 // A run killed half way leaves the output it would replace as it was: it writes under a
@@ -373,7 +407,9 @@ TEST_F(BadInput, OnlyTheToolSpeaks) {
       // Every line is the tool's own: no "[ WARN:0@0.1] global ... imread_(...)".
       std::istringstream lines(r.output);
       for (std::string line; std::getline(lines, line);)
-        if (!line.empty()) EXPECT_EQ(line.rfind("actiontransfer: ", 0), 0u) << args << ": '" << line << "'";
+        if (!line.empty()) {
+          EXPECT_EQ(line.rfind("actiontransfer: ", 0), 0u) << args << ": '" << line << "'";
+        }
     }
   }
   // --verbose lets the library's own line through as well.

@@ -88,6 +88,7 @@ GstElement* make(const char* factory, GstElement* bin, const char* name = nullpt
     const std::string package = debianPackageOfElement(factory);
     std::fprintf(stderr, "actiontransfer: error: the GStreamer element %s is not installed%s%s\n", factory,
                  package.empty() ? "" : ": install ", package.c_str());
+    discardUnfinishedOutputs();
     std::exit(1);
   }
   gst_bin_add(GST_BIN(bin), e);
@@ -124,8 +125,9 @@ int cmdRetarget(int argc, char** argv) {
   // Every output under a temporary name until the run is complete; none may be an input.
   std::vector<std::unique_ptr<OutputFile>> files;
   try {
-    for (const auto& o : a.outputs) {
+    for (const auto& o : a.outputs)
       if (std::count(a.outputs.begin(), a.outputs.end(), o) > 1) usageError("-o " + o + " is given twice", kRetargetUsage);
+    for (const auto& o : a.outputs) {
       files.push_back(std::make_unique<OutputFile>(o, std::vector<std::string>{a.get("--motion"), a.get("--target-skeleton")}));
     }
   } catch (const PipelineFailure& e) {
@@ -344,7 +346,11 @@ int cmdModel(int argc, char** argv) {
       }
       OutputFile file(out, {});
       const at::BodyModel m = at::importMakeHuman(makehuman);
-      at::saveBodyModel(m, file.writePath());
+      try {
+        at::saveBodyModel(m, file.writePath());
+      } catch (const at::InputError&) {
+        throw at::InputError(out, 0, "cannot write the model file");
+      }
       file.commit();
       std::printf("wrote %s: %d skin vertices, %zu triangles, %zu shape directions\n", out.c_str(), m.skinVertices,
                   m.triangles.size(), m.shapeDirections.size());
@@ -402,7 +408,11 @@ int cmdModel(int argc, char** argv) {
       }
       Eigen::MatrixXd data(static_cast<Eigen::Index>(samples.size()), at::PosePrior::kDims);
       for (std::size_t i = 0; i < samples.size(); ++i) data.row(i) = samples[i].transpose();
-      at::savePosePrior(at::learnPosePrior(data, 8), file.writePath());
+      try {
+        at::savePosePrior(at::learnPosePrior(data, 8), file.writePath());
+      } catch (const at::InputError&) {
+        throw at::InputError(out, 0, "cannot write the file");
+      }
       file.commit();
       std::printf("wrote %s: 8 components from %zu poses of %zu files\n", out.c_str(), samples.size(), files.size());
       return 0;
@@ -445,7 +455,11 @@ int cmdModel(int argc, char** argv) {
           writeImageFile(name, at::drawBodyViews(m, v), {model, pose});
         } else {
           OutputFile file(name, {model, pose});
-          at::writeObj(file.writePath(), m, v, sequence ? "frame " + std::to_string(f) : "");
+          try {
+            at::writeObj(file.writePath(), m, v, sequence ? "frame " + std::to_string(f) : "");
+          } catch (const at::InputError&) {
+            throw at::InputError(name, 0, "cannot write the file");
+          }
           file.commit();
         }
         if (!sequence || f + 1 == frames.size())
@@ -530,7 +544,10 @@ bool takeVerbose(int& argc, char** argv) {
   return verbose;
 }
 
-void quietLibraryLog(const gchar*, GLogLevelFlags, const gchar*, gpointer) {}
+// Warnings, criticals and messages go unsaid; an error (fatal: GLib aborts after it) is still said.
+void quietLibraryLog(const gchar* domain, GLogLevelFlags level, const gchar* message, gpointer data) {
+  if (level & (G_LOG_LEVEL_ERROR | G_LOG_FLAG_FATAL)) g_log_default_handler(domain, level, message, data);
+}
 
 int main(int argc, char** argv) {
   if (takeVerbose(argc, argv)) {

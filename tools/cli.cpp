@@ -30,6 +30,7 @@ std::string env(const char* name, const char* fallback) {
 
 [[noreturn]] void usageError(const std::string& what, const char* usage) {
   std::fprintf(stderr, "actiontransfer: %s\n\n%s", what.c_str(), usage);
+  discardUnfinishedOutputs();
   std::exit(2);
 }
 

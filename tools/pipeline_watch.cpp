@@ -9,12 +9,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <sys/stat.h>
 #include <utility>
 
@@ -151,7 +153,16 @@ bool PipelineWatch::isOutput(GstObject* src) const {
   return false;
 }
 
-void PipelineWatch::fail(const std::string& what) const { throw PipelineFailure(what); }
+void PipelineWatch::fail(const std::string& what) const {
+  // filesink quotes the name it writes (.NAME.part); the user knows NAME.
+  std::string said = what;
+  const std::string name = std::filesystem::path(files_.output).filename().string();
+  if (!name.empty()) {
+    const std::string part = "." + name + ".part";
+    for (std::size_t at; (at = said.find(part)) != std::string::npos;) said.replace(at, part.size(), name);
+  }
+  throw PipelineFailure(said);
+}
 
 bool PipelineWatch::poll(GstClockTime wait) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::nanoseconds(wait);
@@ -290,29 +301,63 @@ bool sameFile(const std::string& a, const std::string& b) {
 }
 }  // namespace
 
+namespace {
+// A frame pattern's one number: "frame_%04d.png" -> prefix "frame_", suffix ".png"; false for a
+// name with no '%', or with anything but one %d or %0Nd.
+bool splitPattern(const std::string& name, std::string& prefix, std::string& suffix) {
+  const auto at = name.find('%');
+  if (at == std::string::npos) return false;
+  std::size_t k = at + 1;
+  while (k < name.size() && std::isdigit(static_cast<unsigned char>(name[k]))) ++k;
+  if (k >= name.size() || name[k] != 'd' || k - at > 4 || name.find('%', k) != std::string::npos) return false;
+  prefix = name.substr(0, at), suffix = name.substr(k + 1);
+  return true;
+}
+}  // namespace
+
 void refuseOutputOverInputs(const std::string& output, const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
   if (output.empty()) return;
   struct stat st {};
-  // Devices and pipes (/dev/null, /dev/stdout) are not files a run could destroy.
+  // Devices and pipes (/dev/null, /dev/stdout to a terminal) are not files a run could destroy.
   if (::stat(output.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode)) return;
-  const bool pattern = output.find('%') != std::string::npos;
+  std::error_code ec;
+  const fs::path out(output);
+  std::string prefix, suffix;
+  const bool pattern = splitPattern(out.filename().string(), prefix, suffix);
   for (const std::string& input : inputs) {
     if (input.empty()) continue;
     bool same = sameFile(output, input);
-    if (!same && pattern) {  // frame_%04d.png against frame_0003.png
-      const std::filesystem::path in(input), out(output);
-      std::error_code ec;
-      if (std::filesystem::weakly_canonical(in.parent_path().empty() ? "." : in.parent_path(), ec) ==
-          std::filesystem::weakly_canonical(out.parent_path().empty() ? "." : out.parent_path(), ec)) {
-        const std::string name = out.filename().string(), inName = in.filename().string();
-        const auto at = name.find('%');
-        const auto d = name.find('d', at);
-        same = d != std::string::npos && inName.size() > at + (name.size() - d - 1) && inName.compare(0, at, name, 0, at) == 0 &&
-               inName.compare(inName.size() - (name.size() - d - 1), std::string::npos, name, d + 1) == 0;
+    const fs::path in(input);
+    if (!same && pattern) {  // frame_%04d.png against frame_0003.png: the same folder, digits between
+      const fs::path inDir = fs::weakly_canonical(in.parent_path().empty() ? "." : in.parent_path(), ec);
+      const fs::path outDir = fs::weakly_canonical(out.parent_path().empty() ? "." : out.parent_path(), ec);
+      const std::string name = in.filename().string();
+      if (inDir == outDir && name.size() > prefix.size() + suffix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
+          name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+        const std::string digits = name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+        same = std::all_of(digits.begin(), digits.end(), [](unsigned char c) { return std::isdigit(c); });
       }
     }
     if (same)
       throw PipelineFailure(output + ": is the input " + input + "; writing it would destroy the input (give another output name)");
+  }
+}
+
+void refuseInputsInsideFolder(const std::string& folder, const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path dir = fs::weakly_canonical(folder, ec);
+  if (ec || dir.empty()) return;
+  for (const std::string& input : inputs) {
+    if (input.empty()) continue;
+    const fs::path in = fs::weakly_canonical(input, ec);
+    if (ec) continue;
+    auto d = dir.begin(), i = in.begin();
+    while (d != dir.end() && i != in.end() && *d == *i) ++d, ++i;
+    if (d == dir.end() || (std::next(d) == dir.end() && d->empty()))
+      throw PipelineFailure(folder + ": holds the input " + input +
+                            "; the new folder replaces it whole, which would delete the input (give another output name)");
   }
 }
 
@@ -325,6 +370,33 @@ std::string patternFrame(const std::string& pattern, int i) {
 }
 }  // namespace
 
+namespace {
+// The outputs under way, so that a usage error's exit (which runs no destructors) removes their
+// temporary names too.
+std::set<OutputFile*>& unfinishedOutputs() {
+  static std::set<OutputFile*> outputs;
+  return outputs;
+}
+
+// Names of the system's own files (/dev/stdout, /dev/null, /proc/self/fd/1): written where they
+// are, whatever they lead to.
+bool systemName(const std::string& path) {
+  std::error_code ec;
+  const std::string p = std::filesystem::absolute(path, ec).lexically_normal().string();
+  return p.rfind("/dev/", 0) == 0 || p.rfind("/proc/", 0) == 0;
+}
+}  // namespace
+
+static std::set<OutputFolder*>& unfinishedFolders() {
+  static std::set<OutputFolder*> folders;
+  return folders;
+}
+
+void discardUnfinishedOutputs() {
+  for (OutputFile* o : std::set<OutputFile*>(unfinishedOutputs())) o->discard();
+  for (OutputFolder* o : std::set<OutputFolder*>(unfinishedFolders())) o->discard();
+}
+
 OutputFile::OutputFile(std::string path, const std::vector<std::string>& inputs) : path_(std::move(path)) {
   namespace fs = std::filesystem;
   refuseOutputOverInputs(path_, inputs);
@@ -336,8 +408,9 @@ OutputFile::OutputFile(std::string path, const std::vector<std::string>& inputs)
   if (pattern_) {
     // The frames go to a hidden folder beside them, and into place when all are written: the
     // frames of an earlier run stay as they were until then.
-    if (p.parent_path().string().find('%') != std::string::npos)
-      throw PipelineFailure(path_ + ": the frame number goes in the file's name, not in a folder's");
+    std::string prefix, suffix;
+    if (!splitPattern(p.filename().string(), prefix, suffix))
+      throw PipelineFailure(path_ + ": a frame pattern has one %d or %04d in the file's name, and no other '%'");
     const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
     if (!fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
       throw PipelineFailure(path_ + ": cannot write here (" + dir.string() + " is not a writable folder)");
@@ -349,21 +422,30 @@ OutputFile::OutputFile(std::string path, const std::vector<std::string>& inputs)
     if (!fs::create_directory(partFolder_, ec) || ec)
       throw PipelineFailure(path_ + ": cannot write here (" + (ec ? ec.message() : std::string("cannot make a folder")) + ")");
     write_ = (fs::path(partFolder_) / p.filename()).string();
+    unfinishedOutputs().insert(this);
     return;
   }
-  if (exists && !S_ISREG(st.st_mode)) {
-    write_ = path_;  // a device or a pipe: written where it is
-  } else {
-    write_ = (p.parent_path() / ("." + p.filename().string() + ".part")).string();
+  if ((exists && !S_ISREG(st.st_mode)) || systemName(path_)) {
+    // A device, a pipe, or the system's name for one: written where it is. Opening a pipe to try
+    // it would wait for its reader and then hand that reader an end of file.
+    write_ = path_;
+    if (::access(path_.c_str(), W_OK) != 0) throw PipelineFailure(path_ + ": cannot write here (" + std::strerror(errno) + ")");
+    return;
   }
+  write_ = (p.parent_path() / ("." + p.filename().string() + ".part")).string();
   // Can the place be written at all? Say so now, not after the first frames.
-  FILE* f = std::fopen(write_.c_str(), write_ == path_ ? "a" : "w");
+  FILE* f = std::fopen(write_.c_str(), "w");
   if (!f) throw PipelineFailure(path_ + ": cannot write here (" + std::strerror(errno) + ")");
   std::fclose(f);
+  unfinishedOutputs().insert(this);
 }
 
-OutputFile::~OutputFile() {
+OutputFile::~OutputFile() { discard(); }
+
+void OutputFile::discard() {
+  unfinishedOutputs().erase(this);
   if (committed_) return;
+  committed_ = true;  // nothing left to remove
   std::error_code ec;
   if (pattern_) std::filesystem::remove_all(partFolder_, ec);
   else if (write_ != path_) std::remove(write_.c_str());
@@ -387,6 +469,7 @@ void OutputFile::commit() {
     throw PipelineFailure(path_ + ": cannot write (" + std::strerror(errno) + ")");
   }
   committed_ = true;
+  unfinishedOutputs().erase(this);
 }
 
 void writeFileWhole(const std::string& path, const std::string& bytes, const std::vector<std::string>& inputs) {
@@ -414,6 +497,7 @@ void writeImageFile(const std::string& path, const cv::Mat& image, const std::ve
 OutputFolder::OutputFolder(std::string path, const std::vector<std::string>& inputs) : path_(std::move(path)) {
   namespace fs = std::filesystem;
   refuseOutputOverInputs(path_, inputs);
+  refuseInputsInsideFolder(path_, inputs);
   std::error_code ec;
   if (fs::exists(path_, ec) && !fs::is_directory(path_, ec)) throw PipelineFailure(path_ + ": exists and is not a folder");
   fs::path p = fs::path(path_).lexically_normal();
@@ -422,11 +506,16 @@ OutputFolder::OutputFolder(std::string path, const std::vector<std::string>& inp
   fs::remove_all(write_, ec);
   if (!fs::create_directories(write_, ec) || ec)
     throw PipelineFailure(path_ + ": cannot write here (" + (ec ? ec.message() : std::string("cannot make a folder")) + ")");
+  unfinishedFolders().insert(this);
 }
 
-OutputFolder::~OutputFolder() {
+OutputFolder::~OutputFolder() { discard(); }
+
+void OutputFolder::discard() {
+  unfinishedFolders().erase(this);
   std::error_code ec;
   if (!committed_) std::filesystem::remove_all(write_, ec);
+  committed_ = true;
 }
 
 void OutputFolder::commit() {
@@ -434,11 +523,14 @@ void OutputFolder::commit() {
   std::error_code ec;
   const std::string old = write_ + ".old";
   const bool replacing = fs::exists(path_, ec);
+  fs::remove_all(old, ec);  // left by a run killed between the two renames
+  ec.clear();
   if (replacing) fs::rename(path_, old, ec);
   if (!ec) fs::rename(write_, path_, ec);
   if (ec) throw PipelineFailure(path_ + ": cannot put the new profile in place (" + ec.message() + ")");
   if (replacing) fs::remove_all(old, ec);
   committed_ = true;
+  unfinishedFolders().erase(this);
 }
 
 Progress::Progress() : terminal_(isatty(STDERR_FILENO)), lastLine_(std::chrono::steady_clock::now()) { activeProgress = this; }

@@ -81,9 +81,17 @@ void runPipeline(GstElement* pipeline, const PipelineFiles& files, const guint64
 // frame files by name.
 void refuseOutputOverInputs(const std::string& output, const std::vector<std::string>& inputs);
 
+// Throws PipelineFailure when one of `inputs` lies inside `folder`, an output folder that is
+// replaced whole (a target profile): the input would go with the old folder.
+void refuseInputsInsideFolder(const std::string& folder, const std::vector<std::string>& inputs);
+
+// Removes the temporary names of every OutputFile not yet committed: for an exit that runs no
+// destructors (a usage error).
+void discardUnfinishedOutputs();
+
 // An output file written under a temporary name beside it (NAME.part) and renamed when complete,
 // so that a failed or killed run never leaves a file that looks finished. Devices and pipes
-// (/dev/null, /dev/stdout) are written directly. A PNG pattern (frame_%04d.png) is written into a
+// (/dev/null, /dev/stdout, anything under /dev/ or /proc/) are written directly. A PNG pattern (frame_%04d.png) is written into a
 // hidden folder beside it (.frame__04d.png.part/) and its frames moved into place when complete.
 class OutputFile {
  public:
@@ -95,6 +103,7 @@ class OutputFile {
   OutputFile& operator=(const OutputFile&) = delete;
   const std::string& writePath() const { return write_; }  // where the pipeline writes
   void commit();                                            // the run succeeded
+  void discard();                                           // what was written removed, not committed
  private:
   std::string path_, write_, partFolder_;
   bool committed_ = false, pattern_ = false;
@@ -117,6 +126,7 @@ class OutputFolder {
   OutputFolder& operator=(const OutputFolder&) = delete;
   const std::string& writePath() const { return write_; }
   void commit();
+  void discard();  // the partial folder removed, not committed
 
  private:
   std::string path_, write_;

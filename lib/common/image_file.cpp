@@ -5,6 +5,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <mutex>
 
 #include <fcntl.h>
 
@@ -23,10 +24,10 @@ namespace {
 // --verbose), they are sent to /dev/null for the moment of the read; the error thrown says it.
 class QuietDecoders {
  public:
-  QuietDecoders() {
+  QuietDecoders() : lock_(mutex()) {
     if (cv::utils::logging::getLogLevel() >= cv::utils::logging::LOG_LEVEL_WARNING) return;
     std::fflush(stderr);
-    saved_ = ::dup(STDERR_FILENO);
+    saved_ = ::fcntl(STDERR_FILENO, F_DUPFD_CLOEXEC, 0);
     const int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
     if (saved_ >= 0 && null >= 0) ::dup2(null, STDERR_FILENO);
     if (null >= 0) ::close(null);
@@ -41,6 +42,12 @@ class QuietDecoders {
   QuietDecoders& operator=(const QuietDecoders&) = delete;
 
  private:
+  // One read at a time, so that two never restore each other's /dev/null.
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
   int saved_ = -1;
 };
 }  // namespace
