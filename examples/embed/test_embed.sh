@@ -3,6 +3,8 @@
 # GST_PLUGIN_PATH, skeletons in, RGBA frames out; and its error path (a body model that is not there).
 set -uo pipefail
 exe=$1 out=$2
+# Without the MakeHuman assets in the data folder the build makes no body model: nothing to embed.
+[ -f "${ACTIONTRANSFER_MODEL:-}" ] || { echo "SKIP: no body model at '${ACTIONTRANSFER_MODEL:-}' (the data folder's MakeHuman assets)"; exit 77; }
 result=$("$exe" 20 "$out/embed_middle.ppm" 2>&1) || { echo "FAIL: the example failed: $result"; exit 1; }
 echo "$result"
 echo "$result" | grep -q "^20 skeletons in, 20 frames out" || { echo "FAIL: not one frame per skeleton"; exit 1; }
