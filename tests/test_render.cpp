@@ -303,6 +303,51 @@ TEST(MeshRenderer, BackgroundsTransparentColourAndImage) {
   EXPECT_EQ(img.at<cv::Vec4b>(3, 3), cv::Vec4b(0, 0, 0, 0));
 }
 
+// Multisampled frames do their GL work only in the box the body's bones can reach: a box too
+// small would cut off a hand or a foot. Each pixel the exact (single-sample) IUV render gives
+// the body must be the body's in the multisampled mask too: framed, leaving the frame at the
+// side, and so near the camera that part of the body is behind it.
+TEST(MeshRenderer, TheMultisampledBodyIsNeverCutOff) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  Scene framed = makeScene(*x.renderer, 320, 240);
+  Scene leaving = framed;
+  leaving.camera.K(0, 2) += 0.5 * leaving.camera.width;  // the body half out at the frame's right
+  Scene near = framed;
+  near.camera.t = -near.camera.R * (near.translation + Eigen::Vector3d(0, 0.3, 0.35));  // inside the chest's reach
+  Background colour;
+  colour.kind = Background::Kind::Colour;
+  colour.colour = {10, 200, 30, 255};
+  int scene = 0;
+  for (const Scene* sc : {&framed, &leaving, &near}) {
+    RenderSettings rs;
+    rs.mode = RenderMode::Iuv;
+    const cv::Mat iuv = x.renderer->render(sc->pose, sc->translation, sc->camera, rs);
+    rs.mode = RenderMode::Mask;
+    x.renderer->setBackground(Background{});
+    const cv::Mat mask = x.renderer->render(sc->pose, sc->translation, sc->camera, rs);
+    rs.mode = RenderMode::Parts;
+    x.renderer->setBackground(colour);
+    const cv::Mat parts = x.renderer->render(sc->pose, sc->translation, sc->camera, rs);
+    save("render_never_cut_off_" + std::to_string(scene), parts);
+    std::vector<cv::Mat> ch;
+    cv::split(iuv, ch);
+    cv::Mat body = ch[0] > 0, interior;
+    cv::erode(body, interior, cv::Mat());  // a pixel with the body all round: no sample can miss it
+    const int bodyPixels = cv::countNonZero(body);
+    EXPECT_GT(bodyPixels, 500) << "scene " << scene;
+    const cv::Mat covered = alphaAbove(mask, 1);
+    EXPECT_EQ(cv::countNonZero(interior & ~covered), 0) << "scene " << scene << ": body pixels left out of the box";
+    // ... and where the body is not, the frame is its background.
+    int wrong = 0;
+    for (int y = 0; y < parts.rows; ++y)
+      for (int xx = 0; xx < parts.cols; ++xx)
+        if (!covered.at<std::uint8_t>(y, xx)) wrong += parts.at<cv::Vec4b>(y, xx) != cv::Vec4b(10, 200, 30, 255);
+    EXPECT_EQ(wrong, 0) << "scene " << scene;
+    ++scene;
+  }
+}
+
 TEST(MeshRenderer, StridesAndPixelOrders) {
   NEED_MODEL();
   auto x = open(GlBackend::Auto);

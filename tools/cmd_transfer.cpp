@@ -144,6 +144,9 @@ int cmdTransfer(int argc, char** argv) {
     }
     line += " person=" + inQuotes(a.get("--person"));
   }
+  // A video's pose estimation runs in its own thread, beside the fit and the render (and the
+  // encoder after the next queue): on two cores the stages overlap instead of taking turns.
+  if (!motionFile) line += " ! queue max-size-buffers=4 max-size-bytes=0 max-size-time=0";
   line += " ! skelretarget target=" + inQuotes(target);
   // In a calibration's world a motion keeps its own place (the target's own keypoints overlay the
   // real frames); otherwise the feet start where the target stood.

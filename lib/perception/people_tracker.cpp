@@ -165,10 +165,24 @@ void PeopleTracker::confirm(Track& t, double seconds) {
 }
 
 PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) {
-  // Everybody is followed with the lite model: numbers then do not depend on whom is chosen, and
-  // the lite model keeps hold of people through turns and flips at least as well (measured on the
-  // Sports2D clip: the man is kept in 45 of his last 80 frames, against 15 with the full model).
-  return otherModel_.run(rgb, t.next, false);
+  // Everybody else is followed with the lite model: numbers then do not depend on whom is chosen,
+  // and the lite model keeps hold of people through turns and flips at least as well (measured on
+  // the Sports2D clip: the man is kept in 45 of his last 80 frames, against 15 with the full
+  // model). The chosen person, once decided, is followed with the model asked for: its landmarks
+  // are the output, so one run a frame serves both (it was a lite run and then a full one). Where
+  // that run loses him, the lite model looks in the same place before he is let go.
+  t.rawIsChosenModel = false;
+  t.chosenModelLost = false;
+  const bool chosen = chosenId_ != 0 && t.id == chosenId_ && !chosenIsOther_;
+  if (chosen) {
+    PoseLandmarks l = chosenModel_.run(rgb, t.next, options_.pose.mask);
+    if (l.found && l.poseFlag >= options_.pose.minPoseFlag) {
+      t.rawIsChosenModel = true;
+      return l;
+    }
+    t.chosenModelLost = true;  // the same crop would lose him again below
+  }
+  return otherModel_.run(rgb, t.next, chosenIsOther_ && options_.pose.mask && chosenId_ != 0 && t.id == chosenId_);
 }
 
 bool PeopleTracker::choose(double seconds) {
@@ -349,14 +363,17 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   if (out.chosen >= 0) {
     // The chosen person's landmarks from the model asked for, where the tracker looked.
     PoseLandmarks& c = out.people[out.chosen];
-    // With the same model and no mask that is the tracking run again (the same crop, the same
-    // numbers): its raw landmarks are taken instead, which halves the cost of a frame.
     const Track* tracked = nullptr;
     for (const Track& t : tracks_)
       if (t.id == c.person && t.alive) tracked = &t;
-    PoseLandmarks full = chosenIsOther_ && !options_.pose.mask && tracked
-                             ? tracked->raw
-                             : chosenModel_.run(rgb, c.region, options_.pose.mask);
+    // Where this frame's tracking run was the chosen model's (with the mask if asked), its raw
+    // landmarks are taken; before the choice it takes one run more; where that model lost him
+    // and the lite one held him, the lite landmarks go out.
+    const bool sameRun =
+        tracked && (tracked->rawIsChosenModel || (chosenIsOther_ && (!options_.pose.mask || !tracked->raw.mask.empty())));
+    PoseLandmarks full = sameRun ? tracked->raw
+                         : tracked && tracked->chosenModelLost ? PoseLandmarks()
+                                                               : chosenModel_.run(rgb, c.region, options_.pose.mask);
     if (full.found && full.poseFlag >= minFlag) {
       if (wanted != outputId_) {
         for (auto& f : outputFilters_) f.reset();

@@ -5,8 +5,9 @@
 // region lands on somebody else (two regions on one body, or clothes that do not match the
 // person's colours) is dropped from that frame rather than handed another's identity, and found
 // again by detection and an appearance cue (hue-saturation histograms of the torso and legs).
-// Everybody is followed with the lite model (so numbers do not depend on whom is chosen); the
-// chosen person's landmarks then come from the model asked for, on the region the tracker found.
+// Everybody else is followed with the lite model (so numbers do not depend on whom is chosen);
+// the chosen person, once decided, with the model asked for, whose landmarks go out (one run a
+// frame for him).
 #pragma once
 
 #include <deque>
@@ -84,6 +85,8 @@ class PeopleTracker {
     int heightFrames = 0;
     int hits = 0;          // frames in a row seen
     PoseLandmarks raw;     // this frame's landmarks before the filters
+    bool rawIsChosenModel = false;  // ... from the chosen person's model (not the lite one)
+    bool chosenModelLost = false;   // the chosen model lost him in this frame (the lite one held him)
   };
   Track& newTrack(double seconds);
   void confirm(Track& t, double seconds);

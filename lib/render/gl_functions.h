@@ -12,6 +12,7 @@ namespace at {
   X(PFNGLGETINTEGERVPROC, GetIntegerv)                                                                  \
   X(PFNGLGETERRORPROC, GetError)                                                                        \
   X(PFNGLVIEWPORTPROC, Viewport)                                                                        \
+  X(PFNGLSCISSORPROC, Scissor)                                                                          \
   X(PFNGLCLEARCOLORPROC, ClearColor)                                                                    \
   X(PFNGLCLEARPROC, Clear)                                                                              \
   X(PFNGLENABLEPROC, Enable)                                                                            \

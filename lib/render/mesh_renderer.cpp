@@ -319,6 +319,25 @@ void MeshRenderer::setSurfaceOffsets(const std::vector<float>& offsets) {
 }
 
 void MeshRenderer::uploadVertices(const Vertices& shaped) {
+  // The bones' spheres: centre the mean of the vertices a bone moves, radius the farthest of them
+  // (pose blend shapes move vertices a little more: a margin then).
+  std::array<Eigen::Vector3d, kBodyJoints> sum;
+  std::array<int, kBodyJoints> count{};
+  sum.fill(Eigen::Vector3d::Zero());
+  for (int v = 0; v < model_.skinVertices; ++v)
+    for (const SkinWeight& w : model_.skinWeights[v])
+      if (w.weight > 0) sum[w.joint] += shaped.row(v).cast<double>().transpose(), ++count[w.joint];
+  for (int k = 0; k < kBodyJoints; ++k)
+    boneSpheres_[k] = count[k] ? Eigen::Vector4f((sum[k] / count[k]).x(), (sum[k] / count[k]).y(), (sum[k] / count[k]).z(), 0)
+                               : Eigen::Vector4f(0, 0, 0, -1);
+  for (int v = 0; v < model_.skinVertices; ++v)
+    for (const SkinWeight& w : model_.skinWeights[v])
+      if (w.weight > 0)
+        boneSpheres_[w.joint][3] =
+            std::max(boneSpheres_[w.joint][3], (shaped.row(v).transpose() - boneSpheres_[w.joint].head<3>()).norm());
+  const float margin = model_.poseDirections.size() > 0 ? 0.05f : 0.0f;
+  for (auto& sphere : boneSpheres_)
+    if (sphere[3] >= 0) sphere[3] += margin;
   // Smooth normals over the closed skin surface (area weighted), shared across UV seams.
   std::vector<Eigen::Vector3f> normals(model_.skinVertices, Eigen::Vector3f::Zero());
   for (const auto& t : model_.triangles) {
@@ -341,6 +360,31 @@ void MeshRenderer::uploadVertices(const Vertices& shaped) {
   gl_.BindBuffer(GL_ARRAY_BUFFER, 0);
 }
 
+cv::Rect MeshRenderer::coverage(const SkinningTransforms& bones, const Camera& camera, double clipNear) const {
+  const cv::Rect frame(0, 0, camera.width, camera.height);
+  double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
+  for (int k = 0; k < kBodyJoints; ++k) {
+    const Eigen::Vector4f& sphere = boneSpheres_[k];
+    if (sphere[3] < 0) continue;
+    const Eigen::Vector3d centre = camera.R * (bones[k] * sphere.head<3>().homogeneous()).cast<double>() + camera.t;
+    const double r = sphere[3];
+    if (centre.z() - r <= clipNear) return frame;  // reaches behind the near plane: no bound here
+    // The sphere's bounding cube, projected (every corner in front of the camera).
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d c = centre + r * Eigen::Vector3d(corner & 1 ? 1 : -1, corner & 2 ? 1 : -1, corner & 4 ? 1 : -1);
+      const double u = camera.K(0, 0) * c.x() / c.z() + camera.K(0, 1) * c.y() / c.z() + camera.K(0, 2);
+      const double v = camera.K(1, 1) * c.y() / c.z() + camera.K(1, 2);
+      x0 = std::min(x0, u), x1 = std::max(x1, u), y0 = std::min(y0, v), y1 = std::max(y1, v);
+    }
+  }
+  if (x1 < x0) return {};
+  // Two pixels more each way: rasterisation reaches the pixels a triangle's edge touches.
+  const double big = 1e6;
+  const cv::Rect box(cv::Point(static_cast<int>(std::floor(std::max(-big, x0))) - 2, static_cast<int>(std::floor(std::max(-big, y0))) - 2),
+                     cv::Point(static_cast<int>(std::ceil(std::min(big, x1))) + 3, static_cast<int>(std::ceil(std::min(big, y1))) + 3));
+  return box & frame;
+}
+
 void MeshRenderer::setAtlas(const cv::Mat& rgba) {
   if (rgba.empty() || rgba.type() != CV_8UC4) throw RenderError("the texture atlas must be an RGBA image");
   CurrentContext current(context_);
@@ -351,10 +395,23 @@ void MeshRenderer::setBackground(const Background& b) {
   if (b.kind == Background::Kind::Image && (b.image.empty() || b.image.type() != CV_8UC4))
     throw RenderError("the background image must be an RGBA image");
   background_ = b;
-  if (b.kind == Background::Kind::Image) {
-    CurrentContext current(context_);
-    uploadTexture(gl_, backgroundTexture_, b.image, false);
+  backgroundFrame_.release();  // scaled and uploaded at the first frame
+}
+
+void MeshRenderer::fitBackgroundToFrame(int width, int height, PixelOrder order) {
+  if (background_.kind != Background::Kind::Image) return;
+  if (backgroundFrame_.cols == width && backgroundFrame_.rows == height && backgroundOrder_ == order) return;
+  cv::Mat rgba = background_.image;
+  if (rgba.cols != width || rgba.rows != height) {
+    // Area averaging when shrinking (a plate from a phone photo into a smaller video), bilinear
+    // when enlarging.
+    const bool shrink = width < rgba.cols && height < rgba.rows;
+    cv::resize(background_.image, rgba, cv::Size(width, height), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
   }
+  uploadTexture(gl_, backgroundTexture_, rgba, false);
+  if (order == PixelOrder::BGRA) cv::cvtColor(rgba, backgroundFrame_, cv::COLOR_RGBA2BGRA);
+  else backgroundFrame_ = rgba.isContinuous() ? rgba : rgba.clone();
+  backgroundOrder_ = order;
 }
 
 void MeshRenderer::releaseTargets() {
@@ -410,26 +467,6 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
   const bool exact = s.mode == RenderMode::Iuv || s.mode == RenderMode::Depth;  // values, never blended
   ensureTargets(camera.width, camera.height, std::max(0, s.samples));
   const bool multisample = !exact && msaaFbo_ != 0;
-  gl_.BindFramebuffer(GL_FRAMEBUFFER, multisample ? msaaFbo_ : fbo_);
-  gl_.Viewport(0, 0, camera.width, camera.height);
-
-  const bool pictureMode = s.mode == RenderMode::Texture || s.mode == RenderMode::Parts || s.mode == RenderMode::Normals;
-  const Background::Kind bg = pictureMode ? background_.kind : Background::Kind::Transparent;
-  if (bg == Background::Kind::Colour)
-    gl_.ClearColor(background_.colour[0] / 255.0f, background_.colour[1] / 255.0f, background_.colour[2] / 255.0f,
-                   background_.colour[3] / 255.0f);
-  else
-    gl_.ClearColor(0, 0, 0, 0);
-  gl_.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  if (bg == Background::Kind::Image) {
-    gl_.Disable(GL_DEPTH_TEST);
-    gl_.Disable(GL_CULL_FACE);
-    gl_.UseProgram(backgroundProgram_);
-    gl_.ActiveTexture(GL_TEXTURE1);
-    gl_.BindTexture(GL_TEXTURE_2D, backgroundTexture_);
-    gl_.BindVertexArray(emptyVao_);
-    gl_.DrawArrays(GL_TRIANGLES, 0, 3);
-  }
 
   // Per frame: the pose's skinning transforms (and SMPL's pose blend shapes, when the model has them).
   const PosedSkeleton posed = forwardKinematics(model_, restJoints_, pose, translation);
@@ -446,42 +483,97 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
   worldToCamera.topRightCorner<3, 1>() = camera.t.cast<float>();
   const Eigen::Matrix4f projection = projectionFromIntrinsics(camera, s.clipNear, s.clipFar);
 
-  gl_.Enable(GL_DEPTH_TEST);
-  gl_.DepthFunc(GL_LESS);
-  // The image rows run top first (see projectionFromIntrinsics), which mirrors the winding.
-  gl_.Enable(GL_CULL_FACE);
-  gl_.FrontFace(GL_CW);
-  gl_.CullFace(GL_BACK);
-  gl_.UseProgram(program_);
-  gl_.UniformMatrix4fv(u_.bones, kBodyJoints, GL_FALSE, bones.data());
-  gl_.UniformMatrix4fv(u_.worldToCamera, 1, GL_FALSE, worldToCamera.data());
-  gl_.UniformMatrix4fv(u_.projection, 1, GL_FALSE, projection.data());
-  gl_.Uniform1i(u_.mode, static_cast<int>(s.mode));
-  gl_.Uniform2f(u_.depthRange, static_cast<float>(s.depthNear), static_cast<float>(s.depthFar));
-  gl_.ActiveTexture(GL_TEXTURE0);
-  gl_.BindTexture(GL_TEXTURE_2D, atlas_);
-  gl_.BindVertexArray(vao_);
-  gl_.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * model_.uvTriangles.size()), GL_UNSIGNED_INT, nullptr);
-  gl_.BindVertexArray(0);
-  gl_.UseProgram(0);
+  const bool pictureMode = s.mode == RenderMode::Texture || s.mode == RenderMode::Parts || s.mode == RenderMode::Normals;
+  const Background::Kind bg = pictureMode ? background_.kind : Background::Kind::Transparent;
+  auto drawBackground = [&] {
+    if (bg == Background::Kind::Colour)
+      gl_.ClearColor(background_.colour[0] / 255.0f, background_.colour[1] / 255.0f, background_.colour[2] / 255.0f,
+                     background_.colour[3] / 255.0f);
+    else
+      gl_.ClearColor(0, 0, 0, 0);
+    gl_.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    if (bg != Background::Kind::Image) return;
+    gl_.Disable(GL_DEPTH_TEST);
+    gl_.Disable(GL_CULL_FACE);
+    gl_.UseProgram(backgroundProgram_);
+    gl_.ActiveTexture(GL_TEXTURE1);
+    gl_.BindTexture(GL_TEXTURE_2D, backgroundTexture_);
+    gl_.BindVertexArray(emptyVao_);
+    gl_.DrawArrays(GL_TRIANGLES, 0, 3);
+  };
+  auto drawBody = [&] {
+    gl_.Enable(GL_DEPTH_TEST);
+    gl_.DepthFunc(GL_LESS);
+    // The image rows run top first (see projectionFromIntrinsics), which mirrors the winding.
+    gl_.Enable(GL_CULL_FACE);
+    gl_.FrontFace(GL_CW);
+    gl_.CullFace(GL_BACK);
+    gl_.UseProgram(program_);
+    gl_.UniformMatrix4fv(u_.bones, kBodyJoints, GL_FALSE, bones.data());
+    gl_.UniformMatrix4fv(u_.worldToCamera, 1, GL_FALSE, worldToCamera.data());
+    gl_.UniformMatrix4fv(u_.projection, 1, GL_FALSE, projection.data());
+    gl_.Uniform1i(u_.mode, static_cast<int>(s.mode));
+    gl_.Uniform2f(u_.depthRange, static_cast<float>(s.depthNear), static_cast<float>(s.depthFar));
+    gl_.ActiveTexture(GL_TEXTURE0);
+    gl_.BindTexture(GL_TEXTURE_2D, atlas_);
+    gl_.BindVertexArray(vao_);
+    gl_.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * model_.uvTriangles.size()), GL_UNSIGNED_INT, nullptr);
+    gl_.BindVertexArray(0);
+    gl_.UseProgram(0);
+  };
 
-  if (multisample) {
-    gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, msaaFbo_);
-    gl_.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);
-    gl_.BlitFramebuffer(0, 0, camera.width, camera.height, 0, 0, camera.width, camera.height, GL_COLOR_BUFFER_BIT,
-                        GL_NEAREST);
+  fitBackgroundToFrame(camera.width, camera.height, order);
+  auto readBack = [&](const cv::Rect& r) {
+    gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
+    gl_.ReadBuffer(GL_COLOR_ATTACHMENT0);
+    gl_.PixelStorei(GL_PACK_ALIGNMENT, 4);
+    gl_.PixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(stride / 4));
+    gl_.ReadPixels(r.x, r.y, r.width, r.height, order == PixelOrder::RGBA ? GL_RGBA : GL_BGRA, GL_UNSIGNED_BYTE,
+                   pixels + r.y * stride + 4 * static_cast<std::size_t>(r.x));
+    gl_.PixelStorei(GL_PACK_ROW_LENGTH, 0);
+  };
+  const cv::Rect frame(0, 0, camera.width, camera.height);
+  if (!multisample) {
+    gl_.BindFramebuffer(GL_FRAMEBUFFER, fbo_);
+    gl_.Viewport(0, 0, camera.width, camera.height);
+    drawBackground();
+    drawBody();
+    readBack(frame);
+  } else {
+    // Multisampled, the GL work is only where the body can be (its bones' spheres projected): on
+    // a CPU rasteriser clearing, filling, resolving and reading four samples a pixel over the
+    // whole frame cost more than the body. The rest of the frame is the background, copied here;
+    // inside the box the body is drawn over it with its samples, so the edges blend with it.
+    const cv::Rect body = coverage(a, camera, s.clipNear);
+    cv::Mat out(camera.height, camera.width, CV_8UC4, pixels, stride);
+    if (bg == Background::Kind::Image) {
+      backgroundFrame_.copyTo(out);
+    } else if (bg == Background::Kind::Colour) {
+      const auto& c = background_.colour;
+      out.setTo(order == PixelOrder::RGBA ? cv::Scalar(c[0], c[1], c[2], c[3]) : cv::Scalar(c[2], c[1], c[0], c[3]));
+    } else {
+      out.setTo(cv::Scalar::all(0));
+    }
+    if (!body.empty()) {
+      gl_.BindFramebuffer(GL_FRAMEBUFFER, msaaFbo_);
+      gl_.Viewport(0, 0, camera.width, camera.height);
+      gl_.Enable(GL_SCISSOR_TEST);  // window rows are image rows (see projectionFromIntrinsics)
+      gl_.Scissor(body.x, body.y, body.width, body.height);
+      drawBackground();
+      drawBody();
+      gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, msaaFbo_);
+      gl_.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);
+      gl_.BlitFramebuffer(body.x, body.y, body.br().x, body.br().y, body.x, body.y, body.br().x, body.br().y,
+                          GL_COLOR_BUFFER_BIT, GL_NEAREST);
+      gl_.Disable(GL_SCISSOR_TEST);
+      readBack(body);
+      // Resolving samples over a transparent clear leaves edge colours multiplied by their
+      // coverage; compositors take straight alpha, so divide it out (edge pixels only).
+      if (bg == Background::Kind::Transparent)
+        unpremultiply(pixels + body.y * stride + 4 * static_cast<std::size_t>(body.x), body.width, body.height, stride);
+    }
   }
-  gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
-  gl_.ReadBuffer(GL_COLOR_ATTACHMENT0);
-  gl_.PixelStorei(GL_PACK_ALIGNMENT, 4);
-  gl_.PixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(stride / 4));
-  gl_.ReadPixels(0, 0, camera.width, camera.height, order == PixelOrder::RGBA ? GL_RGBA : GL_BGRA, GL_UNSIGNED_BYTE,
-                 pixels);
-  gl_.PixelStorei(GL_PACK_ROW_LENGTH, 0);
   gl_.BindFramebuffer(GL_FRAMEBUFFER, 0);
-  // Resolving samples over a transparent clear leaves edge colours multiplied by their coverage;
-  // compositors take straight alpha, so divide it out (edge pixels only).
-  if (multisample && bg == Background::Kind::Transparent) unpremultiply(pixels, camera.width, camera.height, stride);
   const GLenum error = gl_.GetError();
   if (error != GL_NO_ERROR) throw RenderError("OpenGL error " + std::to_string(error) + " while rendering");
 }

@@ -74,6 +74,10 @@ class MeshRenderer {
 
  private:
   void uploadVertices(const Vertices& shaped);
+  // The frame's pixels the posed body can cover: the bone spheres (boneSpheres_) moved by their
+  // skinning transforms and projected; empty when none is in view, the whole frame when one
+  // reaches behind the camera.
+  cv::Rect coverage(const SkinningTransforms& bones, const Camera& camera, double clipNear) const;
   void ensureTargets(int width, int height, int samples);
   void releaseTargets();
 
@@ -84,12 +88,20 @@ class MeshRenderer {
   std::vector<float> offsets_;
   Vertices shaped_;
   JointPositions restJoints_{};
+  // Per bone, a sphere holding every shaped vertex it moves (centre, radius in metres). A skinned
+  // vertex is a weighted mean of its bones' rigid moves, so it lies in their moved spheres' hull.
+  std::array<Eigen::Vector4f, kBodyJoints> boneSpheres_{};
   GLuint program_ = 0, backgroundProgram_ = 0;
   GLuint vao_ = 0, emptyVao_ = 0, positionBuffer_ = 0, staticBuffer_ = 0, indexBuffer_ = 0;
   GLuint atlas_ = 0, backgroundTexture_ = 0;
   GLuint msaaFbo_ = 0, msaaColour_ = 0, msaaDepth_ = 0, fbo_ = 0, colour_ = 0, depth_ = 0;
   int targetWidth_ = 0, targetHeight_ = 0, targetSamples_ = -1;
   Background background_;
+  // The background image at the frame's size (scaled once per size: the texture then holds one
+  // texel a pixel, and the frame outside the body is a copy of it), in the order last asked for.
+  cv::Mat backgroundFrame_;
+  PixelOrder backgroundOrder_ = PixelOrder::RGBA;
+  void fitBackgroundToFrame(int width, int height, PixelOrder order);
   struct Uniforms {
     GLint bones, worldToCamera, projection, mode, partColours, depthRange;
   } u_{};

@@ -3,14 +3,25 @@
 // pose estimation, body fits, shape fit + clothing + texture (and without the shape fit, and
 // without the clothing offsets); the texture's Brenner gradient against the
 // number of views (1, 2, 3); and frames/s of the transfer pipeline with that profile (CMU walk
-// -> the main photo's camera, at two output sizes).
-// Usage: target_bench   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_MODEL, _PRIOR, _POSE_MODELS)
+// -> the main photo's camera, at two output sizes); then the whole transfer pipeline as
+// `actiontransfer transfer` runs it, median of 3 runs each: a BVH into the photo's 1080x1920
+// camera as H.264, and the video path (the Sports2D clip at 640x360, two people and a phantom,
+// to 640x480 H.264) against its stages alone (poseestimate; the renderer with the profile).
+// Usage: target_bench [--transfer-only] [--plugins DIR]
+//   --transfer-only  only the transfer figures (a profile is still built, untimed)
+//   --plugins DIR    the elements from DIR (another build's plugins/) instead of this build's, for
+//                    figures before and after a change in the same run
+//   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_MODEL, _PRIOR, _POSE_MODELS)
 #include "bench_main.h"
+#include "pipeline_timing.h"
 #include <gst/gst.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+#include <unistd.h>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -99,11 +110,34 @@ double pipelineFps(const std::string& line, guint64& frames) {
   return frames / seconds;
 }
 
+void reportTiming(const char* what, const PipelineTiming& t) {
+  if (!t.error.empty()) {
+    std::printf("  %s: error: %s\n", what, t.error.c_str());
+    return;
+  }
+  std::printf("  %-52s %6.1f frames/s (%llu frames in %.1f s; %.1f frames/s after the first frame at %.1f s)\n", what,
+              t.fps(), static_cast<unsigned long long>(t.frames), t.seconds, t.steadyFps(), t.firstFrame);
+}
+
 }  // namespace
 
 int benchMain(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  bool transferOnly = false;
+  std::string plugins;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--transfer-only")) transferOnly = true;
+    else if (!std::strcmp(argv[i], "--plugins") && i + 1 < argc) plugins = argv[++i];
+    else throw std::runtime_error(std::string("unknown argument ") + argv[i] + " (see the usage at the top of target_bench.cpp)");
+  }
+  if (!plugins.empty()) {
+    // Only that folder's elements: no registry cache shared with other builds.
+    g_setenv("GST_PLUGIN_PATH_1_0", plugins.c_str(), TRUE);
+    g_setenv("GST_REGISTRY_1_0", (std::filesystem::temp_directory_path() / ("target_bench_registry_" + std::to_string(getpid()) + ".bin")).c_str(), TRUE);
+  }
   gst_init(&argc, &argv);
-  actiontransfer_register_static();
+  if (plugins.empty()) actiontransfer_register_static();
+  else std::printf("elements from %s\n", plugins.c_str());
   const std::string data = benchEnv("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml";
@@ -126,25 +160,27 @@ int benchMain(int argc, char** argv) {
   at::TargetBuildOptions o;
   o.poseModelDir = benchEnv("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.prior = &prior;
-  std::printf("target profile from frame 0 of Pose2Sim cam01..03 (1080x1920), atlas 1024 (target < 20 s):\n");
-  build(m, photos, &cams, o, true);  // warm-up included in the figure: a user runs it once
-  build(m, photos, &cams, o, true);
-  build(m, photos, nullptr, o, true);
-  o.fitShape = false;
-  std::printf("  without the shape fit:\n");
-  build(m, photos, &cams, o, true);
-  o.fitShape = true;
-  o.fitClothing = false;
-  std::printf("  without the clothing offsets:\n");
-  build(m, photos, &cams, o, true);
-  o.fitClothing = true;
+  if (!transferOnly) {
+    std::printf("target profile from frame 0 of Pose2Sim cam01..03 (1080x1920), atlas 1024 (target < 20 s):\n");
+    build(m, photos, &cams, o, true);  // warm-up included in the figure: a user runs it once
+    build(m, photos, &cams, o, true);
+    build(m, photos, nullptr, o, true);
+    o.fitShape = false;
+    std::printf("  without the shape fit:\n");
+    build(m, photos, &cams, o, true);
+    o.fitShape = true;
+    o.fitClothing = false;
+    std::printf("  without the clothing offsets:\n");
+    build(m, photos, &cams, o, true);
+    o.fitClothing = true;
 
-  std::printf("texture sharpness (Brenner gradient on the body's texels) against the number of views:\n");
-  for (size_t n = 1; n <= photos.size(); ++n) {
-    const std::vector<Photo> some(photos.begin(), photos.begin() + n);
-    const at::TargetBuild b = build(m, some, &cams, o, false);
-    std::printf("  %zu view%s: Brenner %.1f, seen %.0f%%, with the mirrored fill %.0f%%\n", n, n > 1 ? "s" : " ",
-                at::textureBrenner(b.texture, at::buildUvTexelMap(m, b.texture.cols)), 100 * b.coverage, 100 * b.mirroredCoverage);
+    std::printf("texture sharpness (Brenner gradient on the body's texels) against the number of views:\n");
+    for (size_t n = 1; n <= photos.size(); ++n) {
+      const std::vector<Photo> some(photos.begin(), photos.begin() + n);
+      const at::TargetBuild b = build(m, some, &cams, o, false);
+      std::printf("  %zu view%s: Brenner %.1f, seen %.0f%%, with the mirrored fill %.0f%%\n", n, n > 1 ? "s" : " ",
+                  at::textureBrenner(b.texture, at::buildUvTexelMap(m, b.texture.cols)), 100 * b.coverage, 100 * b.mirroredCoverage);
+    }
   }
 
   // Transfer with a profile: the CMU walk rendered in the main photo's camera over the plate.
@@ -160,5 +196,38 @@ int benchMain(int argc, char** argv) {
                                    frames);
     std::printf("  %s: %llu frames, %.1f fps\n", size, static_cast<unsigned long long>(frames), fps);
   }
+
+  // The transfer command's pipeline (tools/cmd_transfer.cpp), to H.264 as it writes it.
+  const std::string walk = "filesrc location=" + data + "/mocap/cmu/131_01.bvh ! motionparse";
+  const std::string tail = " ! skelretarget target=" + dir + " trajectory=fit ! smplposegen target=" + dir +
+                           " ! smplrender name=probe target=" + dir;
+  const std::string h264 = " ! queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast "
+                           "! h264parse ! mp4mux ! filesink location=/dev/null";
+  std::printf("transfer as the command runs it, median of 3 runs:\n");
+  reportTiming("131_01.bvh -> 1080x1920 30/s H.264 (the photo's camera)",
+               medianPipeline(walk + tail + " ! video/x-raw,framerate=30/1,width=1080,height=1920" + h264));
+  // The video path: the Sports2D clip scaled to 640 pixels across, as a phone video of a laptop
+  // user would be, encoded once into a temporary file.
+  const std::string clip = (std::filesystem::temp_directory_path() / ("target_bench_sports2d_640_" + std::to_string(getpid()) + ".mp4")).string();
+  const PipelineTiming made = timePipeline("filesrc location=" + data + "/video/sports2d/demo.mp4 ! decodebin ! videoconvert ! videoscale "
+                                           "! video/x-raw,width=640,height=360 ! videoconvert ! video/x-raw,format=I420 "
+                                           "! x264enc threads=1 speed-preset=veryfast name=probe ! mp4mux ! filesink location=" + clip);
+  if (!made.error.empty()) {
+    std::printf("  the 640x360 clip: error: %s\n", made.error.c_str());
+    return 1;
+  }
+  const std::string video = "filesrc location=" + clip + " ! decodebin ! videoconvert ! poseestimate";
+  const PipelineTiming pose = medianPipeline(video + " name=probe ! application/x-skeleton ! fakesink");
+  reportTiming("Sports2D 640x360: poseestimate alone (full, everybody)", pose);
+  const PipelineTiming render = medianPipeline(walk + tail + " ! video/x-raw,framerate=30/1,width=640,height=480 ! fakesink");
+  reportTiming("the renderer alone: 131_01.bvh -> 640x480 ! fakesink", render);
+  const PipelineTiming whole = medianPipeline(video + " ! queue max-size-buffers=4 max-size-bytes=0 max-size-time=0" + tail +
+                                              " ! video/x-raw,framerate=30/1,width=640,height=480" + h264);
+  reportTiming("Sports2D 640x360 -> 640x480 H.264, the whole path", whole);
+  if (whole.error.empty() && pose.error.empty() && render.error.empty())
+    std::printf("  the whole path at %.2f of its slower stage alone (%.2f after the first frame)\n",
+                whole.fps() / std::min(pose.fps(), render.fps()), whole.steadyFps() / std::min(pose.steadyFps(), render.steadyFps()));
+  std::filesystem::remove(clip);
+  std::filesystem::remove_all(dir);
   return 0;
 }

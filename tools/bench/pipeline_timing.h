@@ -1,0 +1,84 @@
+// Timing a launch line to its end: frames counted where they leave one element, over the wall
+// time from PLAYING to EOS, and the same from the first frame on (start-up left out: models
+// loaded, shaders compiled). Repeated, the median run is the figure (this machine is noisy).
+#pragma once
+
+#include <gst/gst.h>
+
+#include <algorithm>
+#include <chrono>
+#include <string>
+#include <vector>
+
+struct PipelineTiming {
+  guint64 frames = 0;
+  double seconds = 0;       // PLAYING to EOS
+  double firstFrame = -1;   // PLAYING to the first frame out
+  std::string error;
+  double fps() const { return seconds > 0 ? frames / seconds : 0; }
+  // From the first frame out to EOS: the pipeline's pace once running.
+  double steadyFps() const { return seconds > firstFrame && frames > 1 ? (frames - 1) / (seconds - firstFrame) : 0; }
+};
+
+// Runs `launch`; frames are the buffers leaving the element named `counted`'s src pad.
+inline PipelineTiming timePipeline(const std::string& launch, const char* counted = "probe") {
+  using Clock = std::chrono::steady_clock;
+  PipelineTiming r;
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch(launch.c_str(), &err);
+  if (!p || err) {
+    r.error = err ? err->message : "parse failed";
+    g_clear_error(&err);
+    if (p) gst_object_unref(p);
+    return r;
+  }
+  struct Count {
+    PipelineTiming* r;
+    Clock::time_point start;
+  } count{&r, Clock::now()};
+  GstElement* element = gst_bin_get_by_name(GST_BIN(p), counted);
+  if (!element) {
+    r.error = std::string("no element named ") + counted;
+    gst_object_unref(p);
+    return r;
+  }
+  GstPad* pad = gst_element_get_static_pad(element, "src");
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER,
+                    [](GstPad*, GstPadProbeInfo*, gpointer data) {
+                      auto* c = static_cast<Count*>(data);
+                      if (c->r->frames++ == 0)
+                        c->r->firstFrame = std::chrono::duration<double>(Clock::now() - c->start).count();
+                      return GST_PAD_PROBE_OK;
+                    },
+                    &count, nullptr);
+  gst_object_unref(pad);
+  gst_object_unref(element);
+  count.start = Clock::now();
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  GstBus* bus = gst_element_get_bus(p);
+  GstMessage* m = gst_bus_timed_pop_filtered(bus, GST_CLOCK_TIME_NONE,
+                                             static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  r.seconds = std::chrono::duration<double>(Clock::now() - count.start).count();
+  if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
+    GError* e = nullptr;
+    gst_message_parse_error(m, &e, nullptr);
+    r.error = e ? e->message : "error";
+    g_clear_error(&e);
+  }
+  gst_message_unref(m);
+  gst_object_unref(bus);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+  return r;
+}
+
+// The run of median frames/s out of `times` runs (an error ends the runs and is returned).
+inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, const char* counted = "probe") {
+  std::vector<PipelineTiming> runs;
+  for (int i = 0; i < times; ++i) {
+    runs.push_back(timePipeline(launch, counted));
+    if (!runs.back().error.empty()) return runs.back();
+  }
+  std::sort(runs.begin(), runs.end(), [](const PipelineTiming& a, const PipelineTiming& b) { return a.fps() < b.fps(); });
+  return runs[runs.size() / 2];
+}
