@@ -17,6 +17,8 @@
  * is on the floor under the camera, which looks towards -Z). Each placed frame carries an
  * AtImageJointsMeta (imagejointsmeta.h): its joints in the video's pixels and the camera in that
  * world, for smplposegen's image-joint term. trajectory=false gives hips-centred skeletons.
+ * A skeleton stream carries the chosen person only, so the others are then followed 15 times a
+ * second rather than every frame (the video output's AtPoseMeta has everybody in every frame).
  *
  * ## Example launch lines
  * |[
@@ -201,6 +203,9 @@ static gboolean negotiate(GstPoseEstimate* self, GstCaps* incaps) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("downstream takes neither this video nor a skeleton stream"), (nullptr));
     return FALSE;
   }
+  // A skeleton stream carries the chosen person only: the others are followed at 15 Hz, enough
+  // to keep them apart from him, at half the cost at 30 frames/s.
+  if (*self->people) (*self->people)->followOthersAt(self->skeleton_out ? 15.0 : 0.0);
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT, out);
   const gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(out));
   gst_caps_unref(out);

@@ -46,10 +46,10 @@ inline __attribute__((always_inline)) void convolvePadded(const float* padded, i
   }
 }
 
-// On x86-64 each kernel size is compiled twice, for AVX2 and for the baseline, and the loader
-// picks one for the processor it runs on.
+// On x86-64 each kernel size is compiled for AVX-512, AVX2 and the baseline, and the loader picks
+// one for the processor it runs on (AVX-512 does sixteen outputs of a row at once).
 #if defined(__x86_64__) && defined(__GNUC__)
-#define AT_CLONES __attribute__((target_clones("avx2", "default")))
+#define AT_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define AT_CLONES
 #endif
@@ -82,10 +82,17 @@ void convolvePlane(const float* in, int height, int width, const float* kernel, 
                    std::vector<float>& buffer) {
   const int rows = std::max(height + padTop, (outHeight - 1) * strideY + kh);
   const int pitch = std::max(width + padLeft, (outWidth - 1) * strideX + kw);
-  buffer.assign(static_cast<size_t>(rows) * pitch, 0.f);
-  for (int y = 0; y < height; ++y)
-    std::copy(in + static_cast<size_t>(y) * width, in + static_cast<size_t>(y + 1) * width,
-              buffer.data() + static_cast<size_t>(y + padTop) * pitch + padLeft);
+  buffer.resize(static_cast<size_t>(rows) * pitch);
+  // Only the border is zeroed: the plane's own values overwrite the rest.
+  float* b = buffer.data();
+  std::fill(b, b + static_cast<size_t>(padTop) * pitch, 0.f);
+  for (int y = 0; y < height; ++y) {
+    float* row = b + static_cast<size_t>(y + padTop) * pitch;
+    std::fill(row, row + padLeft, 0.f);
+    std::copy(in + static_cast<size_t>(y) * width, in + static_cast<size_t>(y + 1) * width, row + padLeft);
+    std::fill(row + padLeft + width, row + pitch, 0.f);
+  }
+  std::fill(b + static_cast<size_t>(height + padTop) * pitch, b + static_cast<size_t>(rows) * pitch, 0.f);
   if (kh == 3 && kw == 3)
     convolvePadded3(buffer.data(), pitch, kernel, bias, strideY, strideX, out, outHeight, outWidth);
   else if (kh == 5 && kw == 5)

@@ -1,6 +1,7 @@
 #include "perception/people_tracker.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -86,6 +87,9 @@ double appearanceDistance(const cv::Mat& a, const cv::Mat& b) {
 }
 
 namespace {
+double secondsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
 double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
   const double i = (a & b).area(), u = a.area() + b.area() - i;
   return u > 0 ? i / u : 0.0;
@@ -174,15 +178,23 @@ PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) 
   t.rawIsChosenModel = false;
   t.chosenModelLost = false;
   const bool chosen = chosenId_ != 0 && t.id == chosenId_ && !chosenIsOther_;
+  const auto start = std::chrono::steady_clock::now();
   if (chosen) {
     PoseLandmarks l = chosenModel_.run(rgb, t.next, options_.pose.mask);
+    costs_.chosen += secondsSince(start);
+    ++costs_.chosenRuns;
     if (l.found && l.poseFlag >= options_.pose.minPoseFlag) {
       t.rawIsChosenModel = true;
       return l;
     }
     t.chosenModelLost = true;  // the same crop would lose him again below
   }
-  return otherModel_.run(rgb, t.next, chosenIsOther_ && options_.pose.mask && chosenId_ != 0 && t.id == chosenId_);
+  const auto other = std::chrono::steady_clock::now();
+  const bool his = chosenId_ != 0 && t.id == chosenId_;  // the chosen person's (a fallback, or one model for all)
+  PoseLandmarks l = otherModel_.run(rgb, t.next, chosenIsOther_ && options_.pose.mask && his);
+  (his ? costs_.chosen : costs_.others) += secondsSince(other);
+  ++(his ? costs_.chosenRuns : costs_.otherRuns);
+  return l;
 }
 
 bool PeopleTracker::choose(double seconds) {
@@ -225,6 +237,7 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
     t.lastSeen = seconds;
     t.alive = true;
     ++t.hits;
+    t.last = l;
     inFrame.push_back(&t);
     landmarks.push_back(l);
   };
@@ -233,7 +246,19 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   int looked = 0;  // landmark runs
   for (Track& t : tracks_) {
     if (!t.alive) continue;
+    // Somebody other than the chosen person, looked at less often (followOthersAt): between his
+    // runs he stays where his last landmarks put him.
+    const bool resting = othersHz_ > 0 && chosenId_ != 0 && t.id != 0 && t.id != chosenId_ && t.last.found &&
+                         seconds >= t.lastLooked && seconds - t.lastLooked < 0.999 / othersHz_;
+    if (resting) {
+      t.lastSeen = seconds;
+      ++t.hits;
+      inFrame.push_back(&t);
+      landmarks.push_back(t.last);
+      continue;
+    }
     ++looked;
+    t.lastLooked = seconds;
     PoseLandmarks l = runLandmarks(rgb, t, seconds);
     if (!l.found || l.poseFlag < minFlag) {
       t.alive = false;
@@ -266,12 +291,20 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   // Split detection: a frame whose landmark runs all lost their people has had its model run;
   // the detector waits for the next.
   const bool spent = options_.splitDetection && looked > 0 && inFrame.empty();
+  // Only the chosen person going out (followOthersAt) and he is in view: a newcomer matters only
+  // as someone not to take for him, so he is looked for half as often.
+  bool chosenInView = false;
+  for (const Track* t : inFrame) chosenInView = chosenInView || (chosenId_ != 0 && t->id == chosenId_);
+  const double interval = options_.detectEvery * (othersHz_ > 0 && chosenInView ? 2 : 1);
   if (!spent &&
-      (inFrame.empty() || (room && (seconds - lastDetection_ >= options_.detectEvery || seconds < lastDetection_)))) {
+      (inFrame.empty() || (room && (seconds - lastDetection_ >= interval || seconds < lastDetection_)))) {
     lastDetection_ = seconds;
     ++detections_;
     int waiting = 0;  // split detection: found in this frame, followed from the next
+    const auto detecting = std::chrono::steady_clock::now();
     std::vector<PoseDetection> found = detector_.detectAll(rgb, options_.pose.minDetectionScore);
+    costs_.detector += secondsSince(detecting);
+    ++costs_.detectorRuns;
     if (options_.splitDetection) {
       // Whom the detector found cannot be looked at in this frame, so the one nearest where the
       // chosen person was lost goes first: he is most likely found again there.
@@ -301,7 +334,10 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
         continue;
       }
       // Looked at with the lite model: most detections that are not yet tracked are nobody.
+      const auto looking = std::chrono::steady_clock::now();
       PoseLandmarks l = otherModel_.run(rgb, d.region(), false);
+      costs_.detector += secondsSince(looking);  // finding newcomers: part of the detection's cost
+      ++costs_.candidateRuns;
       if (!l.found || l.poseFlag < minFlag) continue;
       const cv::Rect2d box = landmarkBox(l);
       for (const Track* t : inFrame) known = known || iou(t->box, box) > 0.5;
@@ -371,9 +407,15 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
     // and the lite one held him, the lite landmarks go out.
     const bool sameRun =
         tracked && (tracked->rawIsChosenModel || (chosenIsOther_ && (!options_.pose.mask || !tracked->raw.mask.empty())));
-    PoseLandmarks full = sameRun ? tracked->raw
-                         : tracked && tracked->chosenModelLost ? PoseLandmarks()
-                                                               : chosenModel_.run(rgb, c.region, options_.pose.mask);
+    PoseLandmarks full;
+    if (sameRun) {
+      full = tracked->raw;
+    } else if (!tracked || !tracked->chosenModelLost) {
+      const auto start = std::chrono::steady_clock::now();
+      full = chosenModel_.run(rgb, c.region, options_.pose.mask);
+      costs_.chosen += secondsSince(start);
+      ++costs_.chosenRuns;
+    }
     if (full.found && full.poseFlag >= minFlag) {
       if (wanted != outputId_) {
         for (auto& f : outputFilters_) f.reset();

@@ -50,6 +50,14 @@ struct PeopleTrackerOptions {
   bool splitDetection = false;
 };
 
+// Where a tracker's time went, in seconds, and how many model runs: finding people (the detector,
+// and the lite model's look at each detection nobody is tracked at), the chosen person's
+// landmarks, and everybody else's (for benchmarks and the per-stage profile).
+struct PeopleTrackerCosts {
+  double detector = 0, chosen = 0, others = 0;
+  int detectorRuns = 0, candidateRuns = 0, chosenRuns = 0, otherRuns = 0;
+};
+
 struct PeopleFrame {
   std::vector<PoseLandmarks> people;  // every person tracked in this frame, `person` set
   int chosen = -1;                    // index into people; -1: the chosen person is not seen
@@ -71,6 +79,13 @@ class PeopleTracker {
   };
   const std::map<int, Seen>& seen() const { return seen_; }
   int detections() const { return detections_; }
+  const PeopleTrackerCosts& costs() const { return costs_; }
+  // When only the chosen person's landmarks are used (a skeleton stream), everybody else is
+  // followed `hz` times a second (0: every frame): often enough to keep their identities and
+  // places, which keep the chosen person apart from them, at a part of the cost. In the frames
+  // between, they keep their last landmarks. Before the choice everybody is followed every frame.
+  // Newcomers are then looked for at twice detectEvery while the chosen person is in view.
+  void followOthersAt(double hz) { othersHz_ = hz; }
 
  private:
   struct Track {
@@ -87,6 +102,8 @@ class PeopleTracker {
     PoseLandmarks raw;     // this frame's landmarks before the filters
     bool rawIsChosenModel = false;  // ... from the chosen person's model (not the lite one)
     bool chosenModelLost = false;   // the chosen model lost him in this frame (the lite one held him)
+    PoseLandmarks last;             // the last landmarks given out (filtered)
+    double lastLooked = -1e9;       // when the model last ran on him
   };
   Track& newTrack(double seconds);
   void confirm(Track& t, double seconds);
@@ -102,6 +119,8 @@ class PeopleTracker {
   int outputId_ = 0;
   int nextId_ = 1, chosenId_ = 0, detections_ = 0;
   double lastDetection_ = -1e9, firstSeen_ = -1;
+  double othersHz_ = 0;
+  PeopleTrackerCosts costs_;
 };
 
 // A person's look: hue-saturation histogram inside the polygon of shoulders, hips and knees

@@ -186,6 +186,25 @@ void unpremultiply(std::uint8_t* pixels, int width, int height, std::size_t stri
   }
 }
 
+// `over` (premultiplied by its alpha) laid over the pixels at `under` (straight alpha): where it
+// covers a pixel wholly it replaces it, where partly the pixel shows through by what is left.
+void overPremultiplied(const cv::Mat& over, std::uint8_t* under, std::size_t stride) {
+  for (int y = 0; y < over.rows; ++y) {
+    const std::uint8_t* o = over.ptr<std::uint8_t>(y);
+    std::uint8_t* u = under + y * stride;
+    for (int x = 0; x < over.cols; ++x, o += 4, u += 4) {
+      const unsigned a = o[3];
+      if (a == 0) continue;
+      if (a == 255) {
+        std::memcpy(u, o, 4);
+        continue;
+      }
+      const unsigned rest = 255 - a;
+      for (int c = 0; c < 4; ++c) u[c] = static_cast<std::uint8_t>(std::min(255u, o[c] + (u[c] * rest + 127) / 255));
+    }
+  }
+}
+
 }  // namespace
 
 MeshRenderer::MeshRenderer(GlContext& context, const BodyModel& model, const std::vector<double>& shape)
@@ -319,25 +338,14 @@ void MeshRenderer::setSurfaceOffsets(const std::vector<float>& offsets) {
 }
 
 void MeshRenderer::uploadVertices(const Vertices& shaped) {
-  // The bones' spheres: centre the mean of the vertices a bone moves, radius the farthest of them
-  // (pose blend shapes move vertices a little more: a margin then).
-  std::array<Eigen::Vector3d, kBodyJoints> sum;
-  std::array<int, kBodyJoints> count{};
-  sum.fill(Eigen::Vector3d::Zero());
+  // The bones' boxes (pose blend shapes move vertices a little more: a margin then).
+  for (auto& box : boneBoxes_) box.setEmpty();
   for (int v = 0; v < model_.skinVertices; ++v)
     for (const SkinWeight& w : model_.skinWeights[v])
-      if (w.weight > 0) sum[w.joint] += shaped.row(v).cast<double>().transpose(), ++count[w.joint];
-  for (int k = 0; k < kBodyJoints; ++k)
-    boneSpheres_[k] = count[k] ? Eigen::Vector4f((sum[k] / count[k]).x(), (sum[k] / count[k]).y(), (sum[k] / count[k]).z(), 0)
-                               : Eigen::Vector4f(0, 0, 0, -1);
-  for (int v = 0; v < model_.skinVertices; ++v)
-    for (const SkinWeight& w : model_.skinWeights[v])
-      if (w.weight > 0)
-        boneSpheres_[w.joint][3] =
-            std::max(boneSpheres_[w.joint][3], (shaped.row(v).transpose() - boneSpheres_[w.joint].head<3>()).norm());
+      if (w.weight > 0) boneBoxes_[w.joint].extend(Eigen::Vector3f(shaped.row(v).transpose()));
   const float margin = model_.poseDirections.size() > 0 ? 0.05f : 0.0f;
-  for (auto& sphere : boneSpheres_)
-    if (sphere[3] >= 0) sphere[3] += margin;
+  for (auto& box : boneBoxes_)
+    if (!box.isEmpty()) box.min().array() -= margin, box.max().array() += margin;
   // Smooth normals over the closed skin surface (area weighted), shared across UV seams.
   std::vector<Eigen::Vector3f> normals(model_.skinVertices, Eigen::Vector3f::Zero());
   for (const auto& t : model_.triangles) {
@@ -364,14 +372,12 @@ cv::Rect MeshRenderer::coverage(const SkinningTransforms& bones, const Camera& c
   const cv::Rect frame(0, 0, camera.width, camera.height);
   double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
   for (int k = 0; k < kBodyJoints; ++k) {
-    const Eigen::Vector4f& sphere = boneSpheres_[k];
-    if (sphere[3] < 0) continue;
-    const Eigen::Vector3d centre = camera.R * (bones[k] * sphere.head<3>().homogeneous()).cast<double>() + camera.t;
-    const double r = sphere[3];
-    if (centre.z() - r <= clipNear) return frame;  // reaches behind the near plane: no bound here
-    // The sphere's bounding cube, projected (every corner in front of the camera).
+    const Eigen::AlignedBox3f& box = boneBoxes_[k];
+    if (box.isEmpty()) continue;
     for (int corner = 0; corner < 8; ++corner) {
-      const Eigen::Vector3d c = centre + r * Eigen::Vector3d(corner & 1 ? 1 : -1, corner & 2 ? 1 : -1, corner & 4 ? 1 : -1);
+      const Eigen::Vector3f rest = box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner));
+      const Eigen::Vector3d c = camera.R * (bones[k] * rest.homogeneous()).cast<double>() + camera.t;
+      if (c.z() <= clipNear) return frame;  // reaches behind the near plane: no bound here
       const double u = camera.K(0, 0) * c.x() / c.z() + camera.K(0, 1) * c.y() / c.z() + camera.K(0, 2);
       const double v = camera.K(1, 1) * c.y() / c.z() + camera.K(1, 2);
       x0 = std::min(x0, u), x1 = std::max(x1, u), y0 = std::min(y0, v), y1 = std::max(y1, v);
@@ -540,7 +546,7 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     drawBody();
     readBack(frame);
   } else {
-    // Multisampled, the GL work is only where the body can be (its bones' spheres projected): on
+    // Multisampled, the GL work is only where the body can be (its bones' boxes projected): on
     // a CPU rasteriser clearing, filling, resolving and reading four samples a pixel over the
     // whole frame cost more than the body. The rest of the frame is the background, copied here;
     // inside the box the body is drawn over it with its samples, so the edges blend with it.
@@ -555,22 +561,34 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
       out.setTo(cv::Scalar::all(0));
     }
     if (!body.empty()) {
+      // The body alone over a transparent clear: its resolved pixels are its colour times its
+      // coverage, and the background goes under it here as the samples would have mixed it.
       gl_.BindFramebuffer(GL_FRAMEBUFFER, msaaFbo_);
       gl_.Viewport(0, 0, camera.width, camera.height);
       gl_.Enable(GL_SCISSOR_TEST);  // window rows are image rows (see projectionFromIntrinsics)
       gl_.Scissor(body.x, body.y, body.width, body.height);
-      drawBackground();
+      gl_.ClearColor(0, 0, 0, 0);
+      gl_.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
       drawBody();
       gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, msaaFbo_);
       gl_.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);
       gl_.BlitFramebuffer(body.x, body.y, body.br().x, body.br().y, body.x, body.y, body.br().x, body.br().y,
                           GL_COLOR_BUFFER_BIT, GL_NEAREST);
       gl_.Disable(GL_SCISSOR_TEST);
-      readBack(body);
-      // Resolving samples over a transparent clear leaves edge colours multiplied by their
-      // coverage; compositors take straight alpha, so divide it out (edge pixels only).
-      if (bg == Background::Kind::Transparent)
-        unpremultiply(pixels + body.y * stride + 4 * static_cast<std::size_t>(body.x), body.width, body.height, stride);
+      std::uint8_t* corner = pixels + body.y * stride + 4 * static_cast<std::size_t>(body.x);
+      if (bg == Background::Kind::Transparent) {
+        readBack(body);
+        // Compositors take straight alpha: the coverage is divided out (edge pixels only).
+        unpremultiply(corner, body.width, body.height, stride);
+      } else {
+        bodyPixels_.create(body.height, body.width, CV_8UC4);
+        gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
+        gl_.ReadBuffer(GL_COLOR_ATTACHMENT0);
+        gl_.PixelStorei(GL_PACK_ALIGNMENT, 4);
+        gl_.ReadPixels(body.x, body.y, body.width, body.height, order == PixelOrder::RGBA ? GL_RGBA : GL_BGRA,
+                       GL_UNSIGNED_BYTE, bodyPixels_.data);
+        overPremultiplied(bodyPixels_, corner, stride);
+      }
     }
   }
   gl_.BindFramebuffer(GL_FRAMEBUFFER, 0);

@@ -74,7 +74,7 @@ class MeshRenderer {
 
  private:
   void uploadVertices(const Vertices& shaped);
-  // The frame's pixels the posed body can cover: the bone spheres (boneSpheres_) moved by their
+  // The frame's pixels the posed body can cover: the bone boxes (boneBoxes_) moved by their
   // skinning transforms and projected; empty when none is in view, the whole frame when one
   // reaches behind the camera.
   cv::Rect coverage(const SkinningTransforms& bones, const Camera& camera, double clipNear) const;
@@ -88,9 +88,9 @@ class MeshRenderer {
   std::vector<float> offsets_;
   Vertices shaped_;
   JointPositions restJoints_{};
-  // Per bone, a sphere holding every shaped vertex it moves (centre, radius in metres). A skinned
-  // vertex is a weighted mean of its bones' rigid moves, so it lies in their moved spheres' hull.
-  std::array<Eigen::Vector4f, kBodyJoints> boneSpheres_{};
+  // Per bone, the box (in the rest pose's axes) of every shaped vertex it moves. A skinned vertex
+  // is a weighted mean of its bones' rigid moves, so it lies in the hull of their moved boxes.
+  std::array<Eigen::AlignedBox3f, kBodyJoints> boneBoxes_{};
   GLuint program_ = 0, backgroundProgram_ = 0;
   GLuint vao_ = 0, emptyVao_ = 0, positionBuffer_ = 0, staticBuffer_ = 0, indexBuffer_ = 0;
   GLuint atlas_ = 0, backgroundTexture_ = 0;
@@ -100,6 +100,7 @@ class MeshRenderer {
   // The background image at the frame's size (scaled once per size: the texture then holds one
   // texel a pixel, and the frame outside the body is a copy of it), in the order last asked for.
   cv::Mat backgroundFrame_;
+  cv::Mat bodyPixels_;  // the body's box as read back, before it goes over the background
   PixelOrder backgroundOrder_ = PixelOrder::RGBA;
   void fitBackgroundToFrame(int width, int height, PixelOrder order);
   struct Uniforms {

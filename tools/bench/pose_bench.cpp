@@ -55,29 +55,35 @@ std::vector<cv::Mat> narrowed(const std::vector<cv::Mat>& frames, int width) {
 }
 
 // Everybody tracked against one person, and the trajectory's share, on `frames` (the Sports2D
-// video: two people and a phantom).
+// video: two people and a phantom). The tracker's own clock splits each frame: the detector, the
+// chosen person's landmarks, everybody else's; an extra person's cost is the others' runs over
+// the frames each of them is in, against all the rest of a frame (the chosen person's runs,
+// detection, filters).
 void peopleRuns(const std::string& dir, const std::vector<cv::Mat>& frames) {
   std::printf("everybody tracked, one chosen, and the trajectory (%dx%d)\n", frames[0].cols, frames[0].rows);
-  double alone = 0;
-  for (int run = 0; run < 3; ++run) {
+  const char* names[] = {"one person (max-people 1)", "everybody (video out)", "everybody, skeleton stream", "one, split detection"};
+  for (int run = 0; run < 4; ++run) {
     // 0: one person's cost (the tracker asked for nobody but the first: maxPeople 1);
-    // 1: everybody, and the chosen one placed in the world (timed on its own);
-    // 2: one person with split detection (live's: one model a frame).
+    // 1: everybody, each followed every frame (poseestimate's video output, skeletonoverlay's);
+    // 2: everybody, the others followed at 15 Hz (poseestimate's skeleton stream: transfer);
+    // 3: one person with split detection (live's: one model a frame).
     at::PeopleTrackerOptions o;
-    if (run != 1) o.maxPeople = 1;
-    o.splitDetection = run == 2;
+    if (run == 0 || run == 3) o.maxPeople = 1;
+    o.splitDetection = run == 3;
     at::PeopleTracker people(at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Full),
                              at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Lite).landmarks, o);
+    if (run == 2) people.followOthersAt(15);
     at::Camera camera;
     camera.width = frames[0].cols, camera.height = frames[0].rows;
     camera.K = at::intrinsicsFromDiagonalFov(camera.width, camera.height, at::kDefaultDiagonalFovDegrees);
     at::MonocularTrajectory trajectory(camera, false);
     const auto t = Clock::now();
-    double tracked = 0, placing = 0;
+    double tracked = 0, placing = 0, othersSeen = 0;  // othersSeen: people other than the chosen one, over frames
     int chosen = 0;
     for (size_t i = 0; i < frames.size(); ++i) {
       const at::PeopleFrame f = people.process(frames[i], i / 30.0);
       tracked += f.people.size();
+      othersSeen += f.people.size() - (f.chosen >= 0 ? 1 : 0);
       chosen += f.chosen >= 0;
       if (f.chosen >= 0) {
         const auto p = Clock::now();
@@ -85,14 +91,17 @@ void peopleRuns(const std::string& dir, const std::vector<cv::Mat>& frames) {
         placing += since(p);
       }
     }
-    const double ms = 1000 * since(t) / frames.size();
-    if (run == 0) alone = ms;
-    const double perPerson = tracked / frames.size();
-    std::printf("  %-26s %6.1f ms per frame (%.1f frames/s), %.2f people tracked per frame, chosen in %d frames, "
-                "%d detections; the trajectory %.2f ms per frame (%.1f%%)",
-                run == 0 ? "one person (max-people 1)" : run == 1 ? "everybody" : "one, split detection", ms, 1000 / ms, perPerson, chosen, people.detections(),
-                1000 * placing / frames.size(), 100 * 1000 * placing / frames.size() / ms);
-    if (run == 1 && perPerson > 1) std::printf(", each extra person %.0f%% of one", 100 * (ms - alone) / alone / (perPerson - 1));
+    const double n = frames.size(), ms = 1000 * since(t) / n;
+    const at::PeopleTrackerCosts& c = people.costs();
+    const double perPerson = tracked / n, others = 1000 * c.others / n;
+    std::printf("  %-26s %6.1f ms per frame (%.1f frames/s), %.2f people per frame, chosen in %d frames, %d detections;\n"
+                "    %-24s finding people %.1f ms per frame (%d detector, %d lite runs), chosen landmarks %.1f (%d runs), "
+                "others' %.1f (%d runs), trajectory %.2f",
+                names[run], ms, 1000 / ms, perPerson, chosen, people.detections(), "", 1000 * c.detector / n,
+                c.detectorRuns, c.candidateRuns, 1000 * c.chosen / n, c.chosenRuns, others, c.otherRuns, 1000 * placing / n);
+    // An extra person's cost in a frame he is in (the others' runs over the frames they are in)
+    // against the rest of a frame's cost.
+    if (othersSeen > 0.05 * n) std::printf("; each extra person %.0f%% of one", 100 * (others * n / othersSeen) / (ms - others));
     std::printf("\n");
   }
 }

@@ -3,6 +3,7 @@
 // resident memory over a long looped input.
 // Usage: render_bench [--minutes M] [--skip-memory]   (data: $ACTIONTRANSFER_DATA, model: $ACTIONTRANSFER_MODEL)
 #include "bench_main.h"
+#include "pipeline_timing.h"
 #include <gst/gst.h>
 
 #include <chrono>
@@ -186,6 +187,26 @@ int benchMain(int argc, char** argv) {
   for (const char* size : {"width=640,height=480", "width=1280,height=720"}) {
     report((std::string("smplrender at 120/s, ") + size + " ! fakesink").c_str(),
            run(upstream + " ! smplrender name=probe ! video/x-raw," + size + ",framerate=120/1 ! fakesink"));
+  }
+  // The whole BVH -> 720p H.264 pipeline against the renderer alone at 720p, both at 30/s, median
+  // of 3 runs each (DESIGN.md's target: the whole pipeline at 0.9 of the renderer or better).
+  {
+    const PipelineTiming alone =
+        medianPipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! fakesink");
+    const PipelineTiming whole = medianPipeline(
+        upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 "
+                   "! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! h264parse ! mp4mux "
+                   "! filesink location=/dev/null");
+    auto line = [](const char* what, const PipelineTiming& t) {
+      if (!t.error.empty()) std::printf("  %s: error: %s\n", what, t.error.c_str());
+      else std::printf("  %-58s %6.1f frames/s (%llu frames in %.1f s; %.1f after the first)\n", what, t.fps(),
+                       static_cast<unsigned long long>(t.frames), t.seconds, t.steadyFps());
+    };
+    line("median of 3: smplrender at 30/s, 1280x720 ! fakesink", alone);
+    line("median of 3: BVH -> 1280x720 30/s H.264 (veryfast) mp4", whole);
+    if (alone.error.empty() && whole.error.empty())
+      std::printf("  the whole pipeline at %.2f of the renderer alone (%.2f after the first frame)\n", whole.fps() / alone.fps(),
+                  whole.steadyFps() / alone.steadyFps());
   }
   const std::string h264 = " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
                            "video/x-raw,format=I420 ! x264enc speed-preset=%s ! mp4mux ! filesink location=/dev/null";
