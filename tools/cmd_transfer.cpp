@@ -127,8 +127,11 @@ int cmdTransfer(int argc, char** argv) {
   const bool motionFile = ext == ".bvh" || ext == ".trc" || ext == ".json";
   if (motionFile && (!motionCamera.empty() || !motionFov.empty()))
     usageError("--motion-camera and --motion-fov are for a motion video, not " + motion, kTransferUsage);
+  // A motion file is resampled to the output's rate where it is read: the retargeting and the
+  // fit then work on the poses that are drawn (a 120 Hz capture into 30 frames/s: a quarter).
   std::string line = "filesrc name=input location=" + inQuotes(motion) +
-                     (motionFile ? " ! motionparse" : " ! decodebin name=decode ! videoconvert ! poseestimate");
+                     (motionFile ? " ! motionparse framerate=" + std::to_string(fps) + "/1"
+                                 : " ! decodebin name=decode ! videoconvert ! poseestimate");
   if (!motionCamera.empty()) {
     at::calibratedCamera(at::readCalibration(calibration), motionCamera, calibration);  // a clear error now
     line += " calibration=" + inQuotes(calibration) + " camera=" + inQuotes(motionCamera) +
