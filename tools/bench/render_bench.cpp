@@ -1,7 +1,10 @@
 // Benchmark of rendering: the renderer alone on each GL backend (frames/s with read-back, at
 // 640x480 and 1280x720), smplrender in a pipeline, the whole BVH -> H.264 pipeline at 720p, and
 // resident memory over a long looped input.
-// Usage: render_bench [--minutes M] [--skip-memory]   (data: $ACTIONTRANSFER_DATA, model: $ACTIONTRANSFER_MODEL)
+// Usage: render_bench [--minutes M] [--skip-memory] [--plugins DIR]
+//   --plugins DIR  the pipelines with the elements from DIR (another build's plugins/), for figures
+//                  before and after a change in the same run (the renderer alone is this build's)
+//   (data: $ACTIONTRANSFER_DATA, model: $ACTIONTRANSFER_MODEL)
 #include "bench_main.h"
 #include "pipeline_timing.h"
 #include <gst/gst.h>
@@ -12,7 +15,9 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <string>
+#include <unistd.h>
 
 #include "body/model_file.h"
 #include "plugin.h"
@@ -166,12 +171,21 @@ int benchMain(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures as they come, also into a file
   double minutes = 10;
   bool memory = true;
+  std::string plugins;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc) minutes = std::atof(argv[++i]);
-    if (!std::strcmp(argv[i], "--skip-memory")) memory = false;
+    else if (!std::strcmp(argv[i], "--skip-memory")) memory = false;
+    else if (!std::strcmp(argv[i], "--plugins") && i + 1 < argc) plugins = argv[++i];
+    else throw std::runtime_error(std::string("unknown argument ") + argv[i] + " (see the usage at the top of render_bench.cpp)");
+  }
+  if (!plugins.empty()) {
+    // Only that folder's elements: no registry cache shared with other builds.
+    g_setenv("GST_PLUGIN_PATH_1_0", plugins.c_str(), TRUE);
+    g_setenv("GST_REGISTRY_1_0", ("/tmp/render_bench_registry_" + std::to_string(getpid()) + ".bin").c_str(), TRUE);
   }
   gst_init(&argc, &argv);
-  actiontransfer_register_static();
+  if (plugins.empty()) actiontransfer_register_static();
+  else std::printf("pipelines with the elements from %s\n", plugins.c_str());
   const char* env = std::getenv("ACTIONTRANSFER_MODEL");
   const std::string modelPath = env ? env : AT_DEFAULT_MODEL;
   const char* data = std::getenv("ACTIONTRANSFER_DATA");

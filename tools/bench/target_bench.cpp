@@ -198,7 +198,7 @@ int benchMain(int argc, char** argv) {
   }
 
   // The transfer command's pipeline (tools/cmd_transfer.cpp), to H.264 as it writes it.
-  const std::string walk = "filesrc location=" + data + "/mocap/cmu/131_01.bvh ! motionparse";
+  const std::string walk = "filesrc location=" + data + "/mocap/cmu/131_01.bvh ! motionparse framerate=30/1";
   const std::string tail = " ! skelretarget target=" + dir + " trajectory=fit ! smplposegen target=" + dir +
                            " ! smplrender name=probe target=" + dir;
   const std::string h264 = " ! queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast "
