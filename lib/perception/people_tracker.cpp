@@ -87,8 +87,14 @@ double appearanceDistance(const cv::Mat& a, const cv::Mat& b) {
 }
 
 namespace {
-double secondsSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+// Runs `f`, adding its time to `seconds` and one to `runs` (the tracker's own clock).
+template <typename F>
+auto timed(double& seconds, int& runs, F&& f) {
+  const auto start = std::chrono::steady_clock::now();
+  auto result = f();
+  seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ++runs;
+  return result;
 }
 double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
   const double i = (a & b).area(), u = a.area() + b.area() - i;
@@ -177,24 +183,18 @@ PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) 
   // that run loses him, the lite model looks in the same place before he is let go.
   t.rawIsChosenModel = false;
   t.chosenModelLost = false;
-  const bool chosen = chosenId_ != 0 && t.id == chosenId_ && !chosenIsOther_;
-  const auto start = std::chrono::steady_clock::now();
-  if (chosen) {
-    PoseLandmarks l = chosenModel_.run(rgb, t.next, options_.pose.mask);
-    costs_.chosen += secondsSince(start);
-    ++costs_.chosenRuns;
+  const bool his = chosenId_ != 0 && t.id == chosenId_;
+  if (his && !chosenIsOther_) {
+    PoseLandmarks l = timed(costs_.chosen, costs_.chosenRuns, [&] { return chosenModel_.run(rgb, t.next, options_.pose.mask); });
     if (l.found && l.poseFlag >= options_.pose.minPoseFlag) {
       t.rawIsChosenModel = true;
       return l;
     }
     t.chosenModelLost = true;  // the same crop would lose him again below
   }
-  const auto other = std::chrono::steady_clock::now();
-  const bool his = chosenId_ != 0 && t.id == chosenId_;  // the chosen person's (a fallback, or one model for all)
-  PoseLandmarks l = otherModel_.run(rgb, t.next, chosenIsOther_ && options_.pose.mask && his);
-  (his ? costs_.chosen : costs_.others) += secondsSince(other);
-  ++(his ? costs_.chosenRuns : costs_.otherRuns);
-  return l;
+  // His (a fallback, or one model for all) or somebody else's.
+  return timed(his ? costs_.chosen : costs_.others, his ? costs_.chosenRuns : costs_.otherRuns,
+               [&] { return otherModel_.run(rgb, t.next, chosenIsOther_ && options_.pose.mask && his); });
 }
 
 bool PeopleTracker::choose(double seconds) {
@@ -301,10 +301,8 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
     lastDetection_ = seconds;
     ++detections_;
     int waiting = 0;  // split detection: found in this frame, followed from the next
-    const auto detecting = std::chrono::steady_clock::now();
-    std::vector<PoseDetection> found = detector_.detectAll(rgb, options_.pose.minDetectionScore);
-    costs_.detector += secondsSince(detecting);
-    ++costs_.detectorRuns;
+    std::vector<PoseDetection> found = timed(costs_.detector, costs_.detectorRuns,
+                                             [&] { return detector_.detectAll(rgb, options_.pose.minDetectionScore); });
     if (options_.splitDetection) {
       // Whom the detector found cannot be looked at in this frame, so the one nearest where the
       // chosen person was lost goes first: he is most likely found again there.
@@ -334,10 +332,8 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
         continue;
       }
       // Looked at with the lite model: most detections that are not yet tracked are nobody.
-      const auto looking = std::chrono::steady_clock::now();
-      PoseLandmarks l = otherModel_.run(rgb, d.region(), false);
-      costs_.detector += secondsSince(looking);  // finding newcomers: part of the detection's cost
-      ++costs_.candidateRuns;
+      // (Finding newcomers: part of the detection's cost.)
+      PoseLandmarks l = timed(costs_.detector, costs_.candidateRuns, [&] { return otherModel_.run(rgb, d.region(), false); });
       if (!l.found || l.poseFlag < minFlag) continue;
       const cv::Rect2d box = landmarkBox(l);
       for (const Track* t : inFrame) known = known || iou(t->box, box) > 0.5;
@@ -411,10 +407,7 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
     if (sameRun) {
       full = tracked->raw;
     } else if (!tracked || !tracked->chosenModelLost) {
-      const auto start = std::chrono::steady_clock::now();
-      full = chosenModel_.run(rgb, c.region, options_.pose.mask);
-      costs_.chosen += secondsSince(start);
-      ++costs_.chosenRuns;
+      full = timed(costs_.chosen, costs_.chosenRuns, [&] { return chosenModel_.run(rgb, c.region, options_.pose.mask); });
     }
     if (full.found && full.poseFlag >= minFlag) {
       if (wanted != outputId_) {

@@ -322,6 +322,14 @@ void MeshRenderer::setShape(const std::vector<double>& shape) {
   const Vertices plain = at::shapedVertices(model_, shape_);
   restJoints_ = regressJoints(model_, plain);
   shaped_ = withSurfaceOffsets(model_, plain, offsets_);
+  // The bones' boxes, once per shape (pose blend shapes move vertices a little more: a margin then).
+  for (auto& box : boneBoxes_) box.setEmpty();
+  for (int v = 0; v < model_.skinVertices; ++v)
+    for (const SkinWeight& w : model_.skinWeights[v])
+      if (w.weight > 0) boneBoxes_[w.joint].extend(Eigen::Vector3f(shaped_.row(v).transpose()));
+  const float margin = model_.poseDirections.size() > 0 ? 0.05f : 0.0f;
+  for (auto& box : boneBoxes_)
+    if (!box.isEmpty()) box.min().array() -= margin, box.max().array() += margin;
   CurrentContext current(context_);
   uploadVertices(shaped_);
 }
@@ -338,14 +346,6 @@ void MeshRenderer::setSurfaceOffsets(const std::vector<float>& offsets) {
 }
 
 void MeshRenderer::uploadVertices(const Vertices& shaped) {
-  // The bones' boxes (pose blend shapes move vertices a little more: a margin then).
-  for (auto& box : boneBoxes_) box.setEmpty();
-  for (int v = 0; v < model_.skinVertices; ++v)
-    for (const SkinWeight& w : model_.skinWeights[v])
-      if (w.weight > 0) boneBoxes_[w.joint].extend(Eigen::Vector3f(shaped.row(v).transpose()));
-  const float margin = model_.poseDirections.size() > 0 ? 0.05f : 0.0f;
-  for (auto& box : boneBoxes_)
-    if (!box.isEmpty()) box.min().array() -= margin, box.max().array() += margin;
   // Smooth normals over the closed skin surface (area weighted), shared across UV seams.
   std::vector<Eigen::Vector3f> normals(model_.skinVertices, Eigen::Vector3f::Zero());
   for (const auto& t : model_.triangles) {
@@ -384,11 +384,12 @@ cv::Rect MeshRenderer::coverage(const SkinningTransforms& bones, const Camera& c
     }
   }
   if (x1 < x0) return {};
-  // Two pixels more each way: rasterisation reaches the pixels a triangle's edge touches.
-  const double big = 1e6;
-  const cv::Rect box(cv::Point(static_cast<int>(std::floor(std::max(-big, x0))) - 2, static_cast<int>(std::floor(std::max(-big, y0))) - 2),
-                     cv::Point(static_cast<int>(std::ceil(std::min(big, x1))) + 3, static_cast<int>(std::ceil(std::min(big, y1))) + 3));
-  return box & frame;
+  // Two pixels more each way (rasterisation reaches the pixels a triangle's edge touches), within
+  // the frame (clamped before the conversion: a bone near the camera projects far out).
+  const auto clampTo = [](double v, int high) { return static_cast<int>(std::min<double>(high, std::max(0.0, v))); };
+  const cv::Point from(clampTo(std::floor(x0) - 2, camera.width), clampTo(std::floor(y0) - 2, camera.height));
+  const cv::Point to(clampTo(std::ceil(x1) + 3, camera.width), clampTo(std::ceil(y1) + 3, camera.height));
+  return to.x > from.x && to.y > from.y ? cv::Rect(from, to) : cv::Rect();
 }
 
 void MeshRenderer::setAtlas(const cv::Mat& rgba) {
@@ -529,13 +530,13 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
   };
 
   fitBackgroundToFrame(camera.width, camera.height, order);
-  auto readBack = [&](const cv::Rect& r) {
+  // The resolved pixels of `r` into `into`, rows `intoStride` bytes apart.
+  auto readBack = [&](const cv::Rect& r, std::uint8_t* into, std::size_t intoStride) {
     gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
     gl_.ReadBuffer(GL_COLOR_ATTACHMENT0);
     gl_.PixelStorei(GL_PACK_ALIGNMENT, 4);
-    gl_.PixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(stride / 4));
-    gl_.ReadPixels(r.x, r.y, r.width, r.height, order == PixelOrder::RGBA ? GL_RGBA : GL_BGRA, GL_UNSIGNED_BYTE,
-                   pixels + r.y * stride + 4 * static_cast<std::size_t>(r.x));
+    gl_.PixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(intoStride / 4));
+    gl_.ReadPixels(r.x, r.y, r.width, r.height, order == PixelOrder::RGBA ? GL_RGBA : GL_BGRA, GL_UNSIGNED_BYTE, into);
     gl_.PixelStorei(GL_PACK_ROW_LENGTH, 0);
   };
   const cv::Rect frame(0, 0, camera.width, camera.height);
@@ -544,7 +545,7 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     gl_.Viewport(0, 0, camera.width, camera.height);
     drawBackground();
     drawBody();
-    readBack(frame);
+    readBack(frame, pixels, stride);
   } else {
     // Multisampled, the GL work is only where the body can be (its bones' boxes projected): on
     // a CPU rasteriser clearing, filling, resolving and reading four samples a pixel over the
@@ -577,16 +578,12 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
       gl_.Disable(GL_SCISSOR_TEST);
       std::uint8_t* corner = pixels + body.y * stride + 4 * static_cast<std::size_t>(body.x);
       if (bg == Background::Kind::Transparent) {
-        readBack(body);
+        readBack(body, corner, stride);
         // Compositors take straight alpha: the coverage is divided out (edge pixels only).
         unpremultiply(corner, body.width, body.height, stride);
       } else {
         bodyPixels_.create(body.height, body.width, CV_8UC4);
-        gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
-        gl_.ReadBuffer(GL_COLOR_ATTACHMENT0);
-        gl_.PixelStorei(GL_PACK_ALIGNMENT, 4);
-        gl_.ReadPixels(body.x, body.y, body.width, body.height, order == PixelOrder::RGBA ? GL_RGBA : GL_BGRA,
-                       GL_UNSIGNED_BYTE, bodyPixels_.data);
+        readBack(body, bodyPixels_.data, bodyPixels_.step);
         overPremultiplied(bodyPixels_, corner, stride);
       }
     }

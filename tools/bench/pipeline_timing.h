@@ -5,8 +5,11 @@
 
 #include <gst/gst.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -81,4 +84,21 @@ inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, c
   }
   std::sort(runs.begin(), runs.end(), [](const PipelineTiming& a, const PipelineTiming& b) { return a.fps() < b.fps(); });
   return runs[runs.size() / 2];
+}
+
+// Before gst_init: the elements from another build's plugins/ folder only (a registry of its own),
+// for figures before and after a change in one run.
+inline void useElementsFrom(const std::string& pluginDir) {
+  g_setenv("GST_PLUGIN_PATH_1_0", pluginDir.c_str(), TRUE);
+  g_setenv("GST_REGISTRY_1_0", ("/tmp/bench_registry_" + std::to_string(getpid()) + ".bin").c_str(), TRUE);
+}
+
+// One figure line: frames/s over wall time, and after the first frame.
+inline void reportTiming(const char* what, const PipelineTiming& t) {
+  if (!t.error.empty()) {
+    std::printf("  %s: error: %s\n", what, t.error.c_str());
+    return;
+  }
+  std::printf("  %-58s %6.1f frames/s (%llu frames in %.1f s; %.1f frames/s after the first frame at %.1f s)\n", what,
+              t.fps(), static_cast<unsigned long long>(t.frames), t.seconds, t.steadyFps(), t.firstFrame);
 }

@@ -179,9 +179,7 @@ int benchMain(int argc, char** argv) {
     else throw std::runtime_error(std::string("unknown argument ") + argv[i] + " (see the usage at the top of render_bench.cpp)");
   }
   if (!plugins.empty()) {
-    // Only that folder's elements: no registry cache shared with other builds.
-    g_setenv("GST_PLUGIN_PATH_1_0", plugins.c_str(), TRUE);
-    g_setenv("GST_REGISTRY_1_0", ("/tmp/render_bench_registry_" + std::to_string(getpid()) + ".bin").c_str(), TRUE);
+    useElementsFrom(plugins);
   }
   gst_init(&argc, &argv);
   if (plugins.empty()) actiontransfer_register_static();
@@ -211,13 +209,8 @@ int benchMain(int argc, char** argv) {
         upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 "
                    "! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! h264parse ! mp4mux "
                    "! filesink location=/dev/null");
-    auto line = [](const char* what, const PipelineTiming& t) {
-      if (!t.error.empty()) std::printf("  %s: error: %s\n", what, t.error.c_str());
-      else std::printf("  %-58s %6.1f frames/s (%llu frames in %.1f s; %.1f after the first)\n", what, t.fps(),
-                       static_cast<unsigned long long>(t.frames), t.seconds, t.steadyFps());
-    };
-    line("median of 3: smplrender at 30/s, 1280x720 ! fakesink", alone);
-    line("median of 3: BVH -> 1280x720 30/s H.264 (veryfast) mp4", whole);
+    reportTiming("median of 3: smplrender at 30/s, 1280x720 ! fakesink", alone);
+    reportTiming("median of 3: BVH -> 1280x720 30/s H.264 (veryfast) mp4", whole);
     if (alone.error.empty() && whole.error.empty())
       std::printf("  the whole pipeline at %.2f of the renderer alone (%.2f after the first frame)\n", whole.fps() / alone.fps(),
                   whole.steadyFps() / alone.steadyFps());

@@ -110,15 +110,6 @@ double pipelineFps(const std::string& line, guint64& frames) {
   return frames / seconds;
 }
 
-void reportTiming(const char* what, const PipelineTiming& t) {
-  if (!t.error.empty()) {
-    std::printf("  %s: error: %s\n", what, t.error.c_str());
-    return;
-  }
-  std::printf("  %-52s %6.1f frames/s (%llu frames in %.1f s; %.1f frames/s after the first frame at %.1f s)\n", what,
-              t.fps(), static_cast<unsigned long long>(t.frames), t.seconds, t.steadyFps(), t.firstFrame);
-}
-
 }  // namespace
 
 int benchMain(int argc, char** argv) {
@@ -131,9 +122,7 @@ int benchMain(int argc, char** argv) {
     else throw std::runtime_error(std::string("unknown argument ") + argv[i] + " (see the usage at the top of target_bench.cpp)");
   }
   if (!plugins.empty()) {
-    // Only that folder's elements: no registry cache shared with other builds.
-    g_setenv("GST_PLUGIN_PATH_1_0", plugins.c_str(), TRUE);
-    g_setenv("GST_REGISTRY_1_0", (std::filesystem::temp_directory_path() / ("target_bench_registry_" + std::to_string(getpid()) + ".bin")).c_str(), TRUE);
+    useElementsFrom(plugins);
   }
   gst_init(&argc, &argv);
   if (plugins.empty()) actiontransfer_register_static();
