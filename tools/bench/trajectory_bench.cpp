@@ -8,7 +8,18 @@
 //   - over every CMU clip of the data and the Sports2D video as motions, with trajectory=fit: the
 //     frames in which the whole body is inside the picture, and its largest height relative to
 //     the first frame.
-// Usage: trajectory_bench [--quick]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
+// With --steadiness, only how steady a video source is, measured as the world-frame trackers
+// measure it (GVHMR, WHAM): each Pose2Sim camera on its own through poseestimate, with its
+// calibration and with the default field of view, against the lab's keypoints (TRC, 60 fps):
+//   - pelvis error, median and 90th percentile, and the median after removing one constant
+//     offset (the median of the differences); without calibration after one rigid alignment of
+//     the whole clip (its world's origin and heading are arbitrary);
+//   - acceleration of the pelvis (mm/frame^2): the 95th percentile against the lab's, and the
+//     error (mean and 95th percentile of the difference from the lab's);
+//   - foot sliding: how far the ankle moves (mm/frame) while the lab's ankle is planted (moves
+//     under 3 mm/frame), the lab's own figure beside it;
+//   - the pelvis's path length against the lab's.
+// Usage: trajectory_bench [--quick | --steadiness]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
 #include "bench_main.h"
 
 #include <gst/app/gstappsink.h>
@@ -31,6 +42,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <Eigen/Geometry>
+
 #include "body/model_file.h"
 #include "fit/pose_prior.h"
 #include "perception/blazepose.h"
@@ -38,6 +51,8 @@
 #include "common/camera.h"
 #include "target/calibration.h"
 #include "target/target_builder.h"
+#include "motion/motion_stream.h"
+#include "skeleton/layout.h"
 
 namespace {
 
@@ -96,6 +111,141 @@ std::optional<cv::Point2d> anklesOf(at::PoseTracker& tracker, const cv::Mat& rgb
   return cv::Point2d(0.5 * (l.image[27].x() + l.image[28].x()), 0.5 * (l.image[27].y() + l.image[28].y()));
 }
 
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * v.size()))];
+}
+
+// One camera's world skeletons against the lab's, frame by frame (frames without a person out).
+struct SteadinessFigures {
+  int frames = 0;
+  double pelvisMedian = NAN, pelvisP90 = NAN, offsetRemovedMedian = NAN;
+  double accelP95 = NAN, truthAccelP95 = NAN, accelErrorMean = NAN, accelErrorP95 = NAN;
+  double sliding = NAN, slidingP90 = NAN, truthSliding = NAN;
+  double path = NAN, truthPath = NAN;
+};
+
+constexpr int kLeftHip = 23, kRightHip = 24, kLeftAnkle = 27, kRightAnkle = 28;
+
+SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::SkeletonSequence& lab, bool align) {
+  const auto joint = [](const cv::Mat& f, int j) {
+    return Eigen::Vector3d(f.at<float>(0, 4 * j), f.at<float>(0, 4 * j + 1), f.at<float>(0, 4 * j + 2));
+  };
+  // Per frame: the pelvis and ankles, ours and the lab's (nothing where ours has no person).
+  struct Sample {
+    bool seen = false;
+    Eigen::Vector3d pelvis, ankles[2], truePelvis, trueAnkles[2];
+  };
+  std::vector<Sample> s(std::min(ours.size(), lab.frames.size()));
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const cv::Mat& f = ours[i];
+    const at::Skeleton& l = lab.frames[i];
+    s[i].truePelvis = (l.position[kLeftHip] + l.position[kRightHip]) / 2;
+    s[i].trueAnkles[0] = l.position[kLeftAnkle], s[i].trueAnkles[1] = l.position[kRightAnkle];
+    if (f.cols < 33 * 4 || f.at<float>(0, 4 * kLeftHip + 3) <= 0 || f.at<float>(0, 4 * kRightHip + 3) <= 0) continue;
+    s[i].seen = true;
+    s[i].pelvis = (joint(f, kLeftHip) + joint(f, kRightHip)) / 2;
+    s[i].ankles[0] = joint(f, kLeftAnkle), s[i].ankles[1] = joint(f, kRightAnkle);
+  }
+  SteadinessFigures out;
+  if (align) {  // one rigid motion of the whole clip onto the lab's
+    std::vector<int> seen;
+    for (std::size_t i = 0; i < s.size(); ++i)
+      if (s[i].seen) seen.push_back(static_cast<int>(i));
+    if (seen.size() < 3) return out;
+    Eigen::Matrix3Xd a(3, seen.size()), b(3, seen.size());
+    for (std::size_t k = 0; k < seen.size(); ++k) a.col(k) = s[seen[k]].pelvis, b.col(k) = s[seen[k]].truePelvis;
+    const Eigen::Matrix4d m = Eigen::umeyama(a, b, false);
+    const auto move = [&](Eigen::Vector3d& p) { p = (m * p.homogeneous()).head<3>(); };
+    for (Sample& x : s)
+      if (x.seen) move(x.pelvis), move(x.ankles[0]), move(x.ankles[1]);
+  }
+  std::vector<double> errors, dx, dy, dz;
+  for (const Sample& x : s)
+    if (x.seen) {
+      const Eigen::Vector3d d = x.pelvis - x.truePelvis;
+      errors.push_back(d.norm());
+      dx.push_back(d.x()), dy.push_back(d.y()), dz.push_back(d.z());
+      ++out.frames;
+    }
+  if (errors.empty()) return out;
+  out.pelvisMedian = percentile(errors, 0.5), out.pelvisP90 = percentile(errors, 0.9);
+  const Eigen::Vector3d offset(percentile(dx, 0.5), percentile(dy, 0.5), percentile(dz, 0.5));
+  std::vector<double> residual;
+  for (const Sample& x : s)
+    if (x.seen) residual.push_back((x.pelvis - offset - x.truePelvis).norm());
+  out.offsetRemovedMedian = percentile(residual, 0.5);
+  // Differences over consecutive seen frames only.
+  std::vector<double> accel, truthAccel, accelError, slide, truthSlide;
+  double path = 0, truthPath = 0;
+  for (std::size_t i = 1; i < s.size(); ++i) {
+    if (!s[i].seen || !s[i - 1].seen) continue;
+    path += (s[i].pelvis - s[i - 1].pelvis).norm();
+    truthPath += (s[i].truePelvis - s[i - 1].truePelvis).norm();
+    for (int side = 0; side < 2; ++side) {
+      const double truthStep = (s[i].trueAnkles[side] - s[i - 1].trueAnkles[side]).norm();
+      if (truthStep >= 0.003) continue;  // the lab's foot is not planted
+      slide.push_back(1000 * (s[i].ankles[side] - s[i - 1].ankles[side]).norm());
+      truthSlide.push_back(1000 * truthStep);
+    }
+    if (i + 1 >= s.size() || !s[i + 1].seen) continue;
+    const Eigen::Vector3d a = s[i + 1].pelvis - 2 * s[i].pelvis + s[i - 1].pelvis;
+    const Eigen::Vector3d t = s[i + 1].truePelvis - 2 * s[i].truePelvis + s[i - 1].truePelvis;
+    accel.push_back(1000 * a.norm()), truthAccel.push_back(1000 * t.norm()), accelError.push_back(1000 * (a - t).norm());
+  }
+  out.accelP95 = percentile(accel, 0.95), out.truthAccelP95 = percentile(truthAccel, 0.95);
+  double sum = 0;
+  for (double e : accelError) sum += e;
+  out.accelErrorMean = accelError.empty() ? NAN : sum / accelError.size();
+  out.accelErrorP95 = percentile(accelError, 0.95);
+  sum = 0;
+  for (double e : slide) sum += e;
+  out.sliding = slide.empty() ? NAN : sum / slide.size();
+  out.slidingP90 = percentile(slide, 0.9);
+  sum = 0;
+  for (double e : truthSlide) sum += e;
+  out.truthSliding = truthSlide.empty() ? NAN : sum / truthSlide.size();
+  out.path = path, out.truthPath = truthPath;
+  return out;
+}
+
+int steadinessMain(const std::string& data) {
+  const std::string p2s = data + "/multiview/pose2sim_single";
+  const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml";
+  at::MotionReadOptions o;
+  o.layout = &at::jointLayout("blazepose-33");
+  o.restFrame = at::RestFrame::Keep;
+  const at::SkeletonSequence lab =
+      at::readMotionFile(p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc", o);
+  std::printf("steadiness of a video source: Pose2Sim, each camera on its own, frames 0-%zu at 60 fps, against the lab's "
+              "keypoints\n", lab.frames.size() - 1);
+  std::printf("  %-5s %-11s %6s | %21s %8s | %15s %17s | %17s %9s | %15s\n", "cam", "camera", "frames", "pelvis cm: med p90",
+              "-offset", "accel p95 / lab", "accel error mean", "sliding mean p90", "lab", "path m / lab");
+  double worst[4] = {0, 0, 0, 0};  // calibrated: pelvis median, accel ratio, sliding, path error
+  for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    for (const bool calibrated : {true, false}) {
+      const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate " +
+                               (calibrated ? "calibration=" + calibration + " camera=" + cam : std::string()) +
+                               " ! application/x-skeleton,layout=blazepose-33,space=world";
+      const SteadinessFigures f = steadiness(pullFrames(line, false), lab, !calibrated);
+      std::printf("  %-5s %-11s %6d | %10.1f %10.1f %8.1f | %7.1f / %5.1f %8.1f %8.1f | %8.1f %8.1f %9.1f | %6.2f / %6.2f\n", cam,
+                  calibrated ? "calibrated" : "default fov", f.frames, 100 * f.pelvisMedian, 100 * f.pelvisP90,
+                  100 * f.offsetRemovedMedian, f.accelP95, f.truthAccelP95, f.accelErrorMean, f.accelErrorP95, f.sliding,
+                  f.slidingP90, f.truthSliding, f.path, f.truthPath);
+      if (!calibrated) continue;
+      worst[0] = std::max(worst[0], 100 * f.pelvisMedian);
+      worst[1] = std::max(worst[1], f.accelP95 / f.truthAccelP95);
+      worst[2] = std::max(worst[2], f.sliding);
+      worst[3] = std::max(worst[3], std::abs(f.path / f.truthPath - 1));
+    }
+  }
+  std::printf("calibrated, worst camera: pelvis median %.1f cm (goal < 8), acceleration p95 %.2fx the lab's (goal <= 1.5), "
+              "sliding %.1f mm/frame (goal < 5), path %.0f%% off (goal within 15%%)\n",
+              worst[0], worst[1], worst[2], 100 * worst[3]);
+  return 0;
+}
+
 struct Target {
   std::string name, dir, photo;
   bool calibrated = false;
@@ -109,6 +259,7 @@ int benchMain(int argc, char** argv) {
   gst_init(&argc, &argv);
   actiontransfer_register_static();
   const std::string data = benchEnv("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
+  if (argc > 1 && !std::strcmp(argv[1], "--steadiness")) return steadinessMain(data);
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string work = (fs::temp_directory_path() / "trajectory_bench").string();
   fs::create_directories(work);
