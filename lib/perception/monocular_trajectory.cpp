@@ -8,11 +8,14 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include "skeleton/layout.h"
+
 namespace at {
 
 namespace {
 // BlazePose landmark indices.
 constexpr int kLeftShoulder = 11, kRightShoulder = 12, kLeftAnkle = 27, kRightAnkle = 28;
+constexpr std::array<int, 2> kAnkles = {kLeftAnkle, kRightAnkle};
 constexpr std::array<std::array<int, 2>, 2> kSoles = {{{29, 31}, {30, 32}}};  // heel, foot index; left, right
 }  // namespace
 
@@ -91,20 +94,44 @@ PlacedLandmarks placeInCamera(const PoseLandmarks& pose, const Eigen::Matrix3d& 
   return out;
 }
 
-Eigen::Vector3d RayDepthFilter::update(const Eigen::Vector3d& measured, double seconds) {
+Eigen::Vector3d RayDepthFilter::predict(double seconds) const {
+  if (!initialised_) return Eigen::Vector3d::Zero();
+  return x_.head<3>() + std::max(0.0, seconds - time_) * x_.tail<3>();
+}
+
+bool RayDepthFilter::correct(const Eigen::Vector3d& z, const Eigen::Matrix3d& R, bool gated) {
+  const Eigen::Matrix3d S = P_.topLeftCorner<3, 3>() + R;
+  const Eigen::Matrix3d Sinv = S.inverse();
+  const Eigen::Vector3d innovation = z - x_.head<3>();
+  if (gated && !(innovation.dot(Sinv * innovation) <= settings_.gate * settings_.gate)) return false;
+  const Eigen::Matrix<double, 6, 3> gain = P_.leftCols<3>() * Sinv;
+  x_ += gain * innovation;
+  P_ = (Eigen::Matrix<double, 6, 6>::Identity() - gain * (Eigen::Matrix<double, 6, 6>::Identity().topRows<3>())) * P_;
+  return true;
+}
+
+namespace {
+// A measurement's covariance: `across` metres across the ray through `at`, `along` along it.
+Eigen::Matrix3d rayNoise(const Eigen::Vector3d& at, double across, double along) {
+  const Eigen::Vector3d ray = at.normalized();
+  const Eigen::Matrix3d onRay = ray * ray.transpose();
+  return across * across * (Eigen::Matrix3d::Identity() - onRay) + along * along * onRay;
+}
+}  // namespace
+
+Eigen::Vector3d RayDepthFilter::update(const Eigen::Vector3d& measured, double seconds, const std::vector<Pinned>& pinned) {
   const double depth = std::max(0.1, measured.norm());
-  const Eigen::Vector3d along = measured / depth;
-  const double across = settings_.acrossRay * depth, alongSigma = settings_.alongRay * depth;
-  const Eigen::Matrix3d R = across * across * (Eigen::Matrix3d::Identity() - along * along.transpose()) +
-                            alongSigma * alongSigma * along * along.transpose();
+  const Eigen::Matrix3d R = rayNoise(measured, settings_.acrossRay * depth, settings_.alongRay * depth);
   const double dt = seconds - time_;
-  if (!initialised_ || dt < 0 || dt > settings_.forgetSeconds) {
+  const bool lostTrack = rejectedSince_ >= 0 && seconds - rejectedSince_ > settings_.rejectSeconds;
+  if (!initialised_ || dt < 0 || dt > settings_.forgetSeconds || lostTrack) {
     x_ << measured, Eigen::Vector3d::Zero();
     P_.setZero();
     P_.topLeftCorner<3, 3>() = R;
     P_.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity();  // (1 m/s)^2: a person may be moving
     initialised_ = true;
     time_ = seconds;
+    rejectedSince_ = -1;
     return measured;
   }
   time_ = seconds;
@@ -116,10 +143,20 @@ Eigen::Vector3d RayDepthFilter::update(const Eigen::Vector3d& measured, double s
   Q << q * dt * dt * dt * dt / 4 * I, q * dt * dt * dt / 2 * I, q * dt * dt * dt / 2 * I, q * dt * dt * I;
   x_ = F * x_;
   P_ = F * P_ * F.transpose() + Q;
-  const Eigen::Matrix3d S = P_.topLeftCorner<3, 3>() + R;
-  const Eigen::Matrix<double, 6, 3> gain = P_.leftCols<3>() * S.inverse();
-  x_ += gain * (measured - x_.head<3>());
-  P_ = (Eigen::Matrix<double, 6, 6>::Identity() - gain * (Eigen::Matrix<double, 6, 6>::Identity().topRows<3>())) * P_;
+  // The planted feet first: they know the depth better than the body's size does (across the ray
+  // the image knows better). Never gated: a planted foot is where the body is.
+  // A foot that just landed is trusted gradually (its noise shrinking over `pinnedSeconds`), so the
+  // body eases to the depth it tells rather than jumping there.
+  for (const Pinned& z : pinned) {
+    const double ease = std::max(1.0, settings_.pinnedSeconds > 0 ? 10 * (1 - z.since / settings_.pinnedSeconds) : 1.0);
+    correct(z.position, rayNoise(z.position, ease * settings_.pinnedAcross, ease * settings_.pinnedAlong), false);
+  }
+  if (correct(measured, R)) {
+    rejectedSince_ = -1;
+  } else {
+    ++rejectedTotal_;
+    if (rejectedSince_ < 0) rejectedSince_ = seconds;
+  }
   return x_.head<3>();
 }
 
@@ -138,6 +175,15 @@ Camera FloorPlane::cameraOver(int width, int height, const Eigen::Matrix3d& K) c
   c.R = A.transpose();
   c.t = -c.R * Eigen::Vector3d(0, this->height, 0);
   return c;
+}
+
+std::optional<Eigen::Vector3d> FloorPlane::meetRay(const Eigen::Vector3d& direction, double level) const {
+  // up.(s d) + height = level  ->  s = (level - height) / up.d, in front of the camera.
+  const double towardsUp = up.dot(direction);
+  if (!(towardsUp < -1e-6)) return std::nullopt;
+  const double s = (level - height) / towardsUp;
+  if (!(s > 0)) return std::nullopt;
+  return Eigen::Vector3d(s * direction);
 }
 
 double FloorPlane::pitchDegrees() const { return -std::asin(std::clamp(up.z(), -1.0, 1.0)) * 180 / M_PI; }
@@ -175,6 +221,7 @@ void FloorEstimator::reset() {
   below_.clear();
   started_ = false;
   contacts_ = 0;
+  levels_ = 0;
 }
 
 const FloorPlane& FloorEstimator::update(const PlacedLandmarks& p, double seconds) {
@@ -204,6 +251,7 @@ const FloorPlane& FloorEstimator::update(const PlacedLandmarks& p, double second
         for (const auto& b : below_) samples_.push_back(b.second);
         below_.clear();
         refit();
+        ++levels_;
         return floor_;
       }
     } else {
@@ -225,29 +273,126 @@ const FloorPlane& FloorEstimator::update(const PlacedLandmarks& p, double second
   return floor_;
 }
 
-void FloorScale::reset() {
-  feet_.reset();
-  ratios_.clear();
-  scale_ = 1.0;
+void PlantedFeet::reset() {
+  history_.clear();
+  feet_ = {};
 }
 
-double FloorScale::update(const PlacedLandmarks& p, const FloorPlane& floor, double seconds) {
-  if (!p.found) {
-    feet_.reset();
-    return scale_;
+namespace {
+// Theil-Sen: the median of the slopes between every two samples, which a few swapped or misplaced
+// landmarks in the window do not move.
+double robustSlope(const std::vector<std::pair<double, double>>& samples) {
+  std::vector<double> slopes;
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    for (std::size_t j = i + 1; j < samples.size(); ++j)
+      if (samples[j].first - samples[i].first > 1e-6)
+        slopes.push_back((samples[j].second - samples[i].second) / (samples[j].first - samples[i].first));
+  if (slopes.empty()) return 0;
+  std::nth_element(slopes.begin(), slopes.begin() + slopes.size() / 2, slopes.end());
+  return slopes[slopes.size() / 2];
+}
+}  // namespace
+
+const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks& pose, const PlacedLandmarks& placed,
+                                                           const FloorPlane* floor, double level, double focal,
+                                                           double seconds) {
+  Seen now{seconds, {}, {false, false}};
+  std::array<double, 2> height = {0, 0};
+  for (int side = 0; side < 2; ++side) {
+    // The foot in the image: the mean of ankle, heel and toe (three landmarks jitter less than one).
+    bool seen = true;
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+    for (int i : {kAnkles[side], kSoles[side][0], kSoles[side][1]}) {
+      seen = seen && std::min(pose.visibility[i], pose.presence[i]) >= settings_.minVisibility && pose.image[i].allFinite();
+      centre += pose.image[i].head<2>() / 3;
+    }
+    now.seen[side] = seen;
+    now.image[side] = centre;
+    const Eigen::Vector3d up = floor ? floor->up : Eigen::Vector3d(0, -1, 0);
+    const int heel = kSoles[side][0], toe = kSoles[side][1];
+    feet_[side].sole = up.dot(placed.joints[heel]) < up.dot(placed.joints[toe]) ? heel : toe;
+    feet_[side].position = placed.joints[feet_[side].sole];
+    height[side] = up.dot(feet_[side].position) + (floor ? floor->height - level : 0.0);
   }
-  while (!ratios_.empty() && (ratios_.back().first > seconds || seconds - ratios_.front().first > window_)) ratios_.pop_front();
-  // Scaling the body about the camera keeps its picture: k p is on the floor for k = h / -(up.p).
-  for (const RestingFeet::Foot& foot : feet_.update(p, floor.up, seconds)) {
-    const double below = -floor.up.dot(foot.sole);
-    if (foot.resting && below > 0.1) ratios_.emplace_back(seconds, floor.height / below);
+  while (!history_.empty() && (history_.back().seconds >= seconds || seconds - history_.front().seconds > settings_.window))
+    history_.pop_front();  // out of order (a seek), or out of the window
+  history_.push_back(now);
+  const bool filled = seconds - history_.front().seconds >= 0.75 * settings_.window;
+  for (int side = 0; side < 2; ++side) {
+    Foot& f = feet_[side];
+    const bool was = f.planted;
+    f.seen = now.seen[side];
+    f.planted = f.landed = false;
+    if (!f.seen || !filled) continue;
+    // The foot's speed across the ray (pixels per second at its depth, in metres per second).
+    std::vector<std::pair<double, double>> xs, ys;
+    for (const Seen& h : history_)
+      if (h.seen[side]) xs.emplace_back(h.seconds, h.image[side].x()), ys.emplace_back(h.seconds, h.image[side].y());
+    if (xs.size() < 3) continue;
+    const double pixels = std::hypot(robustSlope(xs), robustSlope(ys));
+    const double speed = pixels * std::max(0.1, placed.joints[kAnkles[side]].z()) / focal;
+    const bool otherSeen = now.seen[1 - side];
+    const double above = otherSeen ? height[side] - std::min(height[side], height[1 - side]) : 0.0;
+    const bool offFloor = floor && height[side] > settings_.lifted;
+    if (was)
+      f.planted = speed < settings_.liftSpeed && above < settings_.lifted && !offFloor;
+    else
+      f.planted = speed < settings_.plantSpeed && !offFloor &&
+                  (above < settings_.aboveOther || (floor && height[side] < settings_.nearFloor));
+    f.landed = f.planted && !was;
   }
-  if (ratios_.empty()) return scale_;  // in the air: the body keeps its size
-  std::vector<double> recent;
-  for (const auto& r : ratios_) recent.push_back(r.second);
-  std::nth_element(recent.begin(), recent.begin() + recent.size() / 2, recent.end());
-  scale_ = std::clamp(recent[recent.size() / 2], 0.7, 1.4);
+  return feet_;
+}
+
+void BodyScale::reset() {
+  ratios_.clear();
+  scale_ = 1.0;
+  set_ = false;
+}
+
+void BodyScale::addContact(const Eigen::Vector3d& foot, const Eigen::Vector3d& onFloor, double seconds) {
+  const double depth = foot.norm();
+  if (depth > 0.1) ratios_.emplace_back(seconds, onFloor.norm() / depth);
+}
+
+double BodyScale::update(double seconds) {
+  while (!ratios_.empty() && (ratios_.back().first > seconds || seconds - ratios_.front().first > settings_.window))
+    ratios_.pop_front();
+  const double dt = std::clamp(seconds - time_, 0.0, 1.0);
+  time_ = seconds;
+  if (static_cast<int>(ratios_.size()) < settings_.minSamples) return scale_;  // not yet, or in the air: kept
+  std::vector<double> r;
+  for (const auto& x : ratios_) r.push_back(x.second);
+  std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+  const double target = std::clamp(r[r.size() / 2], 0.6, 1.6);
+  if (!set_) {
+    scale_ = target;
+    set_ = true;
+  } else {
+    const double most = settings_.rate * dt * scale_;
+    scale_ += std::clamp(target - scale_, -most, most);
+  }
   return scale_;
+}
+
+void FloorLevel::reset() {
+  level_ = 0;
+  away_.clear();
+}
+
+double FloorLevel::update(double height, double seconds) {
+  while (!away_.empty() && (away_.back().first > seconds || seconds - away_.front().first > settings_.seconds)) away_.pop_front();
+  away_.emplace_back(seconds, height);
+  if (static_cast<int>(away_.size()) < settings_.samples || away_.back().first - away_.front().first < 0.75 * settings_.seconds)
+    return level_;
+  std::vector<double> h;
+  for (const auto& a : away_) h.push_back(a.second);
+  std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());
+  if (std::abs(h[h.size() / 2] - level_) >= settings_.step) {
+    level_ = h[h.size() / 2];
+    away_.clear();
+  }
+  return level_;
 }
 
 void FloorEstimator::refit() {
@@ -284,47 +429,126 @@ void FloorEstimator::refit() {
   floor_.height = h;
 }
 
-MonocularTrajectory::MonocularTrajectory(const Camera& camera, bool calibrated) : camera_(camera), calibrated_(calibrated) {}
+MonocularTrajectory::MonocularTrajectory(const Camera& camera, bool calibrated)
+    : camera_(camera), calibrated_(calibrated), lock_(jointLayout("blazepose-33")) {}
 
 void MonocularTrajectory::reset() {
   depth_.reset();
   floorEstimator_.reset();
+  feet_.reset();
   scale_.reset();
+  level_.reset();
+  lock_.reset();
+  anchoredSole_ = {-1, -1};
+  shownAt_ = -1;
+  everPlanted_ = false;
+  placedSeconds_ = 0;
+  lastPlaced_ = -1;
 }
 
 std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTrajectory::process(const PoseLandmarks& pose,
                                                                                              double seconds) {
-  PlacedLandmarks p = placeInCamera(pose, camera_.K);
-  if (!p.found) {
+  const PlacedLandmarks raw = placeInCamera(pose, camera_.K);
+  if (!raw.found) {
     depth_.reset();
-    floorEstimator_.update(p, seconds);
-    scale_.update(p, FloorPlane{}, seconds);
+    floorEstimator_.update(raw, seconds);
+    feet_.reset();
+    lock_.reset();
+    anchoredSole_ = {-1, -1};
     return std::nullopt;
   }
-  const Eigen::Vector3d root = depth_.update(p.root, seconds);
-  for (auto& j : p.joints) j += root - p.root;
-  p.root = root;
-  Camera c = camera_;
-  FloorPlane floor;
+  if (lastPlaced_ >= 0 && seconds > lastPlaced_ && seconds - lastPlaced_ < 1.0) placedSeconds_ += seconds - lastPlaced_;
+  lastPlaced_ = seconds;
+  FloorPlane floor = floorEstimator_.floor();
+  const bool floorKnown = calibrated_ || floorEstimator_.settled();
   if (calibrated_) {
     floor.up = camera_.R.col(1);  // the calibration's floor, y = 0, in the camera's frame
     floor.height = camera_.centre().y();
-  } else {
+  }
+  // The person's own size (calibrated: the uncalibrated floor is itself in the body's units).
+  const double k = calibrated_ ? scale_.update(seconds) : 1.0;
+  PlacedLandmarks p = raw;
+  p.root *= k;
+  for (auto& j : p.joints) j *= k;
+  const double level = level_.level();
+  // The feet's heights from where the filter expects the body: the body-size depth of one frame
+  // would shake them by centimetres.
+  PlacedLandmarks expected = p;
+  if (depth_.initialised()) {
+    const Eigen::Vector3d shift = depth_.predict(seconds) - p.root;
+    for (auto& j : expected.joints) j += shift;
+  }
+  const auto& feet = feet_.update(pose, expected, floorKnown ? &floor : nullptr, level, camera_.K(0, 0), seconds);
+  const Eigen::Matrix3d Kinv = camera_.K.inverse();
+  auto rayOf = [&](int landmark) { return Eigen::Vector3d(Kinv * Eigen::Vector3d(pose.image[landmark].x(), pose.image[landmark].y(), 1)); };
+  std::vector<RayDepthFilter::Pinned> pinned;
+  for (int side = 0; side < 2; ++side) {
+    const PlantedFeet::Foot& foot = feet[side];
+    if (!foot.planted) {
+      anchoredSole_[side] = -1;
+      continue;
+    }
+    everPlanted_ = true;
+    const int sole = anchoredSole_[side] >= 0 ? anchoredSole_[side] : foot.sole;
+    const Eigen::Vector3d offset = p.joints[sole] - p.root;
+    // The ray through the sole meets the floor under the feet: a depth that does not depend on
+    // the body's size (taken where it is plausible: within 0.7..1.4 of the size's).
+    std::optional<Eigen::Vector3d> onFloor;
+    if (floorKnown) {
+      onFloor = floor.meetRay(rayOf(sole), level);
+      const double ratio = onFloor ? onFloor->norm() / p.joints[sole].norm() : 0.0;
+      if (!(ratio > 0.7 && ratio < 1.4)) onFloor.reset();
+    }
+    if (anchoredSole_[side] < 0) {  // it landed: here it stays while planted
+      anchoredSole_[side] = sole;
+      anchors_[side] = onFloor ? *onFloor : (depth_.initialised() ? depth_.predict(seconds) : p.root) + offset;
+      landedAt_[side] = seconds;
+    }
+    pinned.push_back({anchors_[side] - offset, seconds - landedAt_[side]});
+    if (calibrated_ && onFloor) {
+      scale_.addContact(raw.joints[sole], *onFloor, seconds);
+      level_.update(floor.up.dot(p.joints[sole]) + floor.height, seconds);
+    }
+  }
+  const Eigen::Vector3d root = depth_.update(p.root, seconds, pinned);
+  for (auto& j : p.joints) j += root - p.root;
+  p.root = root;
+  Camera c = camera_;
+  if (!calibrated_) {
     floor = floorEstimator_.update(p, seconds);
-    c = floor.cameraOver(camera_.width, camera_.height, camera_.K);
+    // Each refit of the floor moves the whole world: the world shown follows it with a time
+    // constant of a second, so that a refit is never a pop (a new level, a step down, is taken at
+    // once).
+    const double dt = seconds - shownAt_;
+    if (shownAt_ < 0 || dt < 0 || dt > 1.0 || floorEstimator_.levels() != shownLevels_) {
+      shownFloor_ = floor;
+      shownLevels_ = floorEstimator_.levels();
+    } else {
+      const double a = 1 - std::exp(-dt / 1.0);
+      shownFloor_.up = ((1 - a) * shownFloor_.up + a * floor.up).normalized();
+      shownFloor_.height += a * (floor.height - shownFloor_.height);
+    }
+    shownAt_ = seconds;
+    c = shownFloor_.cameraOver(camera_.width, camera_.height, camera_.K);
   }
-  if (calibrated_ || floorEstimator_.settled()) {
-    const double k = scale_.update(p, floor, seconds);
-    for (auto& j : p.joints) j *= k;
-  }
-  std::array<Eigen::Vector3d, kBlazePoseLandmarks> world;
+  static const JointLayout& layout = jointLayout("blazepose-33");
+  Skeleton world(layout);
   const Eigen::Matrix3d toWorld = c.R.transpose();
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) world[i] = toWorld * (p.joints[i] - c.t);
-  return world;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    world.position[i] = toWorld * (p.joints[i] - c.t);
+    world.confidence[i] = 1;
+  }
+  // Planted feet stay where they landed.
+  FootContacts contacts;
+  contacts.planted = {feet[0].planted, feet[1].planted};
+  lock_.apply(world, contacts);
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> out;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) out[i] = world.position[i];
+  return out;
 }
 
 Camera MonocularTrajectory::camera() const {
-  return calibrated_ ? camera_ : floorEstimator_.floor().cameraOver(camera_.width, camera_.height, camera_.K);
+  return calibrated_ ? camera_ : shownFloor_.cameraOver(camera_.width, camera_.height, camera_.K);
 }
 
 }  // namespace at

@@ -11,11 +11,13 @@
 #include <array>
 #include <deque>
 #include <optional>
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "perception/blazepose.h"
 #include "common/camera.h"
+#include "skeleton/foot_contact.h"
 
 namespace at {
 
@@ -41,24 +43,42 @@ PlacedLandmarks placeInCamera(const PoseLandmarks& pose, const Eigen::Matrix3d& 
 
 // Constant-velocity Kalman filter on a 3D position measured by one camera: the measurement's
 // noise is small across the viewing ray and large along it (depth comes from the body's size).
+// A measurement no moving body can reach from the prediction (beyond `gate` standard deviations
+// of the innovation) is rejected rather than filtered in; rejected for longer than `rejectSeconds`
+// in a row, the track starts afresh at the measurements (it was the track that was wrong).
+// Pinned positions (where a planted foot says the body is) carry the depth while a foot is down.
 class RayDepthFilter {
  public:
   struct Settings {
-    double acceleration = 3.0;   // m/s^2, the process noise (a person walking, turning, jumping)
+    double acceleration = 1.0;   // m/s^2, the process noise (a person walking, turning, jumping)
     double acrossRay = 0.01;     // m at 1 m depth, across the ray (the image)
     double alongRay = 0.04;      // m per m of depth, along the ray (the body's scale)
+    double pinnedAlong = 0.03;   // m, a position a planted foot gives: along the ray ...
+    double pinnedAcross = 0.05;  // ... and across it (the body's own landmarks from the hips to the foot)
+    double pinnedSeconds = 0.4;  // a foot that landed is trusted fully after this (10x the noise at landing)
+    double gate = 4.0;           // standard deviations (Mahalanobis) of the innovation
+    double rejectSeconds = 0.3;  // rejected this long in a row: start afresh
     double forgetSeconds = 1.0;  // a person unseen for longer starts afresh
   };
   RayDepthFilter() : RayDepthFilter(Settings{}) {}
   explicit RayDepthFilter(Settings s) : settings_(s) {}
-  Eigen::Vector3d update(const Eigen::Vector3d& measured, double seconds);
+  struct Pinned {
+    Eigen::Vector3d position;  // where the body is, by a planted foot
+    double since = 0;          // seconds since that foot landed
+  };
+  Eigen::Vector3d update(const Eigen::Vector3d& measured, double seconds, const std::vector<Pinned>& pinned = {});
+  // Where the filter expects the position at `seconds` (the last estimate when not initialised).
+  Eigen::Vector3d predict(double seconds) const;
   void reset() { initialised_ = false; }
   bool initialised() const { return initialised_; }
+  int rejected() const { return rejectedTotal_; }  // measurements rejected since construction
 
  private:
+  bool correct(const Eigen::Vector3d& z, const Eigen::Matrix3d& R, bool gated = true);
   Settings settings_;
   bool initialised_ = false;
-  double time_ = 0;
+  double time_ = 0, rejectedSince_ = -1;
+  int rejectedTotal_ = 0;
   Eigen::Matrix<double, 6, 1> x_;
   Eigen::Matrix<double, 6, 6> P_;
 };
@@ -72,6 +92,9 @@ struct FloorPlane {
   // under the camera (which looks towards -Z).
   Camera cameraOver(int width, int height, const Eigen::Matrix3d& K) const;
   double pitchDegrees() const;  // the camera's optical axis below the horizon (> 0: looking down)
+  // Where the ray from the camera along `direction` meets the floor raised by `level`; nothing
+  // when it points at or above the horizon.
+  std::optional<Eigen::Vector3d> meetRay(const Eigen::Vector3d& direction, double level = 0) const;
 };
 
 // Which feet rest, frame by frame: each foot's lowest point (heel or toe) along `up`, resting
@@ -123,6 +146,7 @@ class FloorEstimator {
   const FloorPlane& update(const PlacedLandmarks& p, double seconds);
   const FloorPlane& floor() const { return floor_; }
   bool settled() const { return contacts_ >= 10; }
+  int levels() const { return levels_; }  // new levels taken (a step down) since the reset
   void reset();
 
  private:
@@ -134,33 +158,114 @@ class FloorEstimator {
   std::deque<Eigen::Vector3d> samples_;
   std::deque<std::pair<double, Eigen::Vector3d>> below_;  // seconds, the lower foot, while below the floor
   bool started_ = false;
-  int contacts_ = 0;
+  int contacts_ = 0, levels_ = 0;
 };
 
-// Depth from a known floor: BlazePose's metric landmarks have an average person's size and a
-// pose-dependent error in it, so the depth they give drifts by several per cent; a resting foot is
-// on the floor, and the ray through it meets the floor at one depth. The body is scaled about the
-// camera (its picture unchanged) by the median ratio of the last `window` seconds of resting
-// feet, held while no foot rests (a jump), within 0.7..1.4.
-class FloorScale {
+// Which feet are planted, from the image and the world together: a foot is planted while its
+// heel and toe are both seen and both slow in the image (pixels per second turned into metres
+// across the ray at the foot's depth, which the body-size depth does not disturb), and the foot
+// is low: near the floor, or not above the other foot. Hysteresis (slower and lower to plant than
+// to lift) keeps the contacts from flickering. An unseen foot is never planted.
+class PlantedFeet {
  public:
-  explicit FloorScale(double window = 0.25) : window_(window) {}
-  double update(const PlacedLandmarks& p, const FloorPlane& floor, double seconds);
-  double scale() const { return scale_; }
+  struct Settings {
+    double plantSpeed = 0.3;    // m/s: the foot slower than this over `window` is planted ...
+    double liftSpeed = 0.6;     // ... until faster than this
+    double window = 0.2;        // s: the speed is a robust line through the window (at 60 fps a pixel of jitter is fast)
+    double aboveOther = 0.05;   // m: a foot this much higher than the other is not planted ...
+    double nearFloor = 0.08;    // ... unless this near the floor
+    double lifted = 0.15;       // m above the floor and the other foot: lifted, whatever its speed
+    double minVisibility = 0.5;
+  };
+  PlantedFeet() : PlantedFeet(Settings{}) {}
+  explicit PlantedFeet(Settings s) : settings_(s) {}
+  struct Foot {
+    bool seen = false, planted = false;
+    bool landed = false;  // planted this frame, not the last
+    int sole = -1;        // the landmark nearer the floor (heel or toe)
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();  // that landmark, in the camera's frame
+  };
+  // `placed`: the landmarks in the camera's frame (metres); `floor` in the same frame, raised by
+  // `level`; `focal`: the camera's focal length in pixels.
+  // `floor`: nullptr while it is not known (then only the feet's heights against each other count).
+  const std::array<Foot, 2>& update(const PoseLandmarks& pose, const PlacedLandmarks& placed, const FloorPlane* floor,
+                                    double level, double focal, double seconds);
+  const std::array<Foot, 2>& feet() const { return feet_; }
   void reset();
 
  private:
-  double window_;
-  RestingFeet feet_;
+  Settings settings_;
+  struct Seen {
+    double seconds;
+    std::array<Eigen::Vector2d, 2> image;  // left, right
+    std::array<bool, 2> seen;
+  };
+  std::deque<Seen> history_;
+  std::array<Foot, 2> feet_;
+};
+
+// The person's size, from the ground: BlazePose's metric landmarks have an average person's size,
+// and the ray through a planted foot meets the floor at the depth of the person's own size. The
+// ratio of the two over the last `window` seconds of planted feet (median) scales the body about
+// the camera (its picture unchanged). It is the person's stature, which does not change: a long
+// window, and the scale moves at most `rate` per second once set. 1 until a foot is planted;
+// within 0.6..1.6.
+class BodyScale {
+ public:
+  struct Settings {
+    double window = 10.0;    // s
+    double rate = 0.2;       // relative change per second
+    int minSamples = 5;
+  };
+  BodyScale() : BodyScale(Settings{}) {}
+  explicit BodyScale(Settings s) : settings_(s) {}
+  // `foot`: a planted sole as placed at scale 1, its image ray meeting the floor at `onFloor`.
+  void addContact(const Eigen::Vector3d& foot, const Eigen::Vector3d& onFloor, double seconds);
+  double update(double seconds);  // the scale now
+  double scale() const { return scale_; }
+  bool known() const { return set_; }
+  void reset();
+
+ private:
+  Settings settings_;
   std::deque<std::pair<double, double>> ratios_;  // seconds, ratio
-  double scale_ = 1.0;
+  double scale_ = 1.0, time_ = 0;
+  bool set_ = false;
+};
+
+// The height of the floor under the feet above the known floor (a calibrated one): a person on a
+// platform or a step stands above it. Planted soles staying `step` or more away from the level
+// for `seconds` (and `samples` contacts) move it there: a step, not a drift, so one foot's noise
+// never pulls the feet into the floor or the pelvis down.
+class FloorLevel {
+ public:
+  struct Settings {
+    double step = 0.12;      // m: a stair's riser is 15-18 cm
+    double seconds = 0.5;
+    int samples = 8;
+  };
+  FloorLevel() : FloorLevel(Settings{}) {}
+  explicit FloorLevel(Settings s) : settings_(s) {}
+  // A planted sole's height above the known floor.
+  double update(double height, double seconds);
+  double level() const { return level_; }
+  void reset();
+
+ private:
+  Settings settings_;
+  double level_ = 0;
+  std::deque<std::pair<double, double>> away_;  // seconds, height, while away from the level
 };
 
 // Landmarks per frame -> world joints (+Y up, floor at y = 0). With a calibrated camera (R, t
 // world-to-camera in a Y-up world) the world is the calibration's; else the floor estimator's,
-// the origin on the floor under the camera. Once there is a floor, resting feet fix the depth
-// (FloorScale). A
-// frame without the person ends the depth filter's track (a person found again starts afresh).
+// the origin on the floor under the camera. Once there is a floor, a foot that lands is anchored
+// where the ray through it meets the floor under the feet (FloorLevel), and while it stays planted
+// that anchor tells the depth filter where the body is; the body's size comes from the same rays
+// (BodyScale, calibrated only: without a calibration the floor itself is in the body's units).
+// Planted feet are held where they landed (FootLock: two-bone IK, the legs keep their lengths).
+// Causal, no lag. A frame without the person ends the depth filter's track (a person found again
+// starts afresh).
 class MonocularTrajectory {
  public:
   // `camera`: the intrinsics (and, when `calibrated`, the extrinsics) of the video's camera.
@@ -171,13 +276,30 @@ class MonocularTrajectory {
   // The camera as placed in the output world now (calibrated: as given).
   Camera camera() const;
   const FloorPlane& floor() const { return floorEstimator_.floor(); }
+  double scale() const { return scale_.scale(); }
+  double floorLevel() const { return level_.level(); }
+  const std::array<PlantedFeet::Foot, 2>& feet() const { return feet_.feet(); }
+  // Seconds the person has been placed in view without a foot ever planted: the depth is then a
+  // guess from the body's size (BlazePose's average person), which a caller should say.
+  double secondsWithoutContact() const { return everPlanted_ ? 0.0 : placedSeconds_; }
 
  private:
   Camera camera_;
   bool calibrated_;
   RayDepthFilter depth_;
   FloorEstimator floorEstimator_;
-  FloorScale scale_;
+  PlantedFeet feet_;
+  BodyScale scale_;
+  FloorLevel level_;
+  FootLock lock_;
+  FloorPlane shownFloor_;  // uncalibrated: the floor the output world stands on, eased towards the fitted one
+  double shownAt_ = -1;
+  int shownLevels_ = 0;
+  std::array<Eigen::Vector3d, 2> anchors_;  // where each planted sole landed, in the camera's frame
+  std::array<int, 2> anchoredSole_ = {-1, -1};  // which landmark (heel or toe) is anchored
+  std::array<double, 2> landedAt_ = {0, 0};
+  bool everPlanted_ = false;
+  double placedSeconds_ = 0, lastPlaced_ = -1;
 };
 
 }  // namespace at
