@@ -53,8 +53,11 @@ class RayDepthFilter {
     double acceleration = 1.0;   // m/s^2, the process noise (a person walking, turning, jumping)
     double acrossRay = 0.01;     // m at 1 m depth, across the ray (the image)
     double alongRay = 0.04;      // m per m of depth, along the ray (the body's scale)
-    double pinnedAlong = 0.03;   // m, a position a planted foot gives: along the ray ...
-    double pinnedAcross = 0.05;  // ... and across it (the body's own landmarks from the hips to the foot)
+    // m, a position a planted foot gives, along the ray and across it: the foot's own place is
+    // sure, but the body's landmarks from the hips to the foot are not (on Pose2Sim, trusting them
+    // more than the body's size shook the pelvis and moved it away from the lab's).
+    double pinnedAlong = 0.15;
+    double pinnedAcross = 0.2;
     double pinnedSeconds = 0.4;  // a foot that landed is trusted fully after this (10x the noise at landing)
     double gate = 4.0;           // standard deviations (Mahalanobis) of the innovation
     double rejectSeconds = 0.3;  // rejected this long in a row: start afresh

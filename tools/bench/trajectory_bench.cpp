@@ -162,9 +162,6 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
       if (x.seen) move(x.pelvis), move(x.ankles[0]), move(x.ankles[1]);
   }
   std::vector<double> errors, dx, dy, dz;
-  if (getenv("AT_STEADY_DUMP"))
-    for (const Sample& x : s)
-      if (x.seen) fprintf(stderr, "D %.3f %.3f %.3f | %.3f %.3f %.3f\n", x.pelvis.x(), x.pelvis.y(), x.pelvis.z(), x.truePelvis.x(), x.truePelvis.y(), x.truePelvis.z());
   for (const Sample& x : s)
     if (x.seen) {
       const Eigen::Vector3d d = x.pelvis - x.truePelvis;
