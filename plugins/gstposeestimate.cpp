@@ -148,6 +148,7 @@ static gboolean start(GstPoseEstimate* self) {
     }
   }
   self->frames = self->without_person = self->swaps = 0;
+  self->warned_no_contact = FALSE;
   return TRUE;
 }
 
@@ -288,6 +289,13 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     // In the world: where the camera saw the person, on the floor. A person too hidden to place
     // is a gap, never a hips-centred frame among placed ones.
     const auto placed = (*self->trajectory)->process(pose, seconds);
+    if (!self->warned_no_contact && (*self->trajectory)->secondsWithoutContact() >= 2.0) {
+      // A close-up, a cropped frame, a person in the air: nothing to anchor the depth to.
+      GST_ELEMENT_WARNING(self, STREAM, DECODE,
+                          ("frame %" G_GUINT64_FORMAT ": no foot seen planted on the floor in 2 s: the person's depth is a "
+                           "guess from the body's size", self->frames - 1), (nullptr));
+      self->warned_no_contact = TRUE;
+    }
     if (placed) {
       skeleton = at::skeletonFromPose(pose, *placed, self->settings->min_confidence);
       image = at::convertLayout(at::skeletonFromPose(pose, at::SkeletonSpace::Image, self->settings->min_confidence),

@@ -57,5 +57,6 @@ struct _GstPoseEstimate {
   guint64 frames;
   guint64 without_person;
   guint64 swaps;                                       // frames whose left and right were swapped back
+  gboolean warned_no_contact;                          // said once: no foot planted, the depth is a guess
   ProcessingLatency* latency;                          // this element's time a frame, for the LATENCY query
 };

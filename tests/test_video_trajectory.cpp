@@ -196,6 +196,135 @@ TEST(FloorEstimator, StepsDownFromAPlatformOntoTheGround) {
   EXPECT_NEAR(last, 0.0, 0.08);
 }
 
+namespace {
+
+// A level camera 1.5 m above the floor of a Y-up world, looking along -Z.
+Camera levelCamera() {
+  Camera c;
+  c.width = 640, c.height = 480;
+  c.K = testK();
+  c.R = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  c.t = -c.R * Eigen::Vector3d(0, 1.5, 0);
+  return c;
+}
+
+// Balancing on the left foot: the pelvis sways over it and the right foot swings in the air. The
+// body is built in the world (Y up) and seen by `c`; BlazePose's world landmarks come out
+// `size` times the body's (an average person's skeleton) with `jitter` metres of noise each.
+PoseLandmarks balancing(const Camera& c, double t, double size, double jitter, std::mt19937& rng,
+                        std::array<Eigen::Vector3d, kBlazePoseLandmarks>* truth = nullptr) {
+  std::normal_distribution<double> noise(0, jitter);
+  const Eigen::Vector3d foot(0.1, 0.0, -4.0);  // the left heel, planted
+  const Eigen::Vector3d sway(0.06 * std::sin(2 * M_PI * 0.7 * t), 0, 0.04 * std::sin(2 * M_PI * 0.5 * t));
+  auto body = walkingBody(0);  // camera axes, hips at the origin
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> world;
+  const Eigen::Vector3d root = foot + Eigen::Vector3d(-0.1, 0.92, 0) + sway;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) world[i] = root + Eigen::Vector3d(body[i].x(), -body[i].y(), -body[i].z());
+  for (int i : {27, 29, 31}) world[i] -= sway;  // the left foot stays; the leg leans
+  world[25] -= 0.5 * sway;
+  const Eigen::Vector3d swing(0, 0.2, 0.2 * std::sin(2 * M_PI * 1.1 * t));
+  for (int i : {28, 30, 32}) world[i] += swing;
+  world[26] += 0.5 * swing;
+  if (truth) *truth = world;
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> inCamera;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) inCamera[i] = c.toCamera(world[i]) - c.toCamera(root);
+  PoseLandmarks p = seen(inCamera, c.toCamera(root), c.K);
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) p.world[i] = size * p.world[i] + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  const Eigen::Vector3d hips = (p.world[23] + p.world[24]) / 2;  // BlazePose's world is hips-centred
+  for (auto& w : p.world) w -= hips;
+  return p;
+}
+
+}  // namespace
+
+TEST(MonocularTrajectory, ThePlantedFootStaysWhereTheRayMeetsTheFloorAndTheBodyGetsItsOwnSize) {
+  const Camera c = levelCamera();
+  std::mt19937 rng(7);
+  MonocularTrajectory trajectory(c, true);
+  std::vector<double> slide, depthError, accel;
+  std::vector<Eigen::Vector3d> pelvis;
+  for (int f = 0; f < 240; ++f) {
+    const double t = f / 60.0;
+    std::array<Eigen::Vector3d, kBlazePoseLandmarks> truth;
+    // BlazePose's skeleton 8% smaller than this person, its landmarks shaking by 1 cm.
+    const auto world = trajectory.process(balancing(c, t, 0.92, 0.01, rng, &truth), t);
+    ASSERT_TRUE(world);
+    const Eigen::Vector3d p = ((*world)[23] + (*world)[24]) / 2, trueP = (truth[23] + truth[24]) / 2;
+    if (f >= 60) {
+      depthError.push_back((p - trueP).norm());
+      pelvis.push_back(p);
+    }
+    static Eigen::Vector3d lastAnkle;
+    if (f > 60) slide.push_back(((*world)[27] - lastAnkle).norm());
+    lastAnkle = (*world)[27];
+  }
+  for (std::size_t i = 1; i + 1 < pelvis.size(); ++i) accel.push_back((pelvis[i + 1] - 2 * pelvis[i] + pelvis[i - 1]).norm());
+  EXPECT_TRUE(trajectory.feet()[0].planted);
+  EXPECT_FALSE(trajectory.feet()[1].planted) << "the swinging foot is in the air";
+  // Without the size from the floor the body would be 8% too near: 32 cm at 4 m.
+  EXPECT_NEAR(trajectory.scale(), 1 / 0.92, 0.03);
+  EXPECT_LT(median(depthError), 0.06) << median(depthError);
+  EXPECT_LT(percentile(slide, 0.9), 0.002) << "the planted ankle slides " << percentile(slide, 0.9) << " m a frame";
+  EXPECT_LT(percentile(accel, 0.95), 0.004) << percentile(accel, 0.95);
+  EXPECT_EQ(trajectory.secondsWithoutContact(), 0.0);
+  EXPECT_NEAR(trajectory.floorLevel(), 0.0, 1e-9);
+}
+
+TEST(MonocularTrajectory, APlatformRaisesTheFloorUnderTheFeet) {
+  // Two seconds of the balance on the floor, then two on a box 0.3 m high: the feet stand on the
+  // box, not sunk into the calibration's floor, and the body keeps its size.
+  const Camera c = levelCamera();
+  std::mt19937 rng(11);
+  MonocularTrajectory trajectory(c, true);
+  std::vector<double> soles;
+  for (int f = 0; f < 240; ++f) {
+    const double t = f / 60.0;
+    // The box is the world moved up: a camera 0.3 m lower over the same scene.
+    Camera seenBy = c;
+    if (f >= 120) seenBy.t = -seenBy.R * Eigen::Vector3d(0, 1.2, 0);
+    const auto world = trajectory.process(balancing(seenBy, t, 1.0, 0.005, rng), t);
+    ASSERT_TRUE(world);
+    if (f == 110) {
+      EXPECT_NEAR(trajectory.floorLevel(), 0.0, 1e-9);
+    }
+    if (f >= 180) soles.push_back((*world)[29].y());
+  }
+  EXPECT_NEAR(trajectory.floorLevel(), 0.3, 0.04);
+  // The lock holds a foot where it landed, which the depth filter's overshoot of the step moves by
+  // a few centimetres.
+  EXPECT_NEAR(median(soles), 0.3, 0.06);
+  EXPECT_NEAR(trajectory.scale(), 1.0, 0.05);
+}
+
+TEST(MonocularTrajectory, FeetNeverSeenAreNeverPlanted) {
+  // A close-up: the feet are out of the picture (BlazePose's low visibility there).
+  const Camera c = levelCamera();
+  std::mt19937 rng(5);
+  MonocularTrajectory trajectory(c, true);
+  for (int f = 0; f < 180; ++f) {
+    PoseLandmarks p = balancing(c, f / 60.0, 1.0, 0.005, rng);
+    for (int i = 25; i < kBlazePoseLandmarks; ++i) p.visibility[i] = 0.05;
+    ASSERT_TRUE(trajectory.process(p, f / 60.0));
+    EXPECT_FALSE(trajectory.feet()[0].planted || trajectory.feet()[1].planted) << "frame " << f;
+  }
+  EXPECT_GT(trajectory.secondsWithoutContact(), 2.9);
+  EXPECT_EQ(trajectory.scale(), 1.0) << "no size from a floor no foot touched";
+}
+
+TEST(RayDepthFilter, RejectsAJumpNoBodyMakesAndFollowsOneThatStays) {
+  RayDepthFilter filter;
+  const Eigen::Vector3d at(0.2, 0.3, 4.0);
+  for (int f = 0; f < 60; ++f) filter.update(at, f / 60.0);
+  // One frame 1 m further along the ray (the body-size depth's jump): not filtered in.
+  const Eigen::Vector3d jumped = filter.update(at * 1.25, 60 / 60.0);
+  EXPECT_LT((jumped - at).norm(), 0.01) << jumped.transpose();
+  EXPECT_EQ(filter.rejected(), 1);
+  // The same jump for good (another person, a cut): taken once it has lasted.
+  Eigen::Vector3d now;
+  for (int f = 61; f < 100; ++f) now = filter.update(at * 1.25, f / 60.0);
+  EXPECT_LT((now - at * 1.25).norm(), 0.05) << now.transpose();
+}
+
 // A body turning half round in a second keeps its labels; a run of frames in which the model
 // swapped left and right is put back; a swap that lasts longer than a slip is taken as the truth.
 TEST(LeftRightGuard, PutsBackSwappedFramesAndLetsARealTurnThrough) {
@@ -344,7 +473,9 @@ TEST(VideoTrajectory, Pose2SimEachCameraOnItsOwnAgainstTheLabKeypoints) {
     // mostly along the viewing ray; the lab's keypoints also stand 7.5 cm above its floor, where
     // our soles are, which is 3.5-7 cm of vertical offset): this guards what is reached.
     EXPECT_LT(calibrated.median, 0.20) << cam;
-    EXPECT_LT(median(soles), 0.05) << cam;
+    // With the person's size taken from the floor (BodyScale: 1.00-1.08 on these cameras) the
+    // soles stand 3-6 cm above the calibration's floor, the lab's own ankles 14 cm.
+    EXPECT_LT(median(soles), 0.065) << cam;
     EXPECT_LT(median(soles2), 0.05) << cam;
     // Without calibration the depth along the ray jumps by some 15 cm at one frame of cam02, and
     // which frame moves with float rounding in the pose network (AVX2 and AVX-512 round apart): the

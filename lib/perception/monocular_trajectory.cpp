@@ -99,15 +99,11 @@ Eigen::Vector3d RayDepthFilter::predict(double seconds) const {
   return x_.head<3>() + std::max(0.0, seconds - time_) * x_.tail<3>();
 }
 
-bool RayDepthFilter::correct(const Eigen::Vector3d& z, const Eigen::Matrix3d& R, bool gated) {
+void RayDepthFilter::correct(const Eigen::Vector3d& z, const Eigen::Matrix3d& R) {
   const Eigen::Matrix3d S = P_.topLeftCorner<3, 3>() + R;
-  const Eigen::Matrix3d Sinv = S.inverse();
-  const Eigen::Vector3d innovation = z - x_.head<3>();
-  if (gated && !(innovation.dot(Sinv * innovation) <= settings_.gate * settings_.gate)) return false;
-  const Eigen::Matrix<double, 6, 3> gain = P_.leftCols<3>() * Sinv;
-  x_ += gain * innovation;
+  const Eigen::Matrix<double, 6, 3> gain = P_.leftCols<3>() * S.inverse();
+  x_ += gain * (z - x_.head<3>());
   P_ = (Eigen::Matrix<double, 6, 6>::Identity() - gain * (Eigen::Matrix<double, 6, 6>::Identity().topRows<3>())) * P_;
-  return true;
 }
 
 namespace {
@@ -149,11 +145,19 @@ Eigen::Vector3d RayDepthFilter::update(const Eigen::Vector3d& measured, double s
   // body eases to the depth it tells rather than jumping there.
   for (const Pinned& z : pinned) {
     const double ease = std::max(1.0, settings_.pinnedSeconds > 0 ? 10 * (1 - z.since / settings_.pinnedSeconds) : 1.0);
-    correct(z.position, rayNoise(z.position, ease * settings_.pinnedAcross, ease * settings_.pinnedAlong), false);
+    correct(z.position, rayNoise(z.position, ease * settings_.pinnedAcross, ease * settings_.pinnedAlong));
   }
-  if (correct(measured, R)) {
+  // The image places the body across the ray: always taken (a jump, a fall are real). Along the
+  // ray the depth from the body's size can jump where no body does: beyond `gate` standard
+  // deviations of the prediction it is rejected, and only the image's part is taken.
+  const Eigen::Vector3d ray = measured / depth;
+  const double innovation = ray.dot(measured - x_.head<3>());
+  const double spread = ray.dot((P_.topLeftCorner<3, 3>() + R) * ray);
+  if (innovation * innovation <= settings_.gate * settings_.gate * spread) {
+    correct(measured, R);
     rejectedSince_ = -1;
   } else {
+    correct(measured, rayNoise(measured, settings_.acrossRay * depth, 1e3));
     ++rejectedTotal_;
     if (rejectedSince_ < 0) rejectedSince_ = seconds;
   }
@@ -276,6 +280,7 @@ const FloorPlane& FloorEstimator::update(const PlacedLandmarks& p, double second
 void PlantedFeet::reset() {
   history_.clear();
   feet_ = {};
+  slowSince_ = {-1, -1};
 }
 
 namespace {
@@ -323,7 +328,10 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     const bool was = f.planted;
     f.seen = now.seen[side];
     f.planted = f.landed = false;
-    if (!f.seen || !filled) continue;
+    if (!f.seen || !filled) {
+      slowSince_[side] = -1;
+      continue;
+    }
     // The foot's speed across the ray (pixels per second at its depth, in metres per second).
     std::vector<std::pair<double, double>> xs, ys;
     for (const Seen& h : history_)
@@ -333,7 +341,12 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     const double speed = pixels * std::max(0.1, placed.joints[kAnkles[side]].z()) / focal;
     const bool otherSeen = now.seen[1 - side];
     const double above = otherSeen ? height[side] - std::min(height[side], height[1 - side]) : 0.0;
-    const bool offFloor = floor && height[side] > settings_.lifted;
+    if (speed >= settings_.plantSpeed) slowSince_[side] = -1;
+    else if (slowSince_[side] < 0) slowSince_[side] = seconds;
+    // Well above the floor a foot is in the air (a jump's apex is slow for a moment), unless it
+    // stays still there: a platform, a step.
+    const bool offFloor = floor && height[side] > settings_.lifted &&
+                          !(slowSince_[side] >= 0 && seconds - slowSince_[side] >= settings_.standing);
     if (was)
       f.planted = speed < settings_.liftSpeed && above < settings_.lifted && !offFloor;
     else
@@ -482,6 +495,8 @@ std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTraject
   const Eigen::Matrix3d Kinv = camera_.K.inverse();
   auto rayOf = [&](int landmark) { return Eigen::Vector3d(Kinv * Eigen::Vector3d(pose.image[landmark].x(), pose.image[landmark].y(), 1)); };
   std::vector<RayDepthFilter::Pinned> pinned;
+  if (level != anchoredLevel_) anchoredSole_ = {-1, -1};  // a new floor under the feet: anchored anew
+  anchoredLevel_ = level;
   for (int side = 0; side < 2; ++side) {
     const PlantedFeet::Foot& foot = feet[side];
     if (!foot.planted) {

@@ -43,9 +43,10 @@ PlacedLandmarks placeInCamera(const PoseLandmarks& pose, const Eigen::Matrix3d& 
 
 // Constant-velocity Kalman filter on a 3D position measured by one camera: the measurement's
 // noise is small across the viewing ray and large along it (depth comes from the body's size).
-// A measurement no moving body can reach from the prediction (beyond `gate` standard deviations
-// of the innovation) is rejected rather than filtered in; rejected for longer than `rejectSeconds`
-// in a row, the track starts afresh at the measurements (it was the track that was wrong).
+// A depth no moving body can reach from the prediction (beyond `gate` standard deviations of the
+// innovation along the ray) is rejected rather than filtered in, the image's part across the ray
+// still taken; rejected for longer than `rejectSeconds` in a row, the track starts afresh at the
+// measurements (it was the track that was wrong).
 // Pinned positions (where a planted foot says the body is) carry the depth while a foot is down.
 class RayDepthFilter {
  public:
@@ -77,7 +78,7 @@ class RayDepthFilter {
   int rejected() const { return rejectedTotal_; }  // measurements rejected since construction
 
  private:
-  bool correct(const Eigen::Vector3d& z, const Eigen::Matrix3d& R, bool gated = true);
+  void correct(const Eigen::Vector3d& z, const Eigen::Matrix3d& R);
   Settings settings_;
   bool initialised_ = false;
   double time_ = 0, rejectedSince_ = -1;
@@ -177,7 +178,8 @@ class PlantedFeet {
     double window = 0.2;        // s: the speed is a robust line through the window (at 60 fps a pixel of jitter is fast)
     double aboveOther = 0.05;   // m: a foot this much higher than the other is not planted ...
     double nearFloor = 0.08;    // ... unless this near the floor
-    double lifted = 0.15;       // m above the floor and the other foot: lifted, whatever its speed
+    double lifted = 0.15;       // m above the floor and the other foot: lifted, whatever its speed ...
+    double standing = 0.4;      // ... unless it stays slow this long (s) above the floor: it stands on something
     double minVisibility = 0.5;
   };
   PlantedFeet() : PlantedFeet(Settings{}) {}
@@ -205,6 +207,7 @@ class PlantedFeet {
   };
   std::deque<Seen> history_;
   std::array<Foot, 2> feet_;
+  std::array<double, 2> slowSince_ = {-1, -1};  // seconds: slow since then
 };
 
 // The person's size, from the ground: BlazePose's metric landmarks have an average person's size,
@@ -301,6 +304,7 @@ class MonocularTrajectory {
   std::array<Eigen::Vector3d, 2> anchors_;  // where each planted sole landed, in the camera's frame
   std::array<int, 2> anchoredSole_ = {-1, -1};  // which landmark (heel or toe) is anchored
   std::array<double, 2> landedAt_ = {0, 0};
+  double anchoredLevel_ = 0;
   bool everPlanted_ = false;
   double placedSeconds_ = 0, lastPlaced_ = -1;
 };
