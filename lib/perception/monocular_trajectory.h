@@ -2,10 +2,12 @@
 // placed in the camera's frame (the translation that makes them project onto the image
 // landmarks, a robust least-squares problem per frame), the depth made consistent over time (a
 // constant-velocity Kalman filter on that translation, trusting the image across the ray and
-// the body's size along it), and a floor: the calibration's when the camera is calibrated, else
-// a plane fitted to the feet at their contacts with the body's average up as its prior. Output is
-// our world: +Y up, metres, the floor at y = 0. Causal: frame t uses what frames 0..t showed (the
-// uncalibrated floor settles as contacts come in, typically within the first second).
+// the body's size along it, rejecting depths no body reaches), a floor (the calibration's when the
+// camera is calibrated, else a plane fitted to the feet at their contacts with the body's average
+// up as its prior), feet planted from the image and held where the ray through them meets the
+// floor, and the person's own size from those rays. Output is our world: +Y up, metres, the floor
+// at y = 0. Causal: frame t uses what frames 0..t showed (the uncalibrated floor settles as
+// contacts come in, typically within the first second).
 #pragma once
 
 #include <array>
