@@ -103,6 +103,7 @@ static void reset_temporal_state(GstPoseEstimate* self, const char* why) {
   if (*self->people) (*self->people)->reset();
   self->chosen = 0;
   self->left_right->reset();
+  self->legs->reset();
   if (*self->trajectory) (*self->trajectory)->reset();
 }
 
@@ -262,12 +263,19 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     // the trajectory's depth starts afresh.
     if (self->chosen != 0 && *self->trajectory) (*self->trajectory)->reset();
     self->left_right->reset();
+    self->legs->reset();
     GST_DEBUG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": following person %d", self->frames, pose.person);
     self->chosen = pose.person;
   }
   if (*self->people && self->left_right->correct(pose, seconds)) {
     // A slip of the model's, not a turn: the chosen person's left and right put back.
     GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": left and right swapped back", self->frames);
+    people.people[people.chosen] = pose;
+    self->swaps++;
+  }
+  if (*self->people && self->legs->correct(pose, seconds)) {
+    // The feet alone swapped where the legs pass each other.
+    GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": the feet swapped back", self->frames);
     people.people[people.chosen] = pose;
     self->swaps++;
   }
@@ -471,6 +479,7 @@ static void at_pose_estimate_finalize(GObject* object) {
   delete self->people;
   delete self->trajectory;
   delete self->left_right;
+  delete self->legs;
   delete self->calibrated;
   delete self->settings;
   delete self->out;
@@ -577,6 +586,7 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   self->chosen = 0;
   self->trajectory = new std::unique_ptr<at::MonocularTrajectory>();
   self->left_right = new at::LeftRightGuard();
+  self->legs = new at::LegSwapGuard();
   self->calibrated = new std::unique_ptr<at::Camera>();
   self->out = new AtSkeletonFormat();
   gst_video_info_init(&self->video);

@@ -49,6 +49,7 @@ struct _GstPoseEstimate {
   std::unique_ptr<at::PeopleTracker>* people;          // tracking=true: everybody, one chosen
   int chosen;                                          // the identity the last frame followed
   at::LeftRightGuard* left_right;                      // the chosen person's left and right kept apart
+  at::LegSwapGuard* legs;                              // ... and the feet
   std::unique_ptr<at::MonocularTrajectory>* trajectory;  // made when the video's size is known
   std::unique_ptr<at::Camera>* calibrated;               // the calibration's camera, read at start
   GstVideoInfo video;

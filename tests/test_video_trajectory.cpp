@@ -367,6 +367,41 @@ TEST(LeftRightGuard, PutsBackSwappedFramesAndLetsARealTurnThrough) {
   EXPECT_EQ(swappedLate, 0);
 }
 
+// The feet alone swapped by the model for a few frames where the legs pass are put back; feet
+// that really pass each other, moving on from where they were, keep their labels.
+TEST(LegSwapGuard, PutsBackSwappedFeetAndLetsLegsPassEachOther) {
+  const Eigen::Matrix3d K = testK();
+  LegSwapGuard guard;
+  int wrong = 0, swaps = 0;
+  for (int f = 0; f < 120; ++f) {
+    const double t = f / 60.0;
+    // The right foot swings from behind the left to in front of it, passing it in the picture.
+    auto body = walkingBody(0);
+    const double swing = 0.5 * std::sin(2 * M_PI * 0.5 * t);
+    for (int i : {26, 28, 30, 32}) body[i].x() += 0.2 + swing * (i == 26 ? 0.5 : 1.0);
+    PoseLandmarks p = seen(body, Eigen::Vector3d(0, 0, 3.5), K);
+    const PoseLandmarks truth = p;
+    const bool slip = (f >= 40 && f < 44) || (f >= 90 && f < 93);
+    if (slip) swapLegs(p);
+    swaps += guard.correct(p, t);
+    wrong += (p.image[27] - truth.image[27]).norm() > 1e-9;
+  }
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(swaps, 7);
+  // Swapped from some frame on for good: given in to after a second.
+  guard.reset();
+  int late = 0;
+  for (int f = 0; f < 150; ++f) {
+    auto body = walkingBody(0);
+    for (int i : {26, 28, 30, 32}) body[i].x() += 0.4;
+    PoseLandmarks p = seen(body, Eigen::Vector3d(0, 0, 3.5), K);
+    if (f >= 10) swapLegs(p);
+    const bool swapped = guard.correct(p, f / 60.0);
+    if (f >= 80) late += swapped;
+  }
+  EXPECT_EQ(late, 0);
+}
+
 TEST(Intrinsics, FromADiagonalFieldOfView) {
   const Eigen::Matrix3d K = intrinsicsFromDiagonalFov(1920, 1080, 90);
   EXPECT_NEAR(K(0, 0), std::hypot(1920, 1080) / 2, 1e-6);

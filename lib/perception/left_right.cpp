@@ -67,4 +67,45 @@ bool LeftRightGuard::correct(PoseLandmarks& pose, double seconds) {
   return swapped;
 }
 
+void swapLegs(PoseLandmarks& pose) {
+  for (int l : {25, 27, 29, 31}) {
+    std::swap(pose.image[l], pose.image[l + 1]);
+    std::swap(pose.world[l], pose.world[l + 1]);
+    std::swap(pose.visibility[l], pose.visibility[l + 1]);
+    std::swap(pose.presence[l], pose.presence[l + 1]);
+  }
+}
+
+bool LegSwapGuard::correct(PoseLandmarks& pose, double seconds) {
+  if (!pose.found) return false;
+  auto footOf = [&](int side) {
+    return Eigen::Vector2d(((pose.image[27 + side] + pose.image[29 + side] + pose.image[31 + side]) / 3).head<2>());
+  };
+  Eigen::Vector2d feet[2] = {footOf(0), footOf(1)};
+  if (!feet[0].allFinite() || !feet[1].allFinite()) return false;
+  bool swapped = false;
+  if (have_ && seconds >= lastSeen_ && seconds - lastSeen_ <= settings_.forgetSeconds) {
+    const double given = (feet[0] - feet_[0]).norm() + (feet[1] - feet_[1]).norm();
+    const double exchanged = (feet[0] - feet_[1]).norm() + (feet[1] - feet_[0]).norm();
+    if (exchanged < 0.5 * given && given > settings_.minJump * pose.region.size) {
+      if (!swapping_) swapping_ = true, swappingSince_ = seconds;
+      if (seconds - swappingSince_ <= settings_.trustSeconds) {
+        swapLegs(pose);
+        std::swap(feet[0], feet[1]);
+        swapped = true;
+      } else {
+        swapping_ = false;  // held too long for a slip: the model's labels stand
+      }
+    } else if (!(exchanged < given)) {
+      swapping_ = false;
+    }
+  } else {
+    swapping_ = false;
+  }
+  feet_[0] = feet[0], feet_[1] = feet[1];
+  have_ = true;
+  lastSeen_ = seconds;
+  return swapped;
+}
+
 }  // namespace at

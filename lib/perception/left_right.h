@@ -36,4 +36,31 @@ class LeftRightGuard {
   double swappingSince_ = 0;
 };
 
+// Exchanges the left leg's landmarks (knee, ankle, heel, foot tip) with the right's.
+void swapLegs(PoseLandmarks& pose);
+
+// BlazePose also swaps the feet alone where the legs pass or cross (a step, a swing past the
+// standing foot): for a frame or a few, each foot's landmarks sit on the other foot. Feet move on
+// from where they were: a frame whose feet are much nearer the last frame's exchanged than as
+// given, by more than `minJump` of the body's size, has its legs put back. A swap that lasts
+// longer than `trustSeconds` is taken as the truth.
+class LegSwapGuard {
+ public:
+  struct Settings {
+    double minJump = 0.04;        // of the person's box size: smaller moves are jitter
+    double forgetSeconds = 0.2;   // unseen this long, the feet may be anywhere
+    double trustSeconds = 1.0;
+  };
+  LegSwapGuard() : LegSwapGuard(Settings{}) {}
+  explicit LegSwapGuard(Settings s) : settings_(s) {}
+  bool correct(PoseLandmarks& pose, double seconds);  // true if the legs were put back
+  void reset() { have_ = swapping_ = false; }
+
+ private:
+  Settings settings_;
+  bool have_ = false, swapping_ = false;
+  Eigen::Vector2d feet_[2];  // last frame's feet in the image (ankle, heel, toe mean)
+  double lastSeen_ = 0, swappingSince_ = 0;
+};
+
 }  // namespace at

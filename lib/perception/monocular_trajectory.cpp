@@ -443,7 +443,11 @@ void FloorEstimator::refit() {
 }
 
 MonocularTrajectory::MonocularTrajectory(const Camera& camera, bool calibrated)
-    : camera_(camera), calibrated_(calibrated), lock_(jointLayout("blazepose-33")) {}
+    : camera_(camera), calibrated_(calibrated), lock_(jointLayout("blazepose-33"), [] {
+        FootContactOptions o;
+        o.stretch = true;  // a landmark stream: the foot stays, whatever the shin's length
+        return o;
+      }()) {}
 
 void MonocularTrajectory::reset() {
   depth_.reset();

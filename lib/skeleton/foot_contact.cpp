@@ -142,7 +142,13 @@ void FootLock::apply(Skeleton& s, const FootContacts& contacts) {
       st.lastCorrection = Eigen::Vector3d::Zero();
       continue;
     }
-    const Eigen::Vector3d reached = solveLegIk(s, leg, ankle + correction);
+    Eigen::Vector3d reached = solveLegIk(s, leg, ankle + correction);
+    if (options_.stretch && (ankle + correction - reached).norm() > 1e-9) {
+      const Eigen::Vector3d rest = ankle + correction - reached;
+      s.position[leg.ankle] += rest;
+      for (int j : leg.foot) s.position[j] += rest;
+      reached += rest;
+    }
     st.lastCorrection = reached - ankle;
   }
 }

@@ -16,6 +16,10 @@ struct FootContactOptions {
   double heightFraction = 0.04;  // planted: the ankle within this * leg length of its floor level
   double speedFraction = 0.4;    // ... and slower than this * leg length per second
   int blendFrames = 4;           // frames over which the lock fades in and out
+  // A lock the leg cannot reach (the hip moved further than thigh and shin): false, the ankle
+  // stops where the stretched leg ends; true, the foot stays and the shin stretches (for
+  // landmark streams, whose bone lengths retargeting does not use).
+  bool stretch = false;
 };
 
 // Indices of one leg's joints in a layout (-1 where the layout lacks one).

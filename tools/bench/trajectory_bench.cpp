@@ -162,6 +162,9 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
       if (x.seen) move(x.pelvis), move(x.ankles[0]), move(x.ankles[1]);
   }
   std::vector<double> errors, dx, dy, dz;
+  if (getenv("AT_STEADY_DUMP"))
+    for (const Sample& x : s)
+      if (x.seen) fprintf(stderr, "D %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f\n", x.ankles[0].x(), x.ankles[0].y(), x.ankles[0].z(), x.ankles[1].x(), x.ankles[1].y(), x.ankles[1].z(), x.trueAnkles[0].x(), x.trueAnkles[0].y(), x.trueAnkles[0].z(), x.trueAnkles[1].x(), x.trueAnkles[1].y(), x.trueAnkles[1].z());
   for (const Sample& x : s)
     if (x.seen) {
       const Eigen::Vector3d d = x.pelvis - x.truePelvis;
