@@ -128,7 +128,15 @@ struct SteadinessFigures {
 
 constexpr int kLeftHip = 23, kRightHip = 24, kLeftAnkle = 27, kRightAnkle = 28;
 
-SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::SkeletonSequence& lab, bool align) {
+// Where a layout's pelvis (the midpoint of two joints, or one joint twice) and ankles are.
+struct BodyJoints {
+  int hips[2], ankles[2];
+};
+constexpr BodyJoints kBlazePose33{{kLeftHip, kRightHip}, {kLeftAnkle, kRightAnkle}};
+constexpr BodyJoints kSmpl24{{0, 0}, {7, 8}};
+
+SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::SkeletonSequence& lab, bool align,
+                             const BodyJoints& j = kBlazePose33) {
   const auto joint = [](const cv::Mat& f, int j) {
     return Eigen::Vector3d(f.at<float>(0, 4 * j), f.at<float>(0, 4 * j + 1), f.at<float>(0, 4 * j + 2));
   };
@@ -143,10 +151,11 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
     const at::Skeleton& l = lab.frames[i];
     s[i].truePelvis = (l.position[kLeftHip] + l.position[kRightHip]) / 2;
     s[i].trueAnkles[0] = l.position[kLeftAnkle], s[i].trueAnkles[1] = l.position[kRightAnkle];
-    if (f.cols < 33 * 4 || f.at<float>(0, 4 * kLeftHip + 3) <= 0 || f.at<float>(0, 4 * kRightHip + 3) <= 0) continue;
+    const int needed = 4 * (std::max({j.hips[0], j.hips[1], j.ankles[0], j.ankles[1]}) + 1);
+    if (f.cols < needed || f.at<float>(0, 4 * j.hips[0] + 3) <= 0 || f.at<float>(0, 4 * j.hips[1] + 3) <= 0) continue;
     s[i].seen = true;
-    s[i].pelvis = (joint(f, kLeftHip) + joint(f, kRightHip)) / 2;
-    s[i].ankles[0] = joint(f, kLeftAnkle), s[i].ankles[1] = joint(f, kRightAnkle);
+    s[i].pelvis = (joint(f, j.hips[0]) + joint(f, j.hips[1])) / 2;
+    s[i].ankles[0] = joint(f, j.ankles[0]), s[i].ankles[1] = joint(f, j.ankles[1]);
   }
   SteadinessFigures out;
   if (align) {  // one rigid motion of the whole clip onto the lab's
@@ -162,9 +171,6 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
       if (x.seen) move(x.pelvis), move(x.ankles[0]), move(x.ankles[1]);
   }
   std::vector<double> errors, dx, dy, dz;
-  if (getenv("AT_STEADY_DUMP"))
-    for (const Sample& x : s)
-      if (x.seen) fprintf(stderr, "D %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f\n", x.ankles[0].x(), x.ankles[0].y(), x.ankles[0].z(), x.ankles[1].x(), x.ankles[1].y(), x.ankles[1].z(), x.trueAnkles[0].x(), x.trueAnkles[0].y(), x.trueAnkles[0].z(), x.trueAnkles[1].x(), x.trueAnkles[1].y(), x.trueAnkles[1].z());
   for (const Sample& x : s)
     if (x.seen) {
       const Eigen::Vector3d d = x.pelvis - x.truePelvis;
@@ -213,7 +219,7 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
   return out;
 }
 
-int steadinessMain(const std::string& data) {
+int steadinessMain(const std::string& data, const at::BodyModel& model, const at::TargetBuildOptions& options) {
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml";
   at::MotionReadOptions o;
@@ -246,6 +252,24 @@ int steadinessMain(const std::string& data) {
   std::printf("calibrated, worst camera: pelvis median %.1f cm (goal < 8), acceleration p95 %.2fx the lab's (goal <= 1.5), "
               "sliding %.1f mm/frame (goal < 5), path %.0f%% off (goal within 15%%)\n",
               worst[0], worst[1], worst[2], 100 * worst[3]);
+
+  // The whole chain: the same motion retargeted onto another person (the COCO skier, shorter legs),
+  // as transfer does it (skelretarget trajectory=keep, which smplposegen then fits): the steadiness
+  // should carry over, the path scaled by the legs' ratio.
+  const std::string work = (fs::temp_directory_path() / "trajectory_bench").string();
+  fs::create_directories(work);
+  const std::string target = work + "/skier.target";
+  at::writeTarget(at::buildTarget(model, {{data + "/images/coco_skier/000000000785.jpg", std::nullopt}}, options), target);
+  std::printf("\nretargeted onto the skier (skelretarget trajectory=keep), calibrated\n");
+  std::printf("  %-5s | %15s | %17s | %s\n", "cam", "accel p95 / lab", "sliding mean p90", "path m / lab");
+  for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate calibration=" +
+                             calibration + " camera=" + cam + " ! skelretarget target=" + target +
+                             " trajectory=keep ! application/x-skeleton,layout=smpl-24";
+    const SteadinessFigures f = steadiness(pullFrames(line, false), lab, false, kSmpl24);
+    std::printf("  %-5s | %7.1f / %5.1f | %8.1f %8.1f | %6.2f / %6.2f\n", cam, f.accelP95, f.truthAccelP95, f.sliding, f.slidingP90,
+                f.path, f.truthPath);
+  }
   return 0;
 }
 
@@ -262,7 +286,6 @@ int benchMain(int argc, char** argv) {
   gst_init(&argc, &argv);
   actiontransfer_register_static();
   const std::string data = benchEnv("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
-  if (argc > 1 && !std::strcmp(argv[1], "--steadiness")) return steadinessMain(data);
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string work = (fs::temp_directory_path() / "trajectory_bench").string();
   fs::create_directories(work);
@@ -273,6 +296,7 @@ int benchMain(int argc, char** argv) {
   o.poseModelDir = benchEnv("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.prior = &prior;
   o.atlasSize = 128;
+  if (argc > 1 && !std::strcmp(argv[1], "--steadiness")) return steadinessMain(data, model, o);
   std::vector<at::CalibratedCamera> cams = at::readCalibration(p2s + "/calibration/Calib_cams01-03.toml");
   at::calibrationToYUp(cams);
 
