@@ -50,6 +50,7 @@ enum {
   PROP_SMOOTHING,
   PROP_TARGET,
   PROP_TRAJECTORY,
+  PROP_FIXED_POINT,
 };
 
 #define DEFAULT_ROOT at::RetargetRoot::LeftFoot
@@ -59,6 +60,7 @@ enum {
 #define DEFAULT_BLEND_FRAMES 4
 #define DEFAULT_SMOOTHING 0.0
 #define DEFAULT_TRAJECTORY at::TrajectoryMode::Fit
+#define DEFAULT_FIXED_POINT at::FixedPoint::Feet
 
 static GstStaticPadTemplate sink_template =
     GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS,
@@ -89,6 +91,17 @@ GType at_trajectory_mode_get_type(void) {
        "in-place"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtTrajectoryMode", values));
+  return type;
+}
+
+GType at_fixed_point_get_type(void) {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(at::FixedPoint::Feet), "The feet's midpoint (the paper's; motion capture)", "feet"},
+      {static_cast<gint>(at::FixedPoint::Pelvis), "The pelvis (a video source, whose feet shake more than its pelvis)",
+       "pelvis"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtFixedPoint", values));
   return type;
 }
 
@@ -394,6 +407,7 @@ static void at_skel_retarget_set_property(GObject* object, guint id, const GValu
     case PROP_BLEND_FRAMES: s.options.contact.blendFrames = g_value_get_int(value); break;
     case PROP_SMOOTHING: s.options.smoothing = g_value_get_double(value); break;
     case PROP_TRAJECTORY: s.options.trajectory = static_cast<at::TrajectoryMode>(g_value_get_enum(value)); break;
+    case PROP_FIXED_POINT: s.options.fixedPoint = static_cast<at::FixedPoint>(g_value_get_enum(value)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -418,6 +432,7 @@ static void at_skel_retarget_get_property(GObject* object, guint id, GValue* val
     case PROP_BLEND_FRAMES: g_value_set_int(value, s.options.contact.blendFrames); break;
     case PROP_SMOOTHING: g_value_set_double(value, s.options.smoothing); break;
     case PROP_TRAJECTORY: g_value_set_enum(value, static_cast<gint>(s.options.trajectory)); break;
+    case PROP_FIXED_POINT: g_value_set_enum(value, static_cast<gint>(s.options.fixedPoint)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -494,6 +509,11 @@ static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
                         "leave the picture are shortened near its edge); keep: the motion's own path and heading; "
                         "in-place: as fit without travel. Without a target (no floor, facing or camera) fit is keep, "
                         "and in-place keeps the pelvis over its start", AT_TYPE_TRAJECTORY_MODE, static_cast<gint>(DEFAULT_TRAJECTORY), flags));
+  g_object_class_install_property(gobject_class, PROP_FIXED_POINT,
+      g_param_spec_enum("fixed-point", "Fixed point",
+                        "What follows the source's path, scaled by the legs' ratio: feet (their midpoint, the paper's, "
+                        "for motion capture) or pelvis (for a video source, whose pelvis is steadier than its feet)",
+                        AT_TYPE_FIXED_POINT, static_cast<gint>(DEFAULT_FIXED_POINT), flags));
 
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
@@ -520,6 +540,7 @@ static void at_skel_retarget_init(GstSkelRetarget* self) {
   self->settings->options.contact.blendFrames = DEFAULT_BLEND_FRAMES;
   self->settings->options.smoothing = DEFAULT_SMOOTHING;
   self->settings->options.trajectory = DEFAULT_TRAJECTORY;
+  self->settings->options.fixedPoint = DEFAULT_FIXED_POINT;
   self->format = new AtSkeletonFormat();
   self->retargeter = new std::unique_ptr<at::Retargeter>();
   self->target = new std::optional<at::BoneLengths>();

@@ -20,6 +20,8 @@ G_DECLARE_FINAL_TYPE(GstSkelRetarget, at_skel_retarget, AT, SKEL_RETARGET, GstBa
 GType at_retarget_root_get_type(void);
 #define AT_TYPE_TRAJECTORY_MODE (at_trajectory_mode_get_type())
 GType at_trajectory_mode_get_type(void);
+#define AT_TYPE_FIXED_POINT (at_fixed_point_get_type())
+GType at_fixed_point_get_type(void);
 
 G_END_DECLS
 

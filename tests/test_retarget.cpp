@@ -91,6 +91,42 @@ TEST(Retarget, FeetMidpointFollowsTheScaledSourceTrajectory) {
   EXPECT_NEAR(feetMid(first).z(), -2.0, 1e-9);
 }
 
+// A video source's swinging foot shakes: with the pelvis as the fixed point that shake stays in
+// the foot instead of moving the whole body.
+TEST(Retarget, ThePelvisAsFixedPointKeepsAShakingFootOutOfTheBody) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  const SkeletonSequence seq = walk();
+  const BoneLengths target = oddTarget(seq.frames[0]);
+  const int pelvis = seq.frames[0].layout->indexOf(Landmark::Pelvis);
+  const int rightAnkle = seq.frames[0].layout->indexOf(Landmark::RAnkle);
+  auto pelvisAcceleration = [&](FixedPoint fixedPoint, double* followed) {
+    RetargetOptions o;
+    o.fixedPoint = fixedPoint;
+    o.footLock = false;
+    Retargeter r(target, o);
+    std::vector<Eigen::Vector3d> path;
+    const Eigen::Vector3d src0 = seq.frames[0].position[pelvis];
+    *followed = 0;
+    for (std::size_t i = 0; i < 240; ++i) {
+      Skeleton src = seq.frames[i];
+      src.position[rightAnkle].x() += (i % 2 ? 0.03 : -0.03);  // 3 cm of shake, frame to frame
+      const Skeleton out = r.process(src, 1.0 / seq.fps);
+      path.push_back(out.position[pelvis]);
+      const Eigen::Vector3d want = Eigen::Vector3d(src0.x(), r.legRatio() * src0.y(), src0.z()) +
+                                   r.legRatio() * (src.position[pelvis] - src0);
+      *followed = std::max(*followed, (out.position[pelvis] - want).norm());
+    }
+    double sum = 0;
+    for (std::size_t i = 1; i + 1 < path.size(); ++i) sum += (path[i + 1] - 2 * path[i] + path[i - 1]).norm();
+    return sum / (path.size() - 2);
+  };
+  double followedFeet = 0, followedPelvis = 0;
+  const double feet = pelvisAcceleration(FixedPoint::Feet, &followedFeet);
+  const double byPelvis = pelvisAcceleration(FixedPoint::Pelvis, &followedPelvis);
+  EXPECT_LT(followedPelvis, 0.02) << "the pelvis follows the source's, scaled";
+  EXPECT_LT(byPelvis, 0.25 * feet) << byPelvis << " vs " << feet;
+}
+
 TEST(Retarget, ResetStartsTheTrajectoryAgain) {
   AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
   const SkeletonSequence seq = walk();

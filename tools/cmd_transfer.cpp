@@ -159,6 +159,7 @@ int cmdTransfer(int argc, char** argv) {
   if (trajectory != "fit" && trajectory != "keep" && trajectory != "in-place")
     usageError("--trajectory: fit, keep or in-place", kTransferUsage);
   line += " trajectory=" + trajectory;
+  if (!motionFile) line += " fixed-point=pelvis";  // a video's feet shake more than its pelvis
   if (camera && (motionFile || !motionCamera.empty()) && trajectory == "keep") line += " start-position=\"\"";
   line += " ! smplposegen target=" + inQuotes(target) + " ! smplrender name=render target=" + inQuotes(target);
   if (background != "plate") line += " background=" + inQuotes(background);

@@ -21,6 +21,8 @@ Retargeter::Retargeter(const BoneLengths& target, RetargetOptions options)
   leftAnkle_ = layout_->indexOf(Landmark::LAnkle);
   rightAnkle_ = layout_->indexOf(Landmark::RAnkle);
   pelvis_ = layout_->indexOf(Landmark::Pelvis);
+  leftHip_ = layout_->indexOf(Landmark::LHip);
+  rightHip_ = layout_->indexOf(Landmark::RHip);
   if (leftAnkle_ < 0 || rightAnkle_ < 0) throw std::invalid_argument("layout " + layout_->name + " has no ankles");
   rootJoint_ = options.root == RetargetRoot::LeftFoot ? leftAnkle_ : layout_->root();
   options_.smoothing = std::clamp(options_.smoothing, 0.0, 0.95);
@@ -141,8 +143,17 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
 
   // Rebuild from the root (eq. 6), then place the feet midpoint on the scaled source trajectory.
   out.position = rebuildFromRoot(*layout_, rootJoint_, Eigen::Vector3d::Zero(), dir.direction, lengths);
-  const Eigen::Vector3d srcMid = 0.5 * (source.position[leftAnkle_] + source.position[rightAnkle_]);
-  const Eigen::Vector3d haveMid = 0.5 * (out.position[leftAnkle_] + out.position[rightAnkle_]);
+  // The fixed point ("Mid" below): the feet's midpoint, or the pelvis.
+  const auto fixedPointOf = [&](const Skeleton& s) -> Eigen::Vector3d {
+    if (options_.fixedPoint == FixedPoint::Pelvis) {
+      if (pelvis_ >= 0 && s.valid(pelvis_)) return s.position[pelvis_];
+      if (leftHip_ >= 0 && rightHip_ >= 0 && s.valid(leftHip_) && s.valid(rightHip_))
+        return 0.5 * (s.position[leftHip_] + s.position[rightHip_]);
+    }
+    return 0.5 * (s.position[leftAnkle_] + s.position[rightAnkle_]);
+  };
+  const Eigen::Vector3d srcMid = fixedPointOf(source);
+  const Eigen::Vector3d haveMid = fixedPointOf(out);
   const bool first = !started_;
   if (first) {
     sourceStartMid_ = srcMid;

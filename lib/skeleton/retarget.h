@@ -27,8 +27,16 @@ enum class TrajectoryMode {
   InPlace,  // turned and grounded as Fit, the pelvis kept over the start point (no travel)
 };
 
+// What follows the source's trajectory (scaled by the leg-length ratio).
+enum class FixedPoint {
+  Feet,    // the feet's midpoint (the paper's): for motion capture, whose feet are exact
+  Pelvis,  // the pelvis (else the hips' midpoint): for a video source, whose pelvis is steadier
+           // than its feet (the swinging foot's landmarks shake; the planted one is locked anyway)
+};
+
 struct RetargetOptions {
   RetargetRoot root = RetargetRoot::LeftFoot;
+  FixedPoint fixedPoint = FixedPoint::Feet;
   // Where the feet midpoint starts (x, z on the floor); none: where the source's started.
   std::optional<Eigen::Vector2d> startPoint;
   TrajectoryMode trajectory = TrajectoryMode::Keep;
@@ -85,7 +93,7 @@ class Retargeter {
   RetargetOptions options_;
   const JointLayout* layout_;
   int rootJoint_;
-  int leftAnkle_, rightAnkle_, pelvis_;
+  int leftAnkle_, rightAnkle_, pelvis_, leftHip_ = -1, rightHip_ = -1;
   FootContactDetector detector_;
   FootLock lock_;
   FootContacts contacts_;

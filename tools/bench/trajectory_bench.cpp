@@ -254,18 +254,18 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
               worst[0], worst[1], worst[2], 100 * worst[3]);
 
   // The whole chain: the same motion retargeted onto another person (the COCO skier, shorter legs),
-  // as transfer does it (skelretarget trajectory=keep, which smplposegen then fits): the steadiness
-  // should carry over, the path scaled by the legs' ratio.
+  // as transfer does it (skelretarget trajectory=keep fixed-point=pelvis, which smplposegen then
+  // fits): the steadiness should carry over, the path scaled by the legs' ratio.
   const std::string work = (fs::temp_directory_path() / "trajectory_bench").string();
   fs::create_directories(work);
   const std::string target = work + "/skier.target";
   at::writeTarget(at::buildTarget(model, {{data + "/images/coco_skier/000000000785.jpg", std::nullopt}}, options), target);
-  std::printf("\nretargeted onto the skier (skelretarget trajectory=keep), calibrated\n");
+  std::printf("\nretargeted onto the skier (skelretarget trajectory=keep fixed-point=pelvis), calibrated\n");
   std::printf("  %-5s | %15s | %17s | %s\n", "cam", "accel p95 / lab", "sliding mean p90", "path m / lab");
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
     const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate calibration=" +
                              calibration + " camera=" + cam + " ! skelretarget target=" + target +
-                             " trajectory=keep ! application/x-skeleton,layout=smpl-24";
+                             " trajectory=keep fixed-point=pelvis ! application/x-skeleton,layout=smpl-24";
     const SteadinessFigures f = steadiness(pullFrames(line, false), lab, false, kSmpl24);
     std::printf("  %-5s | %7.1f / %5.1f | %8.1f %8.1f | %6.2f / %6.2f\n", cam, f.accelP95, f.truthAccelP95, f.sliding, f.slidingP90,
                 f.path, f.truthPath);
