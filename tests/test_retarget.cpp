@@ -112,9 +112,10 @@ TEST(Retarget, ThePelvisAsFixedPointKeepsAShakingFootOutOfTheBody) {
       src.position[rightAnkle].x() += (i % 2 ? 0.03 : -0.03);  // 3 cm of shake, frame to frame
       const Skeleton out = r.process(src, 1.0 / seq.fps);
       path.push_back(out.position[pelvis]);
-      const Eigen::Vector3d want = Eigen::Vector3d(src0.x(), r.legRatio() * src0.y(), src0.z()) +
-                                   r.legRatio() * (src.position[pelvis] - src0);
-      *followed = std::max(*followed, (out.position[pelvis] - want).norm());
+      // Over the floor, the pelvis follows the source's, scaled.
+      Eigen::Vector3d d = out.position[pelvis] - (src0 + r.legRatio() * (src.position[pelvis] - src0));
+      d.y() = 0;
+      *followed = std::max(*followed, d.norm());
     }
     double sum = 0;
     for (std::size_t i = 1; i + 1 < path.size(); ++i) sum += (path[i + 1] - 2 * path[i] + path[i - 1]).norm();
@@ -123,7 +124,7 @@ TEST(Retarget, ThePelvisAsFixedPointKeepsAShakingFootOutOfTheBody) {
   double followedFeet = 0, followedPelvis = 0;
   const double feet = pelvisAcceleration(FixedPoint::Feet, &followedFeet);
   const double byPelvis = pelvisAcceleration(FixedPoint::Pelvis, &followedPelvis);
-  EXPECT_LT(followedPelvis, 0.02) << "the pelvis follows the source's, scaled";
+  EXPECT_LT(followedPelvis, 0.02) << "the pelvis follows the source's over the floor, scaled";
   EXPECT_LT(byPelvis, 0.25 * feet) << byPelvis << " vs " << feet;
 }
 

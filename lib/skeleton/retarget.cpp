@@ -41,7 +41,7 @@ void Retargeter::setTargetDirections(const Skeleton& target) {
 void Retargeter::reset() {
   started_ = false;
   turn_ = 0.0;
-  startHeight_ = 0.0;
+  startHeight_ = startFeetHeight_ = groundOffset_ = 0.0;
   lastRaw_.setZero();
   confined_.setZero();
   pelvisOffset_.setZero();
@@ -143,26 +143,34 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
 
   // Rebuild from the root (eq. 6), then place the feet midpoint on the scaled source trajectory.
   out.position = rebuildFromRoot(*layout_, rootJoint_, Eigen::Vector3d::Zero(), dir.direction, lengths);
-  // The fixed point ("Mid" below): the feet's midpoint, or the pelvis.
+  // The fixed point ("Mid" below): the feet's midpoint, or the pelvis (then kept on the ground
+  // by the feet slowly, below).
+  const auto feetOf = [&](const Skeleton& s) -> Eigen::Vector3d {
+    return 0.5 * (s.position[leftAnkle_] + s.position[rightAnkle_]);
+  };
   const auto fixedPointOf = [&](const Skeleton& s) -> Eigen::Vector3d {
     if (options_.fixedPoint == FixedPoint::Pelvis) {
       if (pelvis_ >= 0 && s.valid(pelvis_)) return s.position[pelvis_];
       if (leftHip_ >= 0 && rightHip_ >= 0 && s.valid(leftHip_) && s.valid(rightHip_))
         return 0.5 * (s.position[leftHip_] + s.position[rightHip_]);
     }
-    return 0.5 * (s.position[leftAnkle_] + s.position[rightAnkle_]);
+    return feetOf(s);
   };
   const Eigen::Vector3d srcMid = fixedPointOf(source);
   const Eigen::Vector3d haveMid = fixedPointOf(out);
   const bool first = !started_;
+  const Eigen::Vector3d srcFeet = feetOf(source), haveFeet = feetOf(out);
   if (first) {
     sourceStartMid_ = srcMid;
+    sourceStartFeet_ = srcFeet;
+    const double lowerAnkle = std::min(out.position[leftAnkle_].y(), out.position[rightAnkle_].y());
     if (grounded && options_.floorHeight) {
       // The lower ankle at its height above the target's floor.
-      const double lower = std::min(out.position[leftAnkle_].y(), out.position[rightAnkle_].y()) - haveMid.y();
-      startHeight_ = *options_.floorHeight + options_.ankleHeight - lower;
+      startHeight_ = *options_.floorHeight + options_.ankleHeight - (lowerAnkle - haveMid.y());
+      startFeetHeight_ = *options_.floorHeight + options_.ankleHeight - (lowerAnkle - haveFeet.y());
     } else {
       startHeight_ = ratio_ * srcMid.y();
+      startFeetHeight_ = ratio_ * srcFeet.y();
     }
     if (pelvis_ >= 0) pelvisOffset_ = Eigen::Vector2d(out.position[pelvis_].x() - haveMid.x(), out.position[pelvis_].z() - haveMid.z());
     started_ = true;
@@ -201,6 +209,16 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
     const Eigen::Vector3d& p = pelvis_ >= 0 ? out.position[pelvis_] : haveMid;
     shift.x() = start.x() + pelvisOffset_.x() - p.x();
     shift.z() = start.z() + pelvisOffset_.y() - p.z();
+  }
+  if (options_.fixedPoint == FixedPoint::Pelvis) {
+    // Where the feet's midpoint would put the body in height, followed with a time constant of
+    // `groundSeconds`: the feet stay on the ground (the target's legs and the source's pelvis
+    // disagree slowly) and their shake stays out of the body.
+    const double feetShift = startFeetHeight_ + ratio_ * (srcFeet.y() - sourceStartFeet_.y()) - haveFeet.y();
+    const double apart = feetShift - shift.y();
+    if (first) groundOffset_ = apart;
+    else groundOffset_ += (1 - std::exp(-std::max(0.0, dt) / options_.groundSeconds)) * (apart - groundOffset_);
+    shift.y() += groundOffset_;
   }
   for (auto& p : out.position) p += shift;
 

@@ -30,13 +30,15 @@ enum class TrajectoryMode {
 // What follows the source's trajectory (scaled by the leg-length ratio).
 enum class FixedPoint {
   Feet,    // the feet's midpoint (the paper's): for motion capture, whose feet are exact
-  Pelvis,  // the pelvis (else the hips' midpoint): for a video source, whose pelvis is steadier
-           // than its feet (the swinging foot's landmarks shake; the planted one is locked anyway)
+  Pelvis,  // the pelvis (else the hips' midpoint), kept on the ground by the feet's midpoint slowly
+           // (groundSeconds): for a video source, whose pelvis is steadier than its feet (the
+           // swinging foot's landmarks shake)
 };
 
 struct RetargetOptions {
   RetargetRoot root = RetargetRoot::LeftFoot;
   FixedPoint fixedPoint = FixedPoint::Feet;
+  double groundSeconds = 0.5;  // fixedPoint Pelvis: the time constant of the feet's height
   // Where the feet midpoint starts (x, z on the floor); none: where the source's started.
   std::optional<Eigen::Vector2d> startPoint;
   TrajectoryMode trajectory = TrajectoryMode::Keep;
@@ -100,6 +102,8 @@ class Retargeter {
   // Temporal state.
   bool started_ = false;
   Eigen::Vector3d sourceStartMid_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sourceStartFeet_ = Eigen::Vector3d::Zero();
+  double startFeetHeight_ = 0.0, groundOffset_ = 0.0;  // fixedPoint Pelvis: the feet's height, followed slowly
   double sourceLegSum_ = 0.0;
   int sourceLegCount_ = 0;
   double ratio_ = 1.0;
