@@ -327,7 +327,7 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     Foot& f = feet_[side];
     const bool was = f.planted;
     f.seen = now.seen[side];
-    f.planted = f.landed = false;
+    f.planted = false;
     if (!f.seen || !filled) {
       slowSince_[side] = -1;
       continue;
@@ -352,7 +352,6 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     else
       f.planted = speed < settings_.plantSpeed && !offFloor &&
                   (above < settings_.aboveOther || (floor && height[side] < settings_.nearFloor));
-    f.landed = f.planted && !was;
   }
   return feet_;
 }
@@ -443,7 +442,7 @@ void FloorEstimator::refit() {
 }
 
 MonocularTrajectory::MonocularTrajectory(const Camera& camera, bool calibrated)
-    : camera_(camera), calibrated_(calibrated), lock_(jointLayout("blazepose-33"), [] {
+    : camera_(camera), Kinv_(camera.K.inverse()), calibrated_(calibrated), lock_(jointLayout("blazepose-33"), [] {
         FootContactOptions o;
         o.stretch = true;  // a landmark stream: the foot stays, whatever the shin's length
         return o;
@@ -496,8 +495,7 @@ std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTraject
     for (auto& j : expected.joints) j += shift;
   }
   const auto& feet = feet_.update(pose, expected, floorKnown ? &floor : nullptr, level, camera_.K(0, 0), seconds);
-  const Eigen::Matrix3d Kinv = camera_.K.inverse();
-  auto rayOf = [&](int landmark) { return Eigen::Vector3d(Kinv * Eigen::Vector3d(pose.image[landmark].x(), pose.image[landmark].y(), 1)); };
+  auto rayOf = [&](int landmark) { return Eigen::Vector3d(Kinv_ * Eigen::Vector3d(pose.image[landmark].x(), pose.image[landmark].y(), 1)); };
   std::vector<RayDepthFilter::Pinned> pinned;
   if (level != anchoredLevel_) anchoredSole_ = {-1, -1};  // a new floor under the feet: anchored anew
   anchoredLevel_ = level;

@@ -188,7 +188,6 @@ class PlantedFeet {
   explicit PlantedFeet(Settings s) : settings_(s) {}
   struct Foot {
     bool seen = false, planted = false;
-    bool landed = false;  // planted this frame, not the last
     int sole = -1;        // the landmark nearer the floor (heel or toe)
     Eigen::Vector3d position = Eigen::Vector3d::Zero();  // that landmark, in the camera's frame
   };
@@ -231,7 +230,6 @@ class BodyScale {
   void addContact(const Eigen::Vector3d& foot, const Eigen::Vector3d& onFloor, double seconds);
   double update(double seconds);  // the scale now
   double scale() const { return scale_; }
-  bool known() const { return set_; }
   void reset();
 
  private:
@@ -271,7 +269,8 @@ class FloorLevel {
 // where the ray through it meets the floor under the feet (FloorLevel), and while it stays planted
 // that anchor tells the depth filter where the body is; the body's size comes from the same rays
 // (BodyScale, calibrated only: without a calibration the floor itself is in the body's units).
-// Planted feet are held where they landed (FootLock: two-bone IK, the legs keep their lengths).
+// Planted feet are held where they landed (FootLock: two-bone IK; where the leg cannot reach, the
+// shin stretches).
 // Causal, no lag. A frame without the person ends the depth filter's track (a person found again
 // starts afresh).
 class MonocularTrajectory {
@@ -293,6 +292,7 @@ class MonocularTrajectory {
 
  private:
   Camera camera_;
+  Eigen::Matrix3d Kinv_;  // pixels -> rays
   bool calibrated_;
   RayDepthFilter depth_;
   FloorEstimator floorEstimator_;
