@@ -24,7 +24,7 @@
  * |[
  * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate ! skelretarget target-model=default ! smplposegen ! smplrender ! videoconvert ! autovideosink
  * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate ! application/x-skeleton,layout=coco-17,space=image ! filesink location=k.raw
- * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate mask=true ! skeletonoverlay ! videoconvert ! autovideosink
+ * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate mask=blazepose ! skeletonoverlay ! videoconvert ! autovideosink
  * gst-launch-1.0 filesrc location=cam01.mp4 ! decodebin ! videoconvert ! poseestimate calibration=Calib.toml camera=cam01 ! motionenc ! filesink location=cam01.json
  * ]|
  */
@@ -85,6 +85,17 @@ static GType at_calibration_up_get_type() {
   return type;
 }
 
+// The names "false" and "true" keep the boolean this property was readable: mask=true is BlazePose's.
+static GType at_pose_mask_get_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {{AT_POSE_MASK_NONE, "false", "none"},
+                                      {AT_POSE_MASK_BLAZEPOSE, "true", "blazepose"},
+                                      {AT_POSE_MASK_MATTE, "matte", "matte"},
+                                      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtPoseMask", values));
+  return type;
+}
+
 static gint blazepose_layout_value() {
   const auto& all = at::allJointLayouts();
   for (size_t i = 0; i < all.size(); ++i)
@@ -101,6 +112,7 @@ static void reset_temporal_state(GstPoseEstimate* self, const char* why) {
   GST_DEBUG_OBJECT(self, "reset (%s)", why);
   if (*self->tracker) (*self->tracker)->reset();
   if (*self->people) (*self->people)->reset();
+  if (*self->matter) (*self->matter)->reset();
   self->chosen = 0;
   self->left_right->reset();
   self->legs->reset();
@@ -113,7 +125,7 @@ static gboolean start(GstPoseEstimate* self) {
   at::PoseTrackerOptions o;
   o.minDetectionScore = s.min_confidence;
   o.smoothing = s.smoothing;
-  o.mask = s.mask;
+  o.mask = s.mask != AT_POSE_MASK_NONE;  // the matte keeps the part of it BlazePose's mask covers
   try {
     if (s.tracking) {
       at::PeopleTrackerOptions po;
@@ -131,6 +143,14 @@ static gboolean start(GstPoseEstimate* self) {
     return FALSE;
   }
   GST_INFO_OBJECT(self, "BlazePose %s from %s", at::blazePoseVariantName(s.variant), dir.c_str());
+  self->matter->reset();
+  if (s.mask == AT_POSE_MASK_MATTE) {
+    try {
+      self->matter->reset(new at::PersonMatter(at::PersonMatter::fileIn(dir)));
+    } catch (const std::exception& e) {
+      GST_ELEMENT_WARNING(self, RESOURCE, NOT_FOUND, ("%s; the mask is BlazePose's", e.what()), ("model-dir %s", dir.c_str()));
+    }
+  }
   self->calibrated->reset();
   if (s.camera.empty() != s.calibration.empty()) {
     GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("%s", s.camera.empty() ? "calibration needs camera: the calibration's camera that filmed the video"
@@ -250,6 +270,14 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     } else {
       (*self->tracker)->reset();
       pose = (*self->tracker)->process(at_video_frame_rgb(frame), seconds);
+    }
+    if (pose.found && *self->matter) {
+      // Its states follow one person through a video; a photo (tracking=false) settles them on itself.
+      if (pose.person != self->chosen) (*self->matter)->reset();
+      const cv::Mat rgb = at_video_frame_rgb(frame);
+      pose.mask = *self->people ? (*self->matter)->matte(rgb, pose.region, pose.mask)
+                                : (*self->matter)->matteStill(rgb, pose.region, pose.mask);
+      if (people.chosen >= 0) people.people[people.chosen].mask = pose.mask;
     }
   } catch (const std::exception& e) {
     gst_video_frame_unmap(&frame);
@@ -425,7 +453,7 @@ static void at_pose_estimate_set_property(GObject* object, guint id, const GValu
     case PROP_MIN_CONFIDENCE: s.min_confidence = g_value_get_double(value); break;
     case PROP_SMOOTHING: s.smoothing = g_value_get_boolean(value); break;
     case PROP_TRACKING: s.tracking = g_value_get_boolean(value); break;
-    case PROP_MASK: s.mask = g_value_get_boolean(value); break;
+    case PROP_MASK: s.mask = g_value_get_enum(value); break;
     case PROP_LAYOUT: s.layout = g_value_get_enum(value); break;
     case PROP_SPACE: s.space = static_cast<at::SkeletonSpace>(g_value_get_enum(value)); break;
     case PROP_TRAJECTORY: s.trajectory = g_value_get_boolean(value); break;
@@ -458,7 +486,7 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
     case PROP_MIN_CONFIDENCE: g_value_set_double(value, s.min_confidence); break;
     case PROP_SMOOTHING: g_value_set_boolean(value, s.smoothing); break;
     case PROP_TRACKING: g_value_set_boolean(value, s.tracking); break;
-    case PROP_MASK: g_value_set_boolean(value, s.mask); break;
+    case PROP_MASK: g_value_set_enum(value, s.mask); break;
     case PROP_LAYOUT: g_value_set_enum(value, s.layout); break;
     case PROP_SPACE: g_value_set_enum(value, static_cast<gint>(s.space)); break;
     case PROP_TRAJECTORY: g_value_set_boolean(value, s.trajectory); break;
@@ -477,6 +505,7 @@ static void at_pose_estimate_finalize(GObject* object) {
   auto* self = AT_POSE_ESTIMATE(object);
   delete self->tracker;
   delete self->people;
+  delete self->matter;
   delete self->trajectory;
   delete self->left_right;
   delete self->legs;
@@ -514,7 +543,11 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
                            "Follow the person from frame to frame; off: every frame on its own (photos, e.g. before "
                            "uvtexturefuse)", TRUE, flags));
   g_object_class_install_property(gobject_class, PROP_MASK,
-      g_param_spec_boolean("mask", "Mask", "Put the person mask (frame size) into the meta", FALSE, flags));
+      g_param_spec_enum("mask", "Mask",
+                        "Put the person mask (frame size) into the meta: none (or false); blazepose (or true), "
+                        "BlazePose's soft mask; matte, Robust Video Matting's alpha matte of the chosen person "
+                        "(rvm.pb in model-dir; sharp at the hair and fingers, about 170 ms a frame on two cores)",
+                        at_pose_mask_get_type(), AT_POSE_MASK_NONE, flags));
   g_object_class_install_property(gobject_class, PROP_LAYOUT,
       g_param_spec_enum("layout", "Layout", "Joint layout of a skeleton output (when caps leave it open)",
                         AT_TYPE_JOINT_LAYOUT, blazepose_layout_value(), flags));
@@ -583,6 +616,7 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   self->settings->layout = blazepose_layout_value();
   self->tracker = new std::unique_ptr<at::PoseTracker>();
   self->people = new std::unique_ptr<at::PeopleTracker>();
+  self->matter = new std::unique_ptr<at::PersonMatter>();
   self->chosen = 0;
   self->trajectory = new std::unique_ptr<at::MonocularTrajectory>();
   self->left_right = new at::LeftRightGuard();

@@ -10,6 +10,7 @@
 #include "perception/left_right.h"
 #include "perception/monocular_trajectory.h"
 #include "perception/people_tracker.h"
+#include "perception/person_matter.h"
 #include "processing_latency.h"
 #include "skeletonstream.h"
 
@@ -21,13 +22,15 @@ G_END_DECLS
 /* Where the converted pose models are unless a property says: $ACTIONTRANSFER_POSE_MODELS, else the build's. */
 std::string at_default_pose_model_dir();
 
+enum { AT_POSE_MASK_NONE = 0, AT_POSE_MASK_BLAZEPOSE = 1, AT_POSE_MASK_MATTE = 2 };
+
 struct AtPoseEstimateSettings {
   at::BlazePoseVariant variant = at::BlazePoseVariant::Full;
   std::string model_dir;       // empty: ACTIONTRANSFER_POSE_MODELS or the build's
   double min_confidence = 0.5;
   bool smoothing = true;
   bool tracking = true;        // false: each frame detected afresh (photos)
-  bool mask = false;
+  gint mask = 0;               // AT_POSE_MASK_*: none, BlazePose's, the matte
   gint layout = 0;             // AT_TYPE_JOINT_LAYOUT value for the skeleton output
   at::SkeletonSpace space = at::SkeletonSpace::World;
   bool trajectory = true;      // world skeletons placed in the world (false: hips-centred)
@@ -47,6 +50,7 @@ struct _GstPoseEstimate {
   AtPoseEstimateSettings* settings;
   std::unique_ptr<at::PoseTracker>* tracker;           // tracking=false: each frame on its own
   std::unique_ptr<at::PeopleTracker>* people;          // tracking=true: everybody, one chosen
+  std::unique_ptr<at::PersonMatter>* matter;           // mask=matte, when its model is there
   int chosen;                                          // the identity the last frame followed
   at::LeftRightGuard* left_right;                      // the chosen person's left and right kept apart
   at::LegSwapGuard* legs;                              // ... and the feet

@@ -7,7 +7,7 @@
  *
  * ## Example launch line
  * |[
- * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate mask=true ! skeletonoverlay ! videoconvert ! x264enc ! mp4mux ! filesink location=seen.mp4
+ * gst-launch-1.0 filesrc location=demo.mp4 ! decodebin ! videoconvert ! poseestimate mask=blazepose ! skeletonoverlay ! videoconvert ! x264enc ! mp4mux ! filesink location=seen.mp4
  * ]|
  */
 #include "gstskeletonoverlay.h"
@@ -82,7 +82,7 @@ static void at_skeleton_overlay_class_init(GstSkeletonOverlayClass* klass) {
       g_param_spec_double("min-visibility", "Minimum visibility", "Landmarks less visible than this are not drawn", 0.0,
                           1.0, 0.5, flags));
   g_object_class_install_property(gobject_class, PROP_MASK,
-      g_param_spec_boolean("mask", "Mask", "Tint the person mask (poseestimate mask=true)", TRUE, flags));
+      g_param_spec_boolean("mask", "Mask", "Tint the person mask (poseestimate mask=blazepose or mask=matte)", TRUE, flags));
   g_object_class_install_property(gobject_class, PROP_REGION,
       g_param_spec_boolean("region", "Region", "Outline the region the landmark model looked at", FALSE, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);

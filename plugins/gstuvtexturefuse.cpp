@@ -13,8 +13,8 @@
  *
  * ## Example launch line
  * |[
- * gst-launch-1.0 multifilesrc location=photo%d.jpg index=0 stop-index=2 caps=image/jpeg,framerate=1/1 ! jpegdec ! videoconvert ! poseestimate tracking=false mask=true ! uvtexturefuse location=me.target ! videoconvert ! pngenc ! filesink location=texture.png
- * gst-launch-1.0 filesrc location=turning.mp4 ! decodebin ! videoconvert ! poseestimate mask=true ! uvtexturefuse keyframes=8 location=me.target ! fakesink
+ * gst-launch-1.0 multifilesrc location=photo%d.jpg index=0 stop-index=2 caps=image/jpeg,framerate=1/1 ! jpegdec ! videoconvert ! poseestimate tracking=false mask=matte ! uvtexturefuse location=me.target ! videoconvert ! pngenc ! filesink location=texture.png
+ * gst-launch-1.0 filesrc location=turning.mp4 ! decodebin ! videoconvert ! poseestimate mask=matte ! uvtexturefuse keyframes=8 location=me.target ! fakesink
  * ]|
  */
 #include "gstuvtexturefuse.h"
@@ -111,7 +111,7 @@ static GstFlowReturn at_uv_texture_fuse_chain(GstPad*, GstObject* parent, GstBuf
   in.landmarks = *meta->pose;
   gst_buffer_unref(buf);
   if (in.landmarks.found && in.landmarks.mask.empty() && !st.warned_no_mask) {
-    GST_ELEMENT_WARNING(self, STREAM, FAILED, ("no person mask on the frames (set poseestimate mask=true); "
+    GST_ELEMENT_WARNING(self, STREAM, FAILED, ("no person mask on the frames (set poseestimate mask=matte or mask=blazepose); "
                                                "the background may reach the texture"), (nullptr));
     st.warned_no_mask = true;
   }

@@ -148,6 +148,27 @@ TEST_F(BadInput, TargetNamesThePhotoOrVideo) {
   expectClearFailure(run("target " + skier + " --atlas 64 -o " + dir_ + "/afile/x.target"), dir_ + "/afile/x.target",
                      "cannot write here", "target under a file");
   expectClearFailure(run("target " + skier + " --atlas 64 -o /dev/full"), "/dev/full", "not a folder", "target to /dev/full");
+  // A plate photo that is not one is refused before the work; one of another place after the fit,
+  // naming it, and nothing is written.
+  const auto refused = [&](const Result& plated, const std::string& file, const std::string& what) {
+    EXPECT_EQ(plated.code, 1) << plated.output;
+    EXPECT_LT(plated.seconds, 60.0) << plated.output;
+    EXPECT_NE(plated.output.find(file + ": " + what), std::string::npos) << plated.output;
+  };
+  const Result notAPlate = run("target " + skier + " --atlas 64 --plate " + dir_ + "/notes.jpg -o " + dir_ + "/t_plate.target");
+  refused(notAPlate, dir_ + "/notes.jpg", "not an image");
+  EXPECT_LT(notAPlate.seconds, 5.0) << "before the work";
+  if (havePoseModels()) {
+    const std::string elsewhere = dataDir() + "/multiview/pose2sim_single/videos/cam01.mp4";
+    const std::string frame = dir_ + "/lab.png";
+    ASSERT_EQ(runLine("gst-launch-1.0 -q filesrc location=" + elsewhere +
+                      " ! decodebin ! videoconvert ! videoscale ! video/x-raw,width=540,height=960 ! pngenc snapshot=true ! filesink location=" + frame)
+                  .code,
+              0);
+    refused(run("target " + skier + " --atlas 64 --no-shape --no-clothing --plate " + frame + " -o " + dir_ + "/t_plate.target"), frame,
+            "not the photo's scene without the person");
+    expectNothingLeft(dir_, "t_plate", "target with a plate of another place");
+  }
   // A profile that exists is replaced only by a complete one.
   const Result again = run("target " + dir_ + "/notes.mp4 -o " + dir_ + "/skier.target");
   EXPECT_EQ(again.code, 1) << again.output;

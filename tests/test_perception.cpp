@@ -13,6 +13,7 @@
 
 #include "common/error.h"
 #include "perception/blazepose.h"
+#include "perception/person_matter.h"
 #include "perception/person_segmenter.h"
 #include "perception/one_euro.h"
 #include "perception/people_tracker.h"
@@ -235,6 +236,77 @@ TEST(PersonSegmenter, FindsTheSkierWhereBlazePoseDoes) {
   EXPECT_GT(overlap, 0.8);
   EXPECT_LT(outside, 0.1);
   EXPECT_THROW(PersonSegmenter("/no/such/selfie.pb"), InputError);
+}
+
+// The skier's outline as COCO's annotators drew it (polygons, frame pixels).
+static cv::Mat cocoOutline(const nlohmann::json& annotation, cv::Size size) {
+  cv::Mat mask = cv::Mat::zeros(size, CV_8U);
+  std::vector<std::vector<cv::Point>> polygons;
+  for (const auto& polygon : annotation.at("segmentation")) {
+    polygons.emplace_back();
+    for (size_t i = 0; i + 1 < polygon.size(); i += 2)
+      polygons.back().emplace_back(cvRound(polygon[i].get<double>()), cvRound(polygon[i + 1].get<double>()));
+  }
+  cv::fillPoly(mask, polygons, cv::Scalar(255));
+  return mask;
+}
+
+static double iou(const cv::Mat& a, const cv::Mat& b) {
+  return static_cast<double>(cv::countNonZero(a & b)) / std::max(1, cv::countNonZero(a | b));
+}
+
+// Robust Video Matting on the skier, against the outline COCO's annotators drew: as close to it as
+// BlazePose's smooth mask, with a sharper edge (fewer pixels half person, half snow); a missing
+// model names the file.
+TEST(PersonMatter, MattesTheSkierAsCloseToHisOutlineAsBlazePoseWithASharperEdge) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  if (!fileExists(PersonMatter::fileIn(testPoseModelDir()))) GTEST_SKIP() << "no rvm.pb (scripts/setup converts it)";
+  const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
+  PoseTrackerOptions o;
+  o.mask = true;
+  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
+  const PoseLandmarks l = tracker.process(skier.rgb, 0.0);
+  ASSERT_TRUE(l.found);
+  const cv::Mat outline = cocoOutline(skier.annotation, skier.rgb.size());
+  PersonMatter matter(PersonMatter::fileIn(testPoseModelDir()));
+  const cv::Mat once = matter.matteStill(skier.rgb, l.region, l.mask, 1);
+  const cv::Mat alpha = matter.matteStill(skier.rgb, l.region, l.mask);
+  ASSERT_EQ(alpha.size(), skier.rgb.size());
+  ASSERT_EQ(alpha.type(), CV_32F);
+  const double matteIou = iou(alpha > 0.5, outline), blazeposeIou = iou(l.mask > 0.5, outline);
+  const double soft = static_cast<double>(cv::countNonZero((alpha > 0.1) & (alpha < 0.9))) / std::max(1, cv::countNonZero(alpha > 0.5));
+  const double blazeposeSoft =
+      static_cast<double>(cv::countNonZero((l.mask > 0.1) & (l.mask < 0.9))) / std::max(1, cv::countNonZero(l.mask > 0.5));
+  std::printf("skier against COCO's outline: matte IoU %.3f (one pass %.3f), BlazePose's mask %.3f; soft edge %.3f vs %.3f of the area\n",
+              matteIou, iou(once > 0.5, outline), blazeposeIou, soft, blazeposeSoft);
+  EXPECT_GT(matteIou, blazeposeIou - 0.01);
+  EXPECT_GT(matteIou, 0.85);
+  EXPECT_LT(soft, 0.8 * blazeposeSoft);
+  cv::Mat look;
+  alpha.convertTo(look, CV_8U, 255);
+  cv::imwrite("skier_matte.png", look);
+  l.mask.convertTo(look, CV_8U, 255);
+  cv::imwrite("skier_blazepose.png", look);
+  cv::imwrite("skier_outline.png", outline);
+  EXPECT_THROW(PersonMatter("/no/such/rvm.pb"), InputError);
+}
+
+// What the matte keeps: the pieces the person's mask covers, not a neighbour beside him, nor a
+// piece of something that touches him beyond the mask's reach.
+TEST(PersonMatter, KeepsOnlyThePersonsPieces) {
+  cv::Mat alpha = cv::Mat::zeros(200, 300, CV_32F), person = cv::Mat::zeros(200, 300, CV_32F);
+  cv::rectangle(alpha, cv::Rect(40, 40, 50, 120), cv::Scalar(1), cv::FILLED);    // him
+  cv::rectangle(alpha, cv::Rect(200, 40, 50, 120), cv::Scalar(1), cv::FILLED);   // somebody else
+  cv::rectangle(alpha, cv::Rect(90, 90, 80, 10), cv::Scalar(1), cv::FILLED);     // a pole touching him
+  cv::rectangle(person, cv::Rect(44, 44, 44, 112), cv::Scalar(1), cv::FILLED);  // BlazePose's, a little inside
+  const cv::Mat kept = keepThePerson(alpha, person, 10);
+  EXPECT_FLOAT_EQ(kept.at<float>(100, 60), 1.f);   // him
+  EXPECT_FLOAT_EQ(kept.at<float>(40, 40), 1.f);    // his edge, outside BlazePose's mask
+  EXPECT_FLOAT_EQ(kept.at<float>(100, 220), 0.f);  // the other person
+  EXPECT_FLOAT_EQ(kept.at<float>(95, 95), 1.f);    // the pole near him
+  EXPECT_FLOAT_EQ(kept.at<float>(95, 160), 0.f);   // ... and far from him
+  EXPECT_EQ(cv::countNonZero(keepThePerson(alpha, cv::Mat::zeros(200, 300, CV_32F), 10)), 0);
 }
 
 TEST(BlazePose, MissingAndCorruptModelsNameTheFile) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -98,7 +99,7 @@ TEST(PoseEstimate, VideoPassesThroughWithThePoseMeta) {
   NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   const cv::Mat rgb = skierRgb();
-  GstHarness* h = gst_harness_new_parse("poseestimate mask=true ! skeletonoverlay");
+  GstHarness* h = gst_harness_new_parse("poseestimate mask=blazepose ! skeletonoverlay");
   gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
   ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, 0)), GST_FLOW_OK);
   GstBuffer* out = gst_harness_pull(h);
@@ -121,6 +122,67 @@ TEST(PoseEstimate, VideoPassesThroughWithThePoseMeta) {
   gst_buffer_unmap(out, &m);
   gst_buffer_unref(out);
   gst_harness_teardown(h);
+}
+
+// The mask the meta carries, pushed through "poseestimate PROPERTIES" on the skier; the bus's
+// warnings counted.
+cv::Mat skierMetaMask(const cv::Mat& rgb, const std::string& properties, int* warnings = nullptr) {
+  GstHarness* h = gst_harness_new_parse(("poseestimate " + properties).c_str());
+  GstBus* own = gst_bus_new();  // so that the warnings posted can be read, from the start on
+  gst_element_set_bus(h->element, own);
+  gst_object_unref(own);
+  gst_element_set_state(h->element, GST_STATE_READY);
+  gst_harness_play(h);
+  gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
+  EXPECT_EQ(gst_harness_push(h, rgbBuffer(rgb, 0)), GST_FLOW_OK);
+  GstBuffer* out = gst_harness_pull(h);
+  const AtPoseMeta* meta = out ? at_buffer_get_pose_meta(out) : nullptr;
+  cv::Mat mask = meta && meta->pose ? meta->pose->mask.clone() : cv::Mat();
+  if (out) gst_buffer_unref(out);
+  if (warnings) {
+    *warnings = 0;
+    GstBus* bus = gst_element_get_bus(h->element);
+    while (GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_WARNING)) {
+      ++*warnings;
+      gst_message_unref(m);
+    }
+    if (bus) gst_object_unref(bus);
+  }
+  gst_harness_teardown(h);
+  return mask;
+}
+
+// mask=matte: Robust Video Matting's matte of the skier, sharper than BlazePose's mask (mask=true
+// still gives that one); without its model a warning, and BlazePose's mask.
+TEST(PoseEstimate, MaskMatteIsSharperThanBlazePosesAndFallsBackWithAWarning) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  if (!fileExists(testPoseModelDir() + "/rvm.pb")) GTEST_SKIP() << "no rvm.pb (scripts/setup converts it)";
+  const cv::Mat rgb = skierRgb();
+  const cv::Mat blazepose = skierMetaMask(rgb, "tracking=false mask=true");
+  const cv::Mat matte = skierMetaMask(rgb, "tracking=false mask=matte");
+  ASSERT_EQ(blazepose.size(), rgb.size());
+  ASSERT_EQ(matte.size(), rgb.size());
+  const auto softShare = [](const cv::Mat& m) {
+    return static_cast<double>(cv::countNonZero((m > 0.1) & (m < 0.9))) / std::max(1, cv::countNonZero(m > 0.5));
+  };
+  const double overlap = static_cast<double>(cv::countNonZero((matte > 0.5) & (blazepose > 0.5))) /
+                         std::max(1, cv::countNonZero((matte > 0.5) | (blazepose > 0.5)));
+  std::printf("skier: matte's soft edge %.3f of its area, BlazePose's %.3f; IoU between them %.3f\n", softShare(matte),
+              softShare(blazepose), overlap);
+  EXPECT_LT(softShare(matte), softShare(blazepose));
+  EXPECT_GT(overlap, 0.8);
+  // A model folder with BlazePose and without the matting model.
+  const std::string folder = writeTemp("no_matte_models", "");
+  std::filesystem::remove(folder);
+  std::filesystem::create_directory(folder);
+  for (const char* f : {"blazepose-full.pb", "blazepose-lite.pb", "blazepose-detector.pb"})
+    std::filesystem::copy_file(testPoseModelDir() + "/" + f, folder + "/" + f, std::filesystem::copy_options::overwrite_existing);
+  int warnings = 0;
+  const cv::Mat fallback = skierMetaMask(rgb, "tracking=false mask=matte model-dir=" + folder, &warnings);
+  EXPECT_EQ(warnings, 1);
+  ASSERT_EQ(fallback.size(), rgb.size());
+  EXPECT_EQ(cv::norm(fallback, blazepose, cv::NORM_INF), 0.0);
 }
 
 TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {

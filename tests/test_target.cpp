@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <libexif/exif-data.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
@@ -24,8 +25,11 @@
 #include "target/target_profile.h"
 #include "target/photo_exif.h"
 #include "target/keyframes.h"
+#include "target/patch_inpaint.h"
 #include "target/plate.h"
+#include "perception/blazepose.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
@@ -257,6 +261,151 @@ TEST(Plate, TheMedianOfTheFramesWhereNobodyStandsIsTheRoom) {
   EXPECT_LT(cv::countNonZero(strict.seen), 160 * 120);
   EXPECT_EQ(strict.plate.at<cv::Vec3b>(50, 25), cv::Vec3b(0, 0, 0));
   EXPECT_THROW(medianBackground(frames, std::vector<cv::Mat>(frames.size() - 1)), std::invalid_argument);
+}
+
+// A Pose2Sim camera's frame 0 as the target's photo, and the empty room (the median of its frames
+// where the man is not) as the photo of the empty scene: taken as it is, and as another shot
+// would give it (closer, turned a little, smaller, darker and warmer). Either way the plate behind
+// him is the room, far nearer than his place inpainted; a photo of another place is refused.
+TEST(Plate, AnEmptyScenesPhotoIsAlignedAndColourMatchedBehindThePerson) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
+  AT_DATA_FILE(elsewhere, "images/coco_skier/000000000785.jpg");
+  cv::VideoCapture capture(video);
+  ASSERT_TRUE(capture.isOpened());
+  PoseTrackerOptions o;
+  o.mask = true;
+  o.smoothing = false;
+  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
+  std::vector<cv::Mat> frames, covered;
+  cv::Mat bgr, person;
+  for (int i = 0; i < 100 && capture.read(bgr); ++i) {
+    if (i % 3) continue;
+    cv::Mat rgb;
+    cv::resize(bgr, bgr, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    const PoseLandmarks l = tracker.process(rgb, i / 60.0);
+    ASSERT_TRUE(l.found) << "frame " << i;
+    cv::Mat c = l.mask > 0.5;
+    if (i == 0) person = c.clone();
+    cv::dilate(c, c, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
+    frames.push_back(rgb), covered.push_back(c);
+  }
+  ASSERT_GE(frames.size(), 30u);
+  const MedianBackground room = medianBackground(frames, covered, 3);
+  const cv::Mat empty = inpaintPlate(room.plate, room.seen == 0);
+  const cv::Mat& photo = frames[0];
+  // Judged where he stands in frame 0 and the other frames show the room.
+  cv::Mat hole;
+  cv::dilate(person, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
+  const cv::Mat judged = hole & room.seen;
+  ASSERT_GT(cv::countNonZero(judged), 5000);
+  const auto error = [&](const cv::Mat& plate) {
+    cv::Mat d;
+    cv::absdiff(plate, room.plate, d);
+    const cv::Scalar e = cv::mean(d, judged);
+    return (e[0] + e[1] + e[2]) / 3;
+  };
+  const double inpainted = error(inpaintPlate(photo, hole));
+
+  const EmptyPlate same = plateFromEmptyPhoto(photo, person, empty, "empty.jpg");
+  std::vector<cv::Point2f> corners = {{0, 0}, {float(photo.cols), float(photo.rows)}}, landed;
+  cv::perspectiveTransform(corners, landed, same.homography);
+  EXPECT_LT(cv::norm(landed[0] - corners[0]), 3.0);
+  EXPECT_LT(cv::norm(landed[1] - corners[1]), 3.0);
+  EXPECT_TRUE(same.warnings.empty());
+  cv::Mat outside;
+  cv::absdiff(same.plate, photo, outside);
+  double most = 0;
+  cv::Mat far;
+  cv::dilate(hole, far, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(61, 61)));
+  std::vector<cv::Mat> outsideChannels;
+  cv::split(outside, outsideChannels);
+  cv::minMaxLoc(cv::max(cv::max(outsideChannels[0], outsideChannels[1]), outsideChannels[2]), nullptr, &most, nullptr, nullptr,
+                far == 0);
+
+  // Another shot: 15% closer, turned 3 degrees, at 3/4 of the size, darker and warmer.
+  const cv::Point2f centre(empty.cols / 2.0f, empty.rows / 2.0f);
+  cv::Mat shot, turn = cv::getRotationMatrix2D(centre, 3.0, 1.15);
+  cv::warpAffine(empty, shot, turn, empty.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+  cv::resize(shot, shot, cv::Size(), 0.75, 0.75, cv::INTER_AREA);
+  shot.convertTo(shot, CV_8UC3, 0.8, 10);
+  std::vector<cv::Mat> c3;
+  cv::split(shot, c3);
+  c3[0] += cv::Scalar(12);
+  cv::merge(c3, shot);
+  const EmptyPlate other = plateFromEmptyPhoto(photo, person, shot, "other.jpg");
+  std::printf("plate behind the man: mean error %.1f (same shot, %d of %d features), %.1f (another shot, %d of %d), %.1f inpainted; "
+              "outside him at most %.0f levels changed\n",
+              error(same.plate), same.inliers, same.matches, error(other.plate), other.inliers, other.matches, inpainted, most);
+  EXPECT_LT(error(same.plate), 0.5 * inpainted);
+  EXPECT_LT(error(other.plate), 0.6 * inpainted);
+  EXPECT_LE(most, 0.0);  // the photo itself away from him
+  ASSERT_FALSE(other.warnings.empty());
+  EXPECT_NE(other.warnings[0].find("other.jpg"), std::string::npos);
+
+  // A photo of somewhere else.
+  cv::Mat snow = cv::imread(elsewhere);
+  cv::cvtColor(snow, snow, cv::COLOR_BGR2RGB);
+  try {
+    plateFromEmptyPhoto(photo, person, snow, elsewhere);
+    ADD_FAILURE() << "a photo of another place was taken";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(elsewhere), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("match"), std::string::npos) << e.what();
+  }
+  cv::Mat look;
+  cv::hconcat(std::vector<cv::Mat>{photo, inpaintPlate(photo, hole), other.plate}, look);
+  cv::cvtColor(look, look, cv::COLOR_RGB2BGR);
+  cv::resize(look, look, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  cv::imwrite("plate_from_empty_photo.jpg", look);
+}
+
+// A wall of tiles (straight joints every 16 px) behind a person-shaped hole: the exemplar-based
+// completion carries the joints on across the hole, where Telea's diffusion smears them; the
+// same input gives the same plate.
+TEST(Plate, ExemplarCompletionContinuesTheRoomsStructureWhereDiffusionSmears) {
+  cv::Mat wall(160, 200, CV_8UC3, cv::Scalar(200, 180, 150));
+  for (int x = 0; x < wall.cols; x += 16) cv::line(wall, {x, 0}, {x, wall.rows - 1}, cv::Scalar(90, 80, 70), 2);
+  for (int y = 0; y < wall.rows; y += 16) cv::line(wall, {0, y}, {wall.cols - 1, y}, cv::Scalar(90, 80, 70), 2);
+  cv::Mat noisy = wall.clone();
+  cv::Mat noise(wall.size(), CV_8SC3);
+  cv::RNG(5).fill(noise, cv::RNG::UNIFORM, -4, 5);
+  cv::add(wall, noise, noisy, cv::noArray(), CV_8UC3);
+  cv::Mat hole = cv::Mat::zeros(wall.size(), CV_8U);
+  cv::ellipse(hole, cv::Point(100, 80), cv::Size(22, 50), 0, 0, 360, cv::Scalar(255), cv::FILLED);
+  const auto errors = [&](const cv::Mat& plate, double& gradient) {
+    cv::Mat d;
+    cv::absdiff(plate, wall, d);
+    const cv::Scalar e = cv::mean(d, hole);
+    cv::Mat pg, wg, gx, gy, hx, hy;
+    cv::cvtColor(plate, pg, cv::COLOR_RGB2GRAY);
+    cv::cvtColor(wall, wg, cv::COLOR_RGB2GRAY);
+    cv::Sobel(pg, gx, CV_32F, 1, 0);
+    cv::Sobel(wg, hx, CV_32F, 1, 0);
+    cv::Sobel(pg, gy, CV_32F, 0, 1);
+    cv::Sobel(wg, hy, CV_32F, 0, 1);
+    gradient = cv::mean(cv::abs(gx - hx), hole)[0] + cv::mean(cv::abs(gy - hy), hole)[0];
+    return (e[0] + e[1] + e[2]) / 3;
+  };
+  double telea = 0, exemplar = 0;
+  const cv::Mat smeared = inpaintPlate(noisy, hole, PlateInpaint::Telea);
+  const cv::Mat completed = patchInpaint(noisy, hole);
+  const double teleaError = errors(smeared, telea), exemplarError = errors(completed, exemplar);
+  std::printf("tiled wall: mean error %.1f exemplar vs %.1f Telea; gradient error %.1f vs %.1f\n", exemplarError, teleaError,
+              exemplar, telea);
+  EXPECT_LT(exemplar, 0.7 * telea);
+  EXPECT_LT(exemplarError, teleaError);
+  cv::Mat changed;
+  cv::absdiff(completed, noisy, changed);
+  std::vector<cv::Mat> channels;
+  cv::split(changed, channels);
+  EXPECT_EQ(cv::countNonZero((channels[0] | channels[1] | channels[2]) & (hole == 0)), 0) << "only the hole is filled";
+  EXPECT_EQ(cv::norm(completed, patchInpaint(noisy, hole), cv::NORM_INF), 0.0);
+  cv::Mat look;
+  cv::hconcat(std::vector<cv::Mat>{noisy, smeared, completed}, look);
+  cv::imwrite("plate_exemplar_wall.png", look);
+  EXPECT_THROW(patchInpaint(noisy, hole(cv::Rect(0, 0, 10, 10)).clone()), std::invalid_argument);
 }
 
 TEST(Plate, BackgroundSamplesStayBoundedSpreadOverTheVideoAndTellAMovingCamera) {

@@ -80,7 +80,7 @@ at::TargetBuild buildFromFirstFrames(const std::vector<std::string>& cameras, at
 }
 
 GstHarness* fuseHarness(const std::string& properties) {
-  GstHarness* h = gst_harness_new_parse(("poseestimate tracking=false mask=true ! uvtexturefuse " + properties).c_str());
+  GstHarness* h = gst_harness_new_parse(("poseestimate tracking=false mask=blazepose ! uvtexturefuse " + properties).c_str());
   GstBus* bus = gst_bus_new();
   gst_element_set_bus(h->element, bus);
   gst_object_unref(bus);
@@ -207,7 +207,7 @@ TEST(UvTextureFuse, AVideoGivesItsKeyframesAndTheMedianBackground) {
   ASSERT_EQ(frames.size(), 24u);
   const std::string dir = "test-output/uvtexturefuse_video.target";
   std::system(("rm -rf " + dir).c_str());
-  GstHarness* h = gst_harness_new_parse(("poseestimate mask=true ! uvtexturefuse atlas-size=128 keyframes=4 location=" + dir).c_str());
+  GstHarness* h = gst_harness_new_parse(("poseestimate mask=blazepose ! uvtexturefuse atlas-size=128 keyframes=4 location=" + dir).c_str());
   GstBus* bus = gst_bus_new();
   gst_element_set_bus(h->element, bus);
   gst_object_unref(bus);

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <limits>
 #include <cstdio>
+#include <fstream>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -29,6 +30,7 @@
 #include "motion/motion_stream.h"
 #include "common/text.h"
 #include "perception/blazepose.h"
+#include "perception/person_matter.h"
 #include "target/calibration.h"
 #include "target/plate.h"
 #include "target/target_profile.h"
@@ -122,8 +124,18 @@ cv::Mat over(const cv::Mat& rgba, const cv::Mat& rgb) {
   return out;
 }
 
+// The box compared again at the papers' fixed heights.
+constexpr int kScaledHeights[2] = {256, 512};
+
 struct Sums {
   double ssimFull = 0, psnrFull = 0, ssimBox = 0, psnrBox = 0, ssimMasked = 0, psnrMasked = 0;
+  double ssimScaled[2] = {0, 0}, psnrScaled[2] = {0, 0};
+  void addScaled(const at::FrameComparer* scaled, const cv::Rect& box, const cv::Mat& candidate) {
+    for (int k = 0; k < 2; ++k) {
+      const at::FrameScores s = scaled[k].compare(at::scaledBox(candidate, box, kScaledHeights[k]));
+      ssimScaled[k] += s.ssim, psnrScaled[k] += s.psnr;
+    }
+  }
   // Adds one frame's scores; returns the box's, for the per-frame table.
   at::FrameScores add(const at::FrameComparer& full, const at::FrameComparer& box, const cv::Mat& candidate) {
     const at::FrameScores f = full.compare(candidate), b = box.compare(candidate);
@@ -237,6 +249,7 @@ int cmdEval(int argc, char** argv) {
   // The plate: frame 0 without the person (BlazePose's mask, else the rendered body; grown).
   cv::Mat hole, person;
   std::unique_ptr<at::PoseTracker> tracker;  // also finds the person in every real frame (silhouette IoU)
+  std::unique_ptr<at::PersonMatter> matter;  // the person's matte in them, when its model is there
   cv::extractChannel(render0, hole, 3);
   hole = hole > 0;
   person = hole.clone();
@@ -248,8 +261,12 @@ int cmdEval(int argc, char** argv) {
     tracker = std::make_unique<at::PoseTracker>(
         at::BlazePoseFiles::in(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS), at::BlazePoseVariant::Full), to);
     const at::PoseLandmarks l = tracker->process(reference, 0.0);
+    const std::string mattePath = at::PersonMatter::fileIn(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS));
+    if (std::ifstream(mattePath).good()) matter = std::make_unique<at::PersonMatter>(mattePath);
+    else std::fprintf(stderr, "actiontransfer: warning: %s: no matting model; the silhouettes are BlazePose's masks only\n", mattePath.c_str());
     if (l.found) {  // the real person only, so the plate (and the baselines) do not depend on the target
-      person = l.mask > 0.5;
+      // His matte where there is one: the plate's hole and the warp's cut-out follow his edge.
+      person = (matter ? matter->matteStill(reference, l.region, l.mask) : l.mask) > 0.5;
       hole = person.clone();
       keypoints0 = landmarkPoints(l);
     }
@@ -289,7 +306,8 @@ int cmdEval(int argc, char** argv) {
   const int motionFrames = keypoints ? static_cast<int>(keypoints->frames.size()) : std::numeric_limits<int>::max();
   Sums ours, copy, warp;
   int compared = 0, maskedFrames = 0;  // masked: the frames BlazePose found the man in (also the IoU's)
-  double boxArea = 0, iouSum = 0;
+  double boxArea = 0, iouSum = 0, iouMatteSum = 0;
+  int matted = 0;
   cv::Mat frame, render;
   Progress progress;
   for (int i = 1; real.pull(frame) && rendered->pull(render); ++i) {
@@ -313,6 +331,9 @@ int cmdEval(int argc, char** argv) {
     const at::FrameComparer full(frame), inBox(frame, box);  // the real frame's statistics once for the three
     const at::FrameScores oursBox = ours.add(full, inBox, composed), copyBox = copy.add(full, inBox, reference),
                           warpBox = warp.add(full, inBox, warped);
+    const at::FrameComparer scaled[2] = {at::FrameComparer(at::scaledBox(frame, box, kScaledHeights[0])),
+                                         at::FrameComparer(at::scaledBox(frame, box, kScaledHeights[1]))};
+    ours.addScaled(scaled, box, composed), copy.addScaled(scaled, box, reference), warp.addScaled(scaled, box, warped);
     double iou = std::numeric_limits<double>::quiet_NaN();
     cv::Point2d centreOffset(iou, iou);
     double areaRatio = iou;
@@ -331,6 +352,11 @@ int cmdEval(int argc, char** argv) {
       const cv::Mat body = alpha > 127;
       iou = static_cast<double>(cv::countNonZero(body & realMask)) / std::max(1, cv::countNonZero(body | realMask));
       iouSum += iou;
+      if (matter) {  // ... and with his matte, its states carried from frame to frame
+        const cv::Mat matte = matter->matte(frame, seen.region, seen.mask) > 0.5;
+        iouMatteSum += static_cast<double>(cv::countNonZero(body & matte)) / std::max(1, cv::countNonZero(body | matte));
+        ++matted;
+      }
       const cv::Moments b = cv::moments(body, true), r = cv::moments(realMask, true);
       if (b.m00 > 0 && r.m00 > 0) centreOffset = {b.m10 / b.m00 - r.m10 / r.m00, b.m01 / b.m00 - r.m01 / r.m00};
       if (r.m00 > 0) areaRatio = b.m00 / r.m00;  // over 1: the body is drawn bigger than the man
@@ -375,6 +401,12 @@ int cmdEval(int argc, char** argv) {
   for (const auto& [name, s] : methods) std::printf("psnr     full  %-9s  %.2f\n", name, s->psnrFull / compared);
   for (const auto& [name, s] : methods) std::printf("ssim     box   %-9s  %.4f\n", name, s->ssimBox / compared);
   for (const auto& [name, s] : methods) std::printf("psnr     box   %-9s  %.2f\n", name, s->psnrBox / compared);
+  for (int k = 0; k < 2; ++k) {
+    for (const auto& [name, s] : methods)
+      std::printf("ssim     %dpx %-9s  %.4f  (the box scaled to %d px tall)\n", kScaledHeights[k], name, s->ssimScaled[k] / compared,
+                  kScaledHeights[k]);
+    for (const auto& [name, s] : methods) std::printf("psnr     %dpx %-9s  %.2f\n", kScaledHeights[k], name, s->psnrScaled[k] / compared);
+  }
   if (maskedFrames) {
     for (const auto& [name, s] : methods)
       std::printf("ssim     mask  %-9s  %.4f  (black outside each person's mask, in the box; %d frames)\n", name,
@@ -384,6 +416,8 @@ int cmdEval(int argc, char** argv) {
   }
   if (maskedFrames)
     std::printf("iou      body  render     %.4f  (silhouette against BlazePose's mask, %d frames)\n", iouSum / maskedFrames, maskedFrames);
+  if (matted)
+    std::printf("iou      matte render     %.4f  (silhouette against the person's matte, %d frames)\n", iouMatteSum / matted, matted);
   return 0;
 }
 

@@ -9,12 +9,16 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "body/model_file.h"
 #include "cli.h"
 #include "common/error.h"
+#include "common/image_file.h"
 #include "fit/pose_prior.h"
 #include "common/text.h"
 #include "perception/people_tracker.h"
+#include "perception/person_matter.h"
 #include "render/gl_context.h"
 #include "target/target_builder.h"
 
@@ -44,6 +48,10 @@ const char* kTargetUsage =
     "  --no-shape           keep the average body (no shape fit to the silhouettes)\n"
     "  --no-clothing        the bare body: no offsets for clothes and hair fitted to the silhouettes\n"
     "  --no-pose-refinement each view's pose as the landmarks give it (not refined against its silhouette)\n"
+    "  --plate EMPTY.jpg    a photo of the scene without the person (from about the same spot): aligned\n"
+    "                       to the first photo and put behind the person, the way to a clean background\n"
+    "  --no-matte           BlazePose's coarse person mask for the silhouettes, texture and plate, not\n"
+    "                       Robust Video Matting's matte\n"
     "  --keyframes N        views a video gives at most (1-16, default 8)\n"
     "  --person P           in a video: largest (default), a number ('actiontransfer track' numbers\n"
     "                       them) or x,y: who the target is ('transfer' calls it --target-person)\n"
@@ -126,7 +134,7 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
                usage);
   if (variant != "lite" && variant != "full" && variant != "heavy") usageError("--pose-model: lite, full or heavy", usage);
   std::vector<std::string> inputs = photos;
-  inputs.insert(inputs.end(), {calibration, model});
+  inputs.insert(inputs.end(), {calibration, model, a.get("--plate")});
   OutputFolder folder(out, inputs);  // an unwritable place fails now, not after the build
   at::TargetBuildOptions o;
   o.poseModelDir = env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
@@ -137,6 +145,9 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   o.fitClothing = !a.flag("--no-clothing");
   o.refinePoses = !a.flag("--no-pose-refinement");
   o.keyframes = keyframes;
+  o.emptyPlate = a.get("--plate");
+  if (!o.emptyPlate.empty()) at::readImageFile(o.emptyPlate, cv::IMREAD_REDUCED_GRAYSCALE_8);  // unreadable: said now
+  if (!a.flag("--no-matte")) o.matteModel = at::PersonMatter::fileIn(o.poseModelDir);
   const at::BodyModel m = at::loadAnyBodyModel(model);
   std::unique_ptr<at::PosePrior> prior;
   const std::string priorPath = env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR);
@@ -213,7 +224,7 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
 
 const std::vector<std::string>& targetOptions() {
   static const std::vector<std::string> options = {"--calibration", "--calibration-up", "--cameras", "--pose-model", "--atlas",
-                                                   "--model", "--keyframes", "--target-person"};
+                                                   "--model", "--keyframes", "--target-person", "--plate"};
   return options;
 }
 
@@ -221,7 +232,7 @@ int cmdTarget(int argc, char** argv) {
   std::vector<std::string> withValue = targetOptions();
   withValue.push_back("--output");
   withValue.push_back("--person");
-  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement"}, kTargetUsage, true);
+  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement", "--no-matte"}, kTargetUsage, true);
   makeTarget(a.positional, a, a.outputs.empty() ? "" : a.outputs.back(), kTargetUsage);
   return 0;
 }

@@ -8,7 +8,7 @@
  *   1. the motion checked: filesrc ! motionparse ! fakesink (a bad file fails in a second, not
  *      after the target step);
  *   2. the target profile (written to OUT's name + .target, kept for reuse), one branch per photo:
- *        filesrc ! decodebin ! videoconvert ! concat ! poseestimate tracking=false mask=true
+ *        filesrc ! decodebin ! videoconvert ! concat ! poseestimate tracking=false mask=matte
  *        ! uvtexturefuse location=OUT.target ! fakesink
  *   3. the transfer:
  *        filesrc ! motionparse ! skelretarget target=DIR ! smplposegen target=DIR ! smplrender target=DIR
@@ -245,7 +245,7 @@ static int make_target(const char* target) {
   }
   /* Photos are unrelated frames: each is detected on its own, and the person's mask keeps the
    * background out of the texture. */
-  g_object_set(estimate, "tracking", FALSE, "mask", TRUE, NULL);
+  g_object_set(estimate, "tracking", FALSE, "mask", 2, NULL);  /* 2: the matte (1: BlazePose's mask) */
   g_object_set(fuse, "location", target, "atlas-size", 512, NULL);
   g_object_set(atlas_sink, "sync", FALSE, NULL);
   link_or_die(concat, estimate);

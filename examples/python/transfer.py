@@ -10,7 +10,7 @@ The graphs, one after the other:
   1. the motion checked:  filesrc ! motionparse ! fakesink (a bad file fails at once, not after
      the target step);
   2. the target profile, OUT's name + .target (kept for reuse), one branch per photo:
-       filesrc ! decodebin ! videoconvert ! concat ! poseestimate tracking=false mask=true
+       filesrc ! decodebin ! videoconvert ! concat ! poseestimate tracking=false mask=matte
        ! uvtexturefuse location=OUT.target ! fakesink
   3. the transfer:
        filesrc ! motionparse ! skelretarget target=DIR ! smplposegen target=DIR ! smplrender target=DIR

@@ -227,4 +227,13 @@ MaskShift bestMaskShift(const cv::Mat& moving, const cv::Mat& fixed, int maxShif
   return out;
 }
 
+cv::Mat scaledBox(const cv::Mat& image, const cv::Rect& box, int height) {
+  const cv::Rect b = box & cv::Rect(0, 0, image.cols, image.rows);
+  if (b.empty() || height < 8) throw std::invalid_argument("scaledBox: an empty box or a height under 8");
+  const int width = std::max(8, static_cast<int>(std::lround(static_cast<double>(b.width) * height / b.height)));
+  cv::Mat out;
+  cv::resize(image(b), out, cv::Size(width, height), 0, 0, height < b.height ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return out;
+}
+
 }  // namespace at

@@ -41,6 +41,10 @@ class FrameComparer {
   cv::Ptr<cv::quality::QualitySSIM> ssim_;
 };
 
+// `image`'s `box` scaled to `height` rows, its aspect kept (area averaging when it shrinks): the
+// person's box at the fixed size the papers compare at (256 or 512 px tall).
+cv::Mat scaledBox(const cv::Mat& image, const cv::Rect& box, int height);
+
 // Mean of (I(x+2, y) - I(x, y))^2 over pairs of grey levels (0..255) that both lie where
 // `mask` is non-zero (empty mask: everywhere): the Brenner focus measure, higher is sharper.
 double brennerGradient(const cv::Mat& image, const cv::Mat& mask = {});

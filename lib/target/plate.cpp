@@ -1,11 +1,19 @@
 #include "target/plate.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 #include <opencv2/xphoto/inpainting.hpp>
+
+#include "common/error.h"
+#include "target/patch_inpaint.h"
 
 namespace at {
 
@@ -15,6 +23,7 @@ const char* plateInpaintName(PlateInpaint m) {
     case PlateInpaint::NavierStokes: return "navier-stokes";
     case PlateInpaint::ShiftMap: return "shift-map";
     case PlateInpaint::FsrFast: return "fsr-fast";
+    case PlateInpaint::Exemplar: return "exemplar";
   }
   return "?";
 }
@@ -33,6 +42,7 @@ cv::Mat inpaintPlate(const cv::Mat& rgb, const cv::Mat& hole, PlateInpaint metho
   switch (method) {
     case PlateInpaint::Telea: cv::inpaint(image, mask, filled, 7, cv::INPAINT_TELEA); break;
     case PlateInpaint::NavierStokes: cv::inpaint(image, mask, filled, 7, cv::INPAINT_NS); break;
+    case PlateInpaint::Exemplar: filled = patchInpaint(image, mask); break;
     case PlateInpaint::ShiftMap:
     case PlateInpaint::FsrFast: {
       // xphoto's mask is the other way round (non-zero: keep), and it works in Lab for these.
@@ -120,6 +130,124 @@ double BackgroundSamples::stray() const {
   if (stray.empty()) return 0;
   std::nth_element(stray.begin(), stray.begin() + stray.size() / 2, stray.end());
   return stray[stray.size() / 2];
+}
+
+
+namespace {
+
+std::string sizeText(const cv::Mat& m) { return std::to_string(m.cols) + "x" + std::to_string(m.rows); }
+
+// The grey image scaled to at most 1280 pixels on its long side (features from a phone's 12 MP
+// photo are not better than from this), and the scale it was made at.
+cv::Mat featureImage(const cv::Mat& rgb, double& scale) {
+  scale = std::min(1.0, 1280.0 / std::max(rgb.cols, rgb.rows));
+  cv::Mat grey;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  if (scale < 1) cv::resize(grey, grey, cv::Size(), scale, scale, cv::INTER_AREA);
+  return grey;
+}
+
+}  // namespace
+
+EmptyPlate plateFromEmptyPhoto(const cv::Mat& photo, const cv::Mat& person, const cv::Mat& empty, const std::string& emptyPath) {
+  if (photo.type() != CV_8UC3 || empty.type() != CV_8UC3) throw std::invalid_argument("plateFromEmptyPhoto: 8-bit RGB images");
+  if (person.size() != photo.size() || person.type() != CV_8U) throw std::invalid_argument("plateFromEmptyPhoto: the person's mask at the photo's size");
+  EmptyPlate out;
+  if (empty.size() != photo.size())
+    out.warnings.push_back(emptyPath + ": " + sizeText(empty) + ", the photo " + sizeText(photo) + "; aligned by its features");
+  if ((empty.cols > empty.rows) != (photo.cols > photo.rows))
+    out.warnings.push_back(emptyPath + ": " + std::string(empty.cols > empty.rows ? "landscape" : "portrait") + ", the photo " +
+                           (photo.cols > photo.rows ? "landscape" : "portrait") + ": is it turned?");
+  // The person and a margin are not the room: no features there.
+  const int grow = 2 * std::max(5, static_cast<int>(0.02 * std::max(photo.cols, photo.rows))) + 1;
+  cv::Mat hole;
+  cv::dilate(person, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(grow, grow)));
+  double photoScale = 1, emptyScale = 1;
+  const cv::Mat photoGrey = featureImage(photo, photoScale), emptyGrey = featureImage(empty, emptyScale);
+  cv::Mat room;
+  cv::resize(hole == 0, room, photoGrey.size(), 0, 0, cv::INTER_NEAREST);
+  const cv::Ptr<cv::AKAZE> akaze = cv::AKAZE::create();
+  std::vector<cv::KeyPoint> photoPoints, emptyPoints;
+  cv::Mat photoDescriptors, emptyDescriptors;
+  akaze->detectAndCompute(photoGrey, room, photoPoints, photoDescriptors);
+  akaze->detectAndCompute(emptyGrey, cv::noArray(), emptyPoints, emptyDescriptors);
+  std::vector<cv::Point2f> from, to;
+  if (!photoDescriptors.empty() && !emptyDescriptors.empty()) {
+    std::vector<std::vector<cv::DMatch>> knn;
+    cv::BFMatcher(cv::NORM_HAMMING).knnMatch(emptyDescriptors, photoDescriptors, knn, 2);
+    for (const auto& m : knn)
+      if (m.size() == 2 && m[0].distance < 0.8f * m[1].distance) {
+        from.push_back(emptyPoints[m[0].queryIdx].pt * (1 / emptyScale));
+        to.push_back(photoPoints[m[0].trainIdx].pt * (1 / photoScale));
+      }
+  }
+  out.matches = static_cast<int>(from.size());
+  const auto notOnePlace = [&](const std::string& why) {
+    throw InputError(emptyPath, 0, "not the photo's scene without the person: " + why +
+                                       " (a photo of the same place from about the same spot, with nobody in it)");
+  };
+  if (out.matches < kMinPlateInliers)
+    notOnePlace("only " + std::to_string(out.matches) + " of its features match the photo's room");
+  std::vector<uchar> inlier;
+  const double tolerance = 0.004 * std::max(photo.cols, photo.rows);  // 5 px on a 1280 px photo
+  out.homography = cv::findHomography(from, to, cv::RANSAC, tolerance, inlier, 4000, 0.999);
+  out.inliers = static_cast<int>(std::count(inlier.begin(), inlier.end(), 1));
+  if (out.homography.empty() || out.inliers < kMinPlateInliers)
+    notOnePlace(std::to_string(out.inliers) + " of " + std::to_string(out.matches) + " matched features agree on one view");
+  // A plausible view: the empty photo's corners land as a convex quadrilateral whose area is
+  // within 4x of the photo's, not folded or thrown to infinity.
+  std::vector<cv::Point2f> corners = {{0, 0}, {float(empty.cols), 0}, {float(empty.cols), float(empty.rows)}, {0, float(empty.rows)}}, landed;
+  cv::perspectiveTransform(corners, landed, out.homography);
+  const double area = std::abs(cv::contourArea(landed)), photoArea = static_cast<double>(photo.total());
+  if (!cv::isContourConvex(landed) || area < 0.25 * photoArea || area > 4 * photoArea)
+    notOnePlace("its matched features put it at an impossible view of the photo");
+  cv::Mat warped, reached;
+  cv::warpPerspective(empty, warped, out.homography, photo.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::warpPerspective(cv::Mat(empty.size(), CV_8U, cv::Scalar(255)), reached, out.homography, photo.size(), cv::INTER_NEAREST,
+                      cv::BORDER_CONSTANT, 0);
+  cv::erode(reached, reached, cv::Mat(), cv::Point(-1, -1), 2);  // the warp's edge pixels are half black
+  // Colours: each channel's gain and offset that give the empty photo the photo's room's mean and
+  // spread where both show it (camera exposure and white balance differ between two shots).
+  const cv::Mat both = reached & (hole == 0);
+  if (cv::countNonZero(both) < 0.05 * photo.total()) notOnePlace("it covers too little of the photo's room");
+  cv::Scalar photoMean, photoStd, emptyMean, emptyStd;
+  cv::meanStdDev(photo, photoMean, photoStd, both);
+  cv::meanStdDev(warped, emptyMean, emptyStd, both);
+  std::vector<cv::Mat> channels;
+  cv::split(warped, channels);
+  for (int c = 0; c < 3; ++c) {
+    const double gain = emptyStd[c] > 1 ? std::clamp(photoStd[c] / emptyStd[c], 0.5, 2.0) : 1.0;
+    channels[c].convertTo(channels[c], CV_8U, gain, photoMean[c] - gain * emptyMean[c]);
+  }
+  cv::Mat matched;
+  cv::merge(channels, matched);
+  cv::Mat difference;
+  cv::absdiff(matched, photo, difference);
+  const cv::Scalar d = cv::mean(difference, both);
+  out.roomDifference = (d[0] + d[1] + d[2]) / 3;
+  if (out.roomDifference > 20)
+    out.warnings.push_back(emptyPath + ": its room differs from the photo's by " + std::to_string(static_cast<int>(std::lround(out.roomDifference))) +
+                           " levels after aligning and matching the colours (moved things, other light?)");
+  // Behind the person: the empty scene, feathered into the photo over a few pixels.
+  cv::Mat weight;
+  hole.convertTo(weight, CV_32F, 1.0 / 255);
+  const int feather = 2 * std::max(2, grow / 4) + 1;
+  cv::GaussianBlur(weight, weight, cv::Size(feather, feather), 0);
+  cv::Mat inHole;
+  hole.convertTo(inHole, CV_32F, 1.0 / 255);
+  weight = cv::max(weight, inHole);  // the hole itself wholly the empty scene
+  cv::Mat reachedWeight;
+  reached.convertTo(reachedWeight, CV_32F, 1.0 / 255);
+  weight = weight.mul(reachedWeight);
+  cv::Mat photoF, matchedF, w3;
+  photo.convertTo(photoF, CV_32FC3);
+  matched.convertTo(matchedF, CV_32FC3);
+  cv::merge(std::vector<cv::Mat>{weight, weight, weight}, w3);
+  cv::Mat blended = photoF.mul(cv::Scalar::all(1) - w3) + matchedF.mul(w3);
+  blended.convertTo(out.plate, CV_8UC3);
+  const cv::Mat unreached = (hole > 0) & (reached == 0);
+  if (cv::countNonZero(unreached) > 0) out.plate = inpaintPlate(out.plate, unreached);
+  return out;
 }
 
 }  // namespace at

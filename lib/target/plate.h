@@ -12,8 +12,9 @@ namespace at {
 
 // OpenCV's inpainting methods: cv::inpaint's Telea and Navier-Stokes (diffusion from the hole's
 // edge), xphoto's shift-map (patches moved in from elsewhere in the image) and frequency-selective
-// reconstruction (FSR, its fast variant).
-enum class PlateInpaint { Telea, NavierStokes, ShiftMap, FsrFast };
+// reconstruction (FSR, its fast variant); and our exemplar-based completion (patch_inpaint.h:
+// patches matched coarse to fine with the gradients, voted into the hole).
+enum class PlateInpaint { Telea, NavierStokes, ShiftMap, FsrFast, Exemplar };
 const char* plateInpaintName(PlateInpaint m);
 // The method the plates are made with: the one with the lowest error against the revealed
 // background on Pose2Sim's three cameras (plate_bench: mean absolute error 29.1 / 27.9 / 25.1 for
@@ -25,6 +26,25 @@ constexpr PlateInpaint kPlateInpaint = PlateInpaint::Telea;
 // `rgb` (8-bit, 3 channels) with the pixels where `hole` (8-bit, non-zero) is set filled in. Only
 // the hole's box grown by half its size is worked on, so the time follows the hole, not the frame.
 cv::Mat inpaintPlate(const cv::Mat& rgb, const cv::Mat& hole, PlateInpaint method = kPlateInpaint);
+
+// A photo of the empty scene made into the photo's plate: AKAZE features of the two matched
+// (Lowe's ratio test) away from the person, a homography by RANSAC, the empty photo warped onto
+// the photo and its colours matched to the photo's room (per channel, gain and offset over the
+// room both show), put in behind the person (his mask grown) with a feathered seam. Whatever the
+// warped photo does not reach behind him is inpainted. Throws InputError naming `emptyPath` when
+// the two do not show one place (too few features agree) or the alignment is not a plausible
+// view of the photo's scene; warns when the sizes or orientations differ or the rooms differ
+// after the match (a moved chair, other light).
+struct EmptyPlate {
+  cv::Mat plate;                       // RGB, the photo's size
+  int matches = 0, inliers = 0;        // features matched, and agreeing with the homography
+  double roomDifference = 0;           // mean absolute difference from the photo's room after the match, 0-255
+  cv::Mat homography;                  // empty photo pixels -> photo pixels
+  std::vector<std::string> warnings;
+};
+EmptyPlate plateFromEmptyPhoto(const cv::Mat& photo, const cv::Mat& person, const cv::Mat& empty, const std::string& emptyPath);
+// Fewer matches agreeing than this: not one place.
+constexpr int kMinPlateInliers = 40;
 
 // The background of a fixed camera's frames: per pixel and channel the median of the frames whose
 // `covered` mask (8-bit, non-zero: a person there) is clear there. `seen` (8-bit) is set where at

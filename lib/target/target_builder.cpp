@@ -22,6 +22,7 @@
 #include "fit/shape_fit.h"
 #include "fit/silhouette_pose.h"
 #include "fit/surface_offsets.h"
+#include "perception/person_matter.h"
 #include "target/photo_exif.h"
 #include "target/keyframes.h"
 #include "target/plate.h"
@@ -73,6 +74,21 @@ struct TargetBuilder::Impl {
   std::vector<int> sourceOrder;  // sources in the order they first came
   int photos = 0;
   Impl(const BodyModel& model, const TargetBuildOptions& o) : m(model), options(o) {}
+  std::unique_ptr<PersonMatter> matter;
+  bool matterOpened = false;
+  // A view's BlazePose mask -> the matte's part of the person (a still: its states settled on it).
+  void matte(TargetViewInput& in, std::vector<std::string>& warnings) {
+    if (options.matteModel.empty() || !in.landmarks.found || in.landmarks.mask.empty()) return;
+    if (!matterOpened) {
+      matterOpened = true;
+      try {
+        matter = std::make_unique<PersonMatter>(options.matteModel);
+      } catch (const std::exception& e) {
+        warnings.push_back(std::string(e.what()) + "; the silhouettes, texture and plate use BlazePose's coarse person mask");
+      }
+    }
+    if (matter) in.landmarks.mask = matter->matteStill(in.rgb, in.landmarks.region, in.landmarks.mask);
+  }
   void noteSource(int source) {
     if (std::find(sourceOrder.begin(), sourceOrder.end(), source) == sourceOrder.end()) sourceOrder.push_back(source);
   }
@@ -153,6 +169,7 @@ void TargetBuilder::addView(const TargetViewInput& in) {
   if (l.region.size < 0.25 * std::max(in.rgb.cols, in.rgb.rows))
     b.warnings.push_back(in.photo + ": the person is small in the photo; the texture will be coarse");
   Impl::Fitted f{in, {}, 1.0};
+  impl_->matte(f.input, b.warnings);
   f.fit = impl_->fitOne(in, b.profile.shape);
   if (f.fit.reprojectionRms > 0.05 * l.region.size)
     b.warnings.push_back(in.photo + ": the body fits the landmarks loosely (" + std::to_string(f.fit.reprojectionRms) + " px)");
@@ -342,6 +359,7 @@ void TargetBuilder::takeTheKeyframes(TargetBuild& b) {
     int fittedHere = 0;
     for (int slot : viewOrder(kept)) {
       Impl::Fitted& f = v.keyframes[slot];
+      impl_->matte(f.input, b.warnings);
       try {
         f.fit = impl_->fitOne(f.input, b.profile.shape);
       } catch (const InputError& e) {
@@ -468,7 +486,21 @@ TargetBuild TargetBuilder::finish() {
       cv::Mat hole = tv.personMask;
       if (hole.empty()) hole = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
       cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
-      b.background = videoPlate(in, backgrounds, b.backgroundSource);
+      if (!impl_->options.emptyPlate.empty()) {
+        cv::Mat empty;
+        cv::cvtColor(readImageFile(impl_->options.emptyPlate, cv::IMREAD_COLOR), empty, cv::COLOR_BGR2RGB);
+        cv::Mat person = tv.personMask;
+        if (person.empty()) person = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
+        const EmptyPlate aligned = plateFromEmptyPhoto(in.rgb, person, empty, impl_->options.emptyPlate);
+        b.background = aligned.plate;
+        b.warnings.insert(b.warnings.end(), aligned.warnings.begin(), aligned.warnings.end());
+        char how[160];
+        std::snprintf(how, sizeof how, " (%d of %d matched features agree; the rooms %.1f levels apart after the colour match)",
+                      aligned.inliers, aligned.matches, aligned.roomDifference);
+        b.backgroundSource = impl_->options.emptyPlate + " aligned to " + view.photo + how;
+      } else {
+        b.background = videoPlate(in, backgrounds, b.backgroundSource);
+      }
       if (b.background.empty()) {
         b.background = inpaintPlate(in.rgb, hole);
         if (b.backgroundSource.empty())

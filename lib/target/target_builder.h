@@ -47,6 +47,13 @@ struct TargetBuildOptions {
   bool fitClothing = true;              // surface offsets for clothes and hair (surface_offsets.h)
   bool refinePoses = true;              // each view's pose refined against its person mask (silhouette_pose.h)
   int keyframes = kDefaultKeyframes;    // the views a target video gives at most (keyframes.h)
+  // Robust Video Matting's model (PersonMatter::fileIn): each view's person mask becomes its
+  // matte (silhouettes, texture, plate). Empty: the views' masks as they come; a missing file: the
+  // same, with a warning.
+  std::string matteModel;
+  // A photo of the empty scene (plateFromEmptyPhoto): aligned to the first view and put behind
+  // the person, instead of his place inpainted or a video's median.
+  std::string emptyPlate;
 };
 
 struct TargetBuild {

@@ -1,6 +1,8 @@
 // Benchmark of the person masks the target step can use (which mask agrees best
 // with the image): BlazePose's own mask, the selfie segmenter run on BlazePose's region, and the
-// two joined (their mean, either, both), judged on the Pose2Sim videos against the person as the
+// two joined (their mean, either, both), and Robust Video Matting's matte (its states carried
+// from frame to frame): all it mattes (rvm) and the person's part of it (matte, as poseestimate
+// mask=matte gives it), judged on the Pose2Sim videos against the person as the
 // camera saw him: where a frame differs from the room, the median of the frames in which he does
 // not cover the pixel. Judged in the person's box, where the room is known. Prints per camera and
 // mask the IoU, the share of the mask that is the person (precision) and of the person the mask
@@ -20,12 +22,13 @@
 #include <opencv2/videoio.hpp>
 
 #include "perception/blazepose.h"
+#include "perception/person_matter.h"
 #include "perception/person_segmenter.h"
 #include "target/plate.h"
 
 namespace {
 
-const char* const kMasks[] = {"blazepose", "selfie", "mean", "either", "both"};
+const char* const kMasks[] = {"blazepose", "selfie", "mean", "either", "both", "rvm", "matte"};
 
 struct Counts {
   double both = 0, mask = 0, truth = 0, either = 0;
@@ -49,6 +52,7 @@ int benchMain(int argc, char** argv) {
     o.smoothing = false;
     at::PoseTracker tracker(at::BlazePoseFiles::in(models, at::BlazePoseVariant::Full), o);
     at::PersonSegmenter segmenter(at::PersonSegmenter::fileIn(models));
+    at::PersonMatter matter(at::PersonMatter::fileIn(models));
     std::vector<cv::Mat> frames, covered;
     std::vector<std::map<std::string, cv::Mat>> masks;
     std::vector<cv::Rect> boxes;
@@ -67,6 +71,9 @@ int benchMain(int argc, char** argv) {
       m["mean"] = (l.mask + selfie) > 1.0;
       m["either"] = m["blazepose"] | m["selfie"];
       m["both"] = m["blazepose"] & m["selfie"];
+      const cv::Mat alpha = matter.matte(rgb, l.region);
+      m["rvm"] = alpha > 0.5;
+      m["matte"] = at::keepThePerson(alpha, l.mask, at::PersonMatter::kReach * l.region.size) > 0.5;
       cv::Mat person = m["either"].clone();
       cv::dilate(person, person, grow);  // his edge and shadow are not the room
       const cv::Rect b = cv::boundingRect(person);
@@ -101,6 +108,10 @@ int benchMain(int argc, char** argv) {
       }
       if (!out.empty() && f == frames.size() / 2) {
         cv::imwrite(out + "/" + cam + "_truth.png", truth);
+        cv::imwrite(out + "/" + cam + "_judged.png", judged);
+        cv::Mat bgr;
+        cv::cvtColor(frames[f], bgr, cv::COLOR_RGB2BGR);
+        cv::imwrite(out + "/" + cam + "_frame.jpg", bgr);
         for (const char* name : kMasks) cv::imwrite(out + "/" + cam + "_" + name + ".png", masks[f][name]);
       }
     }

@@ -18,6 +18,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/quality/qualityssim.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "perception/blazepose.h"
@@ -29,7 +30,17 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 const at::PlateInpaint kMethods[] = {at::PlateInpaint::Telea, at::PlateInpaint::NavierStokes, at::PlateInpaint::ShiftMap,
-                                     at::PlateInpaint::FsrFast};
+                                     at::PlateInpaint::FsrFast, at::PlateInpaint::Exemplar};
+
+// The grey image's gradient (Sobel, per pixel level), x and y.
+cv::Mat greyGradient(const cv::Mat& rgb) {
+  cv::Mat grey, gx, gy, g;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  cv::Sobel(grey, gx, CV_32F, 1, 0, 3, 0.25);
+  cv::Sobel(grey, gy, CV_32F, 0, 1, 3, 0.25);
+  cv::merge(std::vector<cv::Mat>{gx, gy}, g);
+  return g;
+}
 
 }  // namespace
 
@@ -98,8 +109,19 @@ int benchMain(int argc, char** argv) {
       const cv::Scalar abs = cv::sum(d), sq = cv::sum(d.mul(d));
       const double mae = (abs[0] + abs[1] + abs[2]) / (3.0 * n), mse = (sq[0] + sq[1] + sq[2]) / (3.0 * n);
       errorSum[m] += mae;
-      std::printf("    %-14s mean abs error %5.1f, PSNR %5.2f dB, %6.2f s\n", at::plateInpaintName(m), mae,
-                  10 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9)), seconds);
+      // Structure, which a smear lacks and MAE does not see: SSIM of the grey images, and how far
+      // the gradients are from the truth's (a smear's error is the truth's own edges; edges carried
+      // on across the hole where the room's run come nearer).
+      cv::Mat plateGrey, truthGrey, ssimMap;
+      cv::cvtColor(plate(region), plateGrey, cv::COLOR_RGB2GRAY);
+      cv::cvtColor(truth.plate, truthGrey, cv::COLOR_RGB2GRAY);
+      cv::quality::QualitySSIM::compute(truthGrey, plateGrey, ssimMap);
+      const double ssim = cv::mean(ssimMap, judged)[0];
+      cv::Mat gd;
+      cv::absdiff(greyGradient(plate(region)), greyGradient(truth.plate), gd);
+      const cv::Scalar g = cv::mean(gd, judged);
+      std::printf("    %-14s mean abs error %5.1f, PSNR %5.2f dB, SSIM %.3f, gradient error %.2f, %6.2f s\n", at::plateInpaintName(m),
+                  mae, 10 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9)), ssim, g[0] + g[1], seconds);
       if (!out.empty()) {
         cv::Mat show;
         cv::cvtColor(plate(region), show, cv::COLOR_RGB2BGR);

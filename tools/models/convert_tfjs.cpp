@@ -5,7 +5,12 @@
 // split into Conv2D / DepthwiseConv2dNative + BiasAdd + activation; DepthToSpace becomes a
 // stride-2 transposed convolution with a 0/1 kernel; a Pad with several consumers is copied per
 // consumer; the graph can be cut at named outputs (--outputs a,b) to drop what cv::dnn lacks.
-// Usage: convert_tfjs MODEL.json OUT.pb [--outputs NODE,NODE] [--shape DEPTHTOSPACE_NODE=H,W]...
+// For a graph built for any input size (Robust Video Matting) the size is fixed at conversion:
+// --shape gives a ResizeBilinear its output size, --replace NODE=OTHER feeds NODE's consumers
+// from OTHER (a crop that is the identity at that size, a broadcast of a state fed at full size,
+// a branch on a constant taken), and the paddings of a dilated convolution (SpaceToBatchND + conv
+// + BatchToSpaceND) become constant zeros (the size must make them zero).
+// Usage: convert_tfjs MODEL.json OUT.pb [--outputs NODE,NODE] [--shape NODE=H,W]... [--replace NODE=OTHER]...
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -64,7 +69,7 @@ std::map<std::string, Weight> readWeights(const nlohmann::json& manifest, const 
       for (const auto& d : w.at("shape")) count *= d.get<size_t>();
       Weight weight;
       std::string quant = w.contains("quantization") ? w["quantization"].at("dtype").get<std::string>() : "";
-      const size_t elementSize = quant == "float16" ? 2 : quant == "uint8" ? 1 : quant == "uint16" ? 2 : 4;
+      const size_t elementSize = quant == "float16" ? 2 : quant == "uint8" ? 1 : quant == "uint16" ? 2 : dtype == "bool" ? 1 : 4;
       if (offset + count * elementSize > data.size()) fail(name + ": the weight shards end before this weight");
       const char* src = data.data() + offset;
       offset += count * elementSize;
@@ -90,6 +95,9 @@ std::map<std::string, Weight> readWeights(const nlohmann::json& manifest, const 
         if (!quant.empty()) fail(name + ": quantised int32 weights are not supported");
         weight.dtype = tensorflow::DT_INT32;
         weight.bytes.assign(src, count * 4);
+      } else if (dtype == "bool") {  // one byte a value, as TF stores it
+        weight.dtype = tensorflow::DT_BOOL;
+        weight.bytes.assign(src, count);
       } else {
         fail(name + ": weight dtype " + dtype + " is not supported");
       }
@@ -222,6 +230,117 @@ void copySharedPads(GraphDef& g) {
   for (auto& c : copies) *g.add_node() = c;
 }
 
+const NodeDef* findNode(const GraphDef& g, const std::string& name) {
+  for (const NodeDef& n : g.node())
+    if (n.name() == name) return &n;
+  return nullptr;
+}
+
+std::vector<int32_t> intValues(const GraphDef& g, const std::string& name) {
+  const NodeDef* n = findNode(g, name);
+  if (!n || n->op() != "Const") fail(name + ": not a constant");
+  const auto& t = n->attr().at("value").tensor();
+  std::vector<int32_t> v;
+  if (!t.tensor_content().empty()) {
+    v.resize(t.tensor_content().size() / 4);
+    std::memcpy(v.data(), t.tensor_content().data(), v.size() * 4);
+  } else {
+    for (auto x : t.int_val()) v.push_back(x);
+  }
+  return v;
+}
+
+// Every input that reads `from` (or its first output) reads `to` instead.
+void rewire(GraphDef& g, const std::string& from, const std::string& to) {
+  for (NodeDef& n : *g.mutable_node())
+    for (int k = 0; k < n.input_size(); ++k)
+      if (n.input(k) == from || n.input(k) == from + ":0") n.set_input(k, to);
+}
+
+// ResizeBilinear nodes named in `shapes` get a constant output size.
+void fixResizeSizes(GraphDef& g, const std::map<std::string, std::vector<int64_t>>& shapes) {
+  std::vector<std::pair<std::string, std::vector<int32_t>>> sizes;
+  for (NodeDef& n : *g.mutable_node()) {
+    if (n.op() != "ResizeBilinear" && n.op() != "ResizeNearestNeighbor") continue;
+    auto it = shapes.find(n.name());
+    if (it == shapes.end()) continue;
+    if (it->second.size() != 2) fail(n.name() + ": --shape wants H,W");
+    n.set_input(1, n.name() + "/fixed_size");
+    sizes.push_back({n.name() + "/fixed_size", {static_cast<int32_t>(it->second[0]), static_cast<int32_t>(it->second[1])}});
+  }
+  for (const auto& [name, v] : sizes)
+    addConst(g, name, tensorflow::DT_INT32, {2}, std::string(reinterpret_cast<const char*>(v.data()), v.size() * 4));
+}
+
+// SpaceToBatchND -> Conv2D / DepthwiseConv2dNative -> BatchToSpaceND is how TF writes a dilated
+// convolution, and cv::dnn reads it as one when the paddings and crops are constants. A graph for
+// any size computes them from the input's shape; at a size where the padded input divides by the
+// block they are zero, and become constant zeros.
+void zeroDilationPaddings(GraphDef& g) {
+  std::vector<std::pair<NodeDef*, int>> inputs;
+  for (NodeDef& n : *g.mutable_node())
+    if ((n.op() == "SpaceToBatchND" || n.op() == "BatchToSpaceND") && n.input_size() == 3) inputs.push_back({&n, 2});
+  const std::vector<int32_t> zeros(4, 0);
+  for (auto& [n, k] : inputs) {
+    const std::string name = n->name() + "/zero_paddings";
+    n->set_input(k, name);
+    addConst(g, name, tensorflow::DT_INT32, {2, 2}, std::string(reinterpret_cast<const char*>(zeros.data()), 16));
+  }
+}
+
+// cv::dnn runs no control flow: control inputs ("^node") and NoOps go.
+void dropControlInputs(GraphDef& g) {
+  GraphDef out;
+  *out.mutable_versions() = g.versions();
+  for (const NodeDef& n : g.node()) {
+    if (n.op() == "NoOp") continue;
+    NodeDef* copy = out.add_node();
+    *copy = n;
+    copy->clear_input();
+    for (const auto& i : n.input())
+      if (i.empty() || i[0] != '^') copy->add_input(i);
+  }
+  g = std::move(out);
+}
+
+// Sub(constant, x) -> Mul(x, -1) + constant: cv::dnn takes a constant only as the second operand.
+void flipConstantMinuends(GraphDef& g) {
+  std::vector<std::string> subs;
+  for (const NodeDef& n : g.node()) {
+    if (n.op() != "Sub" || n.input_size() != 2) continue;
+    const NodeDef* a = findNode(g, n.input(0));
+    if (a && a->op() == "Const") subs.push_back(n.name());
+  }
+  for (const auto& name : subs) {
+    NodeDef* n = nullptr;
+    for (NodeDef& m : *g.mutable_node())
+      if (m.name() == name) n = &m;
+    const std::string constant = n->input(0), x = n->input(1);
+    const float minusOne = -1.0f;
+    addConst(g, name + "/minus_one", tensorflow::DT_FLOAT, {}, std::string(reinterpret_cast<const char*>(&minusOne), 4));
+    addNode(g, name + "/negated", "Mul", {x, name + "/minus_one"});
+    for (NodeDef& m : *g.mutable_node())
+      if (m.name() == name) {
+        m.set_op("AddV2");
+        m.set_input(0, name + "/negated");
+        m.set_input(1, constant);
+      }
+  }
+}
+
+// One-value int32 constants keep their value in int_val: cv::dnn reads a Split's axis from there.
+void scalarsAsValues(GraphDef& g) {
+  for (NodeDef& n : *g.mutable_node()) {
+    if (n.op() != "Const") continue;
+    auto* t = (*n.mutable_attr())["value"].mutable_tensor();
+    if (t->dtype() != tensorflow::DT_INT32 || t->tensor_content().size() != 4) continue;
+    int32_t v;
+    std::memcpy(&v, t->tensor_content().data(), 4);
+    t->clear_tensor_content();
+    t->add_int_val(v);
+  }
+}
+
 // Keeps only the nodes the given outputs depend on.
 void cutAt(GraphDef& g, const std::vector<std::string>& outputs) {
   std::map<std::string, const NodeDef*> byName;
@@ -258,10 +377,11 @@ std::vector<std::string> splitList(const std::string& s, char sep) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 3) fail("usage: convert_tfjs MODEL.json OUT.pb [--outputs NODE,...] [--shape DEPTHTOSPACE_NODE=H,W]...");
+  if (argc < 3) fail("usage: convert_tfjs MODEL.json OUT.pb [--outputs NODE,...] [--shape NODE=H,W]... [--replace NODE=OTHER]...");
   const std::string jsonPath = argv[1], outPath = argv[2];
   std::vector<std::string> outputs;
   std::map<std::string, std::vector<int64_t>> shapes;
+  std::vector<std::pair<std::string, std::string>> replacements;
   for (int i = 3; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
     if (flag == "--outputs") {
@@ -270,6 +390,10 @@ int main(int argc, char** argv) {
       const auto eq = value.find('=');
       if (eq == std::string::npos) fail("--shape wants NODE=H,W");
       for (const auto& d : splitList(value.substr(eq + 1), ',')) shapes[value.substr(0, eq)].push_back(std::stoll(d));
+    } else if (flag == "--replace") {
+      const auto eq = value.find('=');
+      if (eq == std::string::npos) fail("--replace wants NODE=OTHER");
+      replacements.push_back({value.substr(0, eq), value.substr(eq + 1)});
     } else {
       fail("unknown option " + flag);
     }
@@ -301,8 +425,17 @@ int main(int argc, char** argv) {
   }
   splitFusedOps(graph);
   replaceDepthToSpace(graph, shapes);
+  fixResizeSizes(graph, shapes);
+  for (const auto& [from, to] : replacements) {
+    if (!findNode(graph, from)) fail("--replace: " + from + " is not a node of the graph");
+    rewire(graph, from, to);
+  }
+  zeroDilationPaddings(graph);
+  dropControlInputs(graph);
+  flipConstantMinuends(graph);
   if (!outputs.empty()) cutAt(graph, outputs);
   copySharedPads(graph);
+  scalarsAsValues(graph);
 
   std::ofstream out(outPath, std::ios::binary);
   if (!out || !graph.SerializeToOstream(&out)) fail(outPath + ": cannot write");

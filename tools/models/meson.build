@@ -26,6 +26,36 @@ if have_pose_models
     input : human_models / 'selfie.json', output : 'selfie.pb', depend_files : human_models / 'selfie.bin',
     command : [convert_tfjs, '@INPUT@', '@OUTPUT@'],
     build_by_default : true, install : true, install_dir : get_option('datadir') / 'actiontransfer')
+  # Robust Video Matting, built for any input size, fixed at PersonMatter::kInputSize (a multiple
+  # of 32, where the decoder's crops are the identity and the dilated convolutions need no padding):
+  # the downsampled branch and its guided-filter refiner left out (the crop is already small), the
+  # decoder's upsamplings given their sizes, the recurrent states fed at full size.
+  if fs.is_file(human_models / 'rvm.json')
+    w = 'StatefulPartitionedCall/matting_network_wrapper/StatefulPartitionedCall/'
+    d = w + 'recurrent_decoder/'
+    matte_size = 384
+    up = {'upsampling_block/up_sampling2d' : matte_size / 8, 'upsampling_block_1/up_sampling2d_1' : matte_size / 4,
+          'upsampling_block_2/up_sampling2d_2' : matte_size / 2, 'output_block/up_sampling2d_3' : matte_size}
+    matte_args = ['--outputs', ','.join([w + 'conv2d_62/BiasAdd', d + 'bottleneck_block/conv_gru/add',
+                                         d + 'upsampling_block/conv_gru_1/add', d + 'upsampling_block_1/conv_gru_2/add',
+                                         d + 'upsampling_block_2/conv_gru_3/add']),
+                  '--replace', w + 'cond/output/_660=src']
+    foreach block, side : up
+      resize = d + block + '/resize/ResizeBilinear'
+      matte_args += ['--shape', resize + '=@0@,@0@'.format(side),
+                     '--replace', d + block.split('/')[0] + '/crop_to_bounding_box/Slice=' + resize]
+    endforeach
+    foreach gru : [['bottleneck_block/conv_gru', 'r4i'], ['upsampling_block/conv_gru_1', 'r3i'],
+                   ['upsampling_block_1/conv_gru_2', 'r2i'], ['upsampling_block_2/conv_gru_3', 'r1i']]
+      matte_args += ['--replace', d + gru[0] + '/BroadcastTo=' + gru[1]]
+    endforeach
+    pose_models += custom_target('rvm',
+      input : human_models / 'rvm.json', output : 'rvm.pb', depend_files : human_models / 'rvm.bin',
+      command : [convert_tfjs, '@INPUT@', '@OUTPUT@'] + matte_args,
+      build_by_default : true, install : true, install_dir : get_option('datadir') / 'actiontransfer')
+  else
+    warning('no matting model (rvm.json) in ' + human_models + ': run scripts/setup again; the target step falls back to BlazePose\'s mask')
+  endif
   # The detector: cut before its reshapes (the anchors are decoded in lib/perception), its
   # DepthToSpace layers given their output sizes for a 224x224 input.
   p = 'StatefulPartitionedCall/model/'
