@@ -289,6 +289,18 @@ TEST(PersonMatter, MattesTheSkierAsCloseToHisOutlineAsBlazePoseWithASharperEdge)
   l.mask.convertTo(look, CV_8U, 255);
   cv::imwrite("skier_blazepose.png", look);
   cv::imwrite("skier_outline.png", outline);
+  // Her face pixelated, as data sets blur faces for privacy: the matte misses it, BlazePose's mask
+  // does not, and the head stays hers.
+  cv::Mat blurred = skier.rgb.clone();
+  const Eigen::Vector3d nose = l.image[0];
+  const int side = static_cast<int>(0.12 * l.region.size);
+  const cv::Rect face = cv::Rect(cvRound(nose.x()) - side / 2, cvRound(nose.y()) - side / 2, side, side) & cv::Rect(0, 0, blurred.cols, blurred.rows);
+  cv::Mat cells;
+  cv::resize(blurred(face), cells, cv::Size(4, 4), 0, 0, cv::INTER_AREA);
+  cv::resize(cells, blurred(face), face.size(), 0, 0, cv::INTER_NEAREST);
+  const cv::Mat veiled = matter.matteStill(blurred, l.region, l.mask);
+  EXPECT_GT(veiled.at<float>(cvRound(nose.y()), cvRound(nose.x())), 0.5);
+  EXPECT_GT(iou(veiled > 0.5, outline), 0.85);
   EXPECT_THROW(PersonMatter("/no/such/rvm.pb"), InputError);
 }
 
@@ -307,6 +319,15 @@ TEST(PersonMatter, KeepsOnlyThePersonsPieces) {
   EXPECT_FLOAT_EQ(kept.at<float>(95, 95), 1.f);    // the pole near him
   EXPECT_FLOAT_EQ(kept.at<float>(95, 160), 0.f);   // ... and far from him
   EXPECT_EQ(cv::countNonZero(keepThePerson(alpha, cv::Mat::zeros(200, 300, CV_32F), 10)), 0);
+  // His head, which the matte missed whole (a pixelated face): the mask's; a thin band of the
+  // mask past the matte's edge stays the matte's.
+  cv::Mat withHead = person.clone();
+  cv::rectangle(withHead, cv::Rect(50, 5, 30, 35), cv::Scalar(1), cv::FILLED);  // the head, above his matte
+  cv::rectangle(withHead, cv::Rect(44, 40, 50, 6), cv::Scalar(1), cv::FILLED);  // a band beside his shoulder
+  const cv::Mat his = personsPart(alpha, withHead, 10);
+  EXPECT_FLOAT_EQ(his.at<float>(20, 65), 1.f);
+  EXPECT_FLOAT_EQ(his.at<float>(42, 92), 0.f);
+  EXPECT_FLOAT_EQ(his.at<float>(100, 220), 0.f);
 }
 
 TEST(BlazePose, MissingAndCorruptModelsNameTheFile) {

@@ -47,9 +47,11 @@ const char* kEvalUsage =
     "frame 0 without the person, compared with the real frames by SSIM and PSNR over the whole\n"
     "frame and inside the person's box (the projected keypoints, grown 15%), against two baselines\n"
     "from frame 0: the frame unchanged ('reference') and its person warped piecewise-affinely by\n"
-    "the projected keypoints over the plate ('warp'). Motion row i is video frame i. Prints one\n"
-    "line per measure and method, and the rendered body's silhouette IoU with the person BlazePose\n"
-    "finds in each real frame. 'mask' is the avatar papers' protocol (ZJU-MoCap's): each image\n"
+    "the projected keypoints over the plate ('warp'); and the plate alone ('plate': the room as if\n"
+    "nobody were there). The box is compared at its size and scaled to 256 and 512 px tall, as the\n"
+    "papers compare. Motion row i is video frame i. Prints one line per measure and method, and the\n"
+    "rendered body's silhouette IoU with the person BlazePose finds in each real frame (his mask, and\n"
+    "his matte where rvm.pb is there). 'mask' is the avatar papers' protocol (ZJU-MoCap's): each image\n"
     "black outside its own person (the real one: BlazePose's mask; the render: its body; the\n"
     "baselines: frame 0's person, warped for 'warp'), compared in the box.\n"
     "\n"
@@ -304,7 +306,7 @@ int cmdEval(int argc, char** argv) {
 
   if (keypoints) keypoints0 = project(camera, keypoints->frames.at(0));
   const int motionFrames = keypoints ? static_cast<int>(keypoints->frames.size()) : std::numeric_limits<int>::max();
-  Sums ours, copy, warp;
+  Sums ours, copy, warp, empty;  // empty: the plate alone, the room without anybody
   int compared = 0, maskedFrames = 0;  // masked: the frames BlazePose found the man in (also the IoU's)
   double boxArea = 0, iouSum = 0, iouMatteSum = 0;
   int matted = 0;
@@ -331,9 +333,11 @@ int cmdEval(int argc, char** argv) {
     const at::FrameComparer full(frame), inBox(frame, box);  // the real frame's statistics once for the three
     const at::FrameScores oursBox = ours.add(full, inBox, composed), copyBox = copy.add(full, inBox, reference),
                           warpBox = warp.add(full, inBox, warped);
+    empty.add(full, inBox, plate);
     const at::FrameComparer scaled[2] = {at::FrameComparer(at::scaledBox(frame, box, kScaledHeights[0])),
                                          at::FrameComparer(at::scaledBox(frame, box, kScaledHeights[1]))};
     ours.addScaled(scaled, box, composed), copy.addScaled(scaled, box, reference), warp.addScaled(scaled, box, warped);
+    empty.addScaled(scaled, box, plate);
     double iou = std::numeric_limits<double>::quiet_NaN();
     cv::Point2d centreOffset(iou, iou);
     double areaRatio = iou;
@@ -396,7 +400,7 @@ int cmdEval(int argc, char** argv) {
   }
   std::printf("frames   %d  (from %d, camera %s, %dx%d, box %.0f%% of the frame)\n", compared, first, cameraName.c_str(),
               frame.cols, frame.rows, 100.0 * boxArea / compared / (frame.cols * frame.rows));
-  const std::pair<const char*, const Sums*> methods[] = {{"render", &ours}, {"reference", &copy}, {"warp", &warp}};
+  const std::pair<const char*, const Sums*> methods[] = {{"render", &ours}, {"reference", &copy}, {"warp", &warp}, {"plate", &empty}};
   for (const auto& [name, s] : methods) std::printf("ssim     full  %-9s  %.4f\n", name, s->ssimFull / compared);
   for (const auto& [name, s] : methods) std::printf("psnr     full  %-9s  %.2f\n", name, s->psnrFull / compared);
   for (const auto& [name, s] : methods) std::printf("ssim     box   %-9s  %.4f\n", name, s->ssimBox / compared);
@@ -409,10 +413,11 @@ int cmdEval(int argc, char** argv) {
   }
   if (maskedFrames) {
     for (const auto& [name, s] : methods)
-      std::printf("ssim     mask  %-9s  %.4f  (black outside each person's mask, in the box; %d frames)\n", name,
+      if (s != &empty)
+        std::printf("ssim     mask  %-9s  %.4f  (black outside each person's mask, in the box; %d frames)\n", name,
                   s->ssimMasked / maskedFrames, maskedFrames);
     for (const auto& [name, s] : methods)
-      std::printf("psnr     mask  %-9s  %.2f\n", name, s->psnrMasked / maskedFrames);
+      if (s != &empty) std::printf("psnr     mask  %-9s  %.2f\n", name, s->psnrMasked / maskedFrames);
   }
   if (maskedFrames)
     std::printf("iou      body  render     %.4f  (silhouette against BlazePose's mask, %d frames)\n", iouSum / maskedFrames, maskedFrames);

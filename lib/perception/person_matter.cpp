@@ -50,6 +50,22 @@ cv::Mat keepThePerson(const cv::Mat& alpha, const cv::Mat& person, double reach)
   return out;
 }
 
+cv::Mat personsPart(const cv::Mat& alpha, const cv::Mat& person, double reach) {
+  cv::Mat out = keepThePerson(alpha, person, reach);
+  // A part of the person's mask wider than twice the reach that the matte left out is a part it
+  // missed, not an edge it drew tighter: the mask stands there.
+  const int side = 2 * static_cast<int>(std::ceil(reach)) + 1;
+  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(side, side));
+  cv::Mat missed;
+  cv::morphologyEx((person > 0.5) & (out < 0.5), missed, cv::MORPH_OPEN, disc);
+  if (cv::countNonZero(missed)) {
+    cv::dilate(missed, missed, disc);
+    const cv::Mat restored = cv::max(out, person);
+    restored.copyTo(out, missed);
+  }
+  return out;
+}
+
 PersonMatter::PersonMatter(const std::string& path) {
   if (!std::ifstream(path).good())
     throw InputError(path, 0, "matting model not found (scripts/setup converts it into build/tools/models)");
@@ -86,10 +102,7 @@ RegionOfInterest PersonMatter::cropOf(const RegionOfInterest& region) {
   return r;
 }
 
-cv::Mat PersonMatter::matte(const cv::Mat& rgb, const RegionOfInterest& region, const cv::Mat& person) {
-  CV_Assert(rgb.type() == CV_8UC3);
-  if (region.size < 4) return cv::Mat::zeros(rgb.size(), CV_32F);
-  const RegionOfInterest crop = cropOf(region);
+cv::Mat PersonMatter::alphaInCrop(const cv::Mat& rgb, const RegionOfInterest& crop) {
   // The states hold the crop's content at its place: a crop that jumps (a new person, a cut) or
   // turns makes them wrong, so they start afresh.
   if (last_.size > 0 && ((crop.centre - last_.centre).norm() > 0.25 * last_.size ||
@@ -97,9 +110,8 @@ cv::Mat PersonMatter::matte(const cv::Mat& rgb, const RegionOfInterest& region, 
                          std::abs(std::remainder(crop.rotation - last_.rotation, 2 * M_PI)) > 0.35))
     reset();
   last_ = crop;
-  const cv::Mat toCrop = crop.toCrop(kInputSize);
   cv::Mat pixels;
-  cv::warpAffine(rgb, pixels, toCrop, cv::Size(kInputSize, kInputSize), cv::INTER_AREA, cv::BORDER_REPLICATE);
+  cv::warpAffine(rgb, pixels, crop.toCrop(kInputSize), cv::Size(kInputSize, kInputSize), cv::INTER_AREA, cv::BORDER_REPLICATE);
   net_.setInput(cv::dnn::blobFromImage(pixels, 1.0 / 255, cv::Size(), cv::Scalar(), false, false), "src");
   for (int k = 0; k < 4; ++k) net_.setInput(state_[k], "r" + std::to_string(k + 1) + "i");
   std::vector<cv::Mat> out;
@@ -109,19 +121,35 @@ cv::Mat PersonMatter::matte(const cv::Mat& rgb, const RegionOfInterest& region, 
     throw std::runtime_error("the matting model gave an output that is not 4 x " + std::to_string(kInputSize) + "^2");
   for (int k = 0; k < 4; ++k) state_[k] = out[k + 1].clone();
   // Channels 0-2 are the foreground's correction, 3 the alpha (before its clamp).
-  cv::Mat alpha(kInputSize, kInputSize, CV_32F, out[0].ptr<float>(0, 3));
-  alpha = cv::min(cv::max(alpha, 0.0), 1.0);
+  const cv::Mat alpha(kInputSize, kInputSize, CV_32F, out[0].ptr<float>(0, 3));
+  return cv::min(cv::max(alpha, 0.0), 1.0);
+}
+
+cv::Mat PersonMatter::matte(const cv::Mat& rgb, const RegionOfInterest& region, const cv::Mat& person) {
+  CV_Assert(rgb.type() == CV_8UC3);
+  if (region.size < 4) return cv::Mat::zeros(rgb.size(), CV_32F);
+  const RegionOfInterest crop = cropOf(region);
+  const cv::Mat toCrop = crop.toCrop(kInputSize);
+  cv::Mat alpha = alphaInCrop(rgb, crop);
+  if (!person.empty()) {
+    // His part, worked out in the crop (its pixels are few): what BlazePose's mask marks, and
+    // the parts of it the matte can miss whole (a face blurred for privacy, a hand against a
+    // skin-coloured wall).
+    CV_Assert(person.type() == CV_32F && person.size() == rgb.size());
+    cv::Mat his;
+    cv::warpAffine(person, his, toCrop, alpha.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    alpha = personsPart(alpha, his, kReach * region.size * kInputSize / crop.size);
+  }
   cv::Mat mask;
   cv::warpAffine(alpha, mask, toCrop, rgb.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
-  if (person.empty()) return mask;
-  return keepThePerson(mask, person, kReach * region.size);
+  return mask;
 }
 
 cv::Mat PersonMatter::matteStill(const cv::Mat& rgb, const RegionOfInterest& region, const cv::Mat& person, int passes) {
   reset();
-  cv::Mat m;
-  for (int i = 0; i < std::max(1, passes); ++i) m = matte(rgb, region, person);
-  return m;
+  if (region.size >= 4)
+    for (int i = 1; i < passes; ++i) alphaInCrop(rgb, cropOf(region));  // the states settling
+  return matte(rgb, region, person);
 }
 
 }  // namespace at

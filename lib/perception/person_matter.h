@@ -21,6 +21,10 @@ namespace at {
 // that touches him goes).
 cv::Mat keepThePerson(const cv::Mat& alpha, const cv::Mat& person, double reach);
 
+// keepThePerson, and a part of `person` wider than twice `reach` that the matte leaves out whole
+// (a face pixelated for privacy, a hand against a skin-coloured wall) taken from `person`.
+cv::Mat personsPart(const cv::Mat& alpha, const cv::Mat& person, double reach);
+
 class PersonMatter {
  public:
   static constexpr int kInputSize = 384;  // the converted model's side; tools/models/meson.build builds it so
@@ -30,7 +34,7 @@ class PersonMatter {
   explicit PersonMatter(const std::string& path);  // throws InputError naming the file
   // The person's alpha (CV_32F, 0..1) at the frame's size, 0 outside the crop; the states go on.
   // The network mattes every foreground thing in the crop (a chair, a second person): with
-  // `person` (BlazePose's mask, CV_32F) only what belongs to him is kept (keepThePerson).
+  // `person` (BlazePose's mask, CV_32F) only what belongs to him is kept (personsPart, in the crop).
   cv::Mat matte(const cv::Mat& rgb, const RegionOfInterest& region, const cv::Mat& person = {});
   // A photo: the states from nothing, the photo matted `passes` times so that they settle.
   cv::Mat matteStill(const cv::Mat& rgb, const RegionOfInterest& region, const cv::Mat& person = {}, int passes = 3);
@@ -40,6 +44,7 @@ class PersonMatter {
   static RegionOfInterest cropOf(const RegionOfInterest& region);
 
  private:
+  cv::Mat alphaInCrop(const cv::Mat& rgb, const RegionOfInterest& crop);  // kInputSize^2, the states advanced
   cv::dnn::Net net_;
   std::vector<std::string> outputs_;   // the matte's layer, then the four states'
   std::array<cv::Mat, 4> state_;       // r1..r4, NCHW

@@ -54,6 +54,7 @@ struct TargetBuilder::Impl {
     TargetViewInput input;
     ViewFit fit;
     double sharpness = 1;  // a video's keyframe is fitted at finish, once it is known to be kept
+    bool matted = false;   // its mask is the matte: sharp, so only its surely-person part gives colour
   };
   std::vector<Fitted> fitted;  // the photos, fitted as they come
   // A target video: its keyframes so far, its frames for the background, and what its frames were like.
@@ -77,8 +78,8 @@ struct TargetBuilder::Impl {
   std::unique_ptr<PersonMatter> matter;
   bool matterOpened = false;
   // A view's BlazePose mask -> the matte's part of the person (a still: its states settled on it).
-  void matte(TargetViewInput& in, std::vector<std::string>& warnings) {
-    if (options.matteModel.empty() || !in.landmarks.found || in.landmarks.mask.empty()) return;
+  bool matte(TargetViewInput& in, std::vector<std::string>& warnings) {
+    if (options.matteModel.empty() || !in.landmarks.found || in.landmarks.mask.empty()) return false;
     if (!matterOpened) {
       matterOpened = true;
       try {
@@ -87,7 +88,9 @@ struct TargetBuilder::Impl {
         warnings.push_back(std::string(e.what()) + "; the silhouettes, texture and plate use BlazePose's coarse person mask");
       }
     }
-    if (matter) in.landmarks.mask = matter->matteStill(in.rgb, in.landmarks.region, in.landmarks.mask);
+    if (!matter) return false;
+    in.landmarks.mask = matter->matteStill(in.rgb, in.landmarks.region, in.landmarks.mask);
+    return true;
   }
   void noteSource(int source) {
     if (std::find(sourceOrder.begin(), sourceOrder.end(), source) == sourceOrder.end()) sourceOrder.push_back(source);
@@ -169,7 +172,7 @@ void TargetBuilder::addView(const TargetViewInput& in) {
   if (l.region.size < 0.25 * std::max(in.rgb.cols, in.rgb.rows))
     b.warnings.push_back(in.photo + ": the person is small in the photo; the texture will be coarse");
   Impl::Fitted f{in, {}, 1.0};
-  impl_->matte(f.input, b.warnings);
+  f.matted = impl_->matte(f.input, b.warnings);
   f.fit = impl_->fitOne(in, b.profile.shape);
   if (f.fit.reprojectionRms > 0.05 * l.region.size)
     b.warnings.push_back(in.photo + ": the body fits the landmarks loosely (" + std::to_string(f.fit.reprojectionRms) + " px)");
@@ -359,7 +362,7 @@ void TargetBuilder::takeTheKeyframes(TargetBuild& b) {
     int fittedHere = 0;
     for (int slot : viewOrder(kept)) {
       Impl::Fitted& f = v.keyframes[slot];
-      impl_->matte(f.input, b.warnings);
+      f.matted = impl_->matte(f.input, b.warnings);
       try {
         f.fit = impl_->fitOne(f.input, b.profile.shape);
       } catch (const InputError& e) {
@@ -474,7 +477,8 @@ TargetBuild TargetBuilder::finish() {
     tv.camera = fit.camera;
     const PosedSkeleton posed = forwardKinematics(m, rest, fit.pose, fit.translation);
     tv.skin = skin(m, dressed, rest, posed, fit.pose);
-    if (!in.landmarks.mask.empty()) tv.personMask = in.landmarks.mask > 0.5;
+    // A matte's edge half person, half room: the texture takes colour where it is surely him.
+    if (!in.landmarks.mask.empty()) tv.personMask = in.landmarks.mask > (impl_->fitted[i].matted ? 0.9 : 0.5);
     samples.push_back(sampleView(m, map, tv));
     // A blurred frame's colours weigh less than a sharp one's where both see the skin.
     samples.back().weight *= std::max(0.1, impl_->fitted[i].sharpness);
@@ -482,14 +486,17 @@ TargetBuild TargetBuilder::finish() {
       // Where the target stood: between the ankles, on the lowest skin point.
       const Eigen::Vector3d feet = 0.5 * (posed.joints[7] + posed.joints[8]);
       p.floorAnchor = Eigen::Vector3d(feet.x(), skin(m, shaped, rest, posed, fit.pose).col(1).minCoeff(), feet.z());
-      // The plate: the person (and a margin) inpainted away; without a mask, the fitted body's.
-      cv::Mat hole = tv.personMask;
+      // The plate: the person (and a margin) inpainted away; without a mask, the fitted body's. A
+      // matte's faint edge (hair) is his too.
+      cv::Mat hole;
+      if (!in.landmarks.mask.empty()) hole = in.landmarks.mask > (impl_->fitted[i].matted ? 0.1 : 0.5);
+      const cv::Mat whole = hole.clone();
       if (hole.empty()) hole = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
       cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
       if (!impl_->options.emptyPlate.empty()) {
         cv::Mat empty;
         cv::cvtColor(readImageFile(impl_->options.emptyPlate, cv::IMREAD_COLOR), empty, cv::COLOR_BGR2RGB);
-        cv::Mat person = tv.personMask;
+        cv::Mat person = whole;
         if (person.empty()) person = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
         const EmptyPlate aligned = plateFromEmptyPhoto(in.rgb, person, empty, impl_->options.emptyPlate);
         b.background = aligned.plate;

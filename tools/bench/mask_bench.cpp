@@ -73,7 +73,7 @@ int benchMain(int argc, char** argv) {
       m["both"] = m["blazepose"] & m["selfie"];
       const cv::Mat alpha = matter.matte(rgb, l.region);
       m["rvm"] = alpha > 0.5;
-      m["matte"] = at::keepThePerson(alpha, l.mask, at::PersonMatter::kReach * l.region.size) > 0.5;
+      m["matte"] = at::personsPart(alpha, l.mask, at::PersonMatter::kReach * l.region.size) > 0.5;
       cv::Mat person = m["either"].clone();
       cv::dilate(person, person, grow);  // his edge and shadow are not the room
       const cv::Rect b = cv::boundingRect(person);
