@@ -546,7 +546,7 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
       g_param_spec_enum("mask", "Mask",
                         "Put the person mask (frame size) into the meta: none (or false); blazepose (or true), "
                         "BlazePose's soft mask; matte, Robust Video Matting's alpha matte of the chosen person "
-                        "(rvm.pb in model-dir; sharp at the hair and fingers, about 170 ms a frame on two cores)",
+                        "(rvm.pb in model-dir; sharp at the hair and fingers, about 200 ms a frame on two cores)",
                         at_pose_mask_get_type(), AT_POSE_MASK_NONE, flags));
   g_object_class_install_property(gobject_class, PROP_LAYOUT,
       g_param_spec_enum("layout", "Layout", "Joint layout of a skeleton output (when caps leave it open)",

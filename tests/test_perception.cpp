@@ -214,16 +214,21 @@ TEST(BlazePose, Pose2SimCamerasFindTheMan) {
   }
 }
 
+// BlazePose's landmarks and mask of a photo (the full model, the photo on its own).
+static PoseLandmarks landmarksWithMask(const cv::Mat& rgb) {
+  PoseTrackerOptions o;
+  o.mask = true;
+  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
+  return tracker.process(rgb, 0.0);
+}
+
 // The selfie segmenter on BlazePose's region of the skier: a person mask over the skier, mostly
 // inside BlazePose's own, and nothing far from him; a missing model names the file.
 TEST(PersonSegmenter, FindsTheSkierWhereBlazePoseDoes) {
   NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
-  PoseTrackerOptions o;
-  o.mask = true;
-  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
-  const PoseLandmarks l = tracker.process(skier.rgb, 0.0);
+  const PoseLandmarks l = landmarksWithMask(skier.rgb);
   ASSERT_TRUE(l.found);
   PersonSegmenter segmenter(PersonSegmenter::fileIn(testPoseModelDir()));
   const cv::Mat selfie = segmenter.segment(skier.rgb, l.region) > 0.5, blazepose = l.mask > 0.5;
@@ -263,10 +268,7 @@ TEST(PersonMatter, MattesTheSkierAsCloseToHisOutlineAsBlazePoseWithASharperEdge)
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
   if (!fileExists(PersonMatter::fileIn(testPoseModelDir()))) GTEST_SKIP() << "no rvm.pb (scripts/setup converts it)";
   const Skier skier = loadSkier(dataDir() + "/images/coco_skier");
-  PoseTrackerOptions o;
-  o.mask = true;
-  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
-  const PoseLandmarks l = tracker.process(skier.rgb, 0.0);
+  const PoseLandmarks l = landmarksWithMask(skier.rgb);
   ASSERT_TRUE(l.found);
   const cv::Mat outline = cocoOutline(skier.annotation, skier.rgb.size());
   PersonMatter matter(PersonMatter::fileIn(testPoseModelDir()));

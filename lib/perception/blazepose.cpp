@@ -30,18 +30,6 @@ std::vector<std::string> outputLayers(const cv::dnn::Net& net, const std::vector
 
 double sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
 
-cv::dnn::Net loadNet(const std::string& path) {
-  if (!std::ifstream(path).good()) throw InputError(path, 0, "pose model not found (scripts/setup converts it into build/tools/models)");
-  try {
-    useFastDepthwiseConvolution();
-    cv::dnn::Net net = cv::dnn::readNetFromTensorflow(path);
-    if (net.empty()) throw InputError(path, 0, "not a TensorFlow graph cv::dnn can read");
-    net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
-    return net;
-  } catch (const cv::Exception& e) {
-    throw InputError(path, 0, std::string("not a TensorFlow graph cv::dnn can read: ") + e.what());
-  }
-}
 
 // MediaPipe's SSD anchors for the pose detector: strides 8, 16, 32, 32, 32 on 224x224, two
 // anchors per layer and cell, layers of one stride merged; fixed size, so only centres matter.
@@ -64,6 +52,19 @@ std::vector<Eigen::Vector2d> detectorAnchors() {
 }
 
 }  // namespace
+
+cv::dnn::Net loadModelNet(const std::string& path, const std::string& what) {
+  if (!std::ifstream(path).good()) throw InputError(path, 0, what + " not found (scripts/setup converts it into build/tools/models)");
+  try {
+    useFastDepthwiseConvolution();
+    cv::dnn::Net net = cv::dnn::readNetFromTensorflow(path);
+    if (net.empty()) throw InputError(path, 0, "not a TensorFlow graph cv::dnn can read");
+    net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+    return net;
+  } catch (const cv::Exception& e) {
+    throw InputError(path, 0, std::string("not a TensorFlow graph cv::dnn can read: ") + e.what());
+  }
+}
 
 const char* blazePoseVariantName(BlazePoseVariant v) {
   switch (v) {
@@ -106,7 +107,7 @@ RegionOfInterest PoseDetection::region() const { return alignedRegion(keypoints[
 
 RegionOfInterest regionFromLandmarks(const PoseLandmarks& l) { return alignedRegion(l.alignment[0], l.alignment[1]); }
 
-PoseDetector::PoseDetector(const std::string& path) : net_(loadNet(path)), anchors_(detectorAnchors()) {
+PoseDetector::PoseDetector(const std::string& path) : net_(loadModelNet(path, "pose model")), anchors_(detectorAnchors()) {
   outputs_ = outputLayers(net_, {"/classifier_person_8_", "/classifier_person_16_", "/classifier_person_32_",
                                  "/regressor_person_8_", "/regressor_person_16_", "/regressor_person_32_"}, path);
 }
@@ -206,7 +207,7 @@ std::vector<PoseDetection> PoseDetector::detectIn(const cv::Mat& rgb, double min
   return found;
 }
 
-PoseLandmarker::PoseLandmarker(const std::string& path) : net_(loadNet(path)) {
+PoseLandmarker::PoseLandmarker(const std::string& path) : net_(loadModelNet(path, "pose model")) {
   outputs_ = outputLayers(net_, {"/ld_3d/", "/output_poseflag/", "/world_3d/", "/activation_segmentation/"}, path);
   outputsWithoutMask_.assign(outputs_.begin(), outputs_.begin() + 3);
 }

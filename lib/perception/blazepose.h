@@ -54,6 +54,10 @@ enum class BlazePoseVariant { Lite, Full, Heavy };
 const char* blazePoseVariantName(BlazePoseVariant v);
 
 // Where the converted models are: `dir`/blazepose-{lite,full,heavy}.pb, blazepose-detector.pb.
+// A converted model (tools/models) read into cv::dnn, with our depthwise layer; throws InputError
+// naming the file when it is missing ("WHAT not found") or not a graph cv::dnn reads.
+cv::dnn::Net loadModelNet(const std::string& path, const std::string& what);
+
 struct BlazePoseFiles {
   std::string detector, landmarks;
   static BlazePoseFiles in(const std::string& dir, BlazePoseVariant v);

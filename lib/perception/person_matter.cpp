@@ -1,12 +1,10 @@
 #include "perception/person_matter.h"
 
 #include <cmath>
-#include <fstream>
 
 #include <opencv2/imgproc.hpp>
 
 #include "common/error.h"
-#include "perception/depthwise_convolution.h"
 
 namespace at {
 
@@ -36,9 +34,14 @@ cv::Mat keepThePerson(const cv::Mat& alpha, const cv::Mat& person, double reach)
     for (int x = 0; x < labels.cols; ++x)
       if (l[x] > 0 && h[x]) ++covered[l[x]];
   }
-  cv::Mat kept = cv::Mat::zeros(alpha.size(), CV_8U);
-  for (int k = 1; k < n; ++k)
-    if (covered[k] >= 0.25 * stats.at<int>(k, cv::CC_STAT_AREA)) kept.setTo(255, labels == k);
+  std::vector<uchar> keep(n, 0);
+  for (int k = 1; k < n; ++k) keep[k] = covered[k] >= 0.25 * stats.at<int>(k, cv::CC_STAT_AREA) ? 255 : 0;
+  cv::Mat kept(alpha.size(), CV_8U);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* k = kept.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x) k[x] = keep[l[x]];
+  }
   // The soft edge around a kept piece stays with it; a dropped piece's goes with it.
   const int grow = 2 * std::max(1, static_cast<int>(std::lround(0.25 * reach))) + 1;
   cv::dilate(kept, kept, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(grow, grow)));
@@ -66,17 +69,7 @@ cv::Mat personsPart(const cv::Mat& alpha, const cv::Mat& person, double reach) {
   return out;
 }
 
-PersonMatter::PersonMatter(const std::string& path) {
-  if (!std::ifstream(path).good())
-    throw InputError(path, 0, "matting model not found (scripts/setup converts it into build/tools/models)");
-  useFastDepthwiseConvolution();
-  try {
-    net_ = cv::dnn::readNetFromTensorflow(path);
-  } catch (const cv::Exception& e) {
-    throw InputError(path, 0, std::string("not a TensorFlow graph cv::dnn can read: ") + e.what());
-  }
-  if (net_.empty()) throw InputError(path, 0, "not a TensorFlow graph cv::dnn can read");
-  net_.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+PersonMatter::PersonMatter(const std::string& path) : net_(loadModelNet(path, "matting model")) {
   const std::vector<std::string> unconnected = net_.getUnconnectedOutLayersNames();
   if (unconnected.size() != 1) throw InputError(path, 0, "not the matting model: it has " + std::to_string(unconnected.size()) + " outputs, not 1");
   outputs_ = unconnected;

@@ -1,10 +1,8 @@
 #include "perception/person_segmenter.h"
 
-#include <fstream>
 
 #include <opencv2/imgproc.hpp>
 
-#include "common/error.h"
 
 namespace at {
 
@@ -12,17 +10,7 @@ namespace {
 constexpr int kSegmenterSize = 256;
 }
 
-PersonSegmenter::PersonSegmenter(const std::string& path) {
-  if (!std::ifstream(path).good())
-    throw InputError(path, 0, "segmentation model not found (scripts/setup converts it into build/tools/models)");
-  try {
-    net_ = cv::dnn::readNetFromTensorflow(path);
-  } catch (const cv::Exception& e) {
-    throw InputError(path, 0, std::string("not a TensorFlow graph cv::dnn can read: ") + e.what());
-  }
-  if (net_.empty()) throw InputError(path, 0, "not a TensorFlow graph cv::dnn can read");
-  net_.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
-}
+PersonSegmenter::PersonSegmenter(const std::string& path) : net_(loadModelNet(path, "segmentation model")) {}
 
 cv::Mat PersonSegmenter::segment(const cv::Mat& rgb, const RegionOfInterest& region) {
   if (region.size < 4) return cv::Mat::zeros(rgb.size(), CV_32F);

@@ -486,18 +486,16 @@ TargetBuild TargetBuilder::finish() {
       // Where the target stood: between the ankles, on the lowest skin point.
       const Eigen::Vector3d feet = 0.5 * (posed.joints[7] + posed.joints[8]);
       p.floorAnchor = Eigen::Vector3d(feet.x(), skin(m, shaped, rest, posed, fit.pose).col(1).minCoeff(), feet.z());
-      // The plate: the person (and a margin) inpainted away; without a mask, the fitted body's. A
-      // matte's faint edge (hair) is his too.
+      // The plate: the person (and a margin) inpainted away, or an empty scene's photo put behind
+      // him. Where he is: his mask (a matte's faint edge, the hair, is his too), else the fitted body.
+      cv::Mat person;
+      if (!in.landmarks.mask.empty()) person = in.landmarks.mask > (impl_->fitted[i].matted ? 0.1 : 0.5);
+      else person = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
       cv::Mat hole;
-      if (!in.landmarks.mask.empty()) hole = in.landmarks.mask > (impl_->fitted[i].matted ? 0.1 : 0.5);
-      const cv::Mat whole = hole.clone();
-      if (hole.empty()) hole = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
-      cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
+      cv::dilate(person, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
       if (!impl_->options.emptyPlate.empty()) {
         cv::Mat empty;
         cv::cvtColor(readImageFile(impl_->options.emptyPlate, cv::IMREAD_COLOR), empty, cv::COLOR_BGR2RGB);
-        cv::Mat person = whole;
-        if (person.empty()) person = depthBuffer(m, tv.skin, tv.camera) < std::numeric_limits<float>::infinity();
         const EmptyPlate aligned = plateFromEmptyPhoto(in.rgb, person, empty, impl_->options.emptyPlate);
         b.background = aligned.plate;
         b.warnings.insert(b.warnings.end(), aligned.warnings.begin(), aligned.warnings.end());

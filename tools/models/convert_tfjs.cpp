@@ -236,20 +236,6 @@ const NodeDef* findNode(const GraphDef& g, const std::string& name) {
   return nullptr;
 }
 
-std::vector<int32_t> intValues(const GraphDef& g, const std::string& name) {
-  const NodeDef* n = findNode(g, name);
-  if (!n || n->op() != "Const") fail(name + ": not a constant");
-  const auto& t = n->attr().at("value").tensor();
-  std::vector<int32_t> v;
-  if (!t.tensor_content().empty()) {
-    v.resize(t.tensor_content().size() / 4);
-    std::memcpy(v.data(), t.tensor_content().data(), v.size() * 4);
-  } else {
-    for (auto x : t.int_val()) v.push_back(x);
-  }
-  return v;
-}
-
 // Every input that reads `from` (or its first output) reads `to` instead.
 void rewire(GraphDef& g, const std::string& from, const std::string& to) {
   for (NodeDef& n : *g.mutable_node())
@@ -277,14 +263,13 @@ void fixResizeSizes(GraphDef& g, const std::map<std::string, std::vector<int64_t
 // any size computes them from the input's shape; at a size where the padded input divides by the
 // block they are zero, and become constant zeros.
 void zeroDilationPaddings(GraphDef& g) {
-  std::vector<std::pair<NodeDef*, int>> inputs;
-  for (NodeDef& n : *g.mutable_node())
-    if ((n.op() == "SpaceToBatchND" || n.op() == "BatchToSpaceND") && n.input_size() == 3) inputs.push_back({&n, 2});
   const std::vector<int32_t> zeros(4, 0);
-  for (auto& [n, k] : inputs) {
-    const std::string name = n->name() + "/zero_paddings";
-    n->set_input(k, name);
-    addConst(g, name, tensorflow::DT_INT32, {2, 2}, std::string(reinterpret_cast<const char*>(zeros.data()), 16));
+  const int before = g.node_size();  // the constants added below are not looked at
+  for (int i = 0; i < before; ++i) {
+    NodeDef* n = g.mutable_node(i);
+    if ((n->op() != "SpaceToBatchND" && n->op() != "BatchToSpaceND") || n->input_size() != 3) continue;
+    n->set_input(2, n->name() + "/zero_paddings");
+    addConst(g, n->name() + "/zero_paddings", tensorflow::DT_INT32, {2, 2}, std::string(reinterpret_cast<const char*>(zeros.data()), 16));
   }
 }
 
@@ -305,26 +290,19 @@ void dropControlInputs(GraphDef& g) {
 
 // Sub(constant, x) -> Mul(x, -1) + constant: cv::dnn takes a constant only as the second operand.
 void flipConstantMinuends(GraphDef& g) {
-  std::vector<std::string> subs;
-  for (const NodeDef& n : g.node()) {
-    if (n.op() != "Sub" || n.input_size() != 2) continue;
-    const NodeDef* a = findNode(g, n.input(0));
-    if (a && a->op() == "Const") subs.push_back(n.name());
-  }
-  for (const auto& name : subs) {
-    NodeDef* n = nullptr;
-    for (NodeDef& m : *g.mutable_node())
-      if (m.name() == name) n = &m;
-    const std::string constant = n->input(0), x = n->input(1);
-    const float minusOne = -1.0f;
+  const float minusOne = -1.0f;
+  const int before = g.node_size();
+  for (int i = 0; i < before; ++i) {
+    NodeDef* n = g.mutable_node(i);
+    if (n->op() != "Sub" || n->input_size() != 2) continue;
+    const NodeDef* a = findNode(g, n->input(0));
+    if (!a || a->op() != "Const") continue;
+    const std::string constant = n->input(0), x = n->input(1), name = n->name();
     addConst(g, name + "/minus_one", tensorflow::DT_FLOAT, {}, std::string(reinterpret_cast<const char*>(&minusOne), 4));
     addNode(g, name + "/negated", "Mul", {x, name + "/minus_one"});
-    for (NodeDef& m : *g.mutable_node())
-      if (m.name() == name) {
-        m.set_op("AddV2");
-        m.set_input(0, name + "/negated");
-        m.set_input(1, constant);
-      }
+    n->set_op("AddV2");
+    n->set_input(0, name + "/negated");
+    n->set_input(1, constant);
   }
 }
 
