@@ -28,7 +28,7 @@ GST_DEBUG_CATEGORY_STATIC(smplrender_debug);
 
 enum {
   PROP_0, PROP_BACKEND, PROP_MODE, PROP_MODEL, PROP_TEXTURE, PROP_BACKGROUND, PROP_INTRINSICS, PROP_EXTRINSICS,
-  PROP_CAMERA_FOV, PROP_FOLLOW, PROP_SAMPLES, PROP_DEPTH_NEAR, PROP_DEPTH_FAR, PROP_TARGET
+  PROP_CAMERA_FOV, PROP_FOLLOW, PROP_SAMPLES, PROP_DEPTH_NEAR, PROP_DEPTH_FAR, PROP_TARGET, PROP_APPEARANCE
 };
 #define DEFAULT_WIDTH 640
 #define DEFAULT_HEIGHT 480
@@ -70,6 +70,18 @@ static GType at_render_mode_get_type() {
   return type;
 }
 
+enum { APPEARANCE_FUSED, APPEARANCE_VIEWS };
+static GType at_appearance_get_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {APPEARANCE_FUSED, "The target's fused texture, the same from every direction", "fused"},
+      {APPEARANCE_VIEWS, "Each texel from the target's views that saw it from nearest the camera's direction, over the "
+                         "fused texture (which a one-photo target has alone)", "views"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtAppearance", values));
+  return type;
+}
+
 /* GL objects and the context go together, on the thread that calls this. */
 static void release_gl(GstSmplRender* self, const char* why) {
   AtSmplRenderState& st = *self->state;
@@ -100,10 +112,14 @@ static gboolean start(GstSmplRender* self) {
     st.background = at::parseBackground(s.background);
     st.target_camera.reset();
     st.surface_offsets.clear();
+    st.appearance_views.clear();
     if (!s.target.empty()) {
       /* The target's texture, plate and main camera, unless properties say otherwise. */
       const at::TargetProfile p = at::loadTargetProfile(s.target);
       if (s.texture.empty()) st.atlas = at::loadRgbaImage(s.target + "/" + p.texture);
+      /* The views go with the target's own texture, not with another one a property gives. */
+      if (s.texture.empty() && s.view_dependent) st.appearance_views = at::loadAppearanceViews(p, s.target, st.atlas.size());
+      GST_INFO_OBJECT(self, "%zu appearance views", st.appearance_views.size());
       if (!s.background_set) st.background = at::parseBackground(s.target + "/" + p.background);
       st.target_camera = p.views[p.mainView].camera;
       if (!p.surfaceOffsets.empty() && static_cast<int>(p.surfaceOffsets.size()) != st.model->skinVertices)
@@ -212,6 +228,7 @@ static gboolean ensure_renderer(GstSmplRender* self, const std::vector<double>& 
       GST_INFO_OBJECT(self, "%s", st.context->description().c_str());
       st.renderer.reset(new at::MeshRenderer(*st.context, *st.model, shape));
       if (!st.atlas.empty()) st.renderer->setAtlas(st.atlas);
+      st.renderer->setAppearanceViews(st.appearance_views);
       st.renderer->setBackground(st.background);
       st.renderer->setSurfaceOffsets(st.surface_offsets);
     }
@@ -482,6 +499,7 @@ static void at_smpl_render_set_property(GObject* object, guint id, const GValue*
       }
       break;
     }
+    case PROP_APPEARANCE: s.view_dependent = g_value_get_enum(value) == APPEARANCE_VIEWS; break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -503,6 +521,7 @@ static void at_smpl_render_get_property(GObject* object, guint id, GValue* value
     case PROP_DEPTH_NEAR: g_value_set_double(value, s.depth_near); break;
     case PROP_DEPTH_FAR: g_value_set_double(value, s.depth_far); break;
     case PROP_TARGET: g_value_set_string(value, s.target.c_str()); break;
+    case PROP_APPEARANCE: g_value_set_enum(value, s.view_dependent ? APPEARANCE_VIEWS : APPEARANCE_FUSED); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -570,6 +589,9 @@ static void at_smpl_render_class_init(GstSmplRenderClass* klass) {
                           "Target profile folder (actiontransfer target): its texture, its photo's camera and frame size, "
                           "and the photo without the person as background (unless texture, intrinsics, extrinsics or "
                           "background say otherwise)", "", flags));
+  g_object_class_install_property(gobject_class, PROP_APPEARANCE,
+      g_param_spec_enum("appearance", "Appearance", "How a target's texture is drawn (texture mode)", at_appearance_get_type(),
+                        APPEARANCE_VIEWS, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Body pose renderer", "Filter/Converter/Video",
@@ -578,6 +600,7 @@ static void at_smpl_render_class_init(GstSmplRenderClass* klass) {
   GST_DEBUG_CATEGORY_INIT(smplrender_debug, "smplrender", 0, "body pose renderer");
   gst_type_mark_as_plugin_api(at_gl_backend_get_type(), static_cast<GstPluginAPIFlags>(0));
   gst_type_mark_as_plugin_api(at_render_mode_get_type(), static_cast<GstPluginAPIFlags>(0));
+  gst_type_mark_as_plugin_api(at_appearance_get_type(), static_cast<GstPluginAPIFlags>(0));
 }
 
 static void at_smpl_render_init(GstSmplRender* self) {

@@ -32,6 +32,7 @@ struct AtSmplRenderSettings {
   int samples = 4;
   double depth_near = 0.0, depth_far = 0.0;  // 0: around the first frame's body
   std::string target;      // a target profile folder: texture, background plate, main camera
+  bool view_dependent = true;  // appearance=views: the target's views blended by direction
 };
 
 /* Everything that lives from READY->PAUSED to PAUSED->READY; the GL part only on the streaming
@@ -39,6 +40,7 @@ struct AtSmplRenderSettings {
 struct AtSmplRenderState {
   std::unique_ptr<at::BodyModel> model;
   cv::Mat atlas;
+  std::vector<at::AppearanceView> appearance_views;  // the target's, when appearance=views
   at::Background background;
   std::unique_ptr<at::GlContext> context;
   std::unique_ptr<at::MeshRenderer> renderer;

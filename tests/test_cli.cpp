@@ -11,11 +11,14 @@
 #include <opencv2/videoio.hpp>
 
 #include "motion/motion_stream.h"
+#include "render/gl_context.h"
+#include "render/mesh_renderer.h"
 #include "target/calibration.h"
 #include "target/target_profile.h"
 #include "skeleton/bones.h"
 #include "cli_run.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
@@ -205,6 +208,41 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
   EXPECT_EQ(texture.cols, 512);
   EXPECT_FALSE(cv::imread(dir + "/man.target/background.png").empty());
   EXPECT_FALSE(cv::imread(dir + "/man.target/fit_cam01.jpg").empty());
+  {  // Each photo's own colours for view-dependent rendering. Drawn in cam02 with the pose fitted
+     // there, the views give back its photo more closely than the fused texture.
+    ASSERT_EQ(p.views[1].appearance, "appearance_01.png");
+    const cv::Mat seen = cv::imread(dir + "/man.target/appearance_01.png", cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(seen.type(), CV_8UC4);
+    ASSERT_EQ(seen.size(), cv::Size(512, 512));
+    cv::Mat alpha;
+    cv::extractChannel(seen, alpha, 3);
+    const double share = cv::countNonZero(alpha) / (512.0 * 512.0);
+    EXPECT_GT(share, 0.1);  // one photo sees under half the skin
+    EXPECT_LT(share, 0.6);
+    NEED_MODEL();
+    auto context = createGlContext(GlBackend::Auto);
+    MeshRenderer renderer(*context, testModel(), p.shape);
+    renderer.setSurfaceOffsets(p.surfaceOffsets);
+    renderer.setAtlas(loadRgbaImage(dir + "/man.target/texture.png"));
+    cv::Mat photo;
+    cv::cvtColor(cv::imread(dir + "/cam02.png"), photo, cv::COLOR_BGR2RGB);
+    Camera camera = p.views[1].camera;
+    camera.width = photo.cols, camera.height = photo.rows;
+    auto offPhoto = [&] {
+      const cv::Mat r = renderer.render(p.views[1].pose, p.views[1].translation, camera, RenderSettings{});
+      cv::Mat body, rgb, off;
+      cv::extractChannel(r, body, 3);
+      cv::cvtColor(r, rgb, cv::COLOR_RGBA2RGB);
+      cv::absdiff(rgb, photo, off);
+      return cv::mean(off, body == 255);
+    };
+    const cv::Scalar fused = offPhoto();
+    renderer.setAppearanceViews(loadAppearanceViews(p, dir + "/man.target", cv::Size(512, 512)));
+    const cv::Scalar views = offPhoto();
+    const double f = (fused[0] + fused[1] + fused[2]) / 3, v = (views[0] + views[1] + views[2]) / 3;
+    std::printf("the man drawn in cam02 with its fitted pose: %.1f levels off its photo with the fused texture, %.1f with the views\n", f, v);
+    EXPECT_LT(v, 0.93 * f);  // 9.9 and 8.6 here: the 512-texel atlas, not the views, limits the rest
+  }
   // The one-shot job: the man walks the CMU walk in cam01's view, over his lab without him.
   r = run("transfer --target " + dir + "/man.target --motion " + dataDir() + "/mocap/cmu/02_01.bvh --size 136x240 -o " + dir +
           "/walk.webm");

@@ -322,6 +322,101 @@ TEST(SmplRender, TheTargetsClothingOffsetsDressTheBody) {
   std::filesystem::remove_all(dir);
 }
 
+// A target made from several views draws the body from the view that saw it from the camera's
+// direction (appearance=views, the default); appearance=fused draws its one texture. A view's
+// image that is missing or of another size than the texture is an error that names it.
+TEST(SmplRender, ATargetsViewsColourTheBodyFromTheirOwnDirection) {
+  NEED_MODEL();
+  const std::string dir = writeTemp("views.target", "") + ".d";
+  const AtBodyPoseFrame f = standing();
+  const JointPositions rest = regressJoints(model(), shapedVertices(model(), f.shape));
+  const Vertices body = skin(model(), shapedVertices(model(), f.shape), rest,
+                             forwardKinematics(model(), rest, f.rotations, f.translation), f.rotations);
+  TargetProfile p;
+  p.bodyModel = model().name;
+  p.shape = model().defaultShape();
+  for (const auto& [name, facing] : {std::pair<std::string, Eigen::Vector3d>{"front", Eigen::Vector3d::UnitZ()},
+                                     {"back", -Eigen::Vector3d::UnitZ()}}) {
+    TargetView view;
+    view.name = view.photo = name;
+    view.camera = cameraFramingBody(160, 120, body, facing);
+    view.pose = f.rotations;
+    view.translation = f.translation;
+    view.appearance = "appearance_" + name + ".png";
+    p.views.push_back(view);
+  }
+  saveTargetProfile(p, dir);
+  // The fused texture grey; the front view saw the body red, the back view blue (BGRA files).
+  cv::imwrite(dir + "/texture.png", cv::Mat(64, 64, CV_8UC3, cv::Scalar(128, 128, 128)));
+  cv::imwrite(dir + "/appearance_front.png", cv::Mat(64, 64, CV_8UC4, cv::Scalar(0, 0, 255, 255)));
+  cv::imwrite(dir + "/appearance_back.png", cv::Mat(64, 64, CV_8UC4, cv::Scalar(255, 0, 0, 255)));
+  cv::imwrite(dir + "/background.png", cv::Mat(120, 160, CV_8UC3, cv::Scalar(0, 0, 0)));
+  auto bodyColour = [&](const std::string& properties) {
+    GstHarness* h = renderHarness("target=" + dir + " background=transparent " + properties,
+                                  "video/x-raw,width=160,height=120,framerate=30/1", 30);
+    cv::Scalar mean(-1, -1, -1, -1);
+    if (pushPose(h, f, 0, 30) == GST_FLOW_OK) {
+      GstBuffer* b = gst_harness_pull(h);
+      const cv::Mat img = frameOf(b, h);
+      cv::Mat alpha;
+      cv::extractChannel(img, alpha, 3);
+      mean = cv::mean(img, alpha == 255);
+      gst_buffer_unref(b);
+    }
+    gst_harness_teardown(h);
+    return mean;  // RGBA
+  };
+  const cv::Scalar views = bodyColour(""), fused = bodyColour("appearance=fused");
+  std::printf("smplrender: the body from the front view's camera, RGB %.0f %.0f %.0f with the views, %.0f %.0f %.0f fused\n",
+              views[0], views[1], views[2], fused[0], fused[1], fused[2]);
+  EXPECT_GT(views[0], 200);  // the front view's red, and nearly none of the back's blue
+  EXPECT_LT(views[2], 60);
+  EXPECT_NEAR(fused[0], 128, 3);
+  EXPECT_NEAR(fused[2], 128, 3);
+  // From behind (the back view's camera), the back view's blue.
+  const Camera back = p.views[1].camera;
+  char extrinsics[160];
+  const Eigen::AngleAxisd r(back.R);
+  const Eigen::Vector3d rv = r.angle() * r.axis();
+  std::snprintf(extrinsics, sizeof extrinsics, "extrinsics=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", rv.x(), rv.y(), rv.z(), back.t.x(),
+                back.t.y(), back.t.z());
+  const cv::Scalar behind = bodyColour(extrinsics);
+  EXPECT_GT(behind[2], 200) << behind;
+  EXPECT_LT(behind[0], 60) << behind;
+  // A view's image gone, or of another size than the texture: the start fails naming it.
+  auto startError = [&](const char* appearance) {
+    GstElement* e = gst_element_factory_make("smplrender", nullptr);
+    GstBus* bus = gst_bus_new();
+    gst_element_set_bus(e, bus);
+    gst_util_set_object_arg(G_OBJECT(e), "appearance", appearance);
+    g_object_set(e, "target", dir.c_str(), nullptr);
+    const GstStateChangeReturn r = gst_element_set_state(e, GST_STATE_PAUSED);
+    std::string error;
+    if (GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
+      GError* err = nullptr;
+      gst_message_parse_error(m, &err, nullptr);
+      error = err->message;
+      g_error_free(err);
+      gst_message_unref(m);
+    }
+    EXPECT_EQ(r == GST_STATE_CHANGE_FAILURE, !error.empty()) << error;
+    gst_element_set_state(e, GST_STATE_NULL);
+    gst_object_unref(bus);
+    gst_object_unref(e);
+    return error;
+  };
+  EXPECT_EQ(startError("views"), "");
+  cv::imwrite(dir + "/appearance_back.png", cv::Mat(32, 32, CV_8UC4, cv::Scalar(255, 0, 0, 255)));
+  std::string error = startError("views");
+  EXPECT_NE(error.find("appearance_back.png: 32x32, the texture 64x64"), std::string::npos) << error;
+  std::filesystem::remove(dir + "/appearance_back.png");
+  error = startError("views");
+  EXPECT_NE(error.find("appearance_back.png"), std::string::npos) << error;
+  // appearance=fused does not read them.
+  EXPECT_EQ(startError("fused"), "");
+  std::filesystem::remove_all(dir);
+}
+
 TEST(SmplRender, AThousandFramesAndRestartsInOneProcess) {
   NEED_MODEL();
   GstHarness* h = renderHarness("", "video/x-raw,width=64,height=48,framerate=30/1", 30);

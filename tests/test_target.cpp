@@ -96,6 +96,7 @@ TEST(TargetProfile, RoundTripsAndRejectsBrokenFiles) {
     v.camera.t = Eigen::Vector3d(0.1, 0.9, 3 + i);
     v.pose[18] = Eigen::Vector3d(0, -0.4 * (i + 1), 0);
     v.translation = Eigen::Vector3d(0.2, 0.95, -0.1);
+    if (i == 1) v.appearance = "appearance_01.png";
     p.views.push_back(v);
   }
   p.mainView = 1;
@@ -115,6 +116,8 @@ TEST(TargetProfile, RoundTripsAndRejectsBrokenFiles) {
   EXPECT_NEAR((q.views[0].pose[18] - p.views[0].pose[18]).norm(), 0, 1e-12);
   EXPECT_NEAR((q.floorAnchor - p.floorAnchor).norm(), 0, 1e-12);
   EXPECT_EQ(q.texture, "texture.png");
+  EXPECT_EQ(q.views[0].appearance, "");
+  EXPECT_EQ(q.views[1].appearance, "appearance_01.png");
   ASSERT_EQ(q.surfaceOffsets.size(), 4u);
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(q.surfaceOffsets[i], p.surfaceOffsets[i], 1e-4);  // kept to 0.1 mm
   // Broken profiles name the file, and what is wrong.
@@ -130,6 +133,20 @@ TEST(TargetProfile, RoundTripsAndRejectsBrokenFiles) {
       FAIL();
     } catch (const InputError& e) {
       EXPECT_NE(std::string(e.what()).find("surface_offsets_mm[3] is 800"), std::string::npos) << e.what();
+    }
+  }
+  {  // A view's appearance image is a file of the profile's folder, not a path out of it.
+    std::ifstream in(dir + "/profile.json");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string name = "\"appearance_01.png\"";
+    text.replace(text.find(name), name.size(), "\"../../etc/passwd\"");
+    std::ofstream(dir + "/profile.json") << text;
+    try {
+      loadTargetProfile(dir);
+      FAIL();
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("views[1]: appearance must name a file in the profile's folder"), std::string::npos)
+          << e.what();
     }
   }
   std::ofstream(dir + "/profile.json") << R"({"format": "actiontransfer.target", "body_model": "x", "shape": [], "views": [], "floor_anchor": [0,0,0]})";

@@ -235,6 +235,145 @@ TEST(UvTexture, ViewsFromCamerasOfAnotherWhiteBalanceAreMadeToAgree) {
     for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(g[c], 1.0f);
 }
 
+// Mean absolute difference (levels) between two RGB(A) pictures over the pixels the body covers
+// wholly in `rendered` (RGBA), and where `only` (CV_8U) is set when it is given.
+double bodyDifference(const cv::Mat& rendered, const cv::Mat& expectedRgb, const cv::Mat& only = {}) {
+  double sum = 0;
+  int n = 0;
+  for (int y = 0; y < rendered.rows; ++y)
+    for (int x = 0; x < rendered.cols; ++x) {
+      const cv::Vec4b r = rendered.at<cv::Vec4b>(y, x);
+      if (r[3] < 255 || (!only.empty() && !only.at<std::uint8_t>(y, x))) continue;
+      const cv::Vec3b e = expectedRgb.at<cv::Vec3b>(y, x);
+      for (int c = 0; c < 3; ++c) sum += std::abs(r[c] - e[c]);
+      n += 3;
+    }
+  return n ? sum / n : 1e9;
+}
+
+// Per channel, the mean over the pixels the body covers wholly.
+cv::Vec3d bodyMean(const cv::Mat& rendered) {
+  cv::Vec3d sum(0, 0, 0);
+  int n = 0;
+  for (int y = 0; y < rendered.rows; ++y)
+    for (int x = 0; x < rendered.cols; ++x) {
+      const cv::Vec4b r = rendered.at<cv::Vec4b>(y, x);
+      if (r[3] < 255) continue;
+      for (int c = 0; c < 3; ++c) sum[c] += r[c];
+      ++n;
+    }
+  return n ? sum / n : sum;
+}
+
+TEST(UvTexture, EachDirectionIsDrawnFromTheViewsThatSawItFromThere) {
+  NEED_MODEL();
+  KnownTextureScan known;
+  MeshRenderer& renderer = known.renderer;
+  const ScanPose& scan = known.scan;
+  std::vector<TextureView> photos = scan.threePhotos(renderer, known.truth);
+  // What a view sees that the others do not, as the light on skin and cloth changes with the
+  // direction: here each photo has its own tint (front red, side green, back blue). No colour
+  // balance, so that the tints stay in the samples.
+  const cv::Vec3f tints[3] = {{1.0f, 0.8f, 0.8f}, {0.8f, 1.0f, 0.8f}, {0.8f, 0.8f, 1.0f}};
+  std::vector<ViewSamples> samples;
+  for (int i = 0; i < 3; ++i) {
+    photos[i].rgb.forEach<cv::Vec3b>([&](cv::Vec3b& p, const int*) {
+      for (int c = 0; c < 3; ++c) p[c] = cv::saturate_cast<std::uint8_t>(p[c] * tints[i][c]);
+    });
+    samples.push_back(sampleView(model(), known.map, photos[i]));
+  }
+  const FusedTexture fused = fuseViews(known.map, samples, buildMirrorTexels(model(), known.map));
+  std::vector<AppearanceView> views;
+  for (int i = 0; i < 3; ++i) {
+    AppearanceView v;
+    v.rgba = viewAppearance(samples[i], fused.atlas);
+    v.pose = scan.pose;
+    v.translation = scan.translation;
+    v.camera = photos[i].camera;
+    views.push_back(v);
+  }
+  cv::Mat fusedRgba;
+  cv::cvtColor(fused.atlas, fusedRgba, cv::COLOR_RGB2RGBA);
+  renderer.setAtlas(fusedRgba);
+
+  // From each photo's own camera, the views give back that photo; the fused texture, one colour
+  // for all directions, cannot.
+  std::vector<cv::Mat> sheet;
+  for (int i = 0; i < 3; ++i) {
+    renderer.setAppearanceViews({});
+    const cv::Mat plain = renderer.render(scan.pose, scan.translation, photos[i].camera, RenderSettings{});
+    renderer.setAppearanceViews(views);
+    const cv::Mat dependent = renderer.render(scan.pose, scan.translation, photos[i].camera, RenderSettings{});
+    ASSERT_EQ(renderer.lastBlendedViews().size(), 3u);
+    EXPECT_EQ(renderer.lastBlendedViews()[0], i) << "the nearest view first";
+    // Where the fused texture has another view's colour (the skin two views saw): more than 8
+    // levels off this photo.
+    cv::Mat plainRgb, off;
+    cv::cvtColor(plain, plainRgb, cv::COLOR_RGBA2RGB);
+    cv::absdiff(plainRgb, photos[i].rgb, off);
+    cv::transform(off, off, cv::Matx13f(1 / 3.f, 1 / 3.f, 1 / 3.f));
+    const cv::Mat disputed = off > 8;
+    const double plainError = bodyDifference(plain, photos[i].rgb), dependentError = bodyDifference(dependent, photos[i].rgb);
+    cv::Mat whole;
+    cv::extractChannel(plain, whole, 3);
+    whole = whole == 255;
+    const double plainDisputed = bodyDifference(plain, photos[i].rgb, disputed);
+    const double dependentDisputed = bodyDifference(dependent, photos[i].rgb, disputed);
+    std::printf("view %d from its own camera, levels off its photo: fused texture %.1f (%.1f on the %.0f%% of the body where "
+                "it has another view's colour), views %.1f (%.1f there)\n", i, plainError, plainDisputed,
+                100.0 * cv::countNonZero(disputed & whole) / std::max(1, cv::countNonZero(whole)),
+                dependentError, dependentDisputed);
+    // (What stays off is where this view's samples were kept out: by the outline, where one part
+    // passes in front of another.)
+    EXPECT_LT(dependentError, 0.7 * plainError);
+    EXPECT_LT(dependentDisputed, 0.65 * plainDisputed);
+    for (const cv::Mat& m : {plain, dependent}) {
+      cv::Mat bgr;
+      cv::cvtColor(m, bgr, cv::COLOR_RGBA2BGR);
+      sheet.push_back(bgr);
+    }
+  }
+  // The body turned a quarter to its left, seen from its new front: the front photo's red, as
+  // the direction is the body's own, not the world's.
+  ScanPose turned = scan;
+  turned.pose[0] = Eigen::Vector3d(0, M_PI / 2, 0);
+  const PosedSkeleton posed = forwardKinematics(model(), renderer.restJoints(), turned.pose, turned.translation);
+  turned.skinned = skin(model(), renderer.shapedVertices(), renderer.restJoints(), posed, turned.pose);
+  const Camera front = cameraFramingBody(720, 960, turned.skinned, Eigen::Vector3d(1, 0, 0), 40.0, 15.0);
+  const cv::Mat turnedFront = renderer.render(turned.pose, turned.translation, front, RenderSettings{});
+  EXPECT_EQ(renderer.lastBlendedViews().front(), 0);
+  const cv::Vec3d mean = bodyMean(turnedFront);
+  std::printf("the body turned, from its front: mean RGB %.1f %.1f %.1f\n", mean[0], mean[1], mean[2]);
+  EXPECT_GT(mean[0], 1.12 * mean[1]);
+  EXPECT_GT(mean[0], 1.12 * mean[2]);
+  // Between the front and the side, the two blend without a jump: turning the camera by a degree
+  // changes the picture by little anywhere on the way.
+  double largestStep = 0;
+  cv::Mat previous;
+  for (int degrees = 0; degrees <= 90; degrees += 3) {
+    const double a = degrees * M_PI / 180;
+    const Camera c = cameraFramingBody(360, 480, scan.skinned, Eigen::Vector3d(std::sin(a), 0, std::cos(a)), 40.0, 15.0);
+    const cv::Mat m = renderer.render(scan.pose, scan.translation, c, RenderSettings{});
+    const cv::Vec3d now = bodyMean(m);
+    if (!previous.empty()) {
+      const cv::Vec3d before = bodyMean(previous);
+      largestStep = std::max({largestStep, std::abs(now[0] - before[0]), std::abs(now[1] - before[1])});
+    }
+    previous = m;
+  }
+  std::printf("front to side in steps of 3 degrees: the body's mean colour moves %.1f levels at most\n", largestStep);
+  EXPECT_LT(largestStep, 4.0);
+  cv::Mat row, bgr;
+  cv::hconcat(sheet, row);
+  cv::imwrite("test-output/appearance_fused_views.png", row);
+  cv::cvtColor(turnedFront, bgr, cv::COLOR_RGBA2BGR);
+  cv::imwrite("test-output/appearance_turned_front.png", bgr);
+  // A view of another size than the first is refused.
+  std::vector<AppearanceView> odd = views;
+  odd[1].rgba = cv::Mat(16, 16, CV_8UC4, cv::Scalar::all(0));
+  EXPECT_THROW(renderer.setAppearanceViews(odd), RenderError);
+}
+
 TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
   NEED_MODEL();
   const int atlasSize = 256;

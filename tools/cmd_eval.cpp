@@ -74,6 +74,7 @@ const char* kEvalUsage =
     "  --register-camera    with a motion file: first move the camera by the few pixels that lay\n"
     "                       the rendered frame-0 body best on the person there (silhouette IoU):\n"
     "                       how much of a gap is where the body lands, not what it looks like\n"
+    "  --fused-texture      render the target's fused texture, not its views blended by direction\n"
     "  --per-frame FILE     write a CSV line per compared frame: box SSIM and PSNR of the three,\n"
     "                       the silhouette IoU, how far the rendered body's centre of area lies\n"
     "                       from the real person's (px) and the ratio of their areas: where a\n"
@@ -162,7 +163,7 @@ int cmdEval(int argc, char** argv) {
   const Args a = parseArgs(argc, argv, 2,
                            {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
                             "--save-frames", "--model", "--image-weight", "--per-frame", "--keypoints"},
-                           {"--register-camera"}, kEvalUsage);
+                           {"--register-camera", "--fused-texture"}, kEvalUsage);
   const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
   const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
   const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), up = a.get("--calibration-up", "z");
@@ -240,7 +241,8 @@ int cmdEval(int argc, char** argv) {
     return "filesrc name=input location=" + inQuotes(motion) + source + " ! skelretarget target=" + inQuotes(target) +
            " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) +
            (imageWeight.empty() ? "" : " image-weight=" + imageWeight) + " ! smplrender model=" + inQuotes(model) +
-           " target=" + inQuotes(target) + " background=transparent intrinsics=" + cameraIntrinsics(c) + " extrinsics=" + extrinsics +
+           " target=" + inQuotes(target) + (a.flag("--fused-texture") ? " appearance=fused" : "") +
+           " background=transparent intrinsics=" + cameraIntrinsics(c) + " extrinsics=" + extrinsics +
            " ! video/x-raw,format=RGBA,width=" + std::to_string(c.width) + ",height=" + std::to_string(c.height) +
            (fps ? ",framerate=" + std::to_string(fps) + "/1" : "");
   };

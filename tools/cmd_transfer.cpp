@@ -54,6 +54,8 @@ const char* kTransferUsage =
     "                       (default 79.5, a phone's main camera); the floor is found from the feet\n"
     "  --person P           for a motion video with several people: largest (default), the number\n"
     "                       skeletonoverlay shows, or x,y (a pixel of the person where first seen)\n"
+    "  --fused-texture      the target's one fused texture from every direction, not each part from\n"
+    "                       the photos or keyframes that saw it from nearest the camera's direction\n"
     "\n"
     "Examples:\n"
     "  actiontransfer transfer --target man.target --motion 131_01.bvh -o walk.mp4\n"
@@ -71,7 +73,8 @@ int cmdTransfer(int argc, char** argv) {
   std::vector<std::string> withValue = {"--target", "--motion", "--output", "--background", "--size", "--fps", "--camera",
                                         "--format", "--trajectory", "--motion-camera", "--motion-fov", "--person"};
   for (const std::string& o : targetOptions()) withValue.push_back(o);
-  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement", "--no-matte"}, kTransferUsage, true);
+  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement", "--no-matte", "--fused-texture"},
+                            kTransferUsage, true);
   std::string target = a.get("--target");
   const std::string motion = a.get("--motion"), background = a.get("--background", "plate");
   const std::string out = a.outputs.empty() ? "" : a.outputs.back(), size = a.get("--size");
@@ -163,6 +166,7 @@ int cmdTransfer(int argc, char** argv) {
   if (camera && (motionFile || !motionCamera.empty()) && trajectory == "keep") line += " start-position=\"\"";
   line += " ! smplposegen target=" + inQuotes(target) + " ! smplrender name=render target=" + inQuotes(target);
   if (background != "plate") line += " background=" + inQuotes(background);
+  if (a.flag("--fused-texture")) line += " appearance=fused";
   std::string caps = "video/x-raw,framerate=" + std::to_string(fps) + "/1";
   int width = 0, height = 0;
   if (!size.empty()) {

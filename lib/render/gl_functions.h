@@ -45,6 +45,7 @@ namespace at {
   X(PFNGLDELETEVERTEXARRAYSPROC, DeleteVertexArrays)                                                    \
   X(PFNGLBINDVERTEXARRAYPROC, BindVertexArray)                                                          \
   X(PFNGLENABLEVERTEXATTRIBARRAYPROC, EnableVertexAttribArray)                                          \
+  X(PFNGLDISABLEVERTEXATTRIBARRAYPROC, DisableVertexAttribArray)                                        \
   X(PFNGLVERTEXATTRIBPOINTERPROC, VertexAttribPointer)                                                  \
   X(PFNGLVERTEXATTRIBIPOINTERPROC, VertexAttribIPointer)                                                \
   X(PFNGLGENTEXTURESPROC, GenTextures)                                                                  \
@@ -52,6 +53,7 @@ namespace at {
   X(PFNGLBINDTEXTUREPROC, BindTexture)                                                                  \
   X(PFNGLACTIVETEXTUREPROC, ActiveTexture)                                                              \
   X(PFNGLTEXIMAGE2DPROC, TexImage2D)                                                                    \
+  X(PFNGLTEXIMAGE3DPROC, TexImage3D)                                                                    \
   X(PFNGLTEXPARAMETERIPROC, TexParameteri)                                                              \
   X(PFNGLGENERATEMIPMAPPROC, GenerateMipmap)                                                            \
   X(PFNGLCREATESHADERPROC, CreateShader)                                                                \
@@ -71,6 +73,7 @@ namespace at {
   X(PFNGLUNIFORMMATRIX4FVPROC, UniformMatrix4fv)                                                        \
   X(PFNGLUNIFORM3FVPROC, Uniform3fv)                                                                    \
   X(PFNGLUNIFORM1IPROC, Uniform1i)                                                                      \
+  X(PFNGLUNIFORM1FPROC, Uniform1f)                                                                      \
   X(PFNGLUNIFORM2FPROC, Uniform2f)                                                                      \
   X(PFNGLDRAWELEMENTSPROC, DrawElements)                                                                \
   X(PFNGLDRAWARRAYSPROC, DrawArrays)                                                                    \

@@ -35,21 +35,37 @@ layout(location = 2) in vec2 uv;
 layout(location = 3) in vec4 weights;
 layout(location = 4) in uvec4 joints;
 layout(location = 5) in uint part;
+layout(location = 6) in vec3 viewDirection0;  // per blended view, where it saw this point from (rest frame)
+layout(location = 7) in vec3 viewDirection1;
+layout(location = 8) in vec3 viewDirection2;
 uniform mat4 bones[24];                  // skinning transforms, eq. 2
 uniform mat4 worldToCamera;
 uniform mat4 projection;
+uniform vec3 cameraCentre;               // world
+uniform int viewCount;                   // views blended (0: the atlas alone)
+uniform vec3 viewGlobal;                 // per blended view, its weight from the body's direction
+uniform float viewSpread;
 out vec2 vUv;
 out vec3 vNormal;
 out float vDepth;
+out vec3 vViewWeight;
 flat out uint vPart;
 void main() {
   mat4 s = weights.x * bones[joints.x] + weights.y * bones[joints.y] + weights.z * bones[joints.z] +
            weights.w * bones[joints.w];
-  vec4 camera = worldToCamera * (s * vec4(position, 1.0));
+  vec4 world = s * vec4(position, 1.0);
+  vec4 camera = worldToCamera * world;
   vNormal = mat3(worldToCamera) * (mat3(s) * normal);
   vUv = uv;
   vDepth = camera.z;
   vPart = part;
+  vViewWeight = vec3(0.0);
+  if (viewCount > 0) {
+    // This camera's direction at the point in the rest pose's frame, as the views' are.
+    vec3 d = normalize(inverse(mat3(s)) * (cameraCentre - world.xyz));
+    vec3 c = vec3(dot(d, viewDirection0), dot(d, viewDirection1), dot(d, viewDirection2));
+    vViewWeight = viewGlobal * exp((c - 1.0) / viewSpread);
+  }
   gl_Position = projection * camera;
 }
 )";
@@ -58,15 +74,32 @@ const char* kMeshFragmentShader = R"(#version 330 core
 in vec2 vUv;
 in vec3 vNormal;
 in float vDepth;
+in vec3 vViewWeight;
 flat in uint vPart;
 uniform int mode;
 uniform sampler2D atlas;
+uniform sampler2DArray views;            // premultiplied by their weights
+uniform int viewCount;
+uniform vec3 viewLayer;
+uniform float fusedWeight;
 uniform vec3 partColours[15];
 uniform vec2 depthRange;
 out vec4 colour;
 void main() {
   if (mode == 0) {
-    colour = vec4(texture(atlas, vec2(vUv.x, 1.0 - vUv.y)).rgb, 1.0);
+    vec2 t = vec2(vUv.x, 1.0 - vUv.y);
+    vec3 c = texture(atlas, t).rgb;
+    if (viewCount > 0) {
+      vec3 sum = fusedWeight * c;
+      float weight = fusedWeight;
+      for (int k = 0; k < viewCount; ++k) {
+        vec4 v = texture(views, vec3(t, viewLayer[k]));
+        sum += vViewWeight[k] * v.rgb;
+        weight += vViewWeight[k] * v.a;
+      }
+      c = sum / weight;
+    }
+    colour = vec4(c, 1.0);
   } else if (mode == 1) {
     colour = vec4(partColours[vPart], 1.0);
   } else if (mode == 2) {
@@ -225,9 +258,17 @@ MeshRenderer::MeshRenderer(GlContext& context, const BodyModel& model, const std
   u_.mode = gl_.GetUniformLocation(program_, "mode");
   u_.partColours = gl_.GetUniformLocation(program_, "partColours");
   u_.depthRange = gl_.GetUniformLocation(program_, "depthRange");
+  u_.cameraCentre = gl_.GetUniformLocation(program_, "cameraCentre");
+  u_.viewCount = gl_.GetUniformLocation(program_, "viewCount");
+  u_.viewLayer = gl_.GetUniformLocation(program_, "viewLayer");
+  u_.viewGlobal = gl_.GetUniformLocation(program_, "viewGlobal");
   backgroundSampler_ = gl_.GetUniformLocation(backgroundProgram_, "background");
   gl_.UseProgram(program_);
   gl_.Uniform1i(gl_.GetUniformLocation(program_, "atlas"), 0);
+  gl_.Uniform1i(gl_.GetUniformLocation(program_, "views"), 2);
+  gl_.Uniform1i(u_.viewCount, 0);
+  gl_.Uniform1f(gl_.GetUniformLocation(program_, "viewSpread"), kViewSpread);
+  gl_.Uniform1f(gl_.GetUniformLocation(program_, "fusedWeight"), kFusedWeight);
   std::array<float, 3 * static_cast<int>(BodyPart::Count)> colours;
   for (int p = 0; p < static_cast<int>(BodyPart::Count); ++p) {
     const auto c = partColour(static_cast<BodyPart>(p));
@@ -293,16 +334,16 @@ MeshRenderer::~MeshRenderer() {
   try {
     CurrentContext current(context_);
     releaseTargets();
-    GLuint buffers[] = {positionBuffer_, staticBuffer_, indexBuffer_};
-    gl_.DeleteBuffers(3, buffers);
+    GLuint buffers[] = {positionBuffer_, staticBuffer_, indexBuffer_, viewDirectionBuffer_};
+    gl_.DeleteBuffers(4, buffers);
     GLuint arrays[] = {vao_, emptyVao_};
     gl_.DeleteVertexArrays(2, arrays);
-    GLuint textures[] = {atlas_, backgroundTexture_};
-    gl_.DeleteTextures(2, textures);
+    GLuint textures[] = {atlas_, backgroundTexture_, viewAtlases_};
+    gl_.DeleteTextures(3, textures);
     gl_.DeleteProgram(program_);
     gl_.DeleteProgram(backgroundProgram_);
     program_ = backgroundProgram_ = vao_ = emptyVao_ = positionBuffer_ = staticBuffer_ = indexBuffer_ = 0;
-    atlas_ = backgroundTexture_ = 0;
+    atlas_ = backgroundTexture_ = viewAtlases_ = viewDirectionBuffer_ = 0;
   } catch (...) {
     // The context is gone with its objects; nothing to release.
   }
@@ -311,7 +352,7 @@ MeshRenderer::~MeshRenderer() {
 int MeshRenderer::liveObjects() const {
   int n = 0;
   for (GLuint o : {program_, backgroundProgram_, vao_, emptyVao_, positionBuffer_, staticBuffer_, indexBuffer_, atlas_,
-                   backgroundTexture_, msaaFbo_, msaaColour_, msaaDepth_, fbo_, colour_, depth_})
+                   backgroundTexture_, viewAtlases_, viewDirectionBuffer_, msaaFbo_, msaaColour_, msaaDepth_, fbo_, colour_, depth_})
     n += o != 0;
   return n;
 }
@@ -332,6 +373,7 @@ void MeshRenderer::setShape(const std::vector<double>& shape) {
     if (!box.isEmpty()) box.min().array() -= margin, box.max().array() += margin;
   CurrentContext current(context_);
   uploadVertices(shaped_);
+  computeViewDirections();
 }
 
 void MeshRenderer::setSurfaceOffsets(const std::vector<float>& offsets) {
@@ -396,6 +438,110 @@ void MeshRenderer::setAtlas(const cv::Mat& rgba) {
   if (rgba.empty() || rgba.type() != CV_8UC4) throw RenderError("the texture atlas must be an RGBA image");
   CurrentContext current(context_);
   uploadTexture(gl_, atlas_, rgba, true);
+}
+
+void MeshRenderer::setAppearanceViews(const std::vector<AppearanceView>& views) {
+  for (const AppearanceView& v : views)
+    if (v.rgba.type() != CV_8UC4 || v.rgba.size() != views.front().rgba.size() || v.rgba.empty())
+      throw RenderError("the appearance views must be RGBA images of one size");
+  CurrentContext current(context_);
+  views_ = views;
+  if (views_.empty()) {
+    gl_.DeleteTextures(1, &viewAtlases_);
+    gl_.DeleteBuffers(1, &viewDirectionBuffer_);
+    viewAtlases_ = viewDirectionBuffer_ = 0;
+    viewRootDirections_.clear();
+    lastBlended_.clear();
+    return;
+  }
+  // One texture array, each layer's colour premultiplied by its weight: the filtering (and the
+  // mipmaps) then average colour only where the view saw the skin, and the blend divides it out.
+  const int w = views_.front().rgba.cols, h = views_.front().rgba.rows;
+  const size_t layer = static_cast<size_t>(w) * h * 4;
+  std::vector<std::uint8_t> data(layer * views_.size());
+  for (size_t i = 0; i < views_.size(); ++i) {
+    cv::Mat premultiplied(h, w, CV_8UC4, data.data() + i * layer);
+    const cv::Mat& src = views_[i].rgba;
+    for (int y = 0; y < h; ++y) {
+      const cv::Vec4b* in = src.ptr<cv::Vec4b>(y);
+      cv::Vec4b* out = premultiplied.ptr<cv::Vec4b>(y);
+      for (int x = 0; x < w; ++x) {
+        const unsigned a = in[x][3];
+        for (int c = 0; c < 3; ++c) out[x][c] = static_cast<std::uint8_t>((in[x][c] * a + 127) / 255);
+        out[x][3] = in[x][3];
+      }
+    }
+    views_[i].rgba.release();  // the GL copy is the one used
+  }
+  if (!viewAtlases_) gl_.GenTextures(1, &viewAtlases_);
+  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, viewAtlases_);
+  gl_.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  gl_.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA8, w, h, static_cast<GLsizei>(views_.size()), 0, GL_RGBA,
+                 GL_UNSIGNED_BYTE, data.data());
+  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+  gl_.GenerateMipmap(GL_TEXTURE_2D_ARRAY);
+  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, 0);
+  if (!viewDirectionBuffer_) gl_.GenBuffers(1, &viewDirectionBuffer_);
+  computeViewDirections();
+}
+
+void MeshRenderer::computeViewDirections() {
+  if (views_.empty()) return;
+  // The inverse of what the vertex shader does: the view's camera seen from each skinned vertex,
+  // taken back into the rest pose's frame by the vertex's own blend of its bones.
+  const size_t n = model_.uvVertexSource.size();
+  std::vector<float> data(views_.size() * n * 3);
+  viewRootDirections_.assign(views_.size(), Eigen::Vector3f::UnitZ());
+  std::vector<Eigen::Vector3f> perSkin(model_.skinVertices);
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const AppearanceView& view = views_[i];
+    const PosedSkeleton posed = forwardKinematics(model_, restJoints_, view.pose, view.translation);
+    const SkinningTransforms a = skinningTransforms(restJoints_, posed);
+    const Eigen::Vector3f centre = view.camera.centre().cast<float>();
+    for (int v = 0; v < model_.skinVertices; ++v) {
+      Eigen::Matrix<float, 3, 4> s = Eigen::Matrix<float, 3, 4>::Zero();
+      for (const SkinWeight& w : model_.skinWeights[v]) s += w.weight * a[w.joint];
+      const Eigen::Vector3f world = s * Eigen::Vector3f(shaped_.row(v).transpose()).homogeneous();
+      perSkin[v] = (Eigen::Matrix3f(s.leftCols<3>()).inverse() * (centre - world)).normalized();
+    }
+    float* out = data.data() + i * n * 3;
+    for (size_t r = 0; r < n; ++r) {
+      const Eigen::Vector3f& d = perSkin[model_.uvVertexSource[r]];
+      out[3 * r] = d.x(), out[3 * r + 1] = d.y(), out[3 * r + 2] = d.z();
+    }
+    viewRootDirections_[i] =
+        (a[0].leftCols<3>().transpose() * (centre - posed.joints[0].cast<float>())).normalized();
+  }
+  gl_.BindBuffer(GL_ARRAY_BUFFER, viewDirectionBuffer_);
+  gl_.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(data.size() * sizeof(float)), data.data(), GL_STATIC_DRAW);
+  gl_.BindBuffer(GL_ARRAY_BUFFER, 0);
+}
+
+MeshRenderer::ViewChoice MeshRenderer::chooseViews(const SkinningTransforms& bones, const PosedSkeleton& posed,
+                                                  const Camera& camera) {
+  ViewChoice choice;
+  lastBlended_.clear();
+  if (views_.empty()) return choice;
+  const Eigen::Vector3f root =
+      (bones[0].leftCols<3>().transpose() * (camera.centre() - posed.joints[0]).cast<float>()).normalized();
+  std::vector<std::pair<float, int>> byAngle;
+  for (size_t i = 0; i < views_.size(); ++i)
+    byAngle.emplace_back(std::acos(std::clamp(root.dot(viewRootDirections_[i]), -1.0f, 1.0f)), static_cast<int>(i));
+  std::sort(byAngle.begin(), byAngle.end());
+  choice.count = std::min<int>(kBlendedViews, static_cast<int>(byAngle.size()));
+  // As the unstructured lumigraph does: the nearest views weigh by how much nearer they are than
+  // the first one left out, so that a view enters and leaves the blend at weight 0, no pop.
+  const bool more = static_cast<int>(byAngle.size()) > choice.count;
+  const float cut = more ? byAngle[choice.count].first : 0.0f;
+  for (int k = 0; k < choice.count; ++k) {
+    choice.layer[k] = static_cast<float>(byAngle[k].second);
+    choice.weight[k] = more ? std::max(0.0f, 1.0f - byAngle[k].first / std::max(cut, 1e-6f)) : 1.0f;
+    lastBlended_.push_back(byAngle[k].second);
+  }
+  return choice;
 }
 
 void MeshRenderer::setBackground(const Background& b) {
@@ -491,6 +637,7 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
   const Eigen::Matrix4f projection = projectionFromIntrinsics(camera, s.clipNear, s.clipFar);
 
   const bool pictureMode = s.mode == RenderMode::Texture || s.mode == RenderMode::Parts || s.mode == RenderMode::Normals;
+  const ViewChoice views = s.mode == RenderMode::Texture ? chooseViews(a, posed, camera) : ViewChoice{};
   const Background::Kind bg = pictureMode ? background_.kind : Background::Kind::Transparent;
   auto drawBackground = [&] {
     if (bg == Background::Kind::Colour)
@@ -524,6 +671,27 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     gl_.ActiveTexture(GL_TEXTURE0);
     gl_.BindTexture(GL_TEXTURE_2D, atlas_);
     gl_.BindVertexArray(vao_);
+    gl_.Uniform1i(u_.viewCount, views.count);
+    if (views.count > 0) {
+      const Eigen::Vector3f centre = camera.centre().cast<float>();
+      gl_.Uniform3fv(u_.cameraCentre, 1, centre.data());
+      gl_.Uniform3fv(u_.viewLayer, 1, views.layer.data());
+      gl_.Uniform3fv(u_.viewGlobal, 1, views.weight.data());
+      gl_.ActiveTexture(GL_TEXTURE2);
+      gl_.BindTexture(GL_TEXTURE_2D_ARRAY, viewAtlases_);
+      gl_.BindBuffer(GL_ARRAY_BUFFER, viewDirectionBuffer_);
+      const size_t section = model_.uvVertexSource.size() * 3 * sizeof(float);
+      for (int k = 0; k < kBlendedViews; ++k) {
+        if (k < views.count) {
+          gl_.EnableVertexAttribArray(6 + k);
+          gl_.VertexAttribPointer(6 + k, 3, GL_FLOAT, GL_FALSE, 0,
+                                  reinterpret_cast<void*>(static_cast<size_t>(views.layer[k]) * section));
+        } else {
+          gl_.DisableVertexAttribArray(6 + k);
+        }
+      }
+      gl_.BindBuffer(GL_ARRAY_BUFFER, 0);
+    }
     gl_.DrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * model_.uvTriangles.size()), GL_UNSIGNED_INT, nullptr);
     gl_.BindVertexArray(0);
     gl_.UseProgram(0);

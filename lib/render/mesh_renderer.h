@@ -37,6 +37,25 @@ struct Background {
 
 enum class PixelOrder { RGBA, BGRA };
 
+// One photo's view of the body for view-dependent appearance (image-based rendering): its
+// colour per texel of the atlas and how well it saw each (the target step's samples), and the
+// pose and camera it saw the body with. A frame takes each texel from the views that saw it from
+// nearly the direction the frame's camera sees it from (both in the body's own frame), over the
+// fused atlas, which stays wherever no such view saw the texel.
+struct AppearanceView {
+  cv::Mat rgba;  // CV_8UC4, row 0 at v = 1: RGB the view's colour, A its weight (0: not seen)
+  BodyPose pose = restPose();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  Camera camera;
+};
+// Of the views, a frame blends the kBlendedViews whose direction (seen from the pelvis) is
+// nearest its own; each texel then weighs them by how near their direction at that point of the
+// skin is, exp((cos(angle) - 1) / kViewSpread): 0.37 at 20 degrees, 0.02 at 40. The fused atlas
+// weighs kFusedWeight, as a view would at about 35 degrees.
+constexpr int kBlendedViews = 3;
+constexpr float kViewSpread = 0.06f;
+constexpr float kFusedWeight = 0.05f;
+
 struct RenderSettings {
   RenderMode mode = RenderMode::Texture;
   int samples = 4;                     // MSAA samples (0: none); IUV and depth never blend samples
@@ -61,6 +80,12 @@ class MeshRenderer {
   const Vertices& shapedVertices() const { return shaped_; }
   const JointPositions& restJoints() const { return restJoints_; }
   void setAtlas(const cv::Mat& rgba);  // CV_8UC4, row 0 at v = 1
+  // The views the texture mode blends over the atlas (all of the atlas's size; empty: the atlas
+  // alone). Throws RenderError for an image that is not CV_8UC4 or not of the first one's size.
+  void setAppearanceViews(const std::vector<AppearanceView>& views);
+  int appearanceViews() const { return static_cast<int>(views_.size()); }
+  // The views the last texture frame blended, nearest first (empty without views).
+  const std::vector<int>& lastBlendedViews() const { return lastBlended_; }
   void setBackground(const Background& b);
 
   // One frame into `pixels` (camera.height rows of `stride` bytes, top row first).
@@ -79,6 +104,14 @@ class MeshRenderer {
   // reaches behind the camera.
   cv::Rect coverage(const SkinningTransforms& bones, const Camera& camera, double clipNear) const;
   void ensureTargets(int width, int height, int samples);
+  // Per appearance view, per render vertex, the direction it saw the vertex from in the rest
+  // pose's frame (unit), and the direction it saw the pelvis from in the pelvis's frame.
+  void computeViewDirections();
+  struct ViewChoice {
+    int count = 0;
+    std::array<float, 3> layer{}, weight{};
+  };
+  ViewChoice chooseViews(const SkinningTransforms& bones, const PosedSkeleton& posed, const Camera& camera);
   void releaseTargets();
 
   GlContext& context_;
@@ -94,6 +127,10 @@ class MeshRenderer {
   GLuint program_ = 0, backgroundProgram_ = 0;
   GLuint vao_ = 0, emptyVao_ = 0, positionBuffer_ = 0, staticBuffer_ = 0, indexBuffer_ = 0;
   GLuint atlas_ = 0, backgroundTexture_ = 0;
+  std::vector<AppearanceView> views_;              // their images dropped once uploaded
+  std::vector<Eigen::Vector3f> viewRootDirections_;  // per view
+  std::vector<int> lastBlended_;
+  GLuint viewAtlases_ = 0, viewDirectionBuffer_ = 0;
   GLuint msaaFbo_ = 0, msaaColour_ = 0, msaaDepth_ = 0, fbo_ = 0, colour_ = 0, depth_ = 0;
   int targetWidth_ = 0, targetHeight_ = 0, targetSamples_ = -1;
   Background background_;
@@ -105,6 +142,7 @@ class MeshRenderer {
   void fitBackgroundToFrame(int width, int height, PixelOrder order);
   struct Uniforms {
     GLint bones, worldToCamera, projection, mode, partColours, depthRange;
+    GLint cameraCentre, viewCount, viewLayer, viewGlobal, fusedWeight;
   } u_{};
   GLint backgroundSampler_ = -1;
 };

@@ -529,6 +529,13 @@ TargetBuild TargetBuilder::finish() {
   b.viewColourGains = balanceViewColours(samples);
   const FusedTexture fused = fuseViews(map, samples, mirror);
   b.texture = fused.atlas;
+  if (samples.size() > 1)
+    for (size_t i = 0; i < samples.size(); ++i) {
+      b.viewAppearances.push_back(viewAppearance(samples[i], fused.atlas));
+      char name[32];
+      std::snprintf(name, sizeof name, "appearance_%02zu.png", i);
+      p.views[i].appearance = name;
+    }
   b.coverage = fused.coverage;
   b.mirroredCoverage = fused.mirroredCoverage;
   p.mainView = 0;
@@ -596,6 +603,12 @@ void writeTarget(const TargetBuild& b, const std::string& dir) {
   cv::Mat bgr;
   cv::cvtColor(b.texture, bgr, cv::COLOR_RGB2BGR);
   if (!cv::imwrite(dir + "/" + b.profile.texture, bgr)) throw InputError(dir + "/" + b.profile.texture, 0, "cannot write");
+  for (size_t i = 0; i < b.viewAppearances.size() && i < b.profile.views.size(); ++i) {
+    cv::Mat bgra;
+    cv::cvtColor(b.viewAppearances[i], bgra, cv::COLOR_RGBA2BGRA);
+    const std::string path = dir + "/" + b.profile.views[i].appearance;
+    if (!cv::imwrite(path, bgra)) throw InputError(path, 0, "cannot write");
+  }
   cv::cvtColor(b.background, bgr, cv::COLOR_RGB2BGR);
   if (!cv::imwrite(dir + "/" + b.profile.background, bgr))
     throw InputError(dir + "/" + b.profile.background, 0, "cannot write");

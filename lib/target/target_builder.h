@@ -59,6 +59,9 @@ struct TargetBuildOptions {
 struct TargetBuild {
   TargetProfile profile;
   cv::Mat texture;                 // RGB, atlasSize^2
+  // Per view, its appearance image (viewAppearance, RGBA) for view-dependent rendering; empty
+  // with one view, where the fused texture is that view's.
+  std::vector<cv::Mat> viewAppearances;
   cv::Mat background;              // RGB, the main photo without the person
   std::vector<cv::Mat> overlays;   // BGR, per photo (empty without an overlay context)
   double coverage = 0, mirroredCoverage = 0;
@@ -149,7 +152,7 @@ TargetBuild buildTarget(const BodyModel& m, const std::vector<TargetPhoto>& phot
 // The fitted body's part colours half over the photo (RGB in, BGR out), for people to check a fit.
 cv::Mat fitOverlay(MeshRenderer& renderer, const ViewFit& fit, const cv::Mat& rgb);
 
-// profile.json, texture.png, background.png and fit_<view>.jpg into `dir`.
+// profile.json, texture.png, background.png, appearance_<n>.png per view and fit_<view>.jpg into `dir`.
 void writeTarget(const TargetBuild& build, const std::string& dir);
 
 }  // namespace at

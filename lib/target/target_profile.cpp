@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "render/mesh_renderer.h"
 #include "fit/surface_offsets.h"
 
 namespace at {
@@ -60,14 +61,34 @@ std::string TargetProfile::shapeText() const {
   return text;
 }
 
+std::vector<AppearanceView> loadAppearanceViews(const TargetProfile& p, const std::string& dir, cv::Size atlasSize) {
+  std::vector<AppearanceView> views;
+  for (const TargetView& v : p.views) {
+    if (v.appearance.empty()) continue;
+    const std::string path = dir + "/" + v.appearance;
+    AppearanceView a;
+    a.rgba = loadRgbaImage(path);
+    if (a.rgba.size() != atlasSize)
+      throw InputError(path, 0, std::to_string(a.rgba.cols) + "x" + std::to_string(a.rgba.rows) + ", the texture " +
+                                    std::to_string(atlasSize.width) + "x" + std::to_string(atlasSize.height));
+    a.pose = v.pose;
+    a.translation = v.translation;
+    a.camera = v.camera;
+    views.push_back(std::move(a));
+  }
+  return views;
+}
+
 void saveTargetProfile(const TargetProfile& p, const std::string& dir) {
   std::filesystem::create_directories(dir);
   json views = json::array();
   for (const auto& v : p.views) {
     json pose = json::array();
     for (const auto& r : v.pose) pose.push_back(vec(r));
-    views.push_back({{"name", v.name}, {"photo", v.photo}, {"camera", cameraJson(v.camera)}, {"rotations", pose},
-                     {"translation", vec(v.translation)}});
+    json view = {{"name", v.name}, {"photo", v.photo}, {"camera", cameraJson(v.camera)}, {"rotations", pose},
+                 {"translation", vec(v.translation)}};
+    if (!v.appearance.empty()) view["appearance"] = v.appearance;
+    views.push_back(view);
   }
   json offsetsMm = json::array();
   for (float d : p.surfaceOffsets) offsetsMm.push_back(std::round(d * 1e4) / 10);  // 0.1 mm
@@ -128,6 +149,9 @@ TargetProfile parseTargetProfile(const std::string& text, const std::string& fil
       if (rotations.size() != kBodyJoints) throw InputError(file, 0, where + ": rotations must have 24 joints");
       for (int j = 0; j < kBodyJoints; ++j) view.pose[j] = vec3(rotations[j], file, where + ": rotation");
       view.translation = vec3(v.at("translation"), file, where + ": translation");
+      view.appearance = v.value("appearance", "");
+      if (view.appearance.find("..") != std::string::npos || (!view.appearance.empty() && view.appearance[0] == '/'))
+        throw InputError(file, 0, where + ": appearance must name a file in the profile's folder");
       p.views.push_back(view);
     }
     p.mainView = doc.value("main_view", 0);

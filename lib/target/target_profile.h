@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include "body/body_model.h"
 #include "common/camera.h"
@@ -21,6 +22,9 @@ struct TargetView {
   Camera camera;
   BodyPose pose = restPose();
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  // Its colour and weight per texel (AppearanceView: RGBA, relative to the profile folder) for
+  // view-dependent rendering; empty: the fused texture alone (one photo, an older profile).
+  std::string appearance;
 };
 
 struct TargetProfile {
@@ -41,6 +45,12 @@ struct TargetProfile {
   std::string texture = "texture.png";       // relative to the profile folder
   std::string background = "background.png";
 };
+
+// The views' appearance images (TargetView::appearance) with their poses and cameras, for
+// MeshRenderer::setAppearanceViews; empty when no view has one. Throws InputError naming an image
+// that is listed and does not load, or is not of the texture's size `atlasSize`.
+struct AppearanceView;
+std::vector<AppearanceView> loadAppearanceViews(const TargetProfile& p, const std::string& dir, cv::Size atlasSize);
 
 // Writes DIR/profile.json (making DIR); the images are the caller's to write.
 void saveTargetProfile(const TargetProfile& p, const std::string& dir);

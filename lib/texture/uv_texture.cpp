@@ -145,7 +145,7 @@ DepthEdges depthEdgeDistance(const cv::Mat& depth, const cv::Mat& parts) {
 
 ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureView& view) {
   const int n = map.size;
-  ViewSamples s{cv::Mat(n, n, CV_32FC3, cv::Scalar(0, 0, 0)), cv::Mat(n, n, CV_32F, cv::Scalar(0))};
+  ViewSamples s{cv::Mat(n, n, CV_32FC3, cv::Scalar(0, 0, 0)), cv::Mat(n, n, CV_32F, cv::Scalar(0)), cv::Mat(n, n, CV_32F, cv::Scalar(0))};
   cv::Mat parts;
   const cv::Mat depth = depthBuffer(m, view.skin, view.camera, &parts);
   // Pixels near the person's outline mix body and background: keep away from it.
@@ -185,6 +185,7 @@ ViewSamples sampleView(const BodyModel& m, const UvTexelMap& map, const TextureV
       if (step < margin) continue;
       s.colour.at<cv::Vec3f>(y, x) = bilinear(photo, px);
       s.weight.at<float>(y, x) = static_cast<float>(facing * facing * std::min(1.0, std::min(step, outline) / (3 * margin)));
+      s.facing.at<float>(y, x) = static_cast<float>(facing);
     }
   return s;
 }
@@ -467,6 +468,32 @@ FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& vi
     filled.copyTo(f.atlas, grown & ~known);
   }
   return f;
+}
+
+cv::Mat viewAppearance(const ViewSamples& view, const cv::Mat& fusedAtlas) {
+  CV_Assert(view.colour.size() == fusedAtlas.size() && fusedAtlas.type() == CV_8UC3);
+  cv::Mat rgba(view.colour.size(), CV_8UC4, cv::Scalar::all(0));
+  const cv::Mat& facing = view.facing;
+  for (int y = 0; y < rgba.rows; ++y) {
+    const cv::Vec3f* colour = view.colour.ptr<cv::Vec3f>(y);
+    const float* weight = view.weight.ptr<float>(y);
+    const cv::Vec3b* fused = fusedAtlas.ptr<cv::Vec3b>(y);
+    cv::Vec4b* out = rgba.ptr<cv::Vec4b>(y);
+    for (int x = 0; x < rgba.cols; ++x) {
+      if (!(weight[x] > 0)) continue;
+      float apart = 0;
+      for (int c = 0; c < 3; ++c) apart = std::max(apart, std::abs(colour[x][c] - fused[x][c]));
+      const float agreement = std::clamp((3 * kFuseAgreement - apart) / kFuseAgreement, 0.0f, 1.0f);
+      // The fusion's weight less its facing term: seen from its own direction a grazing sample
+      // is as the photo showed it; only the most grazing (under 30 degrees) weigh less.
+      const float f = facing.empty() ? 1.0f : facing.ptr<float>(y)[x];
+      const float reliable = facing.empty() ? weight[x] : weight[x] / std::max(1e-3f, f * f);
+      const float w = std::min(1.0f, reliable) * std::min(1.0f, 2 * f) * agreement;
+      for (int c = 0; c < 3; ++c) out[x][c] = cv::saturate_cast<std::uint8_t>(colour[x][c]);
+      out[x][3] = cv::saturate_cast<std::uint8_t>(255 * w);
+    }
+  }
+  return rgba;
 }
 
 }  // namespace at

@@ -41,6 +41,7 @@ struct TextureView {
 struct ViewSamples {
   cv::Mat colour;  // CV_32FC3, RGB 0..255
   cv::Mat weight;  // CV_32F, 0 where the view does not see the texel
+  cv::Mat facing;  // CV_32F, the cosine between the skin's normal and the way to the camera (0: unseen)
 };
 
 // Camera-space depth of the nearest skin surface per photo pixel (+inf where there is none);
@@ -90,5 +91,12 @@ std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views);
 constexpr float kFuseAgreement = 40.0f;  // levels of 255 per channel: views this close are one colour
 FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views,
                        const std::vector<int>& mirror = {}, bool inpaint = true);
+
+// A view's samples as its appearance image for view-dependent rendering (AppearanceView): RGB
+// its colour, A its weight without the fusion's preference for skin that faces the camera (the
+// render's own direction does that), a grazing view's below 30 degrees less. Where it disagrees with the fused atlas (CV_8UC3 RGB) by
+// more than twice kFuseAgreement in a channel, something the others did not see was in front of
+// the skin there or the fit was off: its weight falls to 0 at three times.
+cv::Mat viewAppearance(const ViewSamples& view, const cv::Mat& fusedAtlas);
 
 }  // namespace at

@@ -45,12 +45,27 @@ void rendererAlone(const at::BodyModel& m) {
     at::MeshRenderer r(*context, m, m.defaultShape());
     std::printf("%s\n", context->description().c_str());
     for (auto size : {std::make_pair(640, 480), std::make_pair(1280, 720)}) {
-      for (at::RenderMode mode : {at::RenderMode::Texture, at::RenderMode::Iuv}) {
+      // Texture mode with and without a target's views (three, 1024-texel, as from three photos:
+      // each texel blends the three and the fused atlas).
+      for (int variant = 0; variant < 3; ++variant) {
+        const at::RenderMode mode = variant == 2 ? at::RenderMode::Iuv : at::RenderMode::Texture;
+        const bool views = variant == 1;
         at::BodyPose pose = at::restPose();
         const Eigen::Vector3d translation(0, 0.95, 0);
         const at::Vertices skin = at::skin(m, r.shapedVertices(), r.restJoints(),
                                            at::forwardKinematics(m, r.restJoints(), pose, translation), pose);
         const at::Camera cam = at::cameraFramingBody(size.first, size.second, skin, Eigen::Vector3d::UnitZ());
+        std::vector<at::AppearanceView> appearance;
+        if (views)
+          for (const Eigen::Vector3d& facing : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, -1)}) {
+            at::AppearanceView v;
+            v.rgba = cv::Mat(1024, 1024, CV_8UC4, cv::Scalar(200, 150, 100, 255));
+            v.pose = pose;
+            v.translation = translation;
+            v.camera = at::cameraFramingBody(size.first, size.second, skin, facing);
+            appearance.push_back(v);
+          }
+        r.setAppearanceViews(appearance);
         at::RenderSettings s;
         s.mode = mode;
         std::vector<std::uint8_t> pixels(static_cast<size_t>(size.first) * size.second * 4);
@@ -63,9 +78,10 @@ void rendererAlone(const at::BodyModel& m) {
           r.render(pose, translation, cam, s, at::PixelOrder::RGBA, pixels.data(), size.first * 4);
         }
         const double sec = since(t);
-        std::printf("  renderer %-6s %-7s %4dx%-4d %6.1f frames/s (%.2f ms per frame, %s)\n", at::glBackendName(b),
+        std::printf("  renderer %-6s %-7s %4dx%-4d %6.1f frames/s (%.2f ms per frame, %s%s)\n", at::glBackendName(b),
                     at::renderModeName(mode), size.first, size.second, frames / sec, 1000 * sec / frames,
-                    mode == at::RenderMode::Iuv ? "no MSAA" : "4x MSAA");
+                    mode == at::RenderMode::Iuv ? "no MSAA" : "4x MSAA", views ? ", 3 views" : "");
+        r.setAppearanceViews({});
       }
     }
   }
