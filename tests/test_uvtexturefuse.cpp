@@ -140,6 +140,12 @@ TEST(UvTextureFuse, TwoCalibratedPhotosGiveTheAtlasAndAProfile) {
   EXPECT_EQ(cv::norm(written, atlas, cv::NORM_INF), 0.0);
   EXPECT_FALSE(cv::imread(dir + "/background.png").empty());
   EXPECT_FALSE(cv::imread(dir + "/fit_cam02.jpg").empty());
+  // And each view's own colours, for the renderer's view-dependent appearance.
+  for (const at::TargetView& v : p.views) {
+    const cv::Mat own = cv::imread(dir + "/" + v.appearance, cv::IMREAD_UNCHANGED);
+    EXPECT_EQ(own.type(), CV_8UC4) << v.appearance;
+    EXPECT_EQ(own.size(), written.size()) << v.appearance;
+  }
 
   // The library's target step on the same frames gives the same texture.
   at::TargetBuildOptions o;
@@ -189,6 +195,31 @@ TEST(UvTextureFuse, CalibratedPhotosOfOneMomentGiveOneBodyOfTheMansOwnSize) {
     statures.push_back(p.stature);
   }
   EXPECT_NEAR(statures[0], statures[1], 0.03) << "his size does not depend on which two cameras saw him";
+}
+
+// The colour balance does not depend on the atlas's size: a larger atlas has more texels on the
+// sliver of skin at the edge of two views (cam02 and cam03 share 125 of 1024^2, 501 of 2048^2),
+// where a few pixels of misfit give any ratio; it was once taken for an overlap, and the man came
+// out half as blue from cam03.
+TEST(UvTextureFuse, TheColourBalanceIsTheSameForEveryAtlasSize) {
+  NEED_MODEL();
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam03.mp4");
+  std::vector<std::vector<cv::Vec3f>> gains;
+  for (int size : {1024, 2048}) {
+    at::TargetBuildOptions o;
+    o.atlasSize = size;
+    o.fitClothing = false;
+    o.refinePoses = false;
+    gains.push_back(buildFromFirstFrames({"cam01", "cam02", "cam03"}, o).viewColourGains);
+  }
+  ASSERT_EQ(gains[0].size(), 3u);
+  ASSERT_EQ(gains[1].size(), 3u);
+  for (int v = 0; v < 3; ++v)
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_NEAR(gains[1][v][c], gains[0][v][c], 0.02) << "view " << v << " channel " << c;
+      EXPECT_LT(std::abs(std::log(gains[1][v][c])), std::log(1.3)) << "view " << v << " channel " << c;
+    }
 }
 
 TEST(UvTextureFuse, AVideoGivesItsKeyframesAndTheMedianBackground) {

@@ -327,7 +327,12 @@ std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views) {
   if (count < 2) return gains;
   // Texels both views see squarely enough, and bright enough that a ratio means something.
   constexpr float kMinWeight = 0.2f, kMinLevel = 12.0f;
-  constexpr int kMinShared = 400;  // fewer shared texels than this say nothing about two views
+  // Fewer shared texels than 400 of a 1024-texel atlas say nothing about two views (a sliver of
+  // skin at the edge of both, where a few pixels of misfit give any ratio); a larger atlas has
+  // more texels on the same sliver.
+  constexpr int kMinShared = 400;
+  const int minShared = static_cast<int>(
+      kMinShared * std::max(1.0, static_cast<double>(views[0].weight.total()) / (1024.0 * 1024.0)));
   const double logBound = std::log(kMaxViewGain);
   // Per channel: the normal equations of sum over pairs w_uv (x_u - x_v - d_uv)^2, x the log gains,
   // plus a small pull of every x to 0 (a view tied to no other keeps gain 1) and the mean at 0.
@@ -352,7 +357,7 @@ std::vector<cv::Vec3f> balanceViewColours(std::vector<ViewSamples>& views) {
           for (int c = 0; c < 3; ++c) logRatio[c].push_back(std::log(b[c] / a[c]));
         }
       const int shared = static_cast<int>(logRatio[0].size());
-      if (shared < kMinShared) continue;
+      if (shared < minShared) continue;
       anyPair = true;
       // Weighed by the square root of the shared area, so that one large overlap does not decide alone.
       const double w = std::sqrt(static_cast<double>(shared));
