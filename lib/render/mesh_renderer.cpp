@@ -45,6 +45,7 @@ uniform vec3 cameraCentre;               // world
 uniform int viewCount;                   // views blended (0: the atlas alone)
 uniform vec3 viewGlobal;                 // per blended view, its weight from the body's direction
 uniform float viewSpread;
+uniform float viewFloor;
 out vec2 vUv;
 out vec3 vNormal;
 out float vDepth;
@@ -64,7 +65,9 @@ void main() {
     // This camera's direction at the point in the rest pose's frame, as the views' are.
     vec3 d = normalize(inverse(mat3(s)) * (cameraCentre - world.xyz));
     vec3 c = vec3(dot(d, viewDirection0), dot(d, viewDirection1), dot(d, viewDirection2));
-    vViewWeight = viewGlobal * exp((c - 1.0) / viewSpread);
+    // Less a small floor, so that a view too far off to matter is not sampled at all (a CPU
+    // rasteriser pays for every texture fetch), and enters the blend from 0 as it nears.
+    vViewWeight = max(viewGlobal * exp((c - 1.0) / viewSpread) - viewFloor, 0.0);
   }
   gl_Position = projection * camera;
 }
@@ -92,10 +95,21 @@ void main() {
     if (viewCount > 0) {
       vec3 sum = fusedWeight * c;
       float weight = fusedWeight;
-      for (int k = 0; k < viewCount; ++k) {
-        vec4 v = texture(views, vec3(t, viewLayer[k]));
-        sum += vViewWeight[k] * v.rgb;
-        weight += vViewWeight[k] * v.a;
+      // Unrolled, each fetch behind its own test: llvmpipe skips a branch no pixel of its block takes.
+      if (vViewWeight.x > 0.0) {
+        vec4 v = texture(views, vec3(t, viewLayer.x));
+        sum += vViewWeight.x * v.rgb;
+        weight += vViewWeight.x * v.a;
+      }
+      if (vViewWeight.y > 0.0) {
+        vec4 v = texture(views, vec3(t, viewLayer.y));
+        sum += vViewWeight.y * v.rgb;
+        weight += vViewWeight.y * v.a;
+      }
+      if (vViewWeight.z > 0.0) {
+        vec4 v = texture(views, vec3(t, viewLayer.z));
+        sum += vViewWeight.z * v.rgb;
+        weight += vViewWeight.z * v.a;
       }
       c = sum / weight;
     }
@@ -268,6 +282,7 @@ MeshRenderer::MeshRenderer(GlContext& context, const BodyModel& model, const std
   gl_.Uniform1i(gl_.GetUniformLocation(program_, "views"), 2);
   gl_.Uniform1i(u_.viewCount, 0);
   gl_.Uniform1f(gl_.GetUniformLocation(program_, "viewSpread"), kViewSpread);
+  gl_.Uniform1f(gl_.GetUniformLocation(program_, "viewFloor"), kViewFloor);
   gl_.Uniform1f(gl_.GetUniformLocation(program_, "fusedWeight"), kFusedWeight);
   std::array<float, 3 * static_cast<int>(BodyPart::Count)> colours;
   for (int p = 0; p < static_cast<int>(BodyPart::Count); ++p) {
@@ -481,7 +496,7 @@ void MeshRenderer::setAppearanceViews(const std::vector<AppearanceView>& views) 
   gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
   gl_.GenerateMipmap(GL_TEXTURE_2D_ARRAY);
   gl_.BindTexture(GL_TEXTURE_2D_ARRAY, 0);
   if (!viewDirectionBuffer_) gl_.GenBuffers(1, &viewDirectionBuffer_);

@@ -51,10 +51,13 @@ struct AppearanceView {
 // Of the views, a frame blends the kBlendedViews whose direction (seen from the pelvis) is
 // nearest its own; each texel then weighs them by how near their direction at that point of the
 // skin is, exp((cos(angle) - 1) / kViewSpread): 0.37 at 20 degrees, 0.02 at 40. The fused atlas
-// weighs kFusedWeight, as a view would at about 35 degrees.
+// weighs kFusedWeight, as a view would at about 35 degrees. A view's weight less kViewFloor
+// (one twentieth of the fused atlas's, about 53 degrees) is what it blends with: farther, it is
+// not sampled.
 constexpr int kBlendedViews = 3;
 constexpr float kViewSpread = 0.06f;
 constexpr float kFusedWeight = 0.05f;
+constexpr float kViewFloor = 0.0025f;
 
 struct RenderSettings {
   RenderMode mode = RenderMode::Texture;

@@ -1,7 +1,8 @@
 // Benchmark of rendering: the renderer alone on each GL backend (frames/s with read-back, at
 // 640x480 and 1280x720), smplrender in a pipeline, the whole BVH -> H.264 pipeline at 720p, and
 // resident memory over a long looped input.
-// Usage: render_bench [--minutes M] [--skip-memory] [--plugins DIR]
+// Usage: render_bench [--minutes M] [--skip-memory] [--renderer-only] [--plugins DIR]
+//   --renderer-only  the renderer alone and nothing after it
 //   --plugins DIR  the pipelines with the elements from DIR (another build's plugins/), for figures
 //                  before and after a change in the same run (the renderer alone is this build's)
 //   (data: $ACTIONTRANSFER_DATA, model: $ACTIONTRANSFER_MODEL)
@@ -186,11 +187,12 @@ std::string loopedBvh(const std::string& source, double minutes, int& frames) {
 int benchMain(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures as they come, also into a file
   double minutes = 10;
-  bool memory = true;
+  bool memory = true, rendererOnly = false;
   std::string plugins;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc) minutes = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--skip-memory")) memory = false;
+    else if (!std::strcmp(argv[i], "--renderer-only")) rendererOnly = true;
     else if (!std::strcmp(argv[i], "--plugins") && i + 1 < argc) plugins = argv[++i];
     else throw std::runtime_error(std::string("unknown argument ") + argv[i] + " (see the usage at the top of render_bench.cpp)");
   }
@@ -207,6 +209,7 @@ int benchMain(int argc, char** argv) {
   const at::BodyModel m = at::loadAnyBodyModel(modelPath);
 
   rendererAlone(m);
+  if (rendererOnly) return 0;
 
   const std::string upstream = "filesrc location=" + walk + " ! motionparse ! skelretarget target-model=default ! smplposegen";
   std::printf("pipelines (131_01.bvh, 994 poses at 120/s; frames/s = output frames over wall time)\n");
