@@ -195,6 +195,9 @@ int benchMain(int argc, char** argv) {
   std::printf("transfer as the command runs it, median of 3 runs:\n");
   reportTiming("131_01.bvh -> 1080x1920 30/s H.264 (the photo's camera)",
                medianPipeline(walk + tail + " ! video/x-raw,framerate=30/1,width=1080,height=1920" + h264));
+  // The same with the fused texture alone: what the views' blend costs (two views here).
+  reportTiming("the same, appearance=fused (no view-dependent blend)",
+               medianPipeline(walk + tail + " appearance=fused ! video/x-raw,framerate=30/1,width=1080,height=1920" + h264));
   // The video path: the Sports2D clip scaled to 640 pixels across, as a phone video of a laptop
   // user would be, encoded once into a temporary file.
   const std::string clip = (std::filesystem::temp_directory_path() / ("target_bench_sports2d_640_" + std::to_string(getpid()) + ".mp4")).string();
