@@ -95,7 +95,7 @@ void main() {
     if (viewCount > 0) {
       vec3 sum = fusedWeight * c;
       float weight = fusedWeight;
-      // Unrolled, each fetch behind its own test: llvmpipe skips a branch no pixel of its block takes.
+      // Unrolled, each fetch behind its own test: a view without weight here is not fetched.
       if (vViewWeight.x > 0.0) {
         vec4 v = texture(views, vec3(t, viewLayer.x));
         sum += vViewWeight.x * v.rgb;
