@@ -241,7 +241,7 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
     const cv::Scalar views = offPhoto();
     const double f = (fused[0] + fused[1] + fused[2]) / 3, v = (views[0] + views[1] + views[2]) / 3;
     std::printf("the man drawn in cam02 with its fitted pose: %.1f levels off its photo with the fused texture, %.1f with the views\n", f, v);
-    EXPECT_LT(v, 0.93 * f);  // 9.9 and 8.6 here: the 512-texel atlas, not the views, limits the rest
+    EXPECT_LT(v, 0.93 * f);  // 9.9 and 8.2 here: the 512-texel atlas, not the views, limits the rest
   }
   // The one-shot job: the man walks the CMU walk in cam01's view, over his lab without him.
   r = run("transfer --target " + dir + "/man.target --motion " + dataDir() + "/mocap/cmu/02_01.bvh --size 136x240 -o " + dir +

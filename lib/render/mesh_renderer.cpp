@@ -476,16 +476,7 @@ void MeshRenderer::setAppearanceViews(const std::vector<AppearanceView>& views) 
   std::vector<std::uint8_t> data(layer * views_.size());
   for (size_t i = 0; i < views_.size(); ++i) {
     cv::Mat premultiplied(h, w, CV_8UC4, data.data() + i * layer);
-    const cv::Mat& src = views_[i].rgba;
-    for (int y = 0; y < h; ++y) {
-      const cv::Vec4b* in = src.ptr<cv::Vec4b>(y);
-      cv::Vec4b* out = premultiplied.ptr<cv::Vec4b>(y);
-      for (int x = 0; x < w; ++x) {
-        const unsigned a = in[x][3];
-        for (int c = 0; c < 3; ++c) out[x][c] = static_cast<std::uint8_t>((in[x][c] * a + 127) / 255);
-        out[x][3] = in[x][3];
-      }
-    }
+    cv::cvtColor(views_[i].rgba, premultiplied, cv::COLOR_RGBA2mRGBA);
     views_[i].rgba.release();  // the GL copy is the one used
   }
   if (!viewAtlases_) gl_.GenTextures(1, &viewAtlases_);

@@ -86,7 +86,6 @@ class MeshRenderer {
   // The views the texture mode blends over the atlas (all of the atlas's size; empty: the atlas
   // alone). Throws RenderError for an image that is not CV_8UC4 or not of the first one's size.
   void setAppearanceViews(const std::vector<AppearanceView>& views);
-  int appearanceViews() const { return static_cast<int>(views_.size()); }
   // The views the last texture frame blended, nearest first (empty without views).
   const std::vector<int>& lastBlendedViews() const { return lastBlended_; }
   void setBackground(const Background& b);
@@ -112,7 +111,7 @@ class MeshRenderer {
   void computeViewDirections();
   struct ViewChoice {
     int count = 0;
-    std::array<float, 3> layer{}, weight{};
+    std::array<float, kBlendedViews> layer{}, weight{};  // the shader's vec3s
   };
   ViewChoice chooseViews(const SkinningTransforms& bones, const PosedSkeleton& posed, const Camera& camera);
   void releaseTargets();

@@ -150,7 +150,7 @@ TargetProfile parseTargetProfile(const std::string& text, const std::string& fil
       for (int j = 0; j < kBodyJoints; ++j) view.pose[j] = vec3(rotations[j], file, where + ": rotation");
       view.translation = vec3(v.at("translation"), file, where + ": translation");
       view.appearance = v.value("appearance", "");
-      if (view.appearance.find("..") != std::string::npos || (!view.appearance.empty() && view.appearance[0] == '/'))
+      if (!view.appearance.empty() && std::filesystem::path(view.appearance).filename() != view.appearance)
         throw InputError(file, 0, where + ": appearance must name a file in the profile's folder");
       p.views.push_back(view);
     }

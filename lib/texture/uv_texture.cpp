@@ -476,12 +476,13 @@ FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& vi
 }
 
 cv::Mat viewAppearance(const ViewSamples& view, const cv::Mat& fusedAtlas) {
-  CV_Assert(view.colour.size() == fusedAtlas.size() && fusedAtlas.type() == CV_8UC3);
+  CV_Assert(view.colour.size() == fusedAtlas.size() && fusedAtlas.type() == CV_8UC3 &&
+            view.facing.size() == fusedAtlas.size());
   cv::Mat rgba(view.colour.size(), CV_8UC4, cv::Scalar::all(0));
-  const cv::Mat& facing = view.facing;
   for (int y = 0; y < rgba.rows; ++y) {
     const cv::Vec3f* colour = view.colour.ptr<cv::Vec3f>(y);
     const float* weight = view.weight.ptr<float>(y);
+    const float* facing = view.facing.ptr<float>(y);
     const cv::Vec3b* fused = fusedAtlas.ptr<cv::Vec3b>(y);
     cv::Vec4b* out = rgba.ptr<cv::Vec4b>(y);
     for (int x = 0; x < rgba.cols; ++x) {
@@ -491,8 +492,8 @@ cv::Mat viewAppearance(const ViewSamples& view, const cv::Mat& fusedAtlas) {
       const float agreement = std::clamp((3 * kFuseAgreement - apart) / kFuseAgreement, 0.0f, 1.0f);
       // The fusion's weight less its facing term: seen from its own direction a grazing sample
       // is as the photo showed it; only the most grazing (under 30 degrees) weigh less.
-      const float f = facing.empty() ? 1.0f : facing.ptr<float>(y)[x];
-      const float reliable = facing.empty() ? weight[x] : weight[x] / std::max(1e-3f, f * f);
+      const float f = facing[x];
+      const float reliable = weight[x] / std::max(1e-3f, f * f);
       const float w = std::min(1.0f, reliable) * std::min(1.0f, 2 * f) * agreement;
       for (int c = 0; c < 3; ++c) out[x][c] = cv::saturate_cast<std::uint8_t>(colour[x][c]);
       out[x][3] = cv::saturate_cast<std::uint8_t>(255 * w);

@@ -92,11 +92,12 @@ constexpr float kFuseAgreement = 40.0f;  // levels of 255 per channel: views thi
 FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& views,
                        const std::vector<int>& mirror = {}, bool inpaint = true);
 
-// A view's samples as its appearance image for view-dependent rendering (AppearanceView): RGB
-// its colour, A its weight without the fusion's preference for skin that faces the camera (the
-// render's own direction does that), a grazing view's below 30 degrees less. Where it disagrees with the fused atlas (CV_8UC3 RGB) by
-// more than twice kFuseAgreement in a channel, something the others did not see was in front of
-// the skin there or the fit was off: its weight falls to 0 at three times.
+// A view's samples (from sampleView) as its appearance image for view-dependent rendering
+// (AppearanceView): RGB its colour, A its weight without the fusion's preference for skin that
+// faces the camera (the render's own direction does that), a grazing view's below 30 degrees
+// less. Where it disagrees with the fused atlas (CV_8UC3 RGB) by more than twice kFuseAgreement in
+// a channel, something the others did not see was in front of the skin there or the fit was off:
+// its weight falls to 0 at three times.
 cv::Mat viewAppearance(const ViewSamples& view, const cv::Mat& fusedAtlas);
 
 }  // namespace at
