@@ -102,7 +102,9 @@ bad "error: $out/broken.bvh:[0-9]+: truncated BVH" "${list[0]}" "$out/broken.bvh
 bad "error: $out/empty.png: nobody found in the photo" "$out/empty.png" "$motion" "$out/bad/x.$format"
 bad "error: $out/notes.jpg: " "${list[0]}" "$out/notes.jpg" "$motion" "$out/bad/x.$format"
 bad "error: $out/nowhere/x.$format: no such folder" "${list[0]}" "$motion" "$out/nowhere/x.$format"
-# A graph that stops giving anything (here: the target's fit, longer than a 1 s limit) is given up.
-ACTIONTRANSFER_STALL_SECONDS=1 bad --keep-profile "error: .*nothing came out for [0-9]+ s: given up" "${list[0]}" "$motion" \
+# A graph that gives nothing for the limit is given up. The limit is far below the time any step
+# takes to give its first output on any machine (the pose models' loading, the target's fit), so the
+# watchdog fires whatever the CPU; a limit near a step's duration made this depend on the machine.
+ACTIONTRANSFER_STALL_SECONDS=0.05 bad --keep-profile "error: .*nothing came out for [0-9.]+ s: given up" "${list[0]}" "$motion" \
   "$out/bad/x.$format"
 echo "ok"

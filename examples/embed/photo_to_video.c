@@ -48,9 +48,10 @@ static int fail(const char* file, const char* message) {
 }
 
 static gint64 stall_limit(void) {
+  /* Seconds, decimals allowed (0.5); anything else, or not above 0, is the default. */
   const char* s = g_getenv("ACTIONTRANSFER_STALL_SECONDS");
-  const int seconds = s ? atoi(s) : 60;
-  return (gint64)(seconds > 0 ? seconds : 60) * G_USEC_PER_SEC;
+  const double seconds = s ? g_ascii_strtod(s, NULL) : 60.0;
+  return (gint64)((seconds > 0 ? seconds : 60.0) * G_USEC_PER_SEC);
 }
 
 static GstElement* make(GstElement* bin, const char* factory, const char* name) {
@@ -168,7 +169,7 @@ static int run(GstElement* pipeline, GstElement** elements, const char** files, 
     if (counter && g_atomic_int_get(counter) != seen) seen = g_atomic_int_get(counter), last_change = now;
     if (status < 0 && now - last_change > limit) {
       char text[96];
-      snprintf(text, sizeof text, "nothing came out for %d s: given up", (int)(limit / G_USEC_PER_SEC));
+      snprintf(text, sizeof text, "nothing came out for %g s: given up", (double)limit / G_USEC_PER_SEC);
       status = fail(what, text);
     }
     if (status < 0 && progress && now >= next_report) {

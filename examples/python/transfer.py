@@ -61,7 +61,7 @@ except (ImportError, ValueError) as e:
 
 def stall_limit():
     try:
-        seconds = int(os.environ.get("ACTIONTRANSFER_STALL_SECONDS", "60"))
+        seconds = float(os.environ.get("ACTIONTRANSFER_STALL_SECONDS", "60"))  # decimals allowed
     except ValueError:
         seconds = 60
     return seconds if seconds > 0 else 60
@@ -142,7 +142,7 @@ def run(pipeline, file_of, default, counter=None, limit=None, progress=None, sto
             if counter and counter() != seen:
                 seen, last_change = counter(), now
             if now - last_change > limit:
-                raise Failure(default, f"nothing came out for {limit:.0f} s: given up")
+                raise Failure(default, f"nothing came out for {limit:g} s: given up")
             if progress and now >= next_report:
                 progress()
                 next_report = now + 0.5
