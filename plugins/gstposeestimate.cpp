@@ -17,6 +17,10 @@
  * is on the floor under the camera, which looks towards -Z). Each placed frame carries an
  * AtImageJointsMeta (imagejointsmeta.h): its joints in the video's pixels and the camera in that
  * world, for smplposegen's image-joint term. trajectory=false gives hips-centred skeletons.
+ * World frames come out trajectory-lag (100 ms) later, smoothed with the frames after them as
+ * well as before (at::FixedLagTrajectory): the same frames, in order, with their own timestamps;
+ * the lag is in the LATENCY answer, and the end of the stream, a new segment, a discont or another
+ * person gives what is held. trajectory-lag=0 is causal (live use).
  * A skeleton stream carries the chosen person only, so the others are then followed 15 times a
  * second rather than every frame (the video output's AtPoseMeta has everybody in every frame).
  *
@@ -45,7 +49,7 @@ GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 
 enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE, PROP_TRACKING,
        PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV, PROP_PERSON, PROP_MAX_PEOPLE,
-       PROP_SPLIT_DETECTION };
+       PROP_SPLIT_DETECTION, PROP_TRAJECTORY_LAG };
 #define DEFAULT_MIN_CONFIDENCE 0.5
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx }"
 
@@ -117,6 +121,42 @@ static void reset_temporal_state(GstPoseEstimate* self, const char* why) {
   self->left_right->reset();
   self->legs->reset();
   if (*self->trajectory) (*self->trajectory)->reset();
+  self->held->clear();
+}
+
+/* The frames the trajectory gave, as skeleton buffers, each with the timestamps of the frame it is. */
+static GstFlowReturn push_trajectory_frames(GstPoseEstimate* self, const std::vector<at::FixedLagTrajectory::Frame>& frames) {
+  GstFlowReturn ret = GST_FLOW_OK;
+  for (const auto& f : frames) {
+    if (self->held->empty()) break;  // cannot be: one out for each in
+    const AtHeldFrame h = std::move(self->held->front());
+    self->held->pop_front();
+    if (ret != GST_FLOW_OK) continue;  // downstream said stop: the rest are dropped
+    at::Skeleton skeleton(at::jointLayout("blazepose-33"));
+    std::optional<at::Skeleton> image;
+    if (f.joints) {
+      skeleton = at::skeletonFromPose(h.pose, *f.joints, self->settings->min_confidence);
+      image = at::convertLayout(at::skeletonFromPose(h.pose, at::SkeletonSpace::Image, self->settings->min_confidence),
+                                *self->out->layout);
+    } else if (h.pose.found) {
+      GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": too few visible joints to place the person", h.frame);
+    }
+    GstBuffer* out = at_skeleton_buffer_new(at::convertLayout(skeleton, *self->out->layout));
+    GST_BUFFER_PTS(out) = h.pts, GST_BUFFER_DTS(out) = h.dts, GST_BUFFER_DURATION(out) = h.duration;
+    GST_BUFFER_OFFSET(out) = h.offset, GST_BUFFER_OFFSET_END(out) = h.offset_end;
+    // As gst_buffer_copy_into copies flags: all but TAG_MEMORY, which is about the buffer's own memory.
+    GST_BUFFER_FLAGS(out) = (h.flags & ~GST_BUFFER_FLAG_TAG_MEMORY) | (GST_BUFFER_FLAGS(out) & GST_BUFFER_FLAG_TAG_MEMORY);
+    if (!f.joints) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
+    else at_buffer_add_image_joints_meta(out, f.camera, *image);
+    ret = gst_pad_push(self->srcpad, out);
+  }
+  return ret;
+}
+
+/* Everything in the trajectory's lag given out (the end of the stream, another person, a new segment). */
+static GstFlowReturn drain_trajectory(GstPoseEstimate* self) {
+  if (!*self->trajectory || self->held->empty()) return GST_FLOW_OK;
+  return push_trajectory_frames(self, (*self->trajectory)->flush());
 }
 
 static gboolean start(GstPoseEstimate* self) {
@@ -189,7 +229,9 @@ static void make_trajectory(GstPoseEstimate* self) {
     camera.width = w, camera.height = h;
     camera.K = at::intrinsicsFromDiagonalFov(w, h, self->settings->fov);
   }
-  self->trajectory->reset(new at::MonocularTrajectory(camera, static_cast<bool>(*self->calibrated)));
+  self->trajectory->reset(new at::FixedLagTrajectory(camera, static_cast<bool>(*self->calibrated),
+                                                     self->settings->trajectory_lag_ms / 1000.0));
+  self->held->clear();
 }
 
 /* Video out when downstream takes our input's caps, a skeleton stream when it takes those. */
@@ -249,7 +291,14 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("no video caps before the first buffer"), (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
   }
-  if (GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT) && self->frames > 0) reset_temporal_state(self, "discont");
+  if (GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT) && self->frames > 0) {
+    const GstFlowReturn drained = drain_trajectory(self);  // the frames before the break are whole
+    reset_temporal_state(self, "discont");
+    if (drained != GST_FLOW_OK) {
+      gst_buffer_unref(buf);
+      return drained;
+    }
+  }
   GstVideoFrame frame;
   if (!gst_video_frame_map(&frame, &self->video, buf, GST_MAP_READ)) {
     gst_buffer_unref(buf);
@@ -289,7 +338,14 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   if (pose.found && pose.person != self->chosen) {
     // Another person than the last frame's (the choice still open, or the chosen found again):
     // the trajectory's depth starts afresh.
-    if (self->chosen != 0 && *self->trajectory) (*self->trajectory)->reset();
+    if (self->chosen != 0 && *self->trajectory) {
+      const GstFlowReturn drained = drain_trajectory(self);  // the last person's frames, smoothed with what there is
+      (*self->trajectory)->reset();
+      if (drained != GST_FLOW_OK) {
+        gst_buffer_unref(buf);
+        return drained;
+      }
+    }
     self->left_right->reset();
     self->legs->reset();
     GST_DEBUG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": following person %d", self->frames, pose.person);
@@ -318,42 +374,42 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
     record_latency(self, started);
     return gst_pad_push(self->srcpad, buf);
   }
-  at::Skeleton skeleton = at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence);
-  bool gap = !pose.found;
-  std::optional<at::Skeleton> image;  // the same joints in the camera's pixels, for the fit's image term
-  if (pose.found && self->out->space == at::SkeletonSpace::World && self->settings->trajectory && *self->trajectory) {
-    // In the world: where the camera saw the person, on the floor. A person too hidden to place
-    // is a gap, never a hips-centred frame among placed ones.
-    const auto placed = (*self->trajectory)->process(pose, seconds);
-    if (!self->warned_no_contact && (*self->trajectory)->secondsWithoutContact() >= 2.0) {
+  if (self->out->space == at::SkeletonSpace::World && self->settings->trajectory && *self->trajectory) {
+    // In the world: where the camera saw the person, on the floor, `trajectory-lag` later. A person
+    // too hidden to place is a gap, never a hips-centred frame among placed ones.
+    AtHeldFrame held{GST_BUFFER_PTS(buf), GST_BUFFER_DTS(buf), GST_BUFFER_DURATION(buf), GST_BUFFER_OFFSET(buf),
+                     GST_BUFFER_OFFSET_END(buf), GST_BUFFER_FLAGS(buf), pose, self->frames - 1};
+    held.pose.mask = cv::Mat();
+    gst_buffer_unref(buf);
+    self->held->push_back(std::move(held));
+    const auto ready = (*self->trajectory)->process(pose, seconds);
+    if (!self->warned_no_contact && (*self->trajectory)->trajectory().secondsWithoutContact() >= 2.0) {
       // A close-up, a cropped frame, a person in the air: nothing to anchor the depth to.
       GST_ELEMENT_WARNING(self, STREAM, DECODE,
                           ("frame %" G_GUINT64_FORMAT ": no foot seen planted on the floor in 2 s: the person's depth is a "
                            "guess from the body's size", self->frames - 1), (nullptr));
       self->warned_no_contact = TRUE;
     }
-    if (placed) {
-      skeleton = at::skeletonFromPose(pose, *placed, self->settings->min_confidence);
-      image = at::convertLayout(at::skeletonFromPose(pose, at::SkeletonSpace::Image, self->settings->min_confidence),
-                                *self->out->layout);
-    } else {
-      GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": too few visible joints to place the person", self->frames - 1);
-      skeleton = at::Skeleton(*skeleton.layout);
-      gap = true;
-    }
+    record_latency(self, started);
+    return push_trajectory_frames(self, ready);
   }
-  const at::Skeleton s = at::convertLayout(skeleton, *self->out->layout);
+  const at::Skeleton s = at::convertLayout(at::skeletonFromPose(pose, self->out->space, self->settings->min_confidence),
+                                           *self->out->layout);
   GstBuffer* out = at_skeleton_buffer_new(s);
   gst_buffer_copy_into(out, buf, static_cast<GstBufferCopyFlags>(GST_BUFFER_COPY_TIMESTAMPS | GST_BUFFER_COPY_FLAGS), 0, -1);
-  if (gap) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
-  else if (image) at_buffer_add_image_joints_meta(out, (*self->trajectory)->camera(), *image);
+  if (!pose.found) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
   gst_buffer_unref(buf);
   record_latency(self, started);
   return gst_pad_push(self->srcpad, out);
 }
 
 static gboolean at_pose_estimate_src_query(GstPad* pad, GstObject* parent, GstQuery* query) {
-  if (GST_QUERY_TYPE(query) == GST_QUERY_LATENCY) return AT_POSE_ESTIMATE(parent)->latency->answer(pad, parent, query);
+  auto* self = AT_POSE_ESTIMATE(parent);
+  if (GST_QUERY_TYPE(query) == GST_QUERY_LATENCY) {
+    // World frames wait for the trajectory's lag on top of the work.
+    const bool lagged = self->skeleton_out && self->out->space == at::SkeletonSpace::World && self->settings->trajectory;
+    return self->latency->answer(pad, parent, query, lagged ? self->settings->trajectory_lag_ms * GST_MSECOND : 0);
+  }
   return gst_pad_query_default(pad, parent, query);
 }
 
@@ -378,9 +434,11 @@ static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstE
       reset_temporal_state(self, "flush-stop");
       return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_SEGMENT:
+      drain_trajectory(self);  // the last segment's frames before the new one
       reset_temporal_state(self, "segment");
       return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_EOS: {
+      drain_trajectory(self);
       GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person, %" G_GUINT64_FORMAT
                       " with left and right swapped back, %d detections", self->frames, self->without_person, self->swaps,
                       *self->tracker ? (*self->tracker)->detections() : *self->people ? (*self->people)->detections() : 0);
@@ -461,6 +519,7 @@ static void at_pose_estimate_set_property(GObject* object, guint id, const GValu
     case PROP_CAMERA: s.camera = g_value_get_string(value) ? g_value_get_string(value) : ""; break;
     case PROP_CALIBRATION_UP: s.calibration_z_up = g_value_get_enum(value) == 1; break;
     case PROP_FOV: s.fov = g_value_get_double(value); break;
+    case PROP_TRAJECTORY_LAG: s.trajectory_lag_ms = g_value_get_uint(value); break;
     case PROP_PERSON: {
       const char* text = g_value_get_string(value);
       try {
@@ -494,6 +553,7 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
     case PROP_CAMERA: g_value_set_string(value, s.camera.c_str()); break;
     case PROP_CALIBRATION_UP: g_value_set_enum(value, s.calibration_z_up ? 1 : 0); break;
     case PROP_FOV: g_value_set_double(value, s.fov); break;
+    case PROP_TRAJECTORY_LAG: g_value_set_uint(value, s.trajectory_lag_ms); break;
     case PROP_PERSON: g_value_set_string(value, s.person.c_str()); break;
     case PROP_MAX_PEOPLE: g_value_set_int(value, s.max_people); break;
     case PROP_SPLIT_DETECTION: g_value_set_boolean(value, s.split_detection); break;
@@ -507,6 +567,7 @@ static void at_pose_estimate_finalize(GObject* object) {
   delete self->people;
   delete self->matter;
   delete self->trajectory;
+  delete self->held;
   delete self->left_right;
   delete self->legs;
   delete self->calibrated;
@@ -571,6 +632,12 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
       g_param_spec_double("fov", "Field of view",
                           "Diagonal field of view of an uncalibrated camera, degrees (default: a phone's main camera, "
                           "26 mm equivalent)", 10.0, 170.0, at::kDefaultDiagonalFovDegrees, flags));
+  g_object_class_install_property(gobject_class, PROP_TRAJECTORY_LAG,
+      g_param_spec_uint("trajectory-lag", "Trajectory lag",
+                        "Milliseconds a world frame is held so that the body's path is smoothed with the frames after it "
+                        "as well as before (the depth's noise and the pops where a foot lands averaged out; reported in "
+                        "the LATENCY query); 0: each frame at once, from the frames before it only",
+                        0, 1000, 100, flags));
   g_object_class_install_property(gobject_class, PROP_PERSON,
       g_param_spec_string("person", "Person",
                           "Whom the skeleton stream follows among the people tracked: largest (the tallest over the first "
@@ -618,7 +685,8 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   self->people = new std::unique_ptr<at::PeopleTracker>();
   self->matter = new std::unique_ptr<at::PersonMatter>();
   self->chosen = 0;
-  self->trajectory = new std::unique_ptr<at::MonocularTrajectory>();
+  self->trajectory = new std::unique_ptr<at::FixedLagTrajectory>();
+  self->held = new std::deque<AtHeldFrame>();
   self->left_right = new at::LeftRightGuard();
   self->legs = new at::LegSwapGuard();
   self->calibrated = new std::unique_ptr<at::Camera>();

@@ -3,6 +3,7 @@
 #include <gst/gst.h>
 #include <gst/video/video.h>
 
+#include <deque>
 #include <memory>
 #include <string>
 
@@ -41,6 +42,16 @@ struct AtPoseEstimateSettings {
   std::string person = "largest";  // whom the skeleton stream follows (at::PersonChoice)
   int max_people = 4;              // tracked at once
   bool split_detection = false;    // a detection frame does not also run the landmark model
+  guint trajectory_lag_ms = 100;   // world frames held this long, their path smoothed with the frames after
+};
+
+/* A frame held while the trajectory's lag passes: what its output buffer needs. */
+struct AtHeldFrame {
+  GstClockTime pts, dts, duration;
+  guint64 offset, offset_end;
+  guint flags;
+  at::PoseLandmarks pose;  // without its mask
+  guint64 frame;
 };
 
 struct _GstPoseEstimate {
@@ -54,7 +65,8 @@ struct _GstPoseEstimate {
   int chosen;                                          // the identity the last frame followed
   at::LeftRightGuard* left_right;                      // the chosen person's left and right kept apart
   at::LegSwapGuard* legs;                              // ... and the feet
-  std::unique_ptr<at::MonocularTrajectory>* trajectory;  // made when the video's size is known
+  std::unique_ptr<at::FixedLagTrajectory>* trajectory;  // made when the video's size is known
+  std::deque<AtHeldFrame>* held;                        // frames in the trajectory's lag, oldest first
   std::unique_ptr<at::Camera>* calibrated;               // the calibration's camera, read at start
   GstVideoInfo video;
   gboolean skeleton_out;      // negotiated: a skeleton stream instead of the video

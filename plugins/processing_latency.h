@@ -42,13 +42,13 @@ class ProcessingLatency {
     reported_.store(0);
   }
   // Answers a LATENCY query on `srcpad`: upstream's latency (asked through the default handler)
-  // plus this element's.
-  gboolean answer(GstPad* srcpad, GstObject* parent, GstQuery* query) const {
+  // plus this element's, plus `held` (frames an element keeps back on purpose, a look-ahead).
+  gboolean answer(GstPad* srcpad, GstObject* parent, GstQuery* query, GstClockTime held = 0) const {
     if (!gst_pad_query_default(srcpad, parent, query)) return FALSE;
     gboolean live = FALSE;
     GstClockTime min = 0, max = GST_CLOCK_TIME_NONE;
     gst_query_parse_latency(query, &live, &min, &max);
-    const GstClockTime own = reported();
+    const GstClockTime own = reported() + held;
     gst_query_set_latency(query, live, min + own, GST_CLOCK_TIME_IS_VALID(max) ? max + own : max);
     return TRUE;
   }

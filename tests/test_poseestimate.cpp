@@ -95,6 +95,41 @@ TEST(PoseEstimate, WorldSkeletonStandsUpAndEmptyFramesAreGaps) {
   gst_harness_teardown(h);
 }
 
+TEST(PoseEstimate, WorldFramesComeOutTheLagLaterInOrderAndTheLatencySaysSo) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  const cv::Mat rgb = skierRgb();
+  GstHarness* h = gst_harness_new("poseestimate");
+  g_object_set(h->element, "trajectory-lag", 100u, nullptr);
+  gst_harness_set_sink_caps_str(h, "application/x-skeleton,layout=blazepose-33");
+  gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
+  // 30 frames/s: frame 0 waits until frame 3 (100 ms later) is in.
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, i)), GST_FLOW_OK);
+  EXPECT_EQ(gst_harness_buffers_received(h), 0u) << "frames given before the lag passed";
+  for (int i = 3; i < 6; ++i) ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, i)), GST_FLOW_OK);
+  EXPECT_EQ(gst_harness_buffers_received(h), 3u);
+  EXPECT_GE(gst_harness_query_latency(h), 100 * GST_MSECOND) << "the lag is not in the LATENCY answer";
+  // The end of the stream gives what was held: every frame once, in order, with its own time.
+  ASSERT_TRUE(gst_harness_push_event(h, gst_event_new_eos()));
+  ASSERT_EQ(gst_harness_buffers_received(h), 6u);
+  for (int i = 0; i < 6; ++i) {
+    GstBuffer* b = gst_harness_pull(h);
+    EXPECT_EQ(GST_BUFFER_PTS(b), static_cast<GstClockTime>(i * GST_SECOND / 30));
+    EXPECT_FALSE(GST_BUFFER_FLAG_IS_SET(b, GST_BUFFER_FLAG_GAP));
+    gst_buffer_unref(b);
+  }
+  gst_harness_teardown(h);
+
+  // trajectory-lag=0: each frame at once.
+  h = gst_harness_new("poseestimate");
+  g_object_set(h->element, "trajectory-lag", 0u, nullptr);
+  gst_harness_set_sink_caps_str(h, "application/x-skeleton,layout=blazepose-33");
+  gst_harness_set_src_caps_str(h, videoCaps(rgb).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, 0)), GST_FLOW_OK);
+  EXPECT_EQ(gst_harness_buffers_received(h), 1u);
+  gst_harness_teardown(h);
+}
+
 TEST(PoseEstimate, VideoPassesThroughWithThePoseMeta) {
   NEED_POSE_MODELS();
   AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");

@@ -270,6 +270,69 @@ TEST(MonocularTrajectory, ThePlantedFootStaysWhereTheRayMeetsTheFloorAndTheBodyG
   EXPECT_NEAR(trajectory.floorLevel(), 0.0, 1e-9);
 }
 
+TEST(FixedLagTrajectory, GivesEveryFrameOnceTheLagLaterShakingLessAndNotBehind) {
+  // The balance of the test above, its landmarks shaking by 2 cm, a frame without the person in
+  // the middle: the same frames through the causal trajectory and through a 0.1 s lag.
+  const Camera c = levelCamera();
+  std::mt19937 rng(5);
+  std::vector<PoseLandmarks> poses;
+  std::vector<Eigen::Vector3d> truePelvis;
+  for (int f = 0; f < 240; ++f) {
+    std::array<Eigen::Vector3d, kBlazePoseLandmarks> truth;
+    poses.push_back(balancing(c, f / 60.0, 0.92, 0.02, rng, &truth));
+    truePelvis.push_back((truth[kLeftHip] + truth[kRightHip]) / 2);
+  }
+  poses[150].found = false;
+  MonocularTrajectory causal(c, true);
+  FixedLagTrajectory lagged(c, true, 0.1);
+  std::vector<FixedLagTrajectory::Frame> out;
+  std::vector<std::optional<Eigen::Vector3d>> now;
+  for (int f = 0; f < 240; ++f) {
+    const auto world = poses[f].found ? causal.process(poses[f], f / 60.0) : std::nullopt;
+    now.push_back(world ? std::optional<Eigen::Vector3d>(((*world)[kLeftHip] + (*world)[kRightHip]) / 2) : std::nullopt);
+    const auto ready = lagged.process(poses[f], f / 60.0);
+    if (f < 5) EXPECT_TRUE(ready.empty()) << "frame " << f << ": given before the lag passed";
+    out.insert(out.end(), ready.begin(), ready.end());
+  }
+  const auto rest = lagged.flush();
+  out.insert(out.end(), rest.begin(), rest.end());
+  ASSERT_EQ(out.size(), 240u) << "one out for each in";
+  for (int f = 0; f < 240; ++f) {
+    EXPECT_DOUBLE_EQ(out[f].seconds, f / 60.0);
+    EXPECT_EQ(out[f].joints.has_value(), f != 150) << "frame " << f;
+  }
+  // From the second second on (the floor and the size settled), away from the gap.
+  const auto pelvisAt = [&](int f) { return ((*out[f].joints)[kLeftHip] + (*out[f].joints)[kRightHip]) / 2; };
+  std::vector<double> accelCausal, accelLagged, errorCausal, errorLagged, slide;
+  for (int f = 61; f + 1 < 240; ++f) {
+    if (std::abs(f - 150) <= 8) continue;
+    accelCausal.push_back((*now[f + 1] - 2 * *now[f] + *now[f - 1]).norm());
+    accelLagged.push_back((pelvisAt(f + 1) - 2 * pelvisAt(f) + pelvisAt(f - 1)).norm());
+    errorCausal.push_back((*now[f] - truePelvis[f]).norm());
+    errorLagged.push_back((pelvisAt(f) - truePelvis[f]).norm());
+    slide.push_back(((*out[f].joints)[27] - (*out[f - 1].joints)[27]).norm());
+  }
+  EXPECT_LT(percentile(accelLagged, 0.95), 0.5 * percentile(accelCausal, 0.95))
+      << percentile(accelLagged, 0.95) << " against " << percentile(accelCausal, 0.95) << " m/frame^2";
+  EXPECT_LT(median(errorLagged), median(errorCausal) + 0.005) << "the smoothed body is further from the truth";
+  EXPECT_LT(percentile(slide, 0.9), 0.002) << "the planted ankle slides " << percentile(slide, 0.9) << " m a frame";
+}
+
+TEST(FixedLagTrajectory, WithoutALagItIsTheCausalTrajectory) {
+  const Camera c = levelCamera();
+  std::mt19937 a(3), b(3);
+  MonocularTrajectory causal(c, true);
+  FixedLagTrajectory lagged(c, true, 0.0);
+  for (int f = 0; f < 60; ++f) {
+    const auto want = causal.process(balancing(c, f / 60.0, 1.0, 0.01, a), f / 60.0);
+    const auto got = lagged.process(balancing(c, f / 60.0, 1.0, 0.01, b), f / 60.0);
+    ASSERT_EQ(got.size(), 1u);
+    ASSERT_TRUE(want && got[0].joints);
+    EXPECT_LT(((*want)[0] - (*got[0].joints)[0]).norm(), 1e-12);
+  }
+  EXPECT_THROW(FixedLagTrajectory(c, true, -0.1), std::invalid_argument);
+}
+
 TEST(MonocularTrajectory, APlatformRaisesTheFloorUnderTheFeet) {
   // Two seconds of the balance on the floor, then two on a box 0.3 m high: the feet stand on the
   // box, not sunk into the calibration's floor, and the body keeps its size.

@@ -364,8 +364,9 @@ int cmdLive(int argc, char** argv) {
     line = "v4l2src name=input device=" + inQuotes(sourceName) + " ! decodebin" + fit;
   }
   // One person tracked: one model run a frame, the landmarks while he is followed, else the
-  // detector (whom it finds is posed from the next frame).
-  line += leakyQueue("posequeue", 1) + " ! poseestimate name=pose max-people=1 split-detection=true model=" + model;
+  // detector (whom it finds is posed from the next frame). Each frame at once: the trajectory's
+  // lag (100 ms offline) would take live past its 200 ms.
+  line += leakyQueue("posequeue", 1) + " ! poseestimate name=pose max-people=1 split-detection=true trajectory-lag=0 model=" + model;
   if (a.flag("--person")) line += " person=" + inQuotes(a.get("--person"));
   line += " ! skelretarget target=" + inQuotes(target) + " ! smplposegen target=" + inQuotes(target) +
           leakyQueue("renderqueue", 1) + " ! smplrender name=render target=" + inQuotes(target) +

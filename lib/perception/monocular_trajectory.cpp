@@ -464,6 +464,26 @@ void MonocularTrajectory::reset() {
 
 std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTrajectory::process(const PoseLandmarks& pose,
                                                                                              double seconds) {
+  std::optional<Placement> placed = place(pose, seconds);
+  if (!placed) return std::nullopt;
+  return lock(*placed);
+}
+
+std::array<Eigen::Vector3d, kBlazePoseLandmarks> MonocularTrajectory::lock(const Placement& placed) {
+  static const JointLayout& layout = jointLayout("blazepose-33");
+  Skeleton world(layout);
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    world.position[i] = placed.joints[i];
+    world.confidence[i] = 1;
+  }
+  // Planted feet stay where they landed.
+  lock_.apply(world, placed.contacts);
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> out;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) out[i] = world.position[i];
+  return out;
+}
+
+std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const PoseLandmarks& pose, double seconds) {
   const PlacedLandmarks raw = placeInCamera(pose, camera_.K);
   if (!raw.found) {
     depth_.reset();
@@ -548,24 +568,148 @@ std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTraject
     shownAt_ = seconds;
     c = shownFloor_.cameraOver(camera_.width, camera_.height, camera_.K);
   }
-  static const JointLayout& layout = jointLayout("blazepose-33");
-  Skeleton world(layout);
+  Placement out;
   const Eigen::Matrix3d toWorld = c.R.transpose();
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
-    world.position[i] = toWorld * (p.joints[i] - c.t);
-    world.confidence[i] = 1;
-  }
-  // Planted feet stay where they landed.
-  FootContacts contacts;
-  contacts.planted = {feet[0].planted, feet[1].planted};
-  lock_.apply(world, contacts);
-  std::array<Eigen::Vector3d, kBlazePoseLandmarks> out;
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) out[i] = world.position[i];
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) out.joints[i] = toWorld * (p.joints[i] - c.t);
+  out.contacts.planted = {feet[0].planted, feet[1].planted};
+  out.camera = c;
   return out;
 }
 
 Camera MonocularTrajectory::camera() const {
   return calibrated_ ? camera_ : shownFloor_.cameraOver(camera_.width, camera_.height, camera_.K);
+}
+
+namespace {
+constexpr double kTimeSlack = 1e-6;  // s: timestamps in nanoseconds round
+constexpr double kRunBreak = 0.5;    // s: frames further apart are not smoothed together
+constexpr int kLeftHip = 23, kRightHip = 24;  // BlazePose's
+// s: a Gaussian of this sigma halves the power at 6 Hz, the low-pass cutoff biomechanics uses
+// for human movement's markers (Winter, Biomechanics and Motor Control of Human Movement).
+constexpr double kPoseSigma = 0.022;
+
+FootContactOptions landmarkLock() {
+  FootContactOptions o;
+  o.stretch = true;  // a landmark stream: the foot stays, whatever the shin's length
+  return o;
+}
+
+Eigen::Vector3d pelvisOf(const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& joints) {
+  return (joints[kLeftHip] + joints[kRightHip]) / 2;
+}
+}  // namespace
+
+FixedLagTrajectory::FixedLagTrajectory(const Camera& camera, bool calibrated, double lag)
+    : trajectory_(camera, calibrated), lag_(lag), lock_(jointLayout("blazepose-33"), landmarkLock()) {
+  if (!(lag >= 0 && lag <= 2.0)) throw std::invalid_argument("the trajectory's lag must be 0..2 s");
+}
+
+std::vector<FixedLagTrajectory::Frame> FixedLagTrajectory::process(const PoseLandmarks& pose, double seconds) {
+  if (lag_ <= 0) {
+    Frame f;
+    f.seconds = seconds;
+    if (pose.found) f.joints = trajectory_.process(pose, seconds);
+    f.camera = trajectory_.camera();
+    return {f};
+  }
+  std::optional<MonocularTrajectory::Placement> placed;
+  if (pose.found) placed = trajectory_.place(pose, seconds);
+  // A placed frame continues the run of the placed frame before it; anything else starts one.
+  const bool continues = placed && !held_.empty() && held_.back().placed && held_.back().run == run_ &&
+                         seconds > held_.back().seconds && seconds - held_.back().seconds <= kRunBreak;
+  if (!continues) ++run_;
+  held_.push_back({seconds, std::move(placed), run_});
+  if (!held_.back().placed) ++run_;  // a gap is a run of its own
+  std::vector<Frame> ready;
+  for (std::size_t i = 0; i < held_.size(); ++i) {
+    if (held_[i].out) continue;
+    const Held& h = held_[i];
+    const Held& last = held_.back();
+    const bool done = !h.placed || last.run != h.run || last.seconds >= h.seconds + lag_ - kTimeSlack;
+    if (!done) break;  // in order: the frames after it wait too
+    ready.push_back(emit(i));
+  }
+  prune();
+  return ready;
+}
+
+std::vector<FixedLagTrajectory::Frame> FixedLagTrajectory::flush() {
+  std::vector<Frame> ready;
+  for (std::size_t i = 0; i < held_.size(); ++i)
+    if (!held_[i].out) ready.push_back(emit(i));
+  held_.clear();
+  ++run_;
+  return ready;
+}
+
+void FixedLagTrajectory::reset() {
+  held_.clear();
+  trajectory_.reset();
+  ++run_;
+}
+
+FixedLagTrajectory::Frame FixedLagTrajectory::emit(std::size_t c) {
+  Held& h = held_[c];
+  h.out = true;
+  Frame f;
+  f.seconds = h.seconds;
+  if (!h.placed) {
+    f.camera = trajectory_.camera();
+    return f;
+  }
+  f.camera = h.placed->camera;
+  // As many frames after as before, each within the lag: a symmetric window has no lag of its own.
+  const auto within = [&](std::size_t i) {
+    return held_[i].run == h.run && held_[i].placed && std::abs(held_[i].seconds - h.seconds) <= lag_ + kTimeSlack;
+  };
+  std::size_t reach = 0;
+  while (reach < c && c + reach + 1 < held_.size() && within(c - reach - 1) && within(c + reach + 1)) ++reach;
+  // The path (the pelvis) over the whole window; the pose about it (each joint's offset from the
+  // pelvis) over human movement's band, as motion capture filters its markers.
+  const double pathSigma = lag_ / 2, poseSigma = std::min(lag_ / 2, kPoseSigma);
+  Eigen::Vector3d path = Eigen::Vector3d::Zero();
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> pose;
+  pose.fill(Eigen::Vector3d::Zero());
+  double pathWeights = 0, poseWeights = 0;
+  for (std::size_t i = c - reach; i <= c + reach; ++i) {
+    const double dt = held_[i].seconds - h.seconds;
+    const double wPath = std::exp(-0.5 * dt * dt / (pathSigma * pathSigma));
+    const double wPose = std::exp(-0.5 * dt * dt / (poseSigma * poseSigma));
+    const auto& joints = held_[i].placed->joints;
+    const Eigen::Vector3d pelvis = pelvisOf(joints);
+    path += wPath * pelvis;
+    for (int j = 0; j < kBlazePoseLandmarks; ++j) pose[j] += wPose * (joints[j] - pelvis);
+    pathWeights += wPath, poseWeights += wPose;
+  }
+  static const JointLayout& layout = jointLayout("blazepose-33");
+  Skeleton world(layout);
+  for (int j = 0; j < kBlazePoseLandmarks; ++j) {
+    world.position[j] = path / pathWeights + pose[j] / poseWeights;
+    world.confidence[j] = 1;
+  }
+  // A new run (after a gap, a jump in time): the feet held in the last one are not held in this one.
+  if (h.run != lockRun_) lock_.reset(), lockRun_ = h.run;
+  lock_.apply(world, h.placed->contacts);
+  f.joints.emplace();
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) (*f.joints)[i] = world.position[i];
+  return f;
+}
+
+void FixedLagTrajectory::prune() {
+  // The frames given keep only what the next one to give needs as its past: its run, within the lag.
+  std::size_t next = 0;
+  while (next < held_.size() && held_[next].out) ++next;
+  if (next == held_.size()) {
+    // Everything given: the last frame's run may go on, so its frames within the lag stay.
+    while (!held_.empty() && (held_.front().run != held_.back().run ||
+                              held_.front().seconds < held_.back().seconds - lag_ - kTimeSlack))
+      held_.pop_front();
+    return;
+  }
+  const Held& n = held_[next];
+  std::size_t drop = 0;
+  while (drop < next && (held_[drop].run != n.run || held_[drop].seconds < n.seconds - lag_ - kTimeSlack)) ++drop;
+  held_.erase(held_.begin(), held_.begin() + drop);
 }
 
 }  // namespace at

@@ -277,8 +277,18 @@ class MonocularTrajectory {
  public:
   // `camera`: the intrinsics (and, when `calibrated`, the extrinsics) of the video's camera.
   MonocularTrajectory(const Camera& camera, bool calibrated);
-  // Nothing when the person cannot be placed (too few visible joints).
+  // Nothing when the person cannot be placed (too few visible joints). place() then lock().
   std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> process(const PoseLandmarks& pose, double seconds);
+  // The two halves of process(), for a caller that moves the body in between (FixedLagTrajectory):
+  // the world joints before the planted feet are held, with the contacts and the camera of the frame;
+  struct Placement {
+    std::array<Eigen::Vector3d, kBlazePoseLandmarks> joints;
+    FootContacts contacts;
+    Camera camera;
+  };
+  std::optional<Placement> place(const PoseLandmarks& pose, double seconds);
+  // ... and the planted feet held where they landed (frames in order).
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> lock(const Placement& placed);
   void reset();
   // The camera as placed in the output world now (calibrated: as given).
   Camera camera() const;
@@ -309,6 +319,51 @@ class MonocularTrajectory {
   double anchoredLevel_ = 0;
   bool everPlanted_ = false;
   double placedSeconds_ = 0, lastPlaced_ = -1;
+};
+
+// MonocularTrajectory with a fixed lag: each frame comes out `lag` seconds of video later, moved
+// to where the frames around it, before and after, say the body was. Over the frames within `lag`
+// on both sides (as many after as before, so a steady walk is not drawn back, and a run's first
+// and last frames stay where they were), Gaussian-weighted: the body's path (the pelvis) with
+// sigma lag/2, as a body's mass moves smoothly; the pose about the pelvis with sigma 22 ms (at
+// most lag/2), which halves the power at 6 Hz, the low-pass biomechanics uses for human movement,
+// so that a dancer's hands keep their speed. Then the planted feet are held. A causal filter must
+// choose between a late body and a shaking one; with the frames after it the depth's noise, the
+// pops where a foot lands or lifts, and the landmarks' jitter average out.
+// lag = 0: process() as MonocularTrajectory's, at once.
+// Frames without the person (or unplaceable) end a run of frames smoothed together.
+class FixedLagTrajectory {
+ public:
+  FixedLagTrajectory(const Camera& camera, bool calibrated, double lag);
+  struct Frame {
+    double seconds = 0;
+    std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> joints;  // nothing: a gap
+    Camera camera;  // the camera as placed in the output world at that frame
+  };
+  // Every frame in order, with the person or not (pose.found false): the frames that are ready
+  // now, oldest first; one out for each in, `lag` later.
+  std::vector<Frame> process(const PoseLandmarks& pose, double seconds);
+  // The frames held (the end of the stream, or of this person), smoothed with what there is.
+  std::vector<Frame> flush();
+  // Drops what is held and starts afresh (a seek, another person).
+  void reset();
+  double lag() const { return lag_; }
+  const MonocularTrajectory& trajectory() const { return trajectory_; }
+
+ private:
+  struct Held {
+    double seconds;
+    std::optional<MonocularTrajectory::Placement> placed;
+    int run;
+    bool out = false;  // given already: kept as the past of the frames after it
+  };
+  Frame emit(std::size_t index);
+  void prune();
+  MonocularTrajectory trajectory_;
+  double lag_;
+  FootLock lock_;  // applied as the frames are given, in their order
+  std::deque<Held> held_;
+  int run_ = 0, lockRun_ = -1;  // the run being given, and the one the lock holds feet for
 };
 
 }  // namespace at
