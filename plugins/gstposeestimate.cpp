@@ -16,7 +16,8 @@
  * floor is fitted to the feet where they rest (settling over the first second or so; the origin
  * is on the floor under the camera, which looks towards -Z). Each placed frame carries an
  * AtImageJointsMeta (imagejointsmeta.h): its joints in the video's pixels and the camera in that
- * world, for smplposegen's image-joint term. trajectory=false gives hips-centred skeletons.
+ * world, for smplposegen's image-joint term, and an AtFootContactsMeta (footcontactsmeta.h): the
+ * feet it saw planted, which skelretarget holds. trajectory=false gives hips-centred skeletons.
  * World frames come out trajectory-lag (100 ms) later, smoothed with the frames after them as
  * well as before (at::FixedLagTrajectory): the same frames, in order, with their own timestamps;
  * the lag is in the LATENCY answer, and the end of the stream, a new segment, a discont or another
@@ -40,6 +41,7 @@
 
 #include "perception/pose_skeleton.h"
 #include "target/calibration.h"
+#include "footcontactsmeta.h"
 #include "imagejointsmeta.h"
 #include "posemeta.h"
 #include "videoframe.h"
@@ -147,7 +149,10 @@ static GstFlowReturn push_trajectory_frames(GstPoseEstimate* self, const std::ve
     // As gst_buffer_copy_into copies flags: all but TAG_MEMORY, which is about the buffer's own memory.
     GST_BUFFER_FLAGS(out) = (h.flags & ~GST_BUFFER_FLAG_TAG_MEMORY) | (GST_BUFFER_FLAGS(out) & GST_BUFFER_FLAG_TAG_MEMORY);
     if (!f.joints) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_GAP);
-    else at_buffer_add_image_joints_meta(out, f.camera, *image);
+    else {
+      at_buffer_add_image_joints_meta(out, f.camera, *image);
+      at_buffer_add_foot_contacts_meta(out, f.contacts);
+    }
     ret = gst_pad_push(self->srcpad, out);
   }
   return ret;

@@ -4,8 +4,9 @@
  * Retargets a skeleton stream onto a target body, as in the paper's "Action Transfer": every
  * frame keeps the source's bone directions and takes the target's bone lengths, rebuilt from the
  * root (the left foot by default). The midpoint of the feet follows the source's trajectory,
- * scaled by the leg-length ratio so strides fit the new body. Planted feet are detected (low and
- * slow) and locked so they do not skate. The camera of an AtImageJointsMeta (poseestimate's
+ * scaled by the leg-length ratio so strides fit the new body. Planted feet are locked so they do
+ * not skate: those the source says (an AtFootContactsMeta, poseestimate's), else those detected
+ * on the retargeted ankles (low and slow). The camera of an AtImageJointsMeta (poseestimate's
  * image joints) stays where the source's own place is kept (trajectory=keep, start-position
  * empty); otherwise it moves with the body as a whole, so the image joints stay where it projects.
  *
@@ -26,6 +27,7 @@
 #include "render/body_framing.h"
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "footcontactsmeta.h"
 #include "imagejointsmeta.h"
 #include "target/target_profile.h"
 #include "motion/motion_stream.h"
@@ -259,7 +261,11 @@ static GstFlowReturn at_skel_retarget_transform_ip(GstBaseTransform* trans, GstB
                     : GST_BUFFER_DURATION_IS_VALID(buf) ? GST_BUFFER_DURATION(buf) / 1e9
                                                         : 1.0 / 30.0;
   const bool noPerson = source.empty();
-  at::Skeleton out = (*self->retargeter)->process(source, dt);
+  // The source's own contacts where it says them (poseestimate's, from the image and the world).
+  const AtFootContactsMeta* said = at_buffer_get_foot_contacts_meta(buf);
+  std::optional<at::FootContacts> planted;
+  if (said) planted = at::FootContacts{{said->planted[0] != FALSE, said->planted[1] != FALSE}};
+  at::Skeleton out = (*self->retargeter)->process(source, dt, planted ? &*planted : nullptr);
   if (out.empty() && !noPerson)
     GST_DEBUG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": no ankles, passed on as no person", self->frames);
   if (out.empty()) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_GAP);

@@ -9,6 +9,7 @@ plugin_sources = files(
   'gstsmplrender.cpp',
   'posemeta.cpp',
   'imagejointsmeta.cpp',
+  'footcontactsmeta.cpp',
   'gstposeestimate.cpp',
   'gstskeletonoverlay.cpp',
   'gstuvtexturefuse.cpp',

@@ -15,6 +15,7 @@
 #include "bodyposestream.h"
 #include "fit/pose_fitter.h"
 #include "fit/pose_prior.h"
+#include "footcontactsmeta.h"
 #include "imagejointsmeta.h"
 #include "motion/json_skeleton.h"
 #include "skeleton/retarget.h"
@@ -543,6 +544,29 @@ TEST_F(SkelRetargetHarness, TheImageJointsCameraMovesWithTheBody) {
   EXPECT_LT((m->camera->t - c.t).norm() + (m->camera->R - c.R).norm(), 1e-12);
   gst_buffer_unref(out);
   gst_harness_teardown(keep);
+}
+
+// The feet a source says planted (poseestimate's AtFootContactsMeta) are the ones held: a second
+// of the walk with the left foot said planted throughout keeps that ankle where it was.
+TEST_F(SkelRetargetHarness, TheSourcesFootContactsAreHeld) {
+  const auto run = [&](bool said) {
+    GstHarness* h = gst_harness_new_parse("skelretarget start-position=0,0");
+    gst_harness_set_src_caps_str(h, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+    std::vector<Eigen::Vector3d> ankles;
+    for (int k = 100; k < 220; ++k) {
+      GstBuffer* b = at_skeleton_buffer_new(seq_.frames[k]);
+      GST_BUFFER_PTS(b) = gst_util_uint64_scale(k, GST_SECOND, 120);
+      if (said) at_buffer_add_foot_contacts_meta(b, FootContacts{{true, false}});
+      EXPECT_EQ(gst_harness_push(h, b), GST_FLOW_OK);
+      GstBuffer* out = gst_harness_pull(h);
+      ankles.push_back(skeletonOf(out, "smpl-24").position[jointLayout("smpl-24").indexOf("left_ankle")]);
+      gst_buffer_unref(out);
+    }
+    gst_harness_teardown(h);
+    return (ankles.back() - ankles.front()).norm();
+  };
+  EXPECT_GT(run(false), 0.1) << "the walk's left foot swings in this second";
+  EXPECT_LT(run(true), 0.01);
 }
 
 TEST(Pipeline, MocapToBodyPosesJson) {

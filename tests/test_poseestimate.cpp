@@ -15,6 +15,8 @@
 
 #include "coco_pck.h"
 #include "gst_helpers.h"
+#include "footcontactsmeta.h"
+#include "imagejointsmeta.h"
 #include "plugin.h"
 #include "posemeta.h"
 #include "skeleton/layout.h"
@@ -116,6 +118,8 @@ TEST(PoseEstimate, WorldFramesComeOutTheLagLaterInOrderAndTheLatencySaysSo) {
     GstBuffer* b = gst_harness_pull(h);
     EXPECT_EQ(GST_BUFFER_PTS(b), static_cast<GstClockTime>(i * GST_SECOND / 30));
     EXPECT_FALSE(GST_BUFFER_FLAG_IS_SET(b, GST_BUFFER_FLAG_GAP));
+    EXPECT_NE(at_buffer_get_image_joints_meta(b), nullptr);
+    EXPECT_NE(at_buffer_get_foot_contacts_meta(b), nullptr) << "the feet it saw planted, for skelretarget";
     gst_buffer_unref(b);
   }
   gst_harness_teardown(h);

@@ -143,9 +143,9 @@ TEST(Retarget, ResetStartsTheTrajectoryAgain) {
 }
 
 // A planted foot whose source slides slowly: the lock holds it still, and lets it go when lifted.
-TEST(Retarget, PlantedFootStaysStillUnderTheLock) {
-  const JointLayout& l = jointLayout("h36m-17");
-  Skeleton base(l);
+// A person standing, h36m-17, metres, Y up.
+Skeleton standingH36m() {
+  Skeleton base(jointLayout("h36m-17"));
   const double pos[17][3] = {{0, 0.95, 0},   {-0.1, 0.9, 0}, {-0.1, 0.5, 0.02}, {-0.1, 0.08, 0}, {0.1, 0.9, 0},
                              {0.1, 0.5, 0.02}, {0.1, 0.08, 0}, {0, 1.2, 0},      {0, 1.45, 0},    {0, 1.55, 0.05},
                              {0, 1.7, 0},    {0.2, 1.45, 0}, {0.3, 1.2, 0},     {0.35, 0.95, 0}, {-0.2, 1.45, 0},
@@ -154,6 +154,41 @@ TEST(Retarget, PlantedFootStaysStillUnderTheLock) {
     base.position[j] = Eigen::Vector3d(pos[j][0], pos[j][1], pos[j][2]);
     base.confidence[j] = 1.0;
   }
+  return base;
+}
+
+TEST(Retarget, TheSourcesOwnContactsAreHeldInsteadOfTheDetectedOnes) {
+  // A video's left ankle shakes 2 cm to each side frame by frame (0.6 m/s at 30 frames/s: too fast
+  // for contacts detected on the ankles), but the source, which saw the foot planted in the image,
+  // says it is planted until frame 40.
+  const JointLayout& l = jointLayout("h36m-17");
+  const Skeleton base = standingH36m();
+  const int lAnkle = l.indexOf("LFoot");
+  Retargeter detected(measureBoneLengths(base)), told(measureBoneLengths(base));
+  std::vector<Eigen::Vector3d> free, held;
+  for (int f = 0; f < 60; ++f) {
+    Skeleton s = base;
+    s.position[lAnkle].x() += f % 2 ? 0.02 : -0.02;
+    FootContacts planted;
+    planted.planted = {f < 40, false};
+    free.push_back(detected.process(s, 1.0 / 30).position[lAnkle]);
+    held.push_back(told.process(s, 1.0 / 30, &planted).position[lAnkle]);
+    EXPECT_EQ(told.contacts().planted[0], f < 40) << f;
+  }
+  EXPECT_FALSE(detected.contacts().planted[0]);
+  double shakeFree = 0, shakeHeld = 0;
+  for (int f = 6; f < 36; ++f) {
+    shakeFree = std::max(shakeFree, (free[f] - free[f - 1]).norm());
+    shakeHeld = std::max(shakeHeld, (held[f] - held[f - 1]).norm());
+  }
+  EXPECT_GT(shakeFree, 0.02) << "the detector held a shaking foot";
+  EXPECT_LT(shakeHeld, 0.001) << "the foot the source said planted moved";
+  EXPECT_LT((held[55] - free[55]).norm(), 1e-6) << "after the source's contact the ankle follows the source again";
+}
+
+TEST(Retarget, PlantedFootStaysStillUnderTheLock) {
+  const JointLayout& l = jointLayout("h36m-17");
+  const Skeleton base = standingH36m();
   const BoneLengths target = measureBoneLengths(base);
   const int lAnkle = l.indexOf("LFoot"), lKnee = l.indexOf("LKnee"), lHip = l.indexOf("LHip");
   auto frame = [&](int f) {

@@ -610,6 +610,7 @@ std::vector<FixedLagTrajectory::Frame> FixedLagTrajectory::process(const PoseLan
     f.seconds = seconds;
     if (pose.found) f.joints = trajectory_.process(pose, seconds);
     f.camera = trajectory_.camera();
+    if (f.joints) f.contacts.planted = {trajectory_.feet()[0].planted, trajectory_.feet()[1].planted};
     return {f};
   }
   std::optional<MonocularTrajectory::Placement> placed;
@@ -658,6 +659,7 @@ FixedLagTrajectory::Frame FixedLagTrajectory::emit(std::size_t c) {
     return f;
   }
   f.camera = h.placed->camera;
+  f.contacts = h.placed->contacts;
   // As many frames after as before, each within the lag: a symmetric window has no lag of its own.
   const auto within = [&](std::size_t i) {
     return held_[i].run == h.run && held_[i].placed && std::abs(held_[i].seconds - h.seconds) <= lag_ + kTimeSlack;

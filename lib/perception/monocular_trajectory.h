@@ -339,6 +339,7 @@ class FixedLagTrajectory {
     double seconds = 0;
     std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> joints;  // nothing: a gap
     Camera camera;  // the camera as placed in the output world at that frame
+    FootContacts contacts;  // the feet planted (held) in that frame
   };
   // Every frame in order, with the person or not (pose.found false): the frames that are ready
   // now, oldest first; one out for each in, `lag` later.

@@ -69,7 +69,7 @@ std::optional<double> Retargeter::facingYaw(const Skeleton& s) const {
   return std::atan2(front.x(), front.z());
 }
 
-Skeleton Retargeter::process(const Skeleton& source, double dt) {
+Skeleton Retargeter::process(const Skeleton& source, double dt, const FootContacts* planted) {
   if (source.layout != layout_) throw std::invalid_argument("source layout differs from the target's");
   const int n = layout_->size();
   Skeleton out(*layout_);
@@ -222,7 +222,7 @@ Skeleton Retargeter::process(const Skeleton& source, double dt) {
   }
   for (auto& p : out.position) p += shift;
 
-  contacts_ = detector_.update(out, dt);
+  contacts_ = planted ? *planted : detector_.update(out, dt);
   if (options_.footLock) lock_.apply(out, contacts_);
   return out;
 }

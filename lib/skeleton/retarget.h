@@ -77,8 +77,10 @@ class Retargeter {
   // Directions of the target's rest skeleton, for targetBranches (the lengths stay as given).
   void setTargetDirections(const Skeleton& target);
 
-  // Retargets the next frame of a stream (dt: seconds since the previous frame).
-  Skeleton process(const Skeleton& source, double dt);
+  // Retargets the next frame of a stream (dt: seconds since the previous frame). `planted`: the
+  // source's own contacts where it knows them (a video source decides them from the image and
+  // the world), held instead of those detected on the retargeted ankles.
+  Skeleton process(const Skeleton& source, double dt, const FootContacts* planted = nullptr);
   // Forgets all temporal state (trajectory origin, contacts, locks, smoothing).
   void reset();
 
