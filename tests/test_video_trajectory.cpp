@@ -374,6 +374,30 @@ TEST(MonocularTrajectory, FeetNeverSeenAreNeverPlanted) {
   EXPECT_EQ(trajectory.scale(), 1.0) << "no size from a floor no foot touched";
 }
 
+TEST(MonocularTrajectory, APlantedFootHiddenForAMomentStaysPlantedAndHeld) {
+  // The balance: the planted left foot's heel drops below the visibility threshold for one frame
+  // in every 20 (the other leg passing in front of it), and from frame 150 for good.
+  const Camera c = levelCamera();
+  std::mt19937 rng(9);
+  MonocularTrajectory trajectory(c, true);
+  std::vector<double> slide;
+  Eigen::Vector3d last = Eigen::Vector3d::Zero();
+  for (int f = 0; f < 180; ++f) {
+    PoseLandmarks p = balancing(c, f / 60.0, 1.0, 0.005, rng);
+    const bool hidden = (f > 60 && f % 20 == 0) || f >= 150;
+    if (hidden) p.visibility[29] = 0.1;  // the left heel
+    const auto world = trajectory.process(p, f / 60.0);
+    ASSERT_TRUE(world);
+    if (f > 60 && f < 150) {
+      EXPECT_TRUE(trajectory.feet()[0].planted) << "frame " << f << ": a moment hidden ended the contact";
+      slide.push_back(((*world)[27] - last).norm());
+    }
+    last = (*world)[27];
+  }
+  EXPECT_LT(*std::max_element(slide.begin(), slide.end()), 0.002) << "the held ankle jumped";
+  EXPECT_FALSE(trajectory.feet()[0].planted) << "hidden for 0.5 s: no longer taken as planted";
+}
+
 TEST(RayDepthFilter, RejectsAJumpNoBodyMakesAndFollowsOneThatStays) {
   RayDepthFilter filter;
   const Eigen::Vector3d at(0.2, 0.3, 4.0);

@@ -281,6 +281,7 @@ void PlantedFeet::reset() {
   history_.clear();
   feet_ = {};
   slowSince_ = {-1, -1};
+  unseenSince_ = {-1, -1};
 }
 
 namespace {
@@ -328,7 +329,17 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     const bool was = f.planted;
     f.seen = now.seen[side];
     f.planted = false;
-    if (!f.seen || !filled) {
+    if (!f.seen) {
+      // A planted foot hidden for a moment (the other leg passing in front of it, a landmark's
+      // visibility dipping for a frame) stays planted: a contact that ends and starts again is a
+      // jump of the held foot. Never planted while unseen otherwise.
+      if (unseenSince_[side] < 0) unseenSince_[side] = seconds;
+      f.planted = was && seconds - unseenSince_[side] <= settings_.hiddenHold;
+      if (!f.planted) slowSince_[side] = -1;
+      continue;
+    }
+    unseenSince_[side] = -1;
+    if (!filled) {
       slowSince_[side] = -1;
       continue;
     }
@@ -541,6 +552,7 @@ std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const P
       anchors_[side] = onFloor ? *onFloor : (depth_.initialised() ? depth_.predict(seconds) : p.root) + offset;
       landedAt_[side] = seconds;
     }
+    if (!foot.seen) continue;  // held while hidden, but its landmarks say nothing of the body's place
     pinned.push_back({anchors_[side] - offset, seconds - landedAt_[side]});
     if (calibrated_ && onFloor) {
       scale_.addContact(raw.joints[sole], *onFloor, seconds);

@@ -171,7 +171,8 @@ class FloorEstimator {
 // heel and toe are both seen and both slow in the image (pixels per second turned into metres
 // across the ray at the foot's depth, which the body-size depth does not disturb), and the foot
 // is low: near the floor, or not above the other foot. Hysteresis (slower and lower to plant than
-// to lift) keeps the contacts from flickering. An unseen foot is never planted.
+// to lift) keeps the contacts from flickering; so does a planted foot unseen for a moment staying
+// planted. A foot is never planted while unseen otherwise.
 class PlantedFeet {
  public:
   struct Settings {
@@ -183,6 +184,7 @@ class PlantedFeet {
     double lifted = 0.15;       // m above the floor and the other foot: lifted, whatever its speed ...
     double standing = 0.4;      // ... unless it stays slow this long (s) above the floor: it stands on something
     double minVisibility = 0.5;
+    double hiddenHold = 0.15;   // s: a planted foot unseen this long at most stays planted (a leg passing in front)
   };
   PlantedFeet() : PlantedFeet(Settings{}) {}
   explicit PlantedFeet(Settings s) : settings_(s) {}
@@ -209,6 +211,7 @@ class PlantedFeet {
   std::deque<Seen> history_;
   std::array<Foot, 2> feet_;
   std::array<double, 2> slowSince_ = {-1, -1};  // seconds: slow since then
+  std::array<double, 2> unseenSince_ = {-1, -1};  // seconds: unseen since then
 };
 
 // The person's size, from the ground: BlazePose's metric landmarks have an average person's size,
