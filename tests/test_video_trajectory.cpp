@@ -318,6 +318,53 @@ TEST(FixedLagTrajectory, GivesEveryFrameOnceTheLagLaterShakingLessAndNotBehind) 
   EXPECT_LT(percentile(slide, 0.9), 0.002) << "the planted ankle slides " << percentile(slide, 0.9) << " m a frame";
 }
 
+// Standing on the left foot, the right foot flat on the floor slides 0.3 m out to the side
+// between 1.0 s and 1.5 s (0.6 m/s, across the camera's view) and stays.
+PoseLandmarks shiftingFoot(const Camera& c, double t, std::mt19937& rng) {
+  std::normal_distribution<double> noise(0, 0.003);
+  auto body = walkingBody(0);
+  const Eigen::Vector3d root(0, 0.92, -4.0);
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> world;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) world[i] = root + Eigen::Vector3d(body[i].x(), -body[i].y(), -body[i].z());
+  const double moved = 0.6 * std::clamp(t - 1.0, 0.0, 0.5);
+  for (int i : {28, 30, 32}) world[i].x() -= moved;
+  world[26].x() -= 0.5 * moved;
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> inCamera;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) inCamera[i] = c.toCamera(world[i]) - c.toCamera(root);
+  PoseLandmarks p = seen(inCamera, c.toCamera(root), c.K);
+  for (auto& w : p.world) w += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  const Eigen::Vector3d hips = (p.world[kLeftHip] + p.world[kRightHip]) / 2;
+  for (auto& w : p.world) w -= hips;
+  return p;
+}
+
+TEST(FixedLagTrajectory, AFootIsHeldFromWhenItStoppedAndLetGoWhenItStarted) {
+  // The contacts' speed is a line through the last 0.2 s: decided at once they come about 0.1 s
+  // late; with the lag, the frames after a frame say it in time.
+  const Camera c = levelCamera();
+  std::mt19937 a(13), b(13);
+  MonocularTrajectory causal(c, true);
+  FixedLagTrajectory lagged(c, true, 0.1);
+  double causalLift = -1, causalLand = -1, laggedLift = -1, laggedLand = -1;
+  const auto note = [](double t, bool planted, double& lift, double& land) {
+    if (t > 0.8 && !planted && lift < 0) lift = t;
+    if (t > 1.2 && planted && land < 0) land = t;
+  };
+  for (int f = 0; f < 150; ++f) {
+    const double t = f / 60.0;
+    ASSERT_TRUE(causal.process(shiftingFoot(c, t, a), t));
+    note(t, causal.feet()[1].planted, causalLift, causalLand);
+    for (const auto& out : lagged.process(shiftingFoot(c, t, b), t)) note(out.seconds, out.contacts.planted[1], laggedLift, laggedLand);
+  }
+  ASSERT_GT(causalLift, 0);
+  ASSERT_GT(causalLand, 0);
+  // The lift needs the line's slope past 0.6 m/s, which the foot's own speed only just reaches.
+  EXPECT_NEAR(laggedLift, 1.0, 0.07) << "the causal contact ended at " << causalLift;
+  EXPECT_NEAR(laggedLand, 1.5, 0.05) << "the causal contact began at " << causalLand;
+  EXPECT_GT(causalLift, laggedLift + 0.05);
+  EXPECT_GT(causalLand, laggedLand + 0.05);
+}
+
 TEST(FixedLagTrajectory, WithoutALagItIsTheCausalTrajectory) {
   const Camera c = levelCamera();
   std::mt19937 a(3), b(3);
@@ -596,8 +643,10 @@ TEST(VideoTrajectory, Pose2SimEachCameraOnItsOwnAgainstTheLabKeypoints) {
     // our soles are, which is 3.5-7 cm of vertical offset): this guards what is reached.
     EXPECT_LT(calibrated.median, 0.20) << cam;
     // With the person's size taken from the floor (BodyScale: 1.00-1.08 on these cameras) the
-    // soles stand 3-6 cm above the calibration's floor, the lab's own ankles 14 cm.
-    EXPECT_LT(median(soles), 0.065) << cam;
+    // soles stand 3-7 cm above the calibration's floor, the lab's own ankles 14 cm. (A foot is
+    // held from when it stopped, a few frames before it has quite settled: cam03's 5.0 cm became
+    // 6.9 for a third of the sliding.)
+    EXPECT_LT(median(soles), 0.075) << cam;
     EXPECT_LT(median(soles2), 0.05) << cam;
     // Without calibration the depth along the ray jumps by some 15 cm at one frame of cam02, and
     // which frame moves with float rounding in the pose network (AVX2 and AVX-512 round apart): the

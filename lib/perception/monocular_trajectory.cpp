@@ -671,7 +671,14 @@ FixedLagTrajectory::Frame FixedLagTrajectory::emit(std::size_t c) {
     return f;
   }
   f.camera = h.placed->camera;
+  // The contacts as decided the delay later, from the frames around this one (the nearest in its
+  // run where the run ends sooner).
+  const double delay = std::min(lag_, trajectory_.contactDelay());
   f.contacts = h.placed->contacts;
+  for (std::size_t i = c + 1; i < held_.size() && held_[i].run == h.run && held_[i].placed; ++i) {
+    f.contacts = held_[i].placed->contacts;
+    if (held_[i].seconds >= h.seconds + delay - kTimeSlack) break;
+  }
   // As many frames after as before, each within the lag: a symmetric window has no lag of its own.
   const auto within = [&](std::size_t i) {
     return held_[i].run == h.run && held_[i].placed && std::abs(held_[i].seconds - h.seconds) <= lag_ + kTimeSlack;
@@ -703,7 +710,7 @@ FixedLagTrajectory::Frame FixedLagTrajectory::emit(std::size_t c) {
   }
   // A new run (after a gap, a jump in time): the feet held in the last one are not held in this one.
   if (h.run != lockRun_) lock_.reset(), lockRun_ = h.run;
-  lock_.apply(world, h.placed->contacts);
+  lock_.apply(world, f.contacts);
   f.joints.emplace();
   for (int i = 0; i < kBlazePoseLandmarks; ++i) (*f.joints)[i] = world.position[i];
   return f;

@@ -199,6 +199,7 @@ class PlantedFeet {
   const std::array<Foot, 2>& update(const PoseLandmarks& pose, const PlacedLandmarks& placed, const FloorPlane* floor,
                                     double level, double focal, double seconds);
   const std::array<Foot, 2>& feet() const { return feet_; }
+  const Settings& settings() const { return settings_; }
   void reset();
 
  private:
@@ -302,6 +303,9 @@ class MonocularTrajectory {
   // Seconds the person has been placed in view without a foot ever planted: the depth is then a
   // guess from the body's size (BlazePose's average person), which a caller should say.
   double secondsWithoutContact() const { return everPlanted_ ? 0.0 : placedSeconds_; }
+  // How late the contacts are: their speed is a line through the last `window` seconds, so a foot
+  // that stops (or starts) is seen to about half a window after it did.
+  double contactDelay() const { return feet_.settings().window / 2; }
 
  private:
   Camera camera_;
@@ -330,7 +334,9 @@ class MonocularTrajectory {
 // and last frames stay where they were), Gaussian-weighted: the body's path (the pelvis) with
 // sigma lag/2, as a body's mass moves smoothly; the pose about the pelvis with sigma 22 ms (at
 // most lag/2), which halves the power at 6 Hz, the low-pass biomechanics uses for human movement,
-// so that a dancer's hands keep their speed. Then the planted feet are held. A causal filter must
+// so that a dancer's hands keep their speed. Then the planted feet are held, each contact taken
+// from the frame the contacts' delay later (up to the lag): a foot is planted from when it stopped
+// and lifts when it started to move, not half a speed window after. A causal filter must
 // choose between a late body and a shaking one; with the frames after it the depth's noise, the
 // pops where a foot lands or lifts, and the landmarks' jitter average out.
 // lag = 0: process() as MonocularTrajectory's, at once.

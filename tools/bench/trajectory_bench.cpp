@@ -18,6 +18,8 @@
 //     error (mean and 95th percentile of the difference from the lab's);
 //   - foot sliding: how far the ankle moves (mm/frame) while the lab's ankle is planted (moves
 //     under 3 mm/frame), the lab's own figure beside it;
+//   - the other side of it: of the ankle-frames poseestimate held (its AtFootContactsMeta), the
+//     share where the lab's ankle moved, and how fast (a foot held that should have moved);
 //   - the pelvis's path length against the lab's.
 // Usage: trajectory_bench [--quick | --steadiness]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
 #include "bench_main.h"
@@ -53,13 +55,15 @@
 #include "target/target_builder.h"
 #include "motion/motion_stream.h"
 #include "skeleton/layout.h"
+#include "footcontactsmeta.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-// The frames of a launch line ending in RGBA video (or the raw bytes of other buffers).
-std::vector<cv::Mat> pullFrames(const std::string& line, bool video = true) {
+// The frames of a launch line ending in RGBA video (or the raw bytes of other buffers); `held`:
+// each buffer's feet said planted (AtFootContactsMeta; none: not planted).
+std::vector<cv::Mat> pullFrames(const std::string& line, bool video = true, std::vector<std::array<bool, 2>>* held = nullptr) {
   std::vector<cv::Mat> frames;
   GError* err = nullptr;
   GstElement* p = gst_parse_launch((line + " ! appsink name=sink sync=false").c_str(), &err);
@@ -77,6 +81,10 @@ std::vector<cv::Mat> pullFrames(const std::string& line, bool video = true) {
           .copyTo(frames.emplace_back());
     } else {
       cv::Mat(1, static_cast<int>(map.size / sizeof(float)), CV_32F, map.data).copyTo(frames.emplace_back());
+    }
+    if (held) {
+      const AtFootContactsMeta* c = at_buffer_get_foot_contacts_meta(b);
+      held->push_back({c && c->planted[0], c && c->planted[1]});
     }
     gst_buffer_unmap(b, &map);
     gst_sample_unref(s);
@@ -123,6 +131,9 @@ struct SteadinessFigures {
   double pelvisMedian = NAN, pelvisP90 = NAN, offsetRemovedMedian = NAN;
   double accelP95 = NAN, truthAccelP95 = NAN, accelErrorMean = NAN, accelErrorP95 = NAN;
   double sliding = NAN, slidingP90 = NAN, truthSliding = NAN;
+  // Of the ankle-frames the source held (said planted), the share where the lab's ankle moved
+  // (3 mm/frame or more), and how fast it moved there: a foot held that should not be.
+  double heldMoving = NAN, heldMovingStep = NAN;
   double path = NAN, truthPath = NAN;
 };
 
@@ -136,7 +147,7 @@ constexpr BodyJoints kBlazePose33{{kLeftHip, kRightHip}, {kLeftAnkle, kRightAnkl
 constexpr BodyJoints kSmpl24{{0, 0}, {7, 8}};
 
 SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::SkeletonSequence& lab, bool align,
-                             const BodyJoints& j = kBlazePose33) {
+                             const BodyJoints& j = kBlazePose33, const std::vector<std::array<bool, 2>>& held = {}) {
   const auto joint = [](const cv::Mat& f, int j) {
     return Eigen::Vector3d(f.at<float>(0, 4 * j), f.at<float>(0, 4 * j + 1), f.at<float>(0, 4 * j + 2));
   };
@@ -188,8 +199,16 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
   // Differences over consecutive seen frames only.
   std::vector<double> accel, truthAccel, accelError, slide, truthSlide;
   double path = 0, truthPath = 0;
+  int heldFrames = 0, heldMoving = 0;
+  double heldMovingSum = 0;
   for (std::size_t i = 1; i < s.size(); ++i) {
     if (!s[i].seen || !s[i - 1].seen) continue;
+    for (int side = 0; i < held.size() && side < 2; ++side) {
+      if (!held[i][side]) continue;
+      const double truthStep = (s[i].trueAnkles[side] - s[i - 1].trueAnkles[side]).norm();
+      ++heldFrames;
+      if (truthStep >= 0.003) ++heldMoving, heldMovingSum += 1000 * truthStep;
+    }
     path += (s[i].pelvis - s[i - 1].pelvis).norm();
     truthPath += (s[i].truePelvis - s[i - 1].truePelvis).norm();
     for (int side = 0; side < 2; ++side) {
@@ -216,6 +235,8 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
   for (double e : truthSlide) sum += e;
   out.truthSliding = truthSlide.empty() ? NAN : sum / truthSlide.size();
   out.path = path, out.truthPath = truthPath;
+  if (heldFrames > 0) out.heldMoving = static_cast<double>(heldMoving) / heldFrames;
+  if (heldMoving > 0) out.heldMovingStep = heldMovingSum / heldMoving;
   return out;
 }
 
@@ -229,20 +250,29 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
       at::readMotionFile(p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc", o);
   std::printf("steadiness of a video source: Pose2Sim, each camera on its own, frames 0-%zu at 60 fps, against the lab's "
               "keypoints\n", lab.frames.size() - 1);
-  std::printf("  %-5s %-11s %6s | %21s %8s | %15s %17s | %17s %9s | %15s\n", "cam", "camera", "frames", "pelvis cm: med p90",
-              "-offset", "accel p95 / lab", "accel error mean", "sliding mean p90", "lab", "path m / lab");
+  std::printf("  %-5s %-12s %6s | %21s %8s | %15s %17s | %17s %9s | %20s | %15s\n", "cam", "camera", "frames", "pelvis cm: med p90",
+              "-offset", "accel p95 / lab", "accel error mean", "sliding mean p90", "lab", "held, lab's moving", "path m / lab");
   double worst[4] = {0, 0, 0, 0};  // calibrated: pelvis median, accel ratio, sliding, path error
+  // Each camera calibrated and with the default field of view, and calibrated without the lag
+  // (trajectory-lag=0, as live runs it): the lag's share in the same run.
+  struct Row {
+    bool calibrated, causal;
+  };
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
-    for (const bool calibrated : {true, false}) {
+    for (const Row row : {Row{true, false}, Row{false, false}, Row{true, true}}) {
+      const bool calibrated = row.calibrated;
       const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate " +
                                (calibrated ? "calibration=" + calibration + " camera=" + cam : std::string()) +
-                               " ! application/x-skeleton,layout=blazepose-33,space=world";
-      const SteadinessFigures f = steadiness(pullFrames(line, false), lab, !calibrated);
-      std::printf("  %-5s %-11s %6d | %10.1f %10.1f %8.1f | %7.1f / %5.1f %8.1f %8.1f | %8.1f %8.1f %9.1f | %6.2f / %6.2f\n", cam,
-                  calibrated ? "calibrated" : "default fov", f.frames, 100 * f.pelvisMedian, 100 * f.pelvisP90,
+                               (row.causal ? " trajectory-lag=0" : "") + " ! application/x-skeleton,layout=blazepose-33,space=world";
+      std::vector<std::array<bool, 2>> held;
+      const std::vector<cv::Mat> frames = pullFrames(line, false, &held);
+      const SteadinessFigures f = steadiness(frames, lab, !calibrated, kBlazePose33, held);
+      std::printf("  %-5s %-12s %6d | %10.1f %10.1f %8.1f | %7.1f / %5.1f %8.1f %8.1f | %8.1f %8.1f %9.1f | %4.0f%% %6.1f mm/frame | "
+                  "%6.2f / %6.2f\n", cam,
+                  row.causal ? "calib, lag 0" : calibrated ? "calibrated" : "default fov", f.frames, 100 * f.pelvisMedian, 100 * f.pelvisP90,
                   100 * f.offsetRemovedMedian, f.accelP95, f.truthAccelP95, f.accelErrorMean, f.accelErrorP95, f.sliding,
-                  f.slidingP90, f.truthSliding, f.path, f.truthPath);
-      if (!calibrated) continue;
+                  f.slidingP90, f.truthSliding, 100 * f.heldMoving, f.heldMovingStep, f.path, f.truthPath);
+      if (!calibrated || row.causal) continue;
       worst[0] = std::max(worst[0], 100 * f.pelvisMedian);
       worst[1] = std::max(worst[1], f.accelP95 / f.truthAccelP95);
       worst[2] = std::max(worst[2], f.sliding);
