@@ -291,7 +291,9 @@ TEST(FixedLagTrajectory, GivesEveryFrameOnceTheLagLaterShakingLessAndNotBehind) 
     const auto world = poses[f].found ? causal.process(poses[f], f / 60.0) : std::nullopt;
     now.push_back(world ? std::optional<Eigen::Vector3d>(((*world)[kLeftHip] + (*world)[kRightHip]) / 2) : std::nullopt);
     const auto ready = lagged.process(poses[f], f / 60.0);
-    if (f < 5) EXPECT_TRUE(ready.empty()) << "frame " << f << ": given before the lag passed";
+    if (f < 5) {
+      EXPECT_TRUE(ready.empty()) << "frame " << f << ": given before the lag passed";
+    }
     out.insert(out.end(), ready.begin(), ready.end());
   }
   const auto rest = lagged.flush();
