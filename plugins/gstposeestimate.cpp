@@ -134,7 +134,8 @@ static GstFlowReturn push_trajectory_frames(GstPoseEstimate* self, const std::ve
     const AtHeldFrame h = std::move(self->held->front());
     self->held->pop_front();
     if (ret != GST_FLOW_OK) continue;  // downstream said stop: the rest are dropped
-    at::Skeleton skeleton(at::jointLayout("blazepose-33"));
+    static const at::JointLayout& landmarks = at::jointLayout("blazepose-33");
+    at::Skeleton skeleton(landmarks);  // a gap: no joints
     std::optional<at::Skeleton> image;
     if (f.joints) {
       skeleton = at::skeletonFromPose(h.pose, *f.joints, self->settings->min_confidence);

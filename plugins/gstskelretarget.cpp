@@ -263,9 +263,8 @@ static GstFlowReturn at_skel_retarget_transform_ip(GstBaseTransform* trans, GstB
   const bool noPerson = source.empty();
   // The source's own contacts where it says them (poseestimate's, from the image and the world).
   const AtFootContactsMeta* said = at_buffer_get_foot_contacts_meta(buf);
-  std::optional<at::FootContacts> planted;
-  if (said) planted = at::FootContacts{{said->planted[0] != FALSE, said->planted[1] != FALSE}};
-  at::Skeleton out = (*self->retargeter)->process(source, dt, planted ? &*planted : nullptr);
+  const at::FootContacts planted{{said && said->planted[0], said && said->planted[1]}};
+  at::Skeleton out = (*self->retargeter)->process(source, dt, said ? &planted : nullptr);
   if (out.empty() && !noPerson)
     GST_DEBUG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": no ankles, passed on as no person", self->frames);
   if (out.empty()) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_GAP);

@@ -452,12 +452,43 @@ void FloorEstimator::refit() {
   floor_.height = h;
 }
 
+namespace {
+constexpr double kTimeSlack = 1e-6;  // s: timestamps in nanoseconds round
+constexpr double kRunBreak = 0.5;    // s: frames further apart are not smoothed together
+constexpr int kLeftHip = 23, kRightHip = 24;  // BlazePose's
+// s: a Gaussian of this sigma halves the power at 6 Hz, the low-pass cutoff biomechanics uses
+// for human movement's markers (Winter, Biomechanics and Motor Control of Human Movement).
+constexpr double kPoseSigma = 0.022;
+
+FootContactOptions landmarkLock() {
+  FootContactOptions o;
+  o.stretch = true;  // a landmark stream: the foot stays, whatever the shin's length
+  return o;
+}
+
+Eigen::Vector3d pelvisOf(const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& joints) {
+  return (joints[kLeftHip] + joints[kRightHip]) / 2;
+}
+
+// The joints with the planted feet held where they landed (frames in order through one lock).
+std::array<Eigen::Vector3d, kBlazePoseLandmarks> withFeetHeld(FootLock& lock,
+                                                              const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& joints,
+                                                              const FootContacts& contacts) {
+  static const JointLayout& layout = jointLayout("blazepose-33");
+  Skeleton world(layout);
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
+    world.position[i] = joints[i];
+    world.confidence[i] = 1;
+  }
+  lock.apply(world, contacts);
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> out;
+  for (int i = 0; i < kBlazePoseLandmarks; ++i) out[i] = world.position[i];
+  return out;
+}
+}  // namespace
+
 MonocularTrajectory::MonocularTrajectory(const Camera& camera, bool calibrated)
-    : camera_(camera), Kinv_(camera.K.inverse()), calibrated_(calibrated), lock_(jointLayout("blazepose-33"), [] {
-        FootContactOptions o;
-        o.stretch = true;  // a landmark stream: the foot stays, whatever the shin's length
-        return o;
-      }()) {}
+    : camera_(camera), Kinv_(camera.K.inverse()), calibrated_(calibrated), lock_(jointLayout("blazepose-33"), landmarkLock()) {}
 
 void MonocularTrajectory::reset() {
   depth_.reset();
@@ -477,21 +508,7 @@ std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTraject
                                                                                              double seconds) {
   std::optional<Placement> placed = place(pose, seconds);
   if (!placed) return std::nullopt;
-  return lock(*placed);
-}
-
-std::array<Eigen::Vector3d, kBlazePoseLandmarks> MonocularTrajectory::lock(const Placement& placed) {
-  static const JointLayout& layout = jointLayout("blazepose-33");
-  Skeleton world(layout);
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
-    world.position[i] = placed.joints[i];
-    world.confidence[i] = 1;
-  }
-  // Planted feet stay where they landed.
-  lock_.apply(world, placed.contacts);
-  std::array<Eigen::Vector3d, kBlazePoseLandmarks> out;
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) out[i] = world.position[i];
-  return out;
+  return withFeetHeld(lock_, placed->joints, placed->contacts);
 }
 
 std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const PoseLandmarks& pose, double seconds) {
@@ -592,24 +609,6 @@ Camera MonocularTrajectory::camera() const {
   return calibrated_ ? camera_ : shownFloor_.cameraOver(camera_.width, camera_.height, camera_.K);
 }
 
-namespace {
-constexpr double kTimeSlack = 1e-6;  // s: timestamps in nanoseconds round
-constexpr double kRunBreak = 0.5;    // s: frames further apart are not smoothed together
-constexpr int kLeftHip = 23, kRightHip = 24;  // BlazePose's
-// s: a Gaussian of this sigma halves the power at 6 Hz, the low-pass cutoff biomechanics uses
-// for human movement's markers (Winter, Biomechanics and Motor Control of Human Movement).
-constexpr double kPoseSigma = 0.022;
-
-FootContactOptions landmarkLock() {
-  FootContactOptions o;
-  o.stretch = true;  // a landmark stream: the foot stays, whatever the shin's length
-  return o;
-}
-
-Eigen::Vector3d pelvisOf(const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& joints) {
-  return (joints[kLeftHip] + joints[kRightHip]) / 2;
-}
-}  // namespace
 
 FixedLagTrajectory::FixedLagTrajectory(const Camera& camera, bool calibrated, double lag)
     : trajectory_(camera, calibrated), lag_(lag), lock_(jointLayout("blazepose-33"), landmarkLock()) {
@@ -702,17 +701,11 @@ FixedLagTrajectory::Frame FixedLagTrajectory::emit(std::size_t c) {
     for (int j = 0; j < kBlazePoseLandmarks; ++j) pose[j] += wPose * (joints[j] - pelvis);
     pathWeights += wPath, poseWeights += wPose;
   }
-  static const JointLayout& layout = jointLayout("blazepose-33");
-  Skeleton world(layout);
-  for (int j = 0; j < kBlazePoseLandmarks; ++j) {
-    world.position[j] = path / pathWeights + pose[j] / poseWeights;
-    world.confidence[j] = 1;
-  }
+  std::array<Eigen::Vector3d, kBlazePoseLandmarks> smoothed;
+  for (int j = 0; j < kBlazePoseLandmarks; ++j) smoothed[j] = path / pathWeights + pose[j] / poseWeights;
   // A new run (after a gap, a jump in time): the feet held in the last one are not held in this one.
   if (h.run != lockRun_) lock_.reset(), lockRun_ = h.run;
-  lock_.apply(world, f.contacts);
-  f.joints.emplace();
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) (*f.joints)[i] = world.position[i];
+  f.joints = withFeetHeld(lock_, smoothed, f.contacts);
   return f;
 }
 

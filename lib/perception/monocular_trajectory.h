@@ -281,18 +281,17 @@ class MonocularTrajectory {
  public:
   // `camera`: the intrinsics (and, when `calibrated`, the extrinsics) of the video's camera.
   MonocularTrajectory(const Camera& camera, bool calibrated);
-  // Nothing when the person cannot be placed (too few visible joints). place() then lock().
+  // Nothing when the person cannot be placed (too few visible joints). place(), then the planted
+  // feet held where they landed.
   std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> process(const PoseLandmarks& pose, double seconds);
-  // The two halves of process(), for a caller that moves the body in between (FixedLagTrajectory):
-  // the world joints before the planted feet are held, with the contacts and the camera of the frame;
+  // process() without holding the feet, for a caller that moves the body first and holds them
+  // itself (FixedLagTrajectory): the world joints, with the contacts and the camera of the frame.
   struct Placement {
     std::array<Eigen::Vector3d, kBlazePoseLandmarks> joints;
     FootContacts contacts;
     Camera camera;
   };
   std::optional<Placement> place(const PoseLandmarks& pose, double seconds);
-  // ... and the planted feet held where they landed (frames in order).
-  std::array<Eigen::Vector3d, kBlazePoseLandmarks> lock(const Placement& placed);
   void reset();
   // The camera as placed in the output world now (calibrated: as given).
   Camera camera() const;
