@@ -270,6 +270,32 @@ TEST(MonocularTrajectory, ThePlantedFootStaysWhereTheRayMeetsTheFloorAndTheBodyG
   EXPECT_NEAR(trajectory.floorLevel(), 0.0, 1e-9);
 }
 
+TEST(MonocularTrajectory, APersonStandingAtTheStartHasTheirOwnSizeFromTheFirstFrameAndNeverJumpsToIt) {
+  // Before a foot is planted (the contacts' speed window takes 0.15 s to fill) the size comes from
+  // the lowest sole on the floor; the contacts then only refine it. Set at the first contacts
+  // instead, the body of a person 8% larger than BlazePose's average started 8% too near (32 cm
+  // at 4 m) and jumped back in one frame.
+  const Camera c = levelCamera();
+  std::mt19937 rng(11);
+  MonocularTrajectory trajectory(c, true);
+  double firstError = NAN, largestStep = 0;
+  Eigen::Vector3d last;
+  for (int f = 0; f < 60; ++f) {
+    const double t = f / 60.0;
+    std::array<Eigen::Vector3d, kBlazePoseLandmarks> truth;
+    const auto world = trajectory.process(balancing(c, t, 0.92, 0.005, rng, &truth), t);
+    ASSERT_TRUE(world);
+    const Eigen::Vector3d p = ((*world)[23] + (*world)[24]) / 2;
+    if (f == 0) firstError = (p - (truth[23] + truth[24]) / 2).norm();
+    if (f > 0) largestStep = std::max(largestStep, (p - last).norm());
+    last = p;
+  }
+  EXPECT_LT(firstError, 0.08) << "the first frame's pelvis is " << firstError << " m off";
+  // The pelvis sways by at most 7 mm a frame here.
+  EXPECT_LT(largestStep, 0.02) << "the pelvis jumps " << largestStep << " m in one frame";
+  EXPECT_NEAR(trajectory.scale(), 1 / 0.92, 0.03);
+}
+
 TEST(FixedLagTrajectory, GivesEveryFrameOnceTheLagLaterShakingLessAndNotBehind) {
   // The balance of the test above, its landmarks shaking by 2 cm, a frame without the person in
   // the middle: the same frames through the causal trajectory and through a 0.1 s lag.

@@ -378,6 +378,13 @@ void BodyScale::addContact(const Eigen::Vector3d& foot, const Eigen::Vector3d& o
   if (depth > 0.1) ratios_.emplace_back(seconds, onFloor.norm() / depth);
 }
 
+void BodyScale::start(const Eigen::Vector3d& foot, const Eigen::Vector3d& onFloor) {
+  const double depth = foot.norm();
+  if (set_ || !(depth > 0.1)) return;
+  scale_ = std::clamp(onFloor.norm() / depth, 0.6, 1.6);
+  set_ = true;
+}
+
 double BodyScale::update(double seconds) {
   while (!ratios_.empty() && (ratios_.back().first > seconds || seconds - ratios_.front().first > settings_.window))
     ratios_.pop_front();
@@ -529,7 +536,22 @@ std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const P
     floor.up = camera_.R.col(1);  // the calibration's floor, y = 0, in the camera's frame
     floor.height = camera_.centre().y();
   }
+  auto rayOf = [&](int landmark) { return Eigen::Vector3d(Kinv_ * Eigen::Vector3d(pose.image[landmark].x(), pose.image[landmark].y(), 1)); };
   // The person's own size (calibrated: the uncalibrated floor is itself in the body's units).
+  // Before the first contacts, the size a person standing at the start would have (the lowest
+  // sole seen on the floor): the first contacts then only correct it, at the scale's own rate,
+  // instead of moving the body in depth by the whole of BlazePose's error in one frame.
+  if (calibrated_ && !scale_.set()) {
+    int lowest = -1;
+    for (int side = 0; side < 2; ++side)
+      for (int i : kSoles[side])
+        if (std::min(pose.visibility[i], pose.presence[i]) >= feet_.settings().minVisibility &&
+            (lowest < 0 || floor.up.dot(raw.joints[i]) < floor.up.dot(raw.joints[lowest])))
+          lowest = i;
+    const std::optional<Eigen::Vector3d> onFloor = lowest >= 0 ? floor.meetRay(rayOf(lowest)) : std::nullopt;
+    const double ratio = onFloor ? onFloor->norm() / raw.joints[lowest].norm() : 0.0;
+    if (ratio > 0.7 && ratio < 1.4) scale_.start(raw.joints[lowest], *onFloor);
+  }
   const double k = calibrated_ ? scale_.update(seconds) : 1.0;
   PlacedLandmarks p = raw;
   p.root *= k;
@@ -543,7 +565,6 @@ std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const P
     for (auto& j : expected.joints) j += shift;
   }
   const auto& feet = feet_.update(pose, expected, floorKnown ? &floor : nullptr, level, camera_.K(0, 0), seconds);
-  auto rayOf = [&](int landmark) { return Eigen::Vector3d(Kinv_ * Eigen::Vector3d(pose.image[landmark].x(), pose.image[landmark].y(), 1)); };
   std::vector<RayDepthFilter::Pinned> pinned;
   if (level != anchoredLevel_) anchoredSole_ = {-1, -1};  // a new floor under the feet: anchored anew
   anchoredLevel_ = level;

@@ -219,8 +219,8 @@ class PlantedFeet {
 // and the ray through a planted foot meets the floor at the depth of the person's own size. The
 // ratio of the two over the last `window` seconds of planted feet (median) scales the body about
 // the camera (its picture unchanged). It is the person's stature, which does not change: a long
-// window, and the scale moves at most `rate` per second once set. 1 until a foot is planted;
-// within 0.6..1.6.
+// window, and the scale moves at most `rate` per second once set. Until a foot is planted, what
+// start() gave, else 1; within 0.6..1.6.
 class BodyScale {
  public:
   struct Settings {
@@ -234,6 +234,11 @@ class BodyScale {
   void addContact(const Eigen::Vector3d& foot, const Eigen::Vector3d& onFloor, double seconds);
   double update(double seconds);  // the scale now
   double scale() const { return scale_; }
+  bool set() const { return set_; }
+  // Before any contact: the scale a sole resting on the floor would give (a person taken to stand
+  // at the start); the contacts then move it at `rate`, so the body does not jump in depth when
+  // they come. Ignored once the scale is set.
+  void start(const Eigen::Vector3d& foot, const Eigen::Vector3d& onFloor);
   void reset();
 
  private:

@@ -20,7 +20,10 @@
 //     under 3 mm/frame), the lab's own figure beside it;
 //   - the other side of it: of the ankle-frames poseestimate held (its AtFootContactsMeta), the
 //     share where the lab's ankle moved, and how fast (a foot held that should have moved);
-//   - the pelvis's path length against the lab's.
+//   - the pelvis's path length against the lab's;
+//   - the same motion retargeted onto the COCO skier, and the body the output shows (smplposegen's
+//     posed model, which smplrender draws): in the world, and projected through the render camera
+//     (pixels of the pelvis's acceleration and of the ankles' steps while the lab's are planted).
 // Usage: trajectory_bench [--quick | --steadiness]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
 #include "bench_main.h"
 
@@ -53,6 +56,7 @@
 #include "common/camera.h"
 #include "target/calibration.h"
 #include "target/target_builder.h"
+#include "target/target_profile.h"
 #include "motion/motion_stream.h"
 #include "skeleton/layout.h"
 #include "footcontactsmeta.h"
@@ -299,6 +303,50 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
     const SteadinessFigures f = steadiness(pullFrames(line, false), lab, false, kSmpl24);
     std::printf("  %-5s | %7.1f / %5.1f | %8.1f %8.1f | %6.2f / %6.2f\n", cam, f.accelP95, f.truthAccelP95, f.sliding, f.slidingP90,
                 f.path, f.truthPath);
+  }
+
+  // The body the output shows: smplposegen's posed model, which smplrender draws, its joints
+  // projected through the render camera (the target photo's, at the photo's size).
+  const at::TargetProfile profile = at::loadTargetProfile(target);
+  const at::Camera& view = profile.views[profile.mainView].camera;
+  std::printf("\nthe rendered body (smplposegen's posed model, as smplrender draws it) on the skier, calibrated: in the world, and "
+              "in the %dx%d output (pixels)\n", view.width, view.height);
+  std::printf("  %-5s | %15s | %17s | %15s | %15s %12s\n", "cam", "accel p95 / lab", "sliding mean p90", "path m / lab",
+              "px: pelvis acc", "ankle slide");
+  for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate calibration=" +
+                             calibration + " camera=" + cam + " ! skelretarget target=" + target +
+                             " trajectory=keep fixed-point=pelvis ! smplposegen target=" + target + " ! application/x-body-pose";
+    // The stream's posed joints (its last 24 x 3 floats) as a skeleton frame (x, y, z, confidence).
+    std::vector<cv::Mat> bodies;
+    for (const cv::Mat& b : pullFrames(line, false)) {
+      if (b.cols < 24 * 3) continue;
+      cv::Mat& f = bodies.emplace_back(1, 24 * 4, CV_32F);
+      for (int j = 0; j < 24; ++j) {
+        for (int k = 0; k < 3; ++k) f.at<float>(0, 4 * j + k) = b.at<float>(0, b.cols - 72 + 3 * j + k);
+        f.at<float>(0, 4 * j + 3) = 1;
+      }
+    }
+    const SteadinessFigures f = steadiness(bodies, lab, false, kSmpl24);
+    // In the picture: the pelvis's acceleration (95th percentile) and the ankles' steps while the
+    // lab's are planted.
+    const auto pixel = [&](const cv::Mat& b, int j) {
+      return view.project(Eigen::Vector3d(b.at<float>(0, 4 * j), b.at<float>(0, 4 * j + 1), b.at<float>(0, 4 * j + 2)));
+    };
+    std::vector<double> accel, slide;
+    for (std::size_t i = 1; i < bodies.size() && i < lab.frames.size(); ++i) {
+      for (int side = 0; side < 2; ++side) {
+        const int a = kSmpl24.ankles[side], l = side ? kRightAnkle : kLeftAnkle;
+        if ((lab.frames[i].position[l] - lab.frames[i - 1].position[l]).norm() < 0.003)
+          slide.push_back((pixel(bodies[i], a) - pixel(bodies[i - 1], a)).norm());
+      }
+      if (i + 1 < bodies.size())
+        accel.push_back((pixel(bodies[i + 1], 0) - 2 * pixel(bodies[i], 0) + pixel(bodies[i - 1], 0)).norm());
+    }
+    double slideMean = 0;
+    for (double x : slide) slideMean += x / std::max<std::size_t>(1, slide.size());
+    std::printf("  %-5s | %7.1f / %5.1f | %8.1f %8.1f | %6.2f / %6.2f | %15.2f %12.2f\n", cam, f.accelP95, f.truthAccelP95, f.sliding,
+                f.slidingP90, f.path, f.truthPath, percentile(accel, 0.95), slideMean);
   }
   return 0;
 }
