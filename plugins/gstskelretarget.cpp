@@ -6,7 +6,7 @@
  * root (the left foot by default). The midpoint of the feet follows the source's trajectory,
  * scaled by the leg-length ratio so strides fit the new body. Planted feet are locked so they do
  * not skate: those the source says (an AtFootContactsMeta, poseestimate's), else those detected
- * on the retargeted ankles (low and slow). The camera of an AtImageJointsMeta (poseestimate's
+ * on the retargeted ankles (low and slow); the buffer leaves with the feet it held in that meta. The camera of an AtImageJointsMeta (poseestimate's
  * image joints) stays where the source's own place is kept (trajectory=keep, start-position
  * empty); otherwise it moves with the body as a whole, so the image joints stay where it projects.
  *
@@ -270,6 +270,11 @@ static GstFlowReturn at_skel_retarget_transform_ip(GstBaseTransform* trans, GstB
   if (out.empty()) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_GAP);
   const auto& c = (*self->retargeter)->contacts();
   for (int side = 0; side < 2; ++side) self->contact_frames[side] += c.planted[side];
+  /* The feet it held, for smplposegen to keep where they are. */
+  if (AtFootContactsMeta* m = at_buffer_get_foot_contacts_meta(buf))
+    for (int side = 0; side < 2; ++side) m->planted[side] = c.planted[side];
+  else if (!out.empty())
+    at_buffer_add_foot_contacts_meta(buf, c);
   GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT " contacts L=%d R=%d", self->frames, c.planted[0], c.planted[1]);
   at_skeleton_buffer_fill(buf, out);
   AtImageJointsMeta* seen = at_buffer_get_image_joints_meta(buf);

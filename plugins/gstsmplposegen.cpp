@@ -8,7 +8,9 @@
  * person repeats the last pose with the GAP flag. Where a skeleton buffer carries image joints
  * and their camera (AtImageJointsMeta: poseestimate's on the video path), the pose also brings
  * the model's joints onto those pixels (the paper's eq. 10, weight image-weight), so a render in
- * that camera lies over the person seen.
+ * that camera lies over the person seen. The pelvis, and the feet an AtFootContactsMeta says
+ * planted (skelretarget's), count more than the other joints: where the model cannot follow
+ * every joint, the miss goes to the limbs, not to the body's path and its standing feet.
  *
  * ## Example launch line
  * |[
@@ -22,6 +24,7 @@
 #include "body/model_file.h"
 #include "bodyposestream.h"
 #include "fit/view_fit.h"
+#include "footcontactsmeta.h"
 #include "imagejointsmeta.h"
 #include "target/target_profile.h"
 
@@ -107,7 +110,10 @@ static GstFlowReturn at_smpl_pose_gen_chain(GstPad*, GstObject* parent, GstBuffe
     std::optional<at::ImageJoints> image;
     if (seen && seen->image->layout == self->in->layout)
       image = at::imageJointsOf(*seen->image, *seen->camera, self->settings->image_weight);
-    *self->last = (*self->fitter)->fit(s, image ? &*image : nullptr);
+    /* The feet skelretarget held (or the source said planted) stay where the skeleton has them. */
+    const AtFootContactsMeta* said = at_buffer_get_foot_contacts_meta(buf);
+    const at::FootContacts planted{{said && said->planted[0], said && said->planted[1]}};
+    *self->last = (*self->fitter)->fit(s, image ? &*image : nullptr, said ? &planted : nullptr);
     if (image) {
       self->with_image++;
       self->image_error += at::imageJointsError(*image, self->last->joints);

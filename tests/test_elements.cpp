@@ -569,6 +569,29 @@ TEST_F(SkelRetargetHarness, TheSourcesFootContactsAreHeld) {
   EXPECT_LT(run(true), 0.01);
 }
 
+// The feet skelretarget held leave with the buffer (for smplposegen to keep them there): those
+// it detected itself on a motion file's walk, each foot planted in some frames and not in others.
+TEST_F(SkelRetargetHarness, TheFeetItHeldLeaveWithTheBuffer) {
+  GstHarness* h = gst_harness_new_parse("skelretarget start-position=0,0");
+  gst_harness_set_src_caps_str(h, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
+  int planted[2] = {0, 0}, frames = 0;
+  for (int k = 0; k < 480; ++k) {
+    GstBuffer* b = at_skeleton_buffer_new(seq_.frames[k]);
+    GST_BUFFER_PTS(b) = gst_util_uint64_scale(k, GST_SECOND, 120);
+    ASSERT_EQ(gst_harness_push(h, b), GST_FLOW_OK);
+    GstBuffer* out = gst_harness_pull(h);
+    const AtFootContactsMeta* m = at_buffer_get_foot_contacts_meta(out);
+    ASSERT_NE(m, nullptr) << "frame " << k;
+    planted[0] += m->planted[0], planted[1] += m->planted[1], ++frames;
+    gst_buffer_unref(out);
+  }
+  gst_harness_teardown(h);
+  for (int side = 0; side < 2; ++side) {
+    EXPECT_GT(planted[side], frames / 5) << "side " << side;
+    EXPECT_LT(planted[side], frames) << "side " << side;
+  }
+}
+
 TEST(Pipeline, MocapToBodyPosesJson) {
   const char* m = std::getenv("ACTIONTRANSFER_MODEL");
   if (!m || !fileExists(m)) GTEST_SKIP() << "no body model";

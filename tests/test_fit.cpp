@@ -62,6 +62,45 @@ TEST(PoseFit, CmuWalkAndHopFitWithinCentimetres) {
   }
 }
 
+TEST(PoseFit, ThePelvisAndAPlantedFootStayWhereTheSkeletonHasThemWhenTheModelCannotFollowEveryJoint) {
+  // A video's skeleton asks for what no body does (BlazePose's hands beyond the arm's reach, a
+  // torso the model's spine cannot bend to): the fit misses somewhere. Missed at the pelvis and
+  // the standing foot, that is a pop and a slide in the output, which the skeleton did not have.
+  if (!model()) GTEST_SKIP() << "no body model";
+  AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.04);
+  double missed[2][3] = {{0, 0, 0}, {0, 0, 0}};  // plain, anchored: pelvis, planted ankle, wrists
+  for (int anchored = 0; anchored < 2; ++anchored) {
+    PoseFitOptions o;
+    o.anchorWeight = anchored ? 10.0 : 1.0;
+    PoseFitter fitter(*model(), model()->defaultShape(), o);
+    const auto frames = onModelBones("131_01.bvh", fitter);
+    rng.seed(3);
+    int n = 0;
+    for (std::size_t i = 0; i < frames.size() && i < 200; ++i) {
+      Skeleton s = frames[i];
+      // The hands, the head and the collars off by 4 cm each, as no arm and spine reach.
+      for (int j : {12, 13, 14, 15, 20, 21, 22, 23}) s.position[j] += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      const FootContacts planted{{true, false}};  // the left foot said standing
+      const PoseFit f = fitter.fit(s, nullptr, &planted);
+      missed[anchored][0] += (f.joints[0] - s.position[0]).norm();
+      missed[anchored][1] += (f.joints[7] - s.position[7]).norm() + (f.joints[10] - s.position[10]).norm();
+      missed[anchored][2] += (f.joints[20] - s.position[20]).norm() + (f.joints[21] - s.position[21]).norm();
+      ++n;
+    }
+    for (double& m : missed[anchored]) m /= n;
+  }
+  std::printf("pelvis missed by %.1f -> %.1f mm, the planted ankle and foot by %.1f -> %.1f mm, the wrists by %.1f -> %.1f mm\n",
+              1e3 * missed[0][0], 1e3 * missed[1][0], 1e3 * missed[0][1], 1e3 * missed[1][1], 1e3 * missed[0][2], 1e3 * missed[1][2]);
+  EXPECT_LT(missed[1][0], 0.5 * missed[0][0]) << "the pelvis is anchored";
+  EXPECT_LT(missed[1][1], 0.5 * missed[0][1]) << "the planted foot is anchored";
+  EXPECT_LT(missed[1][0], 0.004);
+  EXPECT_LT(missed[1][1], 0.008);
+  // The miss goes to the limbs instead, which the noise put out of reach.
+  EXPECT_GE(missed[1][2], missed[0][2]);
+}
+
 TEST(PoseFit, NoisyJointsComeOutCloserToTheTruth) {
   if (!model()) GTEST_SKIP() << "no body model";
   AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
@@ -92,9 +131,12 @@ TEST(PoseFit, NoisyJointsComeOutCloserToTheTruth) {
 TEST(PoseFit, TemporalTermLowersAccelerationErrorAndNothingFlips) {
   if (!model()) GTEST_SKIP() << "no body model";
   AT_DATA_FILE(walk, "mocap/cmu/131_01.bvh");
-  PoseFitOptions perFrame;
+  // Every joint shakes alike here, the pelvis too: it is weighed as any joint (anchoring it, the
+  // default for skeletons whose path has been steadied, would pass its shake to the whole body).
+  PoseFitOptions temporal, perFrame;
+  temporal.anchorWeight = perFrame.anchorWeight = 1.0;
   perFrame.temporalWeight = 0.0;
-  PoseFitter smooth(*model(), model()->defaultShape()), independent(*model(), model()->defaultShape(), perFrame);
+  PoseFitter smooth(*model(), model()->defaultShape(), temporal), independent(*model(), model()->defaultShape(), perFrame);
   const auto clean = onModelBones("131_01.bvh", smooth);
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0.0, 0.01);

@@ -14,7 +14,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "bodyposestream.h"
 #include "cli_run.h"
+#include "footcontactsmeta.h"
 #include "imagejointsmeta.h"
 #include "plugin.h"
 #include "skeletonstream.h"
@@ -136,6 +138,104 @@ TEST(VideoFit, ImageJointsBringTheRenderOntoThePersonInTheSourceCamera) {
   r = runCli(eval + " --image-weight -1");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("--image-weight: a number from 0 to 10"), std::string::npos) << r.output;
+}
+
+namespace {
+
+// Per frame of a launch line's output: the smpl-24 joints (a skeleton stream's, or a body-pose
+// stream's posed joints) and the feet its buffers say held.
+struct Joints {
+  std::vector<std::array<Eigen::Vector3d, 24>> frames;
+  std::vector<std::array<bool, 2>> held;
+};
+Joints pullJoints(const std::string& line) {
+  GError* error = nullptr;
+  GstElement* p = gst_parse_launch((line + " ! appsink name=sink sync=false").c_str(), &error);
+  EXPECT_TRUE(p) << (error ? error->message : "");
+  Joints out;
+  if (!p) return out;
+  GstElement* sink = gst_bin_get_by_name(GST_BIN(p), "sink");
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  while (GstSample* sample = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    GstBuffer* b = gst_sample_get_buffer(sample);
+    const GstStructure* caps = gst_caps_get_structure(gst_sample_get_caps(sample), 0);
+    std::array<Eigen::Vector3d, 24> joints;
+    int shapes = 0;
+    if (gst_structure_has_name(caps, AT_BODY_POSE_MEDIA_TYPE) && gst_structure_get_int(caps, "shapes", &shapes)) {
+      AtBodyPoseFrame f;
+      EXPECT_TRUE(at_body_pose_from_buffer(b, shapes, f));
+      for (int j = 0; j < 24; ++j) joints[j] = f.joints[j];
+    } else {
+      Skeleton s;
+      std::string why;
+      EXPECT_TRUE(at_skeleton_from_buffer(b, jointLayout("smpl-24"), s, why)) << why;
+      for (int j = 0; j < 24; ++j) joints[j] = s.position[j];
+    }
+    out.frames.push_back(joints);
+    const AtFootContactsMeta* c = at_buffer_get_foot_contacts_meta(b);
+    out.held.push_back({c && c->planted[0], c && c->planted[1]});
+    gst_sample_unref(sample);
+  }
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(sink);
+  gst_object_unref(p);
+  return out;
+}
+
+double p95(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(0.95 * v.size()))];
+}
+
+}  // namespace
+
+// The whole chain onto another person, as transfer runs it (Pose2Sim cam02 onto the COCO skier):
+// the body the output shows (smplposegen's) is as steady as the skeleton it was fitted to, which
+// poseestimate and skelretarget steadied and whose feet they held. Fitted to BlazePose's 33
+// landmarks with the source's pixels, on cam02 the body's pelvis accelerated 9x the skeleton's
+// (95th percentile) and its held ankles slid 5-13 mm a frame.
+TEST(VideoFit, OntoAnotherBodyTheFittedBodyIsAsSteadyAsItsSkeleton) {
+  const char* models = std::getenv("ACTIONTRANSFER_POSE_MODELS");
+  if (!models || !fileExists(std::string(models) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  AT_DATA_FILE(photo, "images/coco_skier/000000000785.jpg");
+  AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
+  const std::string target = writeTemp("skier", "") + ".target";
+  const CliResult r = runCli("target " + photo + " --atlas 128 -o " + target);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string retargeted = "filesrc location=" + dataDir() + "/multiview/pose2sim_single/videos/cam02.mp4 ! decodebin ! "
+                                 "videoconvert ! poseestimate layout=smpl-24 calibration=" + calibration +
+                                 " camera=cam02 ! skelretarget target=" + target + " fixed-point=pelvis";
+  for (const char* trajectory : {"keep", "fit"}) {
+    SCOPED_TRACE(trajectory);
+    const std::string line = retargeted + " trajectory=" + trajectory;
+    const Joints skeleton = pullJoints(line + " ! application/x-skeleton,layout=smpl-24");
+    const Joints body = pullJoints(line + " ! smplposegen image-weight=0 target=" + target);
+    ASSERT_EQ(skeleton.frames.size(), 100u);
+    ASSERT_EQ(body.frames.size(), skeleton.frames.size());
+    const auto pelvisAcceleration = [](const Joints& j) {
+      std::vector<double> a;
+      for (std::size_t i = 1; i + 1 < j.frames.size(); ++i)
+        a.push_back((j.frames[i + 1][0] - 2 * j.frames[i][0] + j.frames[i - 1][0]).norm());
+      return p95(a);
+    };
+    // The ankles' steps where skelretarget held the foot (in this frame and the one before).
+    double slide = 0;
+    int held = 0;
+    for (std::size_t i = 1; i < body.frames.size(); ++i)
+      for (int side = 0; side < 2; ++side)
+        if (skeleton.held[i][side] && skeleton.held[i - 1][side]) {
+          slide += (body.frames[i][7 + side] - body.frames[i - 1][7 + side]).norm();
+          ++held;
+        }
+    ASSERT_GT(held, 40) << "feet held in the skeleton";
+    slide /= held;
+    const double skeletonAcceleration = pelvisAcceleration(skeleton), bodyAcceleration = pelvisAcceleration(body);
+    std::printf("trajectory=%s: pelvis acceleration p95 %.1f mm/frame^2 (skeleton %.1f); held ankles slide %.1f mm/frame\n",
+                trajectory, 1e3 * bodyAcceleration, 1e3 * skeletonAcceleration, 1e3 * slide);
+    EXPECT_LT(bodyAcceleration, 1.3 * skeletonAcceleration + 0.001);
+    EXPECT_LT(slide, 0.003);
+  }
 }
 
 int main(int argc, char** argv) {

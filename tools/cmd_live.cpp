@@ -366,9 +366,10 @@ int cmdLive(int argc, char** argv) {
   // One person tracked: one model run a frame, the landmarks while he is followed, else the
   // detector (whom it finds is posed from the next frame). Each frame at once: the trajectory's
   // lag (100 ms offline) would take live past its 200 ms.
-  line += leakyQueue("posequeue", 1) + " ! poseestimate name=pose max-people=1 split-detection=true trajectory-lag=0 model=" + model;
+  line += leakyQueue("posequeue", 1) + " ! poseestimate name=pose max-people=1 split-detection=true trajectory-lag=0 layout=smpl-24 model=" + model;
   if (a.flag("--person")) line += " person=" + inQuotes(a.get("--person"));
-  line += " ! skelretarget target=" + inQuotes(target) + " ! smplposegen target=" + inQuotes(target) +
+  // In the model's own joints, without the source's pixels: as transfer does (cmd_transfer.cpp).
+  line += " ! skelretarget target=" + inQuotes(target) + " ! smplposegen target=" + inQuotes(target) + " image-weight=0" +
           leakyQueue("renderqueue", 1) + " ! smplrender name=render target=" + inQuotes(target) +
           " ! video/x-raw,width=" + std::to_string(outWidth) + ",height=" + std::to_string(outHeight) +
           ",framerate=" + std::to_string(fps) + "/1" + leakyQueue("outqueue", 2) + " ! videoconvert";

@@ -134,7 +134,7 @@ int cmdTransfer(int argc, char** argv) {
   // fit then work on the poses that are drawn (a 120 Hz capture into 30 frames/s: a quarter).
   std::string line = "filesrc name=input location=" + inQuotes(motion) +
                      (motionFile ? " ! motionparse framerate=" + std::to_string(fps) + "/1"
-                                 : " ! decodebin name=decode ! videoconvert ! poseestimate");
+                                 : " ! decodebin name=decode ! videoconvert ! poseestimate layout=smpl-24");
   if (!motionCamera.empty()) {
     at::calibratedCamera(at::readCalibration(calibration), motionCamera, calibration);  // a clear error now
     line += " calibration=" + inQuotes(calibration) + " camera=" + inQuotes(motionCamera) +
@@ -164,7 +164,13 @@ int cmdTransfer(int argc, char** argv) {
   line += " trajectory=" + trajectory;
   if (!motionFile) line += " fixed-point=pelvis";  // a video's feet shake more than its pelvis
   if (camera && (motionFile || !motionCamera.empty()) && trajectory == "keep") line += " start-position=\"\"";
-  line += " ! smplposegen target=" + inQuotes(target) + " ! smplrender name=render target=" + inQuotes(target);
+  // A video's skeleton comes in the body model's own joints (smpl-24), so that the retargeted
+  // bones are the model's and the fit follows them (BlazePose's 33 landmarks, converted after the
+  // retargeting, leave the model centimetres it cannot reach, and it missed them at the pelvis and
+  // the feet); without the image joints, which are the source's body, frame by frame, and would
+  // shake the target's out of the steadied, foot-held skeleton.
+  line += " ! smplposegen target=" + inQuotes(target) + (motionFile ? "" : " image-weight=0") +
+          " ! smplrender name=render target=" + inQuotes(target);
   if (background != "plate") line += " background=" + inQuotes(background);
   if (a.flag("--fused-texture")) line += " appearance=fused";
   std::string caps = "video/x-raw,framerate=" + std::to_string(fps) + "/1";

@@ -199,13 +199,15 @@ Skeleton PoseFitter::restSkeleton() const {
   return s;
 }
 
-PoseFit PoseFitter::fit(const Skeleton& input, const ImageJoints* image) { return fitViews(input, image, image ? 1 : 0); }
-
-PoseFit PoseFitter::fit(const Skeleton& input, const std::vector<ImageJoints>& images) {
-  return fitViews(input, images.data(), images.size());
+PoseFit PoseFitter::fit(const Skeleton& input, const ImageJoints* image, const FootContacts* planted) {
+  return fitViews(input, image, image ? 1 : 0, planted);
 }
 
-PoseFit PoseFitter::fitViews(const Skeleton& input, const ImageJoints* images, std::size_t views) {
+PoseFit PoseFitter::fit(const Skeleton& input, const std::vector<ImageJoints>& images, const FootContacts* planted) {
+  return fitViews(input, images.data(), images.size(), planted);
+}
+
+PoseFit PoseFitter::fitViews(const Skeleton& input, const ImageJoints* images, std::size_t views, const FootContacts* planted) {
   const JointLayout& smpl = jointLayout("smpl-24");
   const Skeleton s = convertLayout(input, smpl);
   JointPositions target;
@@ -219,6 +221,11 @@ PoseFit PoseFitter::fitViews(const Skeleton& input, const ImageJoints* images, s
     if (input.layout != &smpl && input.layout->indexOf(smpl.landmarks[j]) < 0) weight[j] *= options_.derivedJointWeight;
     used += weight[j] > 0;
   }
+  // smpl-24: the pelvis; the left ankle and foot, the right ones.
+  weight[0] *= options_.anchorWeight;
+  for (int side = 0; side < 2 && planted; ++side)
+    if (planted->planted[side])
+      for (int j : {7 + side, 10 + side}) weight[j] *= options_.anchorWeight;
   Eigen::VectorXd x = Eigen::VectorXd::Zero(kParams);
   if (havePrevious_) {
     x.head<3>() = previous_.translation;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "body/body_model.h"
+#include "skeleton/foot_contact.h"
 #include "skeleton/skeleton.h"
 
 namespace at {
@@ -26,6 +27,13 @@ struct PoseFitOptions {
   double priorWeight = 1e-5;         // lambda_theta of eq. 13
   double limitWeight = 1.0;          // joint limits: rotation angle beyond the joint's range
   double derivedJointWeight = 0.25;  // joints the input layout does not have (derived: spine points, ...)
+  // The pelvis, and the ankles and feet of planted feet, count this much more than other joints:
+  // where the model cannot follow every joint of a frame (the prior, the temporal pull, a layout
+  // it does not share), the miss goes to the limbs and not to the body's path and its standing
+  // feet, which the skeleton has steadied and held and where a miss shows as a pop or a slide.
+  // (A skeleton whose pelvis shakes as much as its other joints would pass that shake to the
+  // whole body: 1 weighs it as any joint.)
+  double anchorWeight = 10.0;
   int maxEvaluations = 60;
 };
 
@@ -58,10 +66,11 @@ class PoseFitter {
 
   // Fits one frame of a stream. The skeleton may be in any layout (it is read through smpl-24
   // landmarks); joints with confidence 0 are left out.
-  PoseFit fit(const Skeleton& target, const ImageJoints* image = nullptr);
+  // `planted`: the feet standing in this frame (their joints anchored as the pelvis is).
+  PoseFit fit(const Skeleton& target, const ImageJoints* image = nullptr, const FootContacts* planted = nullptr);
   // The same with several views of the frame (calibrated cameras that saw one moment): each
   // view's image term as eq. 10, summed.
-  PoseFit fit(const Skeleton& target, const std::vector<ImageJoints>& images);
+  PoseFit fit(const Skeleton& target, const std::vector<ImageJoints>& images, const FootContacts* planted = nullptr);
   void reset();
   // The next fit starts from this pose and place (as from a previous frame: with the temporal
   // term, it also pulls).
@@ -73,7 +82,7 @@ class PoseFitter {
 
  private:
   // Both fits: `views` image terms from `images` on (none: the 3D joints alone).
-  PoseFit fitViews(const Skeleton& target, const ImageJoints* images, std::size_t views);
+  PoseFit fitViews(const Skeleton& target, const ImageJoints* images, std::size_t views, const FootContacts* planted);
   const BodyModel& model_;
   PoseFitOptions options_;
   JointPositions rest_;

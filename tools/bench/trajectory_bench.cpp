@@ -21,9 +21,10 @@
 //   - the other side of it: of the ankle-frames poseestimate held (its AtFootContactsMeta), the
 //     share where the lab's ankle moved, and how fast (a foot held that should have moved);
 //   - the pelvis's path length against the lab's;
-//   - the same motion retargeted onto the COCO skier, and the body the output shows (smplposegen's
-//     posed model, which smplrender draws): in the world, and projected through the render camera
-//     (pixels of the pelvis's acceleration and of the ankles' steps while the lab's are planted).
+//   - the same motion retargeted onto the COCO skier as transfer runs it, and the body the output
+//     shows (smplposegen's posed model, which smplrender draws): in the world, and projected
+//     through the render camera (pixels of the pelvis's acceleration and of the ankles' steps
+//     while the lab's are planted).
 // Usage: trajectory_bench [--quick | --steadiness]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
 #include "bench_main.h"
 
@@ -287,66 +288,73 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
               "sliding %.1f mm/frame (goal < 5), path %.0f%% off (goal within 15%%)\n",
               worst[0], worst[1], worst[2], 100 * worst[3]);
 
-  // The whole chain: the same motion retargeted onto another person (the COCO skier, shorter legs),
-  // as transfer does it (skelretarget trajectory=keep fixed-point=pelvis, which smplposegen then
-  // fits): the steadiness should carry over, the path scaled by the legs' ratio.
+  // The whole chain: the same motion retargeted onto another person (the COCO skier, shorter
+  // legs), as transfer runs it (poseestimate layout=smpl-24 ! skelretarget fixed-point=pelvis, in
+  // the source's place as with --camera, trajectory=keep, or on the target's floor and in its view
+  // by default, trajectory=fit; then smplposegen image-weight=0): the skeleton, and the body the
+  // output shows (smplposegen's posed model, which smplrender draws, its joints also projected
+  // through the render camera: the target photo's). The last row per camera is the elements'
+  // defaults (BlazePose's 33 landmarks, the image joints in the fit), for comparison. In fit the
+  // world is the target's, the path scaled by the legs' ratio.
   const std::string work = (fs::temp_directory_path() / "trajectory_bench").string();
   fs::create_directories(work);
   const std::string target = work + "/skier.target";
   at::writeTarget(at::buildTarget(model, {{data + "/images/coco_skier/000000000785.jpg", std::nullopt}}, options), target);
-  std::printf("\nretargeted onto the skier (skelretarget trajectory=keep fixed-point=pelvis), calibrated\n");
-  std::printf("  %-5s | %15s | %17s | %s\n", "cam", "accel p95 / lab", "sliding mean p90", "path m / lab");
-  for (const char* cam : {"cam01", "cam02", "cam03"}) {
-    const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate calibration=" +
-                             calibration + " camera=" + cam + " ! skelretarget target=" + target +
-                             " trajectory=keep fixed-point=pelvis ! application/x-skeleton,layout=smpl-24";
-    const SteadinessFigures f = steadiness(pullFrames(line, false), lab, false, kSmpl24);
-    std::printf("  %-5s | %7.1f / %5.1f | %8.1f %8.1f | %6.2f / %6.2f\n", cam, f.accelP95, f.truthAccelP95, f.sliding, f.slidingP90,
-                f.path, f.truthPath);
-  }
-
-  // The body the output shows: smplposegen's posed model, which smplrender draws, its joints
-  // projected through the render camera (the target photo's, at the photo's size).
   const at::TargetProfile profile = at::loadTargetProfile(target);
   const at::Camera& view = profile.views[profile.mainView].camera;
-  std::printf("\nthe rendered body (smplposegen's posed model, as smplrender draws it) on the skier, calibrated: in the world, and "
-              "in the %dx%d output (pixels)\n", view.width, view.height);
-  std::printf("  %-5s | %15s | %17s | %15s | %15s %12s\n", "cam", "accel p95 / lab", "sliding mean p90", "path m / lab",
-              "px: pelvis acc", "ankle slide");
+  std::printf("\nretargeted onto the skier, calibrated: the skeleton, and the rendered body (smplposegen's posed model) in the "
+              "world and in the %dx%d output\n", view.width, view.height);
+  std::printf("  %-5s %-15s | %15s %17s | %15s %17s %15s | %8s %9s\n", "cam", "chain", "skel accel p95", "skel sliding p90",
+              "body accel p95", "body sliding p90", "body path / lab", "px: acc", "px: slide");
+  struct Chain {
+    const char* name;
+    std::string source, trajectory, fit;
+  };
+  const Chain chains[] = {{"transfer, keep", " layout=smpl-24", "keep", " image-weight=0"},
+                          {"transfer, fit", " layout=smpl-24", "fit", " image-weight=0"},
+                          {"defaults, keep", "", "keep", ""}};
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
-    const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate calibration=" +
-                             calibration + " camera=" + cam + " ! skelretarget target=" + target +
-                             " trajectory=keep fixed-point=pelvis ! smplposegen target=" + target + " ! application/x-body-pose";
-    // The stream's posed joints (its last 24 x 3 floats) as a skeleton frame (x, y, z, confidence).
-    std::vector<cv::Mat> bodies;
-    for (const cv::Mat& b : pullFrames(line, false)) {
-      if (b.cols < 24 * 3) continue;
-      cv::Mat& f = bodies.emplace_back(1, 24 * 4, CV_32F);
-      for (int j = 0; j < 24; ++j) {
-        for (int k = 0; k < 3; ++k) f.at<float>(0, 4 * j + k) = b.at<float>(0, b.cols - 72 + 3 * j + k);
-        f.at<float>(0, 4 * j + 3) = 1;
+    for (const Chain& chain : chains) {
+      const std::string retargeted = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate" +
+                                     chain.source + " calibration=" + calibration + " camera=" + cam + " ! skelretarget target=" +
+                                     target + " trajectory=" + chain.trajectory + " fixed-point=pelvis";
+      // In the layout the fit gets.
+      const bool ownJoints = !chain.source.empty();
+      const SteadinessFigures skeleton =
+          steadiness(pullFrames(retargeted + " ! application/x-skeleton,layout=" + (ownJoints ? "smpl-24" : "blazepose-33"), false), lab,
+                     false, ownJoints ? kSmpl24 : kBlazePose33);
+      // The stream's posed joints (its last 24 x 3 floats) as a skeleton frame (x, y, z, confidence).
+      std::vector<cv::Mat> bodies;
+      for (const cv::Mat& b : pullFrames(retargeted + " ! smplposegen target=" + target + chain.fit + " ! application/x-body-pose", false)) {
+        if (b.cols < 24 * 3) continue;
+        cv::Mat& f = bodies.emplace_back(1, 24 * 4, CV_32F);
+        for (int j = 0; j < 24; ++j) {
+          for (int k = 0; k < 3; ++k) f.at<float>(0, 4 * j + k) = b.at<float>(0, b.cols - 72 + 3 * j + k);
+          f.at<float>(0, 4 * j + 3) = 1;
+        }
       }
-    }
-    const SteadinessFigures f = steadiness(bodies, lab, false, kSmpl24);
-    // In the picture: the pelvis's acceleration (95th percentile) and the ankles' steps while the
-    // lab's are planted.
-    const auto pixel = [&](const cv::Mat& b, int j) {
-      return view.project(Eigen::Vector3d(b.at<float>(0, 4 * j), b.at<float>(0, 4 * j + 1), b.at<float>(0, 4 * j + 2)));
-    };
-    std::vector<double> accel, slide;
-    for (std::size_t i = 1; i < bodies.size() && i < lab.frames.size(); ++i) {
-      for (int side = 0; side < 2; ++side) {
-        const int a = kSmpl24.ankles[side], l = side ? kRightAnkle : kLeftAnkle;
-        if ((lab.frames[i].position[l] - lab.frames[i - 1].position[l]).norm() < 0.003)
-          slide.push_back((pixel(bodies[i], a) - pixel(bodies[i - 1], a)).norm());
+      const SteadinessFigures body = steadiness(bodies, lab, false, kSmpl24);
+      // In the picture: the pelvis's acceleration (95th percentile) and the ankles' steps while
+      // the lab's are planted, pixels.
+      const auto pixel = [&](const cv::Mat& b, int j) {
+        return view.project(Eigen::Vector3d(b.at<float>(0, 4 * j), b.at<float>(0, 4 * j + 1), b.at<float>(0, 4 * j + 2)));
+      };
+      std::vector<double> accel, slide;
+      for (std::size_t i = 1; i < bodies.size() && i < lab.frames.size(); ++i) {
+        for (int side = 0; side < 2; ++side) {
+          const int a = kSmpl24.ankles[side], l = side ? kRightAnkle : kLeftAnkle;
+          if ((lab.frames[i].position[l] - lab.frames[i - 1].position[l]).norm() < 0.003)
+            slide.push_back((pixel(bodies[i], a) - pixel(bodies[i - 1], a)).norm());
+        }
+        if (i + 1 < bodies.size())
+          accel.push_back((pixel(bodies[i + 1], 0) - 2 * pixel(bodies[i], 0) + pixel(bodies[i - 1], 0)).norm());
       }
-      if (i + 1 < bodies.size())
-        accel.push_back((pixel(bodies[i + 1], 0) - 2 * pixel(bodies[i], 0) + pixel(bodies[i - 1], 0)).norm());
+      double slideMean = 0;
+      for (double x : slide) slideMean += x / slide.size();
+      std::printf("  %-5s %-15s | %6.1f / %5.1f %8.1f %8.1f | %6.1f / %5.1f %8.1f %8.1f %6.2f / %6.2f | %8.2f %9.2f\n", cam, chain.name,
+                  skeleton.accelP95, skeleton.truthAccelP95, skeleton.sliding, skeleton.slidingP90, body.accelP95, body.truthAccelP95,
+                  body.sliding, body.slidingP90, body.path, body.truthPath, percentile(accel, 0.95), slideMean);
     }
-    double slideMean = 0;
-    for (double x : slide) slideMean += x / std::max<std::size_t>(1, slide.size());
-    std::printf("  %-5s | %7.1f / %5.1f | %8.1f %8.1f | %6.2f / %6.2f | %15.2f %12.2f\n", cam, f.accelP95, f.truthAccelP95, f.sliding,
-                f.slidingP90, f.path, f.truthPath, percentile(accel, 0.95), slideMean);
   }
   return 0;
 }
