@@ -6,9 +6,11 @@
  * warm-started from and held near the previous frame's pose (the paper's temporal connection).
  * The skeleton should have the model's bones (skelretarget target-model=...). A frame without a
  * person repeats the last pose with the GAP flag. Where a skeleton buffer carries image joints
- * and their camera (AtImageJointsMeta: poseestimate's on the video path), the pose also brings
- * the model's joints onto those pixels (the paper's eq. 10, weight image-weight), so a render in
- * that camera lies over the person seen. The pelvis, and the feet an AtFootContactsMeta says
+ * and their camera (AtImageJointsMeta: poseestimate's on the video path) and image-weight is set
+ * (0.1), the pose also brings the model's joints onto those pixels (the paper's eq. 10), so a
+ * render in that camera lies over the person seen: for the source's own person (an evaluation).
+ * Off by default: the pixels are the source's body, frame by frame, and would shake a target's
+ * body out of the steadied, foot-held skeleton. The pelvis, and the feet an AtFootContactsMeta says
  * planted (skelretarget's), count more than the other joints: where the model cannot follow
  * every joint, the miss goes to the limbs, not to the body's path and its standing feet.
  *
@@ -34,7 +36,7 @@ GST_DEBUG_CATEGORY_STATIC(smplposegen_debug);
 enum { PROP_0, PROP_MODEL, PROP_SHAPE, PROP_TEMPORAL_WEIGHT, PROP_PRIOR, PROP_PRIOR_WEIGHT, PROP_TARGET, PROP_IMAGE_WEIGHT };
 #define DEFAULT_TEMPORAL_WEIGHT 0.05
 #define DEFAULT_PRIOR_WEIGHT 1e-5
-#define DEFAULT_IMAGE_WEIGHT 0.1
+#define DEFAULT_IMAGE_WEIGHT 0.0
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
     "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
@@ -265,7 +267,8 @@ static void at_smpl_pose_gen_class_init(GstSmplPoseGenClass* klass) {
   g_object_class_install_property(gobject_class, PROP_IMAGE_WEIGHT,
       g_param_spec_double("image-weight", "Image-joint weight",
                           "Weight of the image joints buffers carry (poseestimate's, with their camera): the paper's "
-                          "lambda_2d; 0: fit the 3D joints only", 0.0, 10.0, DEFAULT_IMAGE_WEIGHT, flags));
+                          "lambda_2d; 0: fit the 3D joints only (the pixels are the source's body, frame by frame, "
+                          "unsteadied); 0.1 overlays the source's own person in its camera", 0.0, 10.0, DEFAULT_IMAGE_WEIGHT, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Skeleton to body pose", "Filter/Skeleton",

@@ -482,12 +482,14 @@ double pixelRms(const Camera& c, const JointPositions& joints, const Skeleton& i
 }  // namespace
 
 // Image joints carried with the skeletons (poseestimate's, eq. 10) bring the fitted body onto the
-// pixels where the 3D joints are off along the camera's view; image-weight=0 leaves them out.
+// pixels where the 3D joints are off along the camera's view (image-weight=0.1); by default they
+// are left out.
 TEST_F(SmplPoseGenHarness, ImageJointsCarriedWithTheSkeletonsPullTheFitOntoThePixels) {
   std::mt19937 rng(4);
   std::normal_distribution<double> noise(0.0, 0.04);
   double with = 0, without = 0;
-  GstHarness* plain = gst_harness_new_parse("smplposegen image-weight=0");
+  g_object_set(h_->element, "image-weight", 0.1, nullptr);
+  GstHarness* plain = gst_harness_new_parse("smplposegen");
   gst_harness_set_src_caps_str(plain, "application/x-skeleton, layout=smpl-24, joints=24, space=world, framerate=120/1");
   for (int k = 300; k < 360; ++k) {
     const Camera c = cameraFacing(frames_[k].position[0]);

@@ -63,7 +63,7 @@ const char* kEvalUsage =
     "Options:\n"
     "  --target DIR         the target profile (actiontransfer target)\n"
     "  --motion TRC|VIDEO   the person's own 3D keypoints, in the calibration's world; or a video\n"
-    "  --image-weight W     with a video motion: smplposegen's image-weight (default its own, 0.1)\n"
+    "  --image-weight W     with a video motion: smplposegen's image-weight (default 0.1)\n"
     "  --calibration TOML   OpenCV/Pose2Sim calibration\n"
     "  --calibration-up AX  z (default; Pose2Sim's lab, turned Y-up as its TRC is) or y\n"
     "  --camera NAME        the calibration's camera that filmed --video\n"
@@ -240,7 +240,7 @@ int cmdEval(int argc, char** argv) {
   auto renderLine = [&](const at::Camera& c) {
     return "filesrc name=input location=" + inQuotes(motion) + source + " ! skelretarget target=" + inQuotes(target) +
            " trajectory=keep start-position=\"\" ! smplposegen target=" + inQuotes(target) +
-           (imageWeight.empty() ? "" : " image-weight=" + imageWeight) + " ! smplrender model=" + inQuotes(model) +
+           " image-weight=" + (imageWeight.empty() ? std::string("0.1") : imageWeight) + " ! smplrender model=" + inQuotes(model) +
            " target=" + inQuotes(target) + (a.flag("--fused-texture") ? " appearance=fused" : "") +
            " background=transparent intrinsics=" + cameraIntrinsics(c) + " extrinsics=" + extrinsics +
            " ! video/x-raw,format=RGBA,width=" + std::to_string(c.width) + ",height=" + std::to_string(c.height) +
