@@ -315,6 +315,54 @@ TEST(Retarget, SmoothingLowersJitterAndKeepsBones) {
 }
 
 // A path confined to a disc of radius 1 (slack: the distance to its edge).
+// A walk that would leave the view is held inside it. What the view holds is the body's box as it
+// reaches out over a moment (0.3 s), not frame by frame: each frame's swinging limbs moved the
+// room left, and the path with it, a jolt a frame.
+TEST(Retarget, TheViewHoldsAWalkByItsSteadyReachNotEachFramesLimbs) {
+  AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
+  const SkeletonSequence seq = walk();
+  const BoneLengths target = oddTarget(seq.frames[0]);
+  const int pelvis = seq.frames[0].layout->indexOf(Landmark::Pelvis);
+  // A floor square 3 m wide about the start, which the body's box must stay on.
+  const auto room = [](const Eigen::Vector2d& p, const Eigen::AlignedBox3d& body) {
+    return 1.5 - std::max({std::abs(p.x() + body.min().x()), std::abs(p.x() + body.max().x()), std::abs(p.y() + body.min().z()),
+                           std::abs(p.y() + body.max().z())});
+  };
+  struct Figures {
+    double accelerationP95 = 0, leastRoom = 1e9;
+  };
+  const auto run = [&](double reachSeconds) {
+    RetargetOptions o;
+    o.trajectory = TrajectoryMode::Fit;
+    o.fixedPoint = FixedPoint::Pelvis;
+    o.floorHeight = 0.0;
+    o.startPoint = Eigen::Vector2d(0, 0);
+    o.reachSeconds = reachSeconds;
+    o.floorSlack = room;
+    Retargeter r(target, o);
+    std::vector<Eigen::Vector3d> path;
+    Figures out;
+    for (const Skeleton& src : seq.frames) {
+      const Skeleton s = r.process(src, 1.0 / seq.fps);
+      path.push_back(s.position[pelvis]);
+      // The room left about the pelvis (a body 0.3 m about it).
+      const Eigen::Vector3d& p = s.position[pelvis];
+      out.leastRoom = std::min(out.leastRoom, 1.5 - 0.3 - std::max(std::abs(p.x()), std::abs(p.z())));
+    }
+    std::vector<double> a;
+    for (std::size_t i = 1; i + 1 < path.size(); ++i) a.push_back((path[i + 1] - 2 * path[i] + path[i - 1]).norm());
+    std::sort(a.begin(), a.end());
+    out.accelerationP95 = a[a.size() * 95 / 100];
+    return out;
+  };
+  const Figures eachFrame = run(0.0), steady = run(0.3);
+  std::printf("pelvis acceleration p95 %.2f -> %.2f mm/frame^2; least room %.3f -> %.3f m\n", 1e3 * eachFrame.accelerationP95,
+              1e3 * steady.accelerationP95, eachFrame.leastRoom, steady.leastRoom);
+  EXPECT_LT(steady.accelerationP95, 0.7 * eachFrame.accelerationP95);
+  EXPECT_GT(eachFrame.leastRoom, 0.0) << "held in";
+  EXPECT_GT(steady.leastRoom, eachFrame.leastRoom - 0.05) << "held in as well, within a few centimetres";
+}
+
 TEST(Trajectory, AWalkOutOfTheAreaSlowsAtItsEdgeAndCanTurnBack) {
   const at::FloorSlack disc = [](const Eigen::Vector2d& p) { return 1.0 - p.norm(); };
   Eigen::Vector2d p(0, 0);

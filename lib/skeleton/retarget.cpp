@@ -195,7 +195,17 @@ Skeleton Retargeter::process(const Skeleton& source, double dt, const FootContac
     body.min() -= Eigen::Vector3d(0.15, 0.0, 0.15);
     body.max() += Eigen::Vector3d(0.15, 0.15, 0.15);  // the head's top above its joint, hands, heels
     body.min().y() = std::min(body.min().y(), 0.0);
-    const FloorSlack slack = [&](const Eigen::Vector2d& p) { return options_.floorSlack(p, body); };
+    // The box as it reaches out over a moment, not frame by frame: each frame's limbs would
+    // move the room left, and with it the path.
+    if (first || !(dt > 0) || options_.reachSeconds <= 0) {
+      reach_ = body;
+    } else {
+      const double a = 1 - std::exp(-dt / options_.reachSeconds);
+      reach_.min() += a * (body.min() - reach_.min());
+      reach_.max() += a * (body.max() - reach_.max());
+    }
+    const Eigen::AlignedBox3d steadyBody = reach_;
+    const FloorSlack slack = [&](const Eigen::Vector2d& p) { return options_.floorSlack(p, steadyBody); };
     if (first) confined_ = Eigen::Vector2d(start.x(), start.z());
     else confined_ = confineStep(slack, confined_, raw - lastRaw_);
     if (dt > 0 && options_.recentreSpeed > 0) confined_ = recentre(slack, confined_, options_.recentreSpeed * dt);

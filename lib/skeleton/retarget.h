@@ -55,6 +55,8 @@ struct RetargetOptions {
   // Fit: how fast (m/s) the path is pulled back towards more room when the body has less than
   // the confinement's margin (a jump near the top of the picture, a start close to its edge).
   double recentreSpeed = 0.4;
+  // s: Fit: the body's box that floorSlack sees, smoothed with this time constant.
+  double reachSeconds = 0.3;
   bool footLock = true;
   FootContactOptions contact;
   // 0 = off; up to 0.95: weight of the previous frame's bone direction (exponential smoothing).
@@ -112,6 +114,7 @@ class Retargeter {
   double turn_ = 0.0;
   double startHeight_ = 0.0;               // Fit/in-place: the feet midpoint's height at the start
   Eigen::Vector2d lastRaw_ = Eigen::Vector2d::Zero(), confined_ = Eigen::Vector2d::Zero();
+  Eigen::AlignedBox3d reach_;  // the body's box as the view's confinement sees it
   Eigen::Vector2d pelvisOffset_ = Eigen::Vector2d::Zero();  // in-place: pelvis - feet midpoint at the start
   std::vector<Eigen::Vector3d> lastDirections_;
   std::vector<bool> haveLastDirection_;
