@@ -670,10 +670,10 @@ TEST(VideoTrajectory, Pose2SimEachCameraOnItsOwnAgainstTheLabKeypoints) {
     // mostly along the viewing ray; the lab's keypoints also stand 7.5 cm above its floor, where
     // our soles are, which is 3.5-7 cm of vertical offset): this guards what is reached.
     EXPECT_LT(calibrated.median, 0.20) << cam;
-    // With the person's size taken from the floor (BodyScale: 1.00-1.08 on these cameras) the
-    // soles stand 3-7 cm above the calibration's floor, the lab's own ankles 14 cm. (A foot is
-    // held from when it stopped, a few frames before it has quite settled: cam03's 5.0 cm became
-    // 6.9 for a third of the sliding.)
+    // With the person's size taken from the floor (BodyScale: 1.00-1.09 on these cameras, from the
+    // first frame) the soles stand 2-5 cm above the calibration's floor, the lab's own ankles
+    // 14 cm. (A foot is held from when it stopped, a few frames before it has quite settled: that
+    // raised them by up to 2 cm.)
     EXPECT_LT(median(soles), 0.075) << cam;
     EXPECT_LT(median(soles2), 0.05) << cam;
     // Without calibration the depth along the ray jumps by some 15 cm at one frame of cam02, and
