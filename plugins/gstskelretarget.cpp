@@ -6,9 +6,10 @@
  * root (the left foot by default). The midpoint of the feet follows the source's trajectory,
  * scaled by the leg-length ratio so strides fit the new body. Planted feet are locked so they do
  * not skate: those the source says (an AtFootContactsMeta, poseestimate's), else those detected
- * on the retargeted ankles (low and slow); the buffer leaves with the feet it held in that meta. The camera of an AtImageJointsMeta (poseestimate's
- * image joints) stays where the source's own place is kept (trajectory=keep, start-position
- * empty); otherwise it moves with the body as a whole, so the image joints stay where it projects.
+ * on the retargeted ankles (low and slow); the buffer leaves with the feet it held in that meta
+ * (smplposegen keeps them there). The camera of an AtImageJointsMeta (poseestimate's image
+ * joints) stays where the source's own place is kept (trajectory=keep, start-position empty);
+ * otherwise it moves with the body as a whole, so the image joints stay where it projects.
  *
  * Target bone lengths come from a skeleton file (BVH, TRC or JSON: one of its frames), from
  * explicit per-bone lengths, or both (explicit ones win). Without either, the source's own first

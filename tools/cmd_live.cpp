@@ -368,8 +368,8 @@ int cmdLive(int argc, char** argv) {
   // lag (100 ms offline) would take live past its 200 ms.
   line += leakyQueue("posequeue", 1) + " ! poseestimate name=pose max-people=1 split-detection=true trajectory-lag=0 layout=smpl-24 model=" + model;
   if (a.flag("--person")) line += " person=" + inQuotes(a.get("--person"));
-  // In the model's own joints, without the source's pixels: as transfer does (cmd_transfer.cpp).
-  line += " ! skelretarget target=" + inQuotes(target) + " ! smplposegen target=" + inQuotes(target) + " image-weight=0" +
+  // In the model's own joints (layout=smpl-24), as transfer does (cmd_transfer.cpp).
+  line += " ! skelretarget target=" + inQuotes(target) + " ! smplposegen target=" + inQuotes(target) +
           leakyQueue("renderqueue", 1) + " ! smplrender name=render target=" + inQuotes(target) +
           " ! video/x-raw,width=" + std::to_string(outWidth) + ",height=" + std::to_string(outHeight) +
           ",framerate=" + std::to_string(fps) + "/1" + leakyQueue("outqueue", 2) + " ! videoconvert";

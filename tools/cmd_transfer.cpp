@@ -164,13 +164,11 @@ int cmdTransfer(int argc, char** argv) {
   line += " trajectory=" + trajectory;
   if (!motionFile) line += " fixed-point=pelvis";  // a video's feet shake more than its pelvis
   if (camera && (motionFile || !motionCamera.empty()) && trajectory == "keep") line += " start-position=\"\"";
-  // A video's skeleton comes in the body model's own joints (smpl-24), so that the retargeted
-  // bones are the model's and the fit follows them (BlazePose's 33 landmarks, converted after the
-  // retargeting, leave the model centimetres it cannot reach, and it missed them at the pelvis and
-  // the feet); without the image joints, which are the source's body, frame by frame, and would
-  // shake the target's out of the steadied, foot-held skeleton.
-  line += " ! smplposegen target=" + inQuotes(target) + (motionFile ? "" : " image-weight=0") +
-          " ! smplrender name=render target=" + inQuotes(target);
+  // (A video's skeleton comes in the body model's own joints, poseestimate layout=smpl-24 above,
+  // so that the retargeted bones are the model's and the fit follows them: BlazePose's 33
+  // landmarks, converted to the model's joints only in the fit, leave it centimetres it cannot
+  // reach.)
+  line += " ! smplposegen target=" + inQuotes(target) + " ! smplrender name=render target=" + inQuotes(target);
   if (background != "plate") line += " background=" + inQuotes(background);
   if (a.flag("--fused-texture")) line += " appearance=fused";
   std::string caps = "video/x-raw,framerate=" + std::to_string(fps) + "/1";
