@@ -828,6 +828,49 @@ TEST(People, Sports2dTheManKeepsHisNumberThroughHisFlipAndPersonChoosesTheWoman)
   }
 }
 
+// The largest person, chosen by default, leaves for good (here the skier, then the Pose2Sim man
+// alone in the picture): after a few seconds the choice opens again and the stream goes on with
+// him, instead of a gap to the end. An identity asked for (person=1) is kept.
+TEST(People, WhenTheChosenPersonIsGoneForLongSomeoneInViewIsChosenAgain) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  cv::Mat skier, man;
+  cv::cvtColor(cv::imread(image), skier, cv::COLOR_BGR2RGB);
+  {
+    cv::VideoCapture v(dataDir() + "/multiview/pose2sim_single/videos/cam01.mp4");
+    cv::Mat frame, fitted(skier.size(), CV_8UC3, cv::Scalar(128, 128, 128));
+    ASSERT_TRUE(v.read(frame));
+    // The man, whole, into the skier's frame size.
+    const double s = std::min(double(skier.cols) / frame.cols, double(skier.rows) / frame.rows);
+    cv::Mat small;
+    cv::resize(frame, small, cv::Size(), s, s, cv::INTER_AREA);
+    small.copyTo(fitted(cv::Rect((skier.cols - small.cols) / 2, (skier.rows - small.rows) / 2, small.cols, small.rows)));
+    cv::cvtColor(fitted, man, cv::COLOR_BGR2RGB);
+  }
+  for (const char* property : {"", "person=1"}) {
+    SCOPED_TRACE(property);
+    GstHarness* h = gst_harness_new_parse((std::string("poseestimate ") + property).c_str());
+    gst_harness_set_src_caps_str(h, videoCaps(skier, 10).c_str());
+    gst_harness_set_sink_caps_str(h, videoCaps(skier, 10).c_str());
+    std::vector<int> followed;
+    for (int k = 0; k < 70; ++k) {  // 10 frames a second: the skier for 2 s, then the man for 5 s
+      ASSERT_EQ(gst_harness_push(h, rgbBuffer(k < 20 ? skier : man, k, 10)), GST_FLOW_OK);
+      GstBuffer* out = gst_harness_pull(h);
+      const AtPoseMeta* meta = at_buffer_get_pose_meta(out);
+      followed.push_back(meta && meta->pose->found ? meta->pose->person : 0);
+      gst_buffer_unref(out);
+    }
+    gst_harness_teardown(h);
+    EXPECT_EQ(followed[15], 1) << "the skier";
+    EXPECT_EQ(followed[30], 0) << "somebody else: a gap while the chosen one may come back";
+    if (*property) {
+      EXPECT_EQ(followed[69], 0) << "the identity asked for is kept";
+    } else {
+      EXPECT_GT(followed[69], 1) << "the man, chosen after 3 s without the skier";
+    }
+  }
+}
+
 TEST(People, ABadPersonIsRefusedWhenSet) {
   EXPECT_THROW(PersonChoice::parse("tallest"), std::invalid_argument);
   EXPECT_THROW(PersonChoice::parse("0"), std::invalid_argument);

@@ -130,6 +130,7 @@ void PeopleTracker::reset() {
   chosenId_ = options_.choice.kind == PersonChoice::Kind::Id ? options_.choice.id : 0;
   lastDetection_ = -1e9;
   firstSeen_ = -1;
+  chosenSeen_ = -1;
 }
 
 PeopleTracker::Track& PeopleTracker::newTrack(double) {
@@ -373,7 +374,18 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
     for (Track& u : tracks_)
       if (u.id == p.person) inFrame.push_back(&u);
 
-  // 4. The choice.
+  // 4. The choice (opened again when the largest chosen has been gone for long, others in view).
+  if (options_.choice.kind == PersonChoice::Kind::Largest && chosenId_ != 0) {
+    bool there = false;
+    for (const Track* t : inFrame) there = there || t->id == chosenId_;
+    if (there || chosenSeen_ < 0 || seconds < chosenSeen_) chosenSeen_ = seconds;
+    if (!there && !out.people.empty() && seconds - chosenSeen_ > options_.rechooseSeconds) {
+      chosenId_ = 0;
+      firstSeen_ = -1;
+      chosenSeen_ = -1;
+      for (Track& t : tracks_) t.heightSum = 0, t.heightFrames = 0;
+    }
+  }
   if (!out.people.empty() && firstSeen_ < 0) firstSeen_ = seconds;
   if (options_.choice.kind == PersonChoice::Kind::Largest && chosenId_ == 0)
     for (Track* t : inFrame) t->heightSum += t->box.height, ++t->heightFrames;

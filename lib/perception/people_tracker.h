@@ -40,6 +40,11 @@ struct PeopleTrackerOptions {
   int maxPeople = 4;                 // tracked at once (the detector's best)
   double detectEvery = 0.5;          // seconds between detections while the chosen person is tracked
   double decideSeconds = 1.0;        // `largest`: how long the choice is open
+  // `largest`: the chosen person gone this long (out of the picture, or back as somebody the
+  // tracker does not recognise) while others are in view, the choice opens again: a long video
+  // goes on with someone rather than repeating the last pose to its end. An identity asked for is
+  // kept.
+  double rechooseSeconds = 3.0;
   double rememberSeconds = 10.0;     // a lost person is recognised again for this long
   double appearanceMatch = 0.45;     // Bhattacharyya distance below which two looks are one person
   double appearanceLoose = 0.7;      // ... or below this when clearly nearer than anybody else's
@@ -118,7 +123,7 @@ class PeopleTracker {
   std::vector<OneEuroFilter> outputFilters_;  // the chosen person's full-model landmarks
   int outputId_ = 0;
   int nextId_ = 1, chosenId_ = 0, detections_ = 0;
-  double lastDetection_ = -1e9, firstSeen_ = -1;
+  double lastDetection_ = -1e9, firstSeen_ = -1, chosenSeen_ = -1;
   double othersHz_ = 0;
   PeopleTrackerCosts costs_;
 };
