@@ -21,6 +21,7 @@
 #include "plugin.h"
 #include "skeletonstream.h"
 #include "test_data.h"
+#include "test_model.h"
 
 using namespace at;
 
@@ -81,8 +82,7 @@ double iouOf(const std::string& output) {
 }  // namespace
 
 TEST(VideoFit, PoseEstimateCarriesImageJointsWhereItsCameraProjectsTheSkeleton) {
-  const char* models = std::getenv("ACTIONTRANSFER_POSE_MODELS");
-  if (!models || !fileExists(std::string(models) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  NEED_POSE_MODELS();
   AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
   AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
   // In the calibration's world, and in the world of the floor found from the feet.
@@ -103,8 +103,7 @@ TEST(VideoFit, PoseEstimateCarriesImageJointsWhereItsCameraProjectsTheSkeleton) 
 }
 
 TEST(VideoFit, ImageJointsBringTheRenderOntoThePersonInTheSourceCamera) {
-  const char* models = std::getenv("ACTIONTRANSFER_POSE_MODELS");
-  if (!models || !fileExists(std::string(models) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  NEED_POSE_MODELS();
   AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
   const std::string p2s = dataDir() + "/multiview/pose2sim_single";
   // The man's appearance from frame 0 of the two other cameras (the evaluation protocol).
@@ -196,8 +195,7 @@ double p95(std::vector<double> v) {
 // landmarks with the source's pixels, on cam02 the body's pelvis accelerated 9x the skeleton's
 // (95th percentile) and its held ankles slid 5-13 mm a frame.
 TEST(VideoFit, OntoAnotherBodyTheFittedBodyIsAsSteadyAsItsSkeleton) {
-  const char* models = std::getenv("ACTIONTRANSFER_POSE_MODELS");
-  if (!models || !fileExists(std::string(models) + "/blazepose-full.pb")) GTEST_SKIP() << "no pose models";
+  NEED_POSE_MODELS();
   AT_DATA_FILE(photo, "images/coco_skier/000000000785.jpg");
   AT_DATA_FILE(calibration, "multiview/pose2sim_single/calibration/Calib_cams01-03.toml");
   const std::string target = writeTemp("skier", "") + ".target";
