@@ -10,21 +10,35 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <string>
 #include <vector>
+
+// This process's resident memory in KiB (-1 where /proc cannot say).
+inline long residentKiB() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  return -1;
+}
 
 struct PipelineTiming {
   guint64 frames = 0;
   double seconds = 0;       // PLAYING to EOS
   double firstFrame = -1;   // PLAYING to the first frame out
+  // Resident memory (KiB) sampled at every `sampleEvery`th frame out, when asked for.
+  long rssFirst = -1, rssLast = -1, rssMax = -1;
   std::string error;
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
   // From the first frame out to EOS: the pipeline's pace once running.
   double steadyFps() const { return seconds > firstFrame && frames > 1 ? (frames - 1) / (seconds - firstFrame) : 0; }
 };
 
-// Runs `launch`; frames are the buffers leaving the element named `counted`'s src pad.
-inline PipelineTiming timePipeline(const std::string& launch, const char* counted = "probe") {
+// Runs `launch`; frames are the buffers leaving the element named `counted`'s src pad. With
+// `sampleEvery` > 0, the resident memory is read at every such frame.
+inline PipelineTiming timePipeline(const std::string& launch, const char* counted = "probe", guint64 sampleEvery = 0) {
   using Clock = std::chrono::steady_clock;
   PipelineTiming r;
   GError* err = nullptr;
@@ -38,7 +52,8 @@ inline PipelineTiming timePipeline(const std::string& launch, const char* counte
   struct Count {
     PipelineTiming* r;
     Clock::time_point start;
-  } count{&r, Clock::now()};
+    guint64 sampleEvery;
+  } count{&r, Clock::now(), sampleEvery};
   GstElement* element = gst_bin_get_by_name(GST_BIN(p), counted);
   if (!element) {
     r.error = std::string("no element named ") + counted;
@@ -51,6 +66,12 @@ inline PipelineTiming timePipeline(const std::string& launch, const char* counte
                       auto* c = static_cast<Count*>(data);
                       if (c->r->frames++ == 0)
                         c->r->firstFrame = std::chrono::duration<double>(Clock::now() - c->start).count();
+                      if (c->sampleEvery && c->r->frames % c->sampleEvery == 0) {
+                        const long kib = residentKiB();
+                        if (c->r->rssFirst < 0) c->r->rssFirst = kib;
+                        c->r->rssLast = kib;
+                        c->r->rssMax = std::max(c->r->rssMax, kib);
+                      }
                       return GST_PAD_PROBE_OK;
                     },
                     &count, nullptr);
@@ -84,6 +105,13 @@ inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, c
   }
   std::sort(runs.begin(), runs.end(), [](const PipelineTiming& a, const PipelineTiming& b) { return a.fps() < b.fps(); });
   return runs[runs.size() / 2];
+}
+
+// The resident memory line of a run with samples: where it was at the first sample, at the end, at most.
+inline void reportMemory(const PipelineTiming& t, guint64 sampleEvery) {
+  if (!t.error.empty() || t.rssFirst < 0) return;
+  std::printf("  resident memory: %.1f MiB after %llu frames, %.1f MiB at the end, %.1f MiB at most\n", t.rssFirst / 1024.0,
+              static_cast<unsigned long long>(sampleEvery), t.rssLast / 1024.0, t.rssMax / 1024.0);
 }
 
 // Before gst_init: the elements from another build's plugins/ folder only (a registry of its own),

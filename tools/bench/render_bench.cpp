@@ -32,14 +32,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-long residentKiB() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
-  return -1;
-}
-
 void rendererAlone(const at::BodyModel& m) {
   for (at::GlBackend b : {at::GlBackend::Egl, at::GlBackend::OSMesa}) {
     auto context = at::createGlContext(b);
@@ -86,68 +78,6 @@ void rendererAlone(const at::BodyModel& m) {
       }
     }
   }
-}
-
-struct RunResult {
-  guint64 frames = 0;
-  double seconds = 0;
-  long rssStart = -1, rssEnd = -1, rssMax = -1;
-  std::string error;
-};
-
-// Runs a launch line to EOS; counts buffers leaving the element named "probe" and samples the
-// resident memory at every 500th of them.
-RunResult run(const std::string& launch) {
-  RunResult r;
-  GError* err = nullptr;
-  GstElement* p = gst_parse_launch(launch.c_str(), &err);
-  if (!p) {
-    r.error = err ? err->message : "parse failed";
-    g_clear_error(&err);
-    return r;
-  }
-  GstElement* probe = gst_bin_get_by_name(GST_BIN(p), "probe");
-  GstPad* pad = gst_element_get_static_pad(probe, "src");
-  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER,
-                    [](GstPad*, GstPadProbeInfo*, gpointer data) {
-                      auto* rr = static_cast<RunResult*>(data);
-                      if (++rr->frames % 500 == 0) {
-                        const long kib = residentKiB();
-                        if (rr->rssStart < 0) rr->rssStart = kib;
-                        rr->rssEnd = kib;
-                        rr->rssMax = std::max(rr->rssMax, kib);
-                      }
-                      return GST_PAD_PROBE_OK;
-                    },
-                    &r, nullptr);
-  gst_object_unref(pad);
-  gst_object_unref(probe);
-  const auto t = Clock::now();
-  gst_element_set_state(p, GST_STATE_PLAYING);
-  GstBus* bus = gst_element_get_bus(p);
-  GstMessage* m = gst_bus_timed_pop_filtered(bus, GST_CLOCK_TIME_NONE,
-                                             static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
-  r.seconds = since(t);
-  if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
-    GError* e = nullptr;
-    gst_message_parse_error(m, &e, nullptr);
-    r.error = e->message;
-    g_error_free(e);
-  }
-  gst_message_unref(m);
-  gst_object_unref(bus);
-  gst_element_set_state(p, GST_STATE_NULL);
-  gst_object_unref(p);
-  return r;
-}
-
-void report(const char* what, const RunResult& r) {
-  if (!r.error.empty()) {
-    std::printf("  %s: error: %s\n", what, r.error.c_str());
-    return;
-  }
-  std::printf("  %-58s %6.1f frames/s (%llu frames in %.1f s)\n", what, r.frames / r.seconds,
-              static_cast<unsigned long long>(r.frames), r.seconds);
 }
 
 // A BVH of the same motion repeated until it lasts `minutes` (the frames of a file, looped).
@@ -213,11 +143,11 @@ int benchMain(int argc, char** argv) {
 
   const std::string upstream = "filesrc location=" + walk + " ! motionparse ! skelretarget target-model=default ! smplposegen";
   std::printf("pipelines (131_01.bvh, 994 poses at 120/s; frames/s = output frames over wall time)\n");
-  report("poses only: ... ! smplposegen ! fakesink",
-         run(upstream + " ! identity name=probe ! fakesink"));
+  reportTiming("poses only: ... ! smplposegen ! fakesink",
+         timePipeline(upstream + " ! identity name=probe ! fakesink"));
   for (const char* size : {"width=640,height=480", "width=1280,height=720"}) {
-    report((std::string("smplrender at 120/s, ") + size + " ! fakesink").c_str(),
-           run(upstream + " ! smplrender name=probe ! video/x-raw," + size + ",framerate=120/1 ! fakesink"));
+    reportTiming((std::string("smplrender at 120/s, ") + size + " ! fakesink").c_str(),
+           timePipeline(upstream + " ! smplrender name=probe ! video/x-raw," + size + ",framerate=120/1 ! fakesink"));
   }
   // The whole BVH -> 720p H.264 pipeline against the renderer alone at 720p, both at 30/s, median
   // of 3 runs each (DESIGN.md's target: the whole pipeline at 0.9 of the renderer or better).
@@ -239,23 +169,22 @@ int benchMain(int argc, char** argv) {
   for (const char* preset : {"medium", "veryfast", "superfast"}) {
     char line[512];
     std::snprintf(line, sizeof line, h264.c_str(), preset);
-    report((std::string("BVH -> 1280x720 30/s H.264 (x264 speed-preset=") + preset + ") mp4").c_str(), run(upstream + line));
+    reportTiming((std::string("BVH -> 1280x720 30/s H.264 (x264 speed-preset=") + preset + ") mp4").c_str(), timePipeline(upstream + line));
   }
-  report("BVH -> 1280x720 30/s VP8 (deadline=1) webm",
-         run(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
+  reportTiming("BVH -> 1280x720 30/s VP8 (deadline=1) webm",
+         timePipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
                         "vp8enc deadline=1 cpu-used=8 threads=2 ! webmmux ! filesink location=/dev/null"));
 
   if (memory) {
     int frames = 0;
     const std::string looped = loopedBvh(walk, minutes, frames);
     std::printf("memory: %.0f minutes of input (%d poses, 131_01 looped) -> 640x480 30/s H.264\n", minutes, frames);
-    const RunResult r = run("filesrc location=" + looped +
+    const PipelineTiming r = timePipeline("filesrc location=" + looped +
                             " ! motionparse rest-frame=keep ! skelretarget target-model=default ! smplposegen ! smplrender "
                             "name=probe ! video/x-raw,width=640,height=480,framerate=30/1 ! videoconvert ! "
-                            "video/x-raw,format=I420 ! x264enc speed-preset=superfast ! fakesink");
-    report("looped input, whole pipeline", r);
-    std::printf("  resident memory: %.1f MiB after 500 frames, %.1f MiB at the end, %.1f MiB at most\n", r.rssStart / 1024.0,
-                r.rssEnd / 1024.0, r.rssMax / 1024.0);
+                            "video/x-raw,format=I420 ! x264enc speed-preset=superfast ! fakesink", "probe", 500);
+    reportTiming("looped input, whole pipeline", r);
+    reportMemory(r, 500);
     std::remove(looped.c_str());
   }
   return 0;

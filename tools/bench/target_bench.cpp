@@ -7,8 +7,10 @@
 // `actiontransfer transfer` runs it, median of 3 runs each: a BVH into the photo's 1080x1920
 // camera as H.264, and the video path (the Sports2D clip at 640x360, two people and a phantom,
 // to 640x480 H.264) against its stages alone (poseestimate; the renderer with the profile).
-// Usage: target_bench [--transfer-only] [--plugins DIR]
+// Usage: target_bench [--transfer-only] [--minutes M] [--plugins DIR]
 //   --transfer-only  only the transfer figures (a profile is still built, untimed)
+//   --minutes M      also the video path on that clip joined to itself until it lasts M minutes,
+//                    with the resident memory every 500 frames (flat is the target)
 //   --plugins DIR    the elements from DIR (another build's plugins/) instead of this build's, for
 //                    figures before and after a change in the same run
 //   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_MODEL, _PRIOR, _POSE_MODELS)
@@ -17,6 +19,7 @@
 #include <gst/gst.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -115,9 +118,11 @@ double pipelineFps(const std::string& line, guint64& frames) {
 int benchMain(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   bool transferOnly = false;
+  double minutes = 0;
   std::string plugins;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--transfer-only")) transferOnly = true;
+    else if (!std::strcmp(argv[i], "--minutes") && i + 1 < argc) minutes = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--plugins") && i + 1 < argc) plugins = argv[++i];
     else throw std::runtime_error(std::string("unknown argument ") + argv[i] + " (see the usage at the top of target_bench.cpp)");
   }
@@ -208,7 +213,7 @@ int benchMain(int argc, char** argv) {
     std::printf("  the 640x360 clip: error: %s\n", made.error.c_str());
     return 1;
   }
-  const std::string video = "filesrc location=" + clip + " ! decodebin ! videoconvert ! poseestimate";
+  const std::string video = "filesrc location=" + clip + " ! decodebin ! videoconvert ! poseestimate layout=smpl-24";
   const PipelineTiming pose = medianPipeline(video + " name=probe ! application/x-skeleton ! fakesink");
   reportTiming("Sports2D 640x360: poseestimate alone (full, everybody)", pose);
   const PipelineTiming render = medianPipeline(walk + tail + " ! video/x-raw,framerate=30/1,width=640,height=480 ! fakesink");
@@ -219,6 +224,24 @@ int benchMain(int argc, char** argv) {
   if (whole.error.empty() && pose.error.empty() && render.error.empty())
     std::printf("  the whole path at %.2f of its slower stage alone (%.2f after the first frame)\n",
                 whole.fps() / std::min(pose.fps(), render.fps()), whole.steadyFps() / std::min(pose.steadyFps(), render.steadyFps()));
+  if (minutes > 0) {
+    // The clip's H.264 joined to itself (concat of demuxed copies, no re-encoding): one long
+    // video whose timestamps run on, as a user's 10-minute phone video would.
+    const int copies = std::max(1, static_cast<int>(std::ceil(minutes * 60 / (made.frames / 30.0))));  // 30 frames/s
+    const std::string longClip = clip + ".long.mp4";
+    std::string join = "concat name=c ! h264parse ! mp4mux ! filesink location=" + longClip;
+    for (int i = 0; i < copies; ++i) join += " filesrc location=" + clip + " ! qtdemux ! h264parse ! c.";
+    const PipelineTiming joined = timePipeline(join, "c");
+    std::printf("the video path over %.0f minutes (the clip %d times, %llu frames):\n", minutes, copies,
+                static_cast<unsigned long long>(joined.frames));
+    const PipelineTiming longRun = timePipeline("filesrc location=" + longClip + " ! decodebin ! videoconvert ! poseestimate layout=smpl-24 "
+                                                "! queue max-size-buffers=4 max-size-bytes=0 max-size-time=0" + tail +
+                                                " ! video/x-raw,framerate=30/1,width=640,height=480" + h264,
+                                                "probe", 500);
+    reportTiming("Sports2D 640x360 looped -> 640x480 H.264, the whole path", joined.error.empty() ? longRun : joined);
+    reportMemory(longRun, 500);
+    std::filesystem::remove(longClip);
+  }
   std::filesystem::remove(clip);
   std::filesystem::remove_all(dir);
   return 0;
