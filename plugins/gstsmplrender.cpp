@@ -28,7 +28,7 @@ GST_DEBUG_CATEGORY_STATIC(smplrender_debug);
 
 enum {
   PROP_0, PROP_BACKEND, PROP_MODE, PROP_MODEL, PROP_TEXTURE, PROP_BACKGROUND, PROP_INTRINSICS, PROP_EXTRINSICS,
-  PROP_CAMERA_FOV, PROP_FOLLOW, PROP_SAMPLES, PROP_DEPTH_NEAR, PROP_DEPTH_FAR, PROP_TARGET, PROP_APPEARANCE
+  PROP_CAMERA_FOV, PROP_FOLLOW, PROP_ANTIALIAS, PROP_SAMPLES, PROP_DEPTH_NEAR, PROP_DEPTH_FAR, PROP_TARGET, PROP_APPEARANCE
 };
 #define DEFAULT_WIDTH 640
 #define DEFAULT_HEIGHT 480
@@ -79,6 +79,22 @@ static GType at_appearance_get_type() {
                          "fused texture (which a one-photo target has alone)", "views"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtAppearance", values));
+  return type;
+}
+
+static GType at_antialias_get_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(at::Antialias::None), "None: each pixel is the body's or not", "none"},
+      {static_cast<gint>(at::Antialias::Edge),
+       "The outline's pixels blended with what is behind by how far a smoothed outline covers them (a few percent of "
+       "a CPU render's cost; mode=mask multisamples)",
+       "edge"},
+      {static_cast<gint>(at::Antialias::Multisample),
+       "Multisampling with samples: also where the body passes in front of itself (a third of a CPU render's cost)",
+       "multisample"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("AtAntialias", values));
   return type;
 }
 
@@ -482,6 +498,10 @@ static void at_smpl_render_set_property(GObject* object, guint id, const GValue*
     case PROP_EXTRINSICS: if (validate(self, id, text())) s.extrinsics = text(); break;
     case PROP_CAMERA_FOV: s.fov = g_value_get_double(value); break;
     case PROP_FOLLOW: s.follow = g_value_get_boolean(value); break;
+    case PROP_ANTIALIAS:
+      s.antialias = static_cast<at::Antialias>(g_value_get_enum(value));
+      self->state->render.antialias = s.antialias;
+      break;
     case PROP_SAMPLES:
       s.samples = g_value_get_int(value);
       self->state->render.samples = s.samples;
@@ -517,6 +537,7 @@ static void at_smpl_render_get_property(GObject* object, guint id, GValue* value
     case PROP_EXTRINSICS: g_value_set_string(value, s.extrinsics.c_str()); break;
     case PROP_CAMERA_FOV: g_value_set_double(value, s.fov); break;
     case PROP_FOLLOW: g_value_set_boolean(value, s.follow); break;
+    case PROP_ANTIALIAS: g_value_set_enum(value, static_cast<gint>(s.antialias)); break;
     case PROP_SAMPLES: g_value_set_int(value, s.samples); break;
     case PROP_DEPTH_NEAR: g_value_set_double(value, s.depth_near); break;
     case PROP_DEPTH_FAR: g_value_set_double(value, s.depth_far); break;
@@ -575,9 +596,12 @@ static void at_smpl_render_class_init(GstSmplRenderClass* klass) {
   g_object_class_install_property(gobject_class, PROP_FOLLOW,
       g_param_spec_boolean("follow", "Follow", "The default camera slides over the floor with the body, keeping it in view "
                            "(not with extrinsics)", TRUE, flags));
+  g_object_class_install_property(gobject_class, PROP_ANTIALIAS,
+      g_param_spec_enum("antialias", "Anti-aliasing", "How the body's edge blends into what is behind it",
+                        at_antialias_get_type(), static_cast<gint>(at::Antialias::Edge), flags));
   g_object_class_install_property(gobject_class, PROP_SAMPLES,
-      g_param_spec_int("samples", "MSAA samples", "Multisample anti-aliasing samples (0: none)", 0, 16, DEFAULT_SAMPLES,
-                       flags));
+      g_param_spec_int("samples", "MSAA samples", "Samples a pixel with antialias=multisample (0: none)", 0, 16,
+                       DEFAULT_SAMPLES, flags));
   g_object_class_install_property(gobject_class, PROP_DEPTH_NEAR,
       g_param_spec_double("depth-near", "Depth near", "Depth mode: distance drawn white, metres (0: 1 m before the body)",
                           0.0, 1000.0, 0.0, flags));
@@ -601,6 +625,7 @@ static void at_smpl_render_class_init(GstSmplRenderClass* klass) {
   gst_type_mark_as_plugin_api(at_gl_backend_get_type(), static_cast<GstPluginAPIFlags>(0));
   gst_type_mark_as_plugin_api(at_render_mode_get_type(), static_cast<GstPluginAPIFlags>(0));
   gst_type_mark_as_plugin_api(at_appearance_get_type(), static_cast<GstPluginAPIFlags>(0));
+  gst_type_mark_as_plugin_api(at_antialias_get_type(), static_cast<GstPluginAPIFlags>(0));
 }
 
 static void at_smpl_render_init(GstSmplRender* self) {

@@ -29,6 +29,7 @@ struct AtSmplRenderSettings {
   std::string extrinsics;  // "rx,ry,rz,tx,ty,tz"; empty: in front of the first frame's body
   double fov = 40.0;
   bool follow = true;       // the default camera slides with the body
+  at::Antialias antialias = at::Antialias::Edge;
   int samples = 4;
   double depth_near = 0.0, depth_far = 0.0;  // 0: around the first frame's body
   std::string target;      // a target profile folder: texture, background plate, main camera

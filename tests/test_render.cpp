@@ -321,6 +321,7 @@ TEST(MeshRenderer, TheMultisampledBodyIsNeverCutOff) {
   int scene = 0;
   for (const Scene* sc : {&framed, &leaving, &near}) {
     RenderSettings rs;
+    rs.antialias = Antialias::Multisample;
     rs.mode = RenderMode::Iuv;
     const cv::Mat iuv = x.renderer->render(sc->pose, sc->translation, sc->camera, rs);
     rs.mode = RenderMode::Mask;
@@ -391,6 +392,7 @@ TEST(MeshRenderer, NoGlObjectsLeakOverAThousandFramesOrRenderers) {
   };
   Scene s = makeScene(*x.renderer, 96, 128);
   RenderSettings rs;
+  rs.antialias = Antialias::Multisample;  // both targets made
   x.renderer->render(s.pose, s.translation, s.camera, rs);
   const int live = x.renderer->liveObjects();
   const auto before = nextNames();
@@ -398,10 +400,10 @@ TEST(MeshRenderer, NoGlObjectsLeakOverAThousandFramesOrRenderers) {
   for (int i = 0; i < 1000; ++i) {
     pose[18] = Eigen::Vector3d(0, -0.001 * i, 0);
     rs.mode = static_cast<RenderMode>(i % 6);
-    rs.samples = i % 3 == 0 ? 0 : 4;
+    rs.antialias = static_cast<Antialias>(i % 3);
     x.renderer->render(pose, s.translation, s.camera, rs);
   }
-  rs.samples = 4;  // the first frame's targets again
+  rs.antialias = Antialias::Multisample;  // the first frame's targets again
   x.renderer->render(pose, s.translation, s.camera, rs);
   EXPECT_EQ(x.renderer->liveObjects(), live);
   const auto after = nextNames();
@@ -445,12 +447,16 @@ TEST(MeshRenderer, TheBodysEdgeBlendsWithThePlateWithoutAHalo) {
   plate.image = cv::Mat(240, 320, CV_8UC4, cv::Scalar(0, 255, 0, 255));
   x.renderer->setBackground(plate);
   const Scene s = makeScene(*x.renderer, 320, 240);
+  for (Antialias aa : {Antialias::Edge, Antialias::Multisample}) {
   RenderSettings rs;
+  rs.antialias = aa;
+  const std::string name = aa == Antialias::Edge ? "edge" : "multisample";
+  x.renderer->setSurfaceOffsets({});
   int bodyPixels = 0;
   for (int dressed = 0; dressed < 2; ++dressed) {
     if (dressed) x.renderer->setSurfaceOffsets(std::vector<float>(model().skinVertices, 0.02f));
     const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
-    save(dressed ? "render_edge_dressed" : "render_edge", img);
+    save("render_edge_" + name + (dressed ? "_dressed" : ""), img);
     int worst = 0, here = 0, edge = 0;
     for (int y = 0; y < img.rows; ++y)
       for (int xx = 0; xx < img.cols; ++xx) {
@@ -459,14 +465,68 @@ TEST(MeshRenderer, TheBodysEdgeBlendsWithThePlateWithoutAHalo) {
         edge += p[0] > 20 && p[1] > 20;
         here += p[0] > 128;
       }
-    std::printf("edge against the plate%s: %d body pixels, %d blended, largest departure from a red-green blend %d\n",
-                dressed ? " (offsets 2 cm)" : "", here, edge, worst);
-    EXPECT_LE(worst, 3);    // rounding only
-    EXPECT_GT(edge, 100);   // anti-aliased: the edge is blended, not cut
-    if (dressed) EXPECT_GT(here, bodyPixels * 1.05);
+    std::printf("%s edge against the plate%s: %d body pixels, %d blended, largest departure from a red-green blend %d\n",
+                name.c_str(), dressed ? " (offsets 2 cm)" : "", here, edge, worst);
+    EXPECT_LE(worst, 3) << name;    // rounding only
+    EXPECT_GT(edge, 100) << name;   // anti-aliased: the edge is blended, not cut
+    if (dressed) EXPECT_GT(here, bodyPixels * 1.05) << name;
     bodyPixels = here;
   }
+  }
   EXPECT_THROW(x.renderer->setSurfaceOffsets(std::vector<float>(7, 0.0f)), std::invalid_argument);
+}
+
+// The edge anti-aliasing looks like multisampling where a viewer sees it, the silhouette against
+// the plate, and leaves the body's inside exactly as drawn: the textured body over a photo-like
+// plate (a gradient with stripes), drawn without anti-aliasing, with the edge one and with 4x MSAA.
+TEST(MeshRenderer, TheEdgeAntialiasLooksLikeMultisamplingAndKeepsTheInsideSharp) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  Background plate;
+  plate.kind = Background::Kind::Image;
+  plate.image = cv::Mat(240, 320, CV_8UC4);
+  for (int y = 0; y < 240; ++y)
+    for (int xx = 0; xx < 320; ++xx)
+      plate.image.at<cv::Vec4b>(y, xx) = cv::Vec4b(static_cast<std::uint8_t>(xx * 255 / 319), (y / 8) % 2 ? 200 : 60, 120, 255);
+  x.renderer->setBackground(plate);
+  const Scene s = makeScene(*x.renderer, 320, 240);
+  auto draw = [&](Antialias aa) {
+    RenderSettings rs;
+    rs.antialias = aa;
+    const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+    save(std::string("render_antialias_") + (aa == Antialias::None ? "none" : aa == Antialias::Edge ? "edge" : "multisample"), img);
+    cv::Mat rgb;
+    cv::cvtColor(img, rgb, cv::COLOR_RGBA2RGB);
+    return rgb;
+  };
+  const cv::Mat none = draw(Antialias::None), edge = draw(Antialias::Edge), msaa = draw(Antialias::Multisample);
+  RenderSettings maskSettings;
+  maskSettings.mode = RenderMode::Mask;
+  maskSettings.antialias = Antialias::None;
+  x.renderer->setBackground(Background{});
+  const cv::Mat body = alphaAbove(x.renderer->render(s.pose, s.translation, s.camera, maskSettings), 128);
+  cv::Mat inside, around;
+  cv::erode(body, inside, cv::Mat());
+  cv::dilate(body, around, cv::Mat());
+  const cv::Mat silhouette = around & ~inside;  // the pixels on either side of the outline
+  ASSERT_GT(cv::countNonZero(silhouette), 300);
+  // Inside, the edge mode is the plain drawing, pixel for pixel.
+  cv::Mat differs;
+  cv::reduce(cv::Mat(none != edge).reshape(1, none.rows * none.cols), differs, 1, cv::REDUCE_MAX);
+  EXPECT_EQ(cv::countNonZero(differs.reshape(1, none.rows) & inside), 0);
+  // Along the outline, it is nearer the multisampled image than the plain drawing is.
+  auto meanDifference = [&](const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat d;
+    cv::absdiff(a, b, d);
+    const cv::Scalar m = cv::mean(d, silhouette);
+    return (m[0] + m[1] + m[2]) / 3;
+  };
+  const double plain = meanDifference(none, msaa), smoothed = meanDifference(edge, msaa);
+  std::printf("along the outline, mean difference from 4x MSAA: no anti-aliasing %.1f, edge %.1f (of 255)\n", plain, smoothed);
+  EXPECT_LT(smoothed, 0.8 * plain);
+  // And nowhere else does it change the frame: outside the outline it is the plate.
+  cv::reduce(cv::Mat(edge != none).reshape(1, none.rows * none.cols), differs, 1, cv::REDUCE_MAX);
+  EXPECT_EQ(cv::countNonZero(differs.reshape(1, none.rows) & ~around), 0);
 }
 
 TEST(Camera, ParsesAndRejects) {

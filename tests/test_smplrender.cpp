@@ -164,11 +164,13 @@ TEST(SmplRender, PixelFormatsModesAndBackgrounds) {
   cv::split(rgba, a);
   cv::split(rgbx, b);
   for (int c = 0; c < 3; ++c) EXPECT_EQ(cv::norm(a[c], b[c], cv::NORM_INF), 0);
-  // The mask covers the same pixels as the parts picture; texture differs from parts inside.
+  // The mask covers the same pixels as the parts picture multisampled alike (a mask is always
+  // multisampled); texture differs from parts inside.
   const cv::Mat mask = renderOne("mode=mask", "RGBA");
-  std::vector<cv::Mat> m;
+  std::vector<cv::Mat> m, ms;
   cv::split(mask, m);
-  EXPECT_EQ(cv::countNonZero((m[3] > 128) != (a[3] > 128)), 0);
+  cv::split(renderOne("mode=parts antialias=multisample", "RGBA"), ms);
+  EXPECT_EQ(cv::countNonZero((m[3] > 128) != (ms[3] > 128)), 0);
   EXPECT_GT(cv::norm(renderOne("mode=texture", "RGBA"), rgba, cv::NORM_L1), 1000);
   // A colour background and an image background.
   const cv::Mat green = renderOne("background=#00ff00", "RGBA");

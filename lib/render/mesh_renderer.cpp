@@ -252,6 +252,53 @@ void overPremultiplied(const cv::Mat& over, std::uint8_t* under, std::size_t str
   }
 }
 
+// A body drawn with one sample a pixel (premultiplied: its colour where it covers a pixel's
+// centre, zero elsewhere) given the coverage along its silhouette that multisampling would
+// measure. The outline is taken as the half-level line of the mask smoothed over about a pixel
+// (a smooth curve through the staircase), and each pixel near it is covered by how far its
+// centre lies inside that line: 0.5 + the signed distance, as a straight edge covers a pixel.
+// A pixel keeps over half its coverage where its centre was covered and under half where it was
+// not: thin parts (fingers) stay, and the alpha at one half is the body as drawn. A newly covered pixel takes its body neighbours'
+// colour. Pixels off the outline keep what was drawn: the texture stays as sharp.
+void smoothSilhouette(cv::Mat& premultiplied, cv::Mat& drawn, cv::Mat& alpha, cv::Mat& smooth) {
+  premultiplied.copyTo(drawn);  // the neighbours' colours as drawn, while pixels change
+  cv::extractChannel(premultiplied, alpha, 3);
+  alpha.convertTo(smooth, CV_32F, 1.0 / 255);
+  cv::GaussianBlur(smooth, smooth, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
+  const int w = premultiplied.cols, h = premultiplied.rows;
+  for (int y = 1; y + 1 < h; ++y) {
+    const float* s0 = smooth.ptr<float>(y - 1);
+    const float* s1 = smooth.ptr<float>(y);
+    const float* s2 = smooth.ptr<float>(y + 1);
+    std::uint8_t* row = premultiplied.ptr<std::uint8_t>(y);
+    for (int x = 1; x + 1 < w; ++x) {
+      const float level = s1[x];
+      if (level < 0.01f || level > 0.99f) continue;  // away from the outline
+      const bool centreCovered = alpha.at<std::uint8_t>(y, x) >= 128;
+      const float gx = 0.5f * (s1[x + 1] - s1[x - 1]), gy = 0.5f * (s2[x] - s0[x]);
+      const float slope = std::sqrt(gx * gx + gy * gy);
+      float c = slope > 1e-4f ? 0.5f + (level - 0.5f) / slope : (centreCovered ? 1.0f : 0.0f);
+      c = centreCovered ? std::clamp(c, 129 / 255.0f, 1.0f) : std::clamp(c, 0.0f, 127 / 255.0f);
+      std::uint8_t* p = row + 4 * x;
+      float colour[3] = {p[0] / 255.0f, p[1] / 255.0f, p[2] / 255.0f};
+      if (!centreCovered) {  // the straight colour of the body pixels around it
+        float sum[3] = {0, 0, 0}, weight = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const std::uint8_t* q = drawn.ptr<std::uint8_t>(y + dy) + 4 * (x + dx);
+            if (alpha.at<std::uint8_t>(y + dy, x + dx) < 128) continue;
+            for (int k = 0; k < 3; ++k) sum[k] += q[k];
+            weight += 255;
+          }
+        if (weight == 0) continue;
+        for (int k = 0; k < 3; ++k) colour[k] = sum[k] / weight;
+      }
+      for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(std::lround(255 * c * colour[k]));
+      p[3] = static_cast<std::uint8_t>(std::lround(255 * c));
+    }
+  }
+}
+
 }  // namespace
 
 MeshRenderer::MeshRenderer(GlContext& context, const BodyModel& model, const std::vector<double>& shape)
@@ -584,7 +631,9 @@ void MeshRenderer::releaseTargets() {
 }
 
 void MeshRenderer::ensureTargets(int width, int height, int samples) {
-  if (width == targetWidth_ && height == targetHeight_ && samples == targetSamples_) return;
+  // A frame without samples uses the single-sample target alone: the multisampled one stays for
+  // the next frame that wants it (modes can alternate frame by frame).
+  if (width == targetWidth_ && height == targetHeight_ && (samples == targetSamples_ || samples == 0)) return;
   releaseTargets();
   GLint maxSize = 0, maxSamples = 0;
   gl_.GetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &maxSize);
@@ -624,8 +673,14 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
                       " RGBA pixels");
   CurrentContext current(context_);
   const bool exact = s.mode == RenderMode::Iuv || s.mode == RenderMode::Depth;  // values, never blended
-  ensureTargets(camera.width, camera.height, std::max(0, s.samples));
-  const bool multisample = !exact && msaaFbo_ != 0;
+  const bool pictureMode = s.mode == RenderMode::Texture || s.mode == RenderMode::Parts || s.mode == RenderMode::Normals;
+  // The edge blend is for what a viewer sees. A mask is for measuring, and its alpha is the
+  // coverage: multisampled, its half level lies where the body's outline is (one sample a pixel
+  // puts it a little off along thin parts at small sizes).
+  const bool feathered = pictureMode && s.antialias == Antialias::Edge;
+  const int samples = exact || feathered || s.antialias == Antialias::None ? 0 : std::max(0, s.samples);
+  ensureTargets(camera.width, camera.height, samples);
+  const bool multisample = samples > 0 && msaaFbo_ != 0;
 
   // Per frame: the pose's skinning transforms (and SMPL's pose blend shapes, when the model has them).
   const PosedSkeleton posed = forwardKinematics(model_, restJoints_, pose, translation);
@@ -642,7 +697,6 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
   worldToCamera.topRightCorner<3, 1>() = camera.t.cast<float>();
   const Eigen::Matrix4f projection = projectionFromIntrinsics(camera, s.clipNear, s.clipFar);
 
-  const bool pictureMode = s.mode == RenderMode::Texture || s.mode == RenderMode::Parts || s.mode == RenderMode::Normals;
   const ViewChoice views = s.mode == RenderMode::Texture ? chooseViews(a, posed, camera) : ViewChoice{};
   const Background::Kind bg = pictureMode ? background_.kind : Background::Kind::Transparent;
   auto drawBackground = [&] {
@@ -714,7 +768,7 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     gl_.PixelStorei(GL_PACK_ROW_LENGTH, 0);
   };
   const cv::Rect frame(0, 0, camera.width, camera.height);
-  if (!multisample) {
+  if (!multisample && !feathered) {
     gl_.BindFramebuffer(GL_FRAMEBUFFER, fbo_);
     gl_.Viewport(0, 0, camera.width, camera.height);
     drawBackground();
@@ -738,26 +792,30 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     if (!body.empty()) {
       // The body alone over a transparent clear: its resolved pixels are its colour times its
       // coverage, and the background goes under it here as the samples would have mixed it.
-      gl_.BindFramebuffer(GL_FRAMEBUFFER, msaaFbo_);
+      gl_.BindFramebuffer(GL_FRAMEBUFFER, multisample ? msaaFbo_ : fbo_);
       gl_.Viewport(0, 0, camera.width, camera.height);
       gl_.Enable(GL_SCISSOR_TEST);  // window rows are image rows (see projectionFromIntrinsics)
       gl_.Scissor(body.x, body.y, body.width, body.height);
       gl_.ClearColor(0, 0, 0, 0);
       gl_.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
       drawBody();
-      gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, msaaFbo_);
-      gl_.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);
-      gl_.BlitFramebuffer(body.x, body.y, body.br().x, body.br().y, body.x, body.y, body.br().x, body.br().y,
-                          GL_COLOR_BUFFER_BIT, GL_NEAREST);
+      if (multisample) {
+        gl_.BindFramebuffer(GL_READ_FRAMEBUFFER, msaaFbo_);
+        gl_.BindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);
+        gl_.BlitFramebuffer(body.x, body.y, body.br().x, body.br().y, body.x, body.y, body.br().x, body.br().y,
+                            GL_COLOR_BUFFER_BIT, GL_NEAREST);
+      }
       gl_.Disable(GL_SCISSOR_TEST);
       std::uint8_t* corner = pixels + body.y * stride + 4 * static_cast<std::size_t>(body.x);
+      bodyPixels_.create(body.height, body.width, CV_8UC4);
+      readBack(body, bodyPixels_.data, bodyPixels_.step);
+      if (feathered) smoothSilhouette(bodyPixels_, edgeDrawn_, edgeAlpha_, edgeLevel_);
       if (bg == Background::Kind::Transparent) {
-        readBack(body, corner, stride);
+        cv::Mat into(body.height, body.width, CV_8UC4, corner, stride);
+        bodyPixels_.copyTo(into);
         // Compositors take straight alpha: the coverage is divided out (edge pixels only).
         unpremultiply(corner, body.width, body.height, stride);
       } else {
-        bodyPixels_.create(body.height, body.width, CV_8UC4);
-        readBack(body, bodyPixels_.data, bodyPixels_.step);
         overPremultiplied(bodyPixels_, corner, stride);
       }
     }

@@ -59,9 +59,19 @@ constexpr float kViewSpread = 0.06f;
 constexpr float kFusedWeight = 0.05f;
 constexpr float kViewFloor = 0.0025f;
 
+// How the body's edge blends into what lies behind it (IUV and depth modes: never).
+enum class Antialias {
+  None,         // each pixel the body's or not
+  Edge,         // the silhouette's pixels covered as far as a smoothed outline reaches into them:
+                // on a CPU rasteriser a few percent of a frame's cost, where 4x multisampling is a
+                // third (the picture modes; a mask multisamples)
+  Multisample,  // MSAA with `samples`: also the edges where the body passes in front of itself
+};
+
 struct RenderSettings {
   RenderMode mode = RenderMode::Texture;
-  int samples = 4;                     // MSAA samples (0: none); IUV and depth never blend samples
+  Antialias antialias = Antialias::Edge;
+  int samples = 4;                     // with Antialias::Multisample; IUV and depth never blend samples
   double depthNear = 1.0, depthFar = 6.0;
   double clipNear = 0.05, clipFar = 100.0;
 };
@@ -140,6 +150,7 @@ class MeshRenderer {
   // texel a pixel, and the frame outside the body is a copy of it), in the order last asked for.
   cv::Mat backgroundFrame_;
   cv::Mat bodyPixels_;  // the body's box as read back, before it goes over the background
+  cv::Mat edgeDrawn_, edgeAlpha_, edgeLevel_;  // the edge anti-aliasing's scratch (Antialias::Edge)
   PixelOrder backgroundOrder_ = PixelOrder::RGBA;
   void fitBackgroundToFrame(int width, int height, PixelOrder order);
   struct Uniforms {
