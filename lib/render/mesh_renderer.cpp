@@ -263,19 +263,19 @@ void overPremultiplied(const cv::Mat& over, std::uint8_t* under, std::size_t str
 void smoothSilhouette(cv::Mat& premultiplied, cv::Mat& drawn, cv::Mat& alpha, cv::Mat& smooth) {
   premultiplied.copyTo(drawn);  // the neighbours' colours as drawn, while pixels change
   cv::extractChannel(premultiplied, alpha, 3);
-  alpha.convertTo(smooth, CV_32F, 1.0 / 255);
-  cv::GaussianBlur(smooth, smooth, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
+  // In eight bits (OpenCV's fixed-point path): 1/255 of level is 1/100 of a pixel at the outline.
+  cv::GaussianBlur(alpha, smooth, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
   const int w = premultiplied.cols, h = premultiplied.rows;
   for (int y = 1; y + 1 < h; ++y) {
-    const float* s0 = smooth.ptr<float>(y - 1);
-    const float* s1 = smooth.ptr<float>(y);
-    const float* s2 = smooth.ptr<float>(y + 1);
+    const std::uint8_t* s0 = smooth.ptr<std::uint8_t>(y - 1);
+    const std::uint8_t* s1 = smooth.ptr<std::uint8_t>(y);
+    const std::uint8_t* s2 = smooth.ptr<std::uint8_t>(y + 1);
     std::uint8_t* row = premultiplied.ptr<std::uint8_t>(y);
     for (int x = 1; x + 1 < w; ++x) {
-      const float level = s1[x];
-      if (level < 0.01f || level > 0.99f) continue;  // away from the outline
+      if (s1[x] <= 2 || s1[x] >= 253) continue;  // away from the outline
+      const float level = s1[x] / 255.0f;
       const bool centreCovered = alpha.at<std::uint8_t>(y, x) >= 128;
-      const float gx = 0.5f * (s1[x + 1] - s1[x - 1]), gy = 0.5f * (s2[x] - s0[x]);
+      const float gx = (s1[x + 1] - s1[x - 1]) / 510.0f, gy = (s2[x] - s0[x]) / 510.0f;
       const float slope = std::sqrt(gx * gx + gy * gy);
       float c = slope > 1e-4f ? 0.5f + (level - 0.5f) / slope : (centreCovered ? 1.0f : 0.0f);
       c = centreCovered ? std::clamp(c, 129 / 255.0f, 1.0f) : std::clamp(c, 0.0f, 127 / 255.0f);
