@@ -1,6 +1,7 @@
 // Benchmark of rendering: the renderer alone on each GL backend (frames/s with read-back, at
-// 640x480 and 1280x720), smplrender in a pipeline, the whole BVH -> H.264 pipeline at 720p, and
-// resident memory over a long looped input.
+// 640x480 and 1280x720; edge anti-aliasing and 4x MSAA), smplrender in a pipeline, the whole
+// BVH -> H.264 pipeline at 720p against its stages alone (the renderer, x264 on the same frames),
+// and resident memory over a long looped input.
 // Usage: render_bench [--minutes M] [--skip-memory] [--renderer-only] [--plugins DIR]
 //   --renderer-only  the renderer alone and nothing after it
 //   --plugins DIR  the pipelines with the elements from DIR (another build's plugins/), for figures
@@ -10,6 +11,7 @@
 #include "pipeline_timing.h"
 #include <gst/gst.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -39,10 +41,12 @@ void rendererAlone(const at::BodyModel& m) {
     std::printf("%s\n", context->description().c_str());
     for (auto size : {std::make_pair(640, 480), std::make_pair(1280, 720)}) {
       // Texture mode with and without a target's views (three, 1024-texel, as from three photos:
-      // each texel blends the three and the fused atlas).
-      for (int variant = 0; variant < 3; ++variant) {
-        const at::RenderMode mode = variant == 2 ? at::RenderMode::Iuv : at::RenderMode::Texture;
+      // each texel blends the three and the fused atlas), with the edge anti-aliasing (the
+      // default) and with 4x MSAA; IUV (never anti-aliased).
+      for (int variant = 0; variant < 4; ++variant) {
+        const at::RenderMode mode = variant == 3 ? at::RenderMode::Iuv : at::RenderMode::Texture;
         const bool views = variant == 1;
+        const at::Antialias antialias = variant == 2 ? at::Antialias::Multisample : at::Antialias::Edge;
         at::BodyPose pose = at::restPose();
         const Eigen::Vector3d translation(0, 0.95, 0);
         const at::Vertices skin = at::skin(m, r.shapedVertices(), r.restJoints(),
@@ -61,6 +65,7 @@ void rendererAlone(const at::BodyModel& m) {
         r.setAppearanceViews(appearance);
         at::RenderSettings s;
         s.mode = mode;
+        s.antialias = antialias;
         std::vector<std::uint8_t> pixels(static_cast<size_t>(size.first) * size.second * 4);
         for (int i = 0; i < 5; ++i) r.render(pose, translation, cam, s, at::PixelOrder::RGBA, pixels.data(), size.first * 4);
         const int frames = 150;
@@ -73,7 +78,9 @@ void rendererAlone(const at::BodyModel& m) {
         const double sec = since(t);
         std::printf("  renderer %-6s %-7s %4dx%-4d %6.1f frames/s (%.2f ms per frame, %s%s)\n", at::glBackendName(b),
                     at::renderModeName(mode), size.first, size.second, frames / sec, 1000 * sec / frames,
-                    mode == at::RenderMode::Iuv ? "no MSAA" : "4x MSAA", views ? ", 3 views" : "");
+                    mode == at::RenderMode::Iuv ? "no anti-aliasing"
+                    : antialias == at::Antialias::Multisample ? "4x MSAA" : "edge anti-aliasing",
+                    views ? ", 3 views" : "");
         r.setAppearanceViews({});
       }
     }
@@ -158,11 +165,28 @@ int benchMain(int argc, char** argv) {
         upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 "
                    "! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! h264parse ! mp4mux "
                    "! filesink location=/dev/null");
+    // The encoder alone on the same frames: rendered once into a raw I420 file, read back from
+    // the page cache (the file is 1.4 MB a frame).
+    const std::string raw = std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/render_bench_" +
+                            std::to_string(getpid()) + ".i420";
+    const PipelineTiming made = timePipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 "
+                                             "! videoconvert ! video/x-raw,format=I420 ! filesink location=" + raw);
+    const PipelineTiming encoder =
+        made.error.empty() ? medianPipeline("filesrc location=" + raw + " blocksize=1382400 ! rawvideoparse width=1280 height=720 "
+                                            "format=i420 framerate=30/1 ! x264enc name=probe speed-preset=veryfast ! h264parse "
+                                            "! mp4mux ! filesink location=/dev/null")
+                           : made;
+    std::remove(raw.c_str());
     reportTiming("median of 3: smplrender at 30/s, 1280x720 ! fakesink", alone);
+    reportTiming("median of 3: x264 (veryfast) alone on those frames, 720p", encoder);
     reportTiming("median of 3: BVH -> 1280x720 30/s H.264 (veryfast) mp4", whole);
-    if (alone.error.empty() && whole.error.empty())
+    if (alone.error.empty() && whole.error.empty()) {
       std::printf("  the whole pipeline at %.2f of the renderer alone (%.2f after the first frame)\n", whole.fps() / alone.fps(),
                   whole.steadyFps() / alone.steadyFps());
+      if (encoder.error.empty())
+        std::printf("  the whole pipeline at %.2f of its slower stage alone (%.2f after the first frame)\n",
+                    whole.fps() / std::min(alone.fps(), encoder.fps()), whole.steadyFps() / std::min(alone.steadyFps(), encoder.steadyFps()));
+    }
   }
   const std::string h264 = " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
                            "video/x-raw,format=I420 ! x264enc speed-preset=%s ! mp4mux ! filesink location=/dev/null";
