@@ -258,8 +258,9 @@ void overPremultiplied(const cv::Mat& over, std::uint8_t* under, std::size_t str
 // (a smooth curve through the staircase), and each pixel near it is covered by how far its
 // centre lies inside that line: 0.5 + the signed distance, as a straight edge covers a pixel.
 // A pixel keeps over half its coverage where its centre was covered and under half where it was
-// not: thin parts (fingers) stay, and the alpha at one half is the body as drawn. A newly covered pixel takes its body neighbours'
-// colour. Pixels off the outline keep what was drawn: the texture stays as sharp.
+// not: thin parts (fingers) stay, and the alpha at one half is the body as drawn. A newly
+// covered pixel takes its body neighbours' colour. Pixels off the outline keep what was drawn:
+// the texture stays as sharp.
 void smoothSilhouette(cv::Mat& premultiplied, cv::Mat& drawn, cv::Mat& alpha, cv::Mat& smooth) {
   premultiplied.copyTo(drawn);  // the neighbours' colours as drawn, while pixels change
   cv::extractChannel(premultiplied, alpha, 3);
@@ -641,6 +642,7 @@ void MeshRenderer::ensureTargets(int width, int height, int samples) {
   if (width < 1 || height < 1 || width > maxSize || height > maxSize)
     throw RenderError("frame size " + std::to_string(width) + "x" + std::to_string(height) + " outside 1.." +
                       std::to_string(maxSize));
+  targetSamples_ = samples;  // as asked: a driver's lower maximum must not remake them every frame
   if (samples > maxSamples) samples = maxSamples;
   auto makeTarget = [&](GLuint& fbo, GLuint& colour, GLuint& depth, int s) {
     gl_.GenFramebuffers(1, &fbo);
@@ -663,7 +665,6 @@ void MeshRenderer::ensureTargets(int width, int height, int samples) {
   gl_.BindRenderbuffer(GL_RENDERBUFFER, 0);
   targetWidth_ = width;
   targetHeight_ = height;
-  targetSamples_ = samples;
 }
 
 void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
@@ -775,10 +776,10 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     drawBody();
     readBack(frame, pixels, stride);
   } else {
-    // Multisampled, the GL work is only where the body can be (its bones' boxes projected): on
-    // a CPU rasteriser clearing, filling, resolving and reading four samples a pixel over the
-    // whole frame cost more than the body. The rest of the frame is the background, copied here;
-    // inside the box the body is drawn over it with its samples, so the edges blend with it.
+    // Anti-aliased, the GL work is only where the body can be (its bones' boxes projected): on a
+    // CPU rasteriser clearing, filling, resolving and reading the whole frame cost more than the
+    // body. The rest of the frame is the background, copied here; inside the box the body goes
+    // over it with its coverage (multisampled, or its outline's), so the edges blend with it.
     const cv::Rect body = coverage(a, camera, s.clipNear);
     cv::Mat out(camera.height, camera.width, CV_8UC4, pixels, stride);
     if (bg == Background::Kind::Image) {
