@@ -434,7 +434,7 @@ TEST(MeshRenderer, ShapeChangesTheBody) {
 }
 
 // The body meets the plate without a halo: over an image background its edge pixels are blends
-// of the body's colour and the plate's (MSAA coverage), never darker or lighter than both (a
+// of the body's colour and the plate's (its coverage), never darker or lighter than both (a
 // dark or bright ring, as premultiplied alpha composited twice or a mask grown past the body
 // would give). A red body over a green plate: every pixel is red + green = 255, nothing blue.
 // Clothing offsets move the outline out, and the edge stays clean.
@@ -448,30 +448,30 @@ TEST(MeshRenderer, TheBodysEdgeBlendsWithThePlateWithoutAHalo) {
   x.renderer->setBackground(plate);
   const Scene s = makeScene(*x.renderer, 320, 240);
   for (Antialias aa : {Antialias::Edge, Antialias::Multisample}) {
-  RenderSettings rs;
-  rs.antialias = aa;
-  const std::string name = aa == Antialias::Edge ? "edge" : "multisample";
-  x.renderer->setSurfaceOffsets({});
-  int bodyPixels = 0;
-  for (int dressed = 0; dressed < 2; ++dressed) {
-    if (dressed) x.renderer->setSurfaceOffsets(std::vector<float>(model().skinVertices, 0.02f));
-    const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
-    save("render_edge_" + name + (dressed ? "_dressed" : ""), img);
-    int worst = 0, here = 0, edge = 0;
-    for (int y = 0; y < img.rows; ++y)
-      for (int xx = 0; xx < img.cols; ++xx) {
-        const cv::Vec4b p = img.at<cv::Vec4b>(y, xx);
-        worst = std::max({worst, std::abs(p[0] + p[1] - 255), static_cast<int>(p[2])});
-        edge += p[0] > 20 && p[1] > 20;
-        here += p[0] > 128;
-      }
-    std::printf("%s edge against the plate%s: %d body pixels, %d blended, largest departure from a red-green blend %d\n",
-                name.c_str(), dressed ? " (offsets 2 cm)" : "", here, edge, worst);
-    EXPECT_LE(worst, 3) << name;    // rounding only
-    EXPECT_GT(edge, 100) << name;   // anti-aliased: the edge is blended, not cut
-    if (dressed) EXPECT_GT(here, bodyPixels * 1.05) << name;
-    bodyPixels = here;
-  }
+    RenderSettings rs;
+    rs.antialias = aa;
+    const std::string name = aa == Antialias::Edge ? "edge" : "multisample";
+    x.renderer->setSurfaceOffsets({});
+    int bodyPixels = 0;
+    for (int dressed = 0; dressed < 2; ++dressed) {
+      if (dressed) x.renderer->setSurfaceOffsets(std::vector<float>(model().skinVertices, 0.02f));
+      const cv::Mat img = x.renderer->render(s.pose, s.translation, s.camera, rs);
+      save("render_edge_" + name + (dressed ? "_dressed" : ""), img);
+      int worst = 0, here = 0, edge = 0;
+      for (int y = 0; y < img.rows; ++y)
+        for (int xx = 0; xx < img.cols; ++xx) {
+          const cv::Vec4b p = img.at<cv::Vec4b>(y, xx);
+          worst = std::max({worst, std::abs(p[0] + p[1] - 255), static_cast<int>(p[2])});
+          edge += p[0] > 20 && p[1] > 20;
+          here += p[0] > 128;
+        }
+      std::printf("%s edge against the plate%s: %d body pixels, %d blended, largest departure from a red-green blend %d\n",
+                  name.c_str(), dressed ? " (offsets 2 cm)" : "", here, edge, worst);
+      EXPECT_LE(worst, 3) << name;    // rounding only
+      EXPECT_GT(edge, 100) << name;   // anti-aliased: the edge is blended, not cut
+      if (dressed) EXPECT_GT(here, bodyPixels * 1.05) << name;
+      bodyPixels = here;
+    }
   }
   EXPECT_THROW(x.renderer->setSurfaceOffsets(std::vector<float>(7, 0.0f)), std::invalid_argument);
 }
