@@ -647,7 +647,8 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
   g_object_class_install_property(gobject_class, PROP_PERSON,
       g_param_spec_string("person", "Person",
                           "Whom the skeleton stream follows among the people tracked: largest (the tallest over the first "
-                          "second; again after that person is gone for 3 s while others are seen), an identity number (as skeletonoverlay and 'actiontransfer track' show them), or x,y "
+                          "second; again after that person is gone for 3 s while others are seen), an identity number "
+                          "(as skeletonoverlay and 'actiontransfer track' show them), or x,y "
                           "(the person at that pixel where first seen); frames without that person are gaps",
                           "largest", flags));
   g_object_class_install_property(gobject_class, PROP_MAX_PEOPLE,

@@ -204,8 +204,7 @@ Skeleton Retargeter::process(const Skeleton& source, double dt, const FootContac
       reach_.min() += a * (body.min() - reach_.min());
       reach_.max() += a * (body.max() - reach_.max());
     }
-    const Eigen::AlignedBox3d steadyBody = reach_;
-    const FloorSlack slack = [&](const Eigen::Vector2d& p) { return options_.floorSlack(p, steadyBody); };
+    const FloorSlack slack = [&](const Eigen::Vector2d& p) { return options_.floorSlack(p, reach_); };
     if (first) confined_ = Eigen::Vector2d(start.x(), start.z());
     else confined_ = confineStep(slack, confined_, raw - lastRaw_);
     if (dt > 0 && options_.recentreSpeed > 0) confined_ = recentre(slack, confined_, options_.recentreSpeed * dt);

@@ -29,6 +29,7 @@ struct PipelineTiming {
   double seconds = 0;       // PLAYING to EOS
   double firstFrame = -1;   // PLAYING to the first frame out
   // Resident memory (KiB) sampled at every `sampleEvery`th frame out, when asked for.
+  guint64 sampleEvery = 0;
   long rssFirst = -1, rssLast = -1, rssMax = -1;
   std::string error;
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
@@ -49,11 +50,11 @@ inline PipelineTiming timePipeline(const std::string& launch, const char* counte
     if (p) gst_object_unref(p);
     return r;
   }
+  r.sampleEvery = sampleEvery;
   struct Count {
     PipelineTiming* r;
     Clock::time_point start;
-    guint64 sampleEvery;
-  } count{&r, Clock::now(), sampleEvery};
+  } count{&r, Clock::now()};
   GstElement* element = gst_bin_get_by_name(GST_BIN(p), counted);
   if (!element) {
     r.error = std::string("no element named ") + counted;
@@ -66,7 +67,7 @@ inline PipelineTiming timePipeline(const std::string& launch, const char* counte
                       auto* c = static_cast<Count*>(data);
                       if (c->r->frames++ == 0)
                         c->r->firstFrame = std::chrono::duration<double>(Clock::now() - c->start).count();
-                      if (c->sampleEvery && c->r->frames % c->sampleEvery == 0) {
+                      if (c->r->sampleEvery && c->r->frames % c->r->sampleEvery == 0) {
                         const long kib = residentKiB();
                         if (c->r->rssFirst < 0) c->r->rssFirst = kib;
                         c->r->rssLast = kib;
@@ -108,10 +109,10 @@ inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, c
 }
 
 // The resident memory line of a run with samples: where it was at the first sample, at the end, at most.
-inline void reportMemory(const PipelineTiming& t, guint64 sampleEvery) {
+inline void reportMemory(const PipelineTiming& t) {
   if (!t.error.empty() || t.rssFirst < 0) return;
   std::printf("  resident memory: %.1f MiB after %llu frames, %.1f MiB at the end, %.1f MiB at most\n", t.rssFirst / 1024.0,
-              static_cast<unsigned long long>(sampleEvery), t.rssLast / 1024.0, t.rssMax / 1024.0);
+              static_cast<unsigned long long>(t.sampleEvery), t.rssLast / 1024.0, t.rssMax / 1024.0);
 }
 
 // Before gst_init: the elements from another build's plugins/ folder only (a registry of its own),

@@ -150,11 +150,10 @@ int benchMain(int argc, char** argv) {
 
   const std::string upstream = "filesrc location=" + walk + " ! motionparse ! skelretarget target-model=default ! smplposegen";
   std::printf("pipelines (131_01.bvh, 994 poses at 120/s; frames/s = output frames over wall time)\n");
-  reportTiming("poses only: ... ! smplposegen ! fakesink",
-         timePipeline(upstream + " ! identity name=probe ! fakesink"));
+  reportTiming("poses only: ... ! smplposegen ! fakesink", timePipeline(upstream + " ! identity name=probe ! fakesink"));
   for (const char* size : {"width=640,height=480", "width=1280,height=720"}) {
     reportTiming((std::string("smplrender at 120/s, ") + size + " ! fakesink").c_str(),
-           timePipeline(upstream + " ! smplrender name=probe ! video/x-raw," + size + ",framerate=120/1 ! fakesink"));
+                 timePipeline(upstream + " ! smplrender name=probe ! video/x-raw," + size + ",framerate=120/1 ! fakesink"));
   }
   // The whole BVH -> 720p H.264 pipeline against the renderer alone at 720p, both at 30/s, median
   // of 3 runs each (DESIGN.md's target: the whole pipeline at 0.9 of the renderer or better).
@@ -196,19 +195,19 @@ int benchMain(int argc, char** argv) {
     reportTiming((std::string("BVH -> 1280x720 30/s H.264 (x264 speed-preset=") + preset + ") mp4").c_str(), timePipeline(upstream + line));
   }
   reportTiming("BVH -> 1280x720 30/s VP8 (deadline=1) webm",
-         timePipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
-                        "vp8enc deadline=1 cpu-used=8 threads=2 ! webmmux ! filesink location=/dev/null"));
+               timePipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 ! videoconvert ! "
+                                       "vp8enc deadline=1 cpu-used=8 threads=2 ! webmmux ! filesink location=/dev/null"));
 
   if (memory) {
     int frames = 0;
     const std::string looped = loopedBvh(walk, minutes, frames);
-    std::printf("memory: %.0f minutes of input (%d poses, 131_01 looped) -> 640x480 30/s H.264\n", minutes, frames);
+    std::printf("memory: %g minutes of input (%d poses, 131_01 looped) -> 640x480 30/s H.264\n", minutes, frames);
     const PipelineTiming r = timePipeline("filesrc location=" + looped +
                             " ! motionparse rest-frame=keep ! skelretarget target-model=default ! smplposegen ! smplrender "
                             "name=probe ! video/x-raw,width=640,height=480,framerate=30/1 ! videoconvert ! "
                             "video/x-raw,format=I420 ! x264enc speed-preset=superfast ! fakesink", "probe", 500);
     reportTiming("looped input, whole pipeline", r);
-    reportMemory(r, 500);
+    reportMemory(r);
     std::remove(looped.c_str());
   }
   return 0;

@@ -213,13 +213,20 @@ int benchMain(int argc, char** argv) {
     std::printf("  the 640x360 clip: error: %s\n", made.error.c_str());
     return 1;
   }
-  const std::string video = "filesrc location=" + clip + " ! decodebin ! videoconvert ! poseestimate layout=smpl-24";
+  auto videoFrom = [](const std::string& file) {
+    return "filesrc location=" + file + " ! decodebin ! videoconvert ! poseestimate layout=smpl-24";
+  };
+  const std::string video = videoFrom(clip);
+  // ... and on to the target's video as transfer makes it.
+  auto wholePath = [&](const std::string& file) {
+    return videoFrom(file) + " ! queue max-size-buffers=4 max-size-bytes=0 max-size-time=0" + tail +
+           " ! video/x-raw,framerate=30/1,width=640,height=480" + h264;
+  };
   const PipelineTiming pose = medianPipeline(video + " name=probe ! application/x-skeleton ! fakesink");
   reportTiming("Sports2D 640x360: poseestimate alone (full, everybody)", pose);
   const PipelineTiming render = medianPipeline(walk + tail + " ! video/x-raw,framerate=30/1,width=640,height=480 ! fakesink");
   reportTiming("the renderer alone: 131_01.bvh -> 640x480 ! fakesink", render);
-  const PipelineTiming whole = medianPipeline(video + " ! queue max-size-buffers=4 max-size-bytes=0 max-size-time=0" + tail +
-                                              " ! video/x-raw,framerate=30/1,width=640,height=480" + h264);
+  const PipelineTiming whole = medianPipeline(wholePath(clip));
   reportTiming("Sports2D 640x360 -> 640x480 H.264, the whole path", whole);
   if (whole.error.empty() && pose.error.empty() && render.error.empty())
     std::printf("  the whole path at %.2f of its slower stage alone (%.2f after the first frame)\n",
@@ -232,14 +239,11 @@ int benchMain(int argc, char** argv) {
     std::string join = "concat name=c ! h264parse ! mp4mux ! filesink location=" + longClip;
     for (int i = 0; i < copies; ++i) join += " filesrc location=" + clip + " ! qtdemux ! h264parse ! c.";
     const PipelineTiming joined = timePipeline(join, "c");
-    std::printf("the video path over %.0f minutes (the clip %d times, %llu frames):\n", minutes, copies,
+    std::printf("the video path over %g minutes (the clip %d times, %llu frames):\n", minutes, copies,
                 static_cast<unsigned long long>(joined.frames));
-    const PipelineTiming longRun = timePipeline("filesrc location=" + longClip + " ! decodebin ! videoconvert ! poseestimate layout=smpl-24 "
-                                                "! queue max-size-buffers=4 max-size-bytes=0 max-size-time=0" + tail +
-                                                " ! video/x-raw,framerate=30/1,width=640,height=480" + h264,
-                                                "probe", 500);
+    const PipelineTiming longRun = timePipeline(wholePath(longClip), "probe", 500);
     reportTiming("Sports2D 640x360 looped -> 640x480 H.264, the whole path", joined.error.empty() ? longRun : joined);
-    reportMemory(longRun, 500);
+    reportMemory(longRun);
     std::filesystem::remove(longClip);
   }
   std::filesystem::remove(clip);
