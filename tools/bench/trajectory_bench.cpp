@@ -140,6 +140,12 @@ struct SteadinessFigures {
   // (3 mm/frame or more), and how fast it moved there: a foot held that should not be.
   double heldMoving = NAN, heldMovingStep = NAN;
   double path = NAN, truthPath = NAN;
+  // Calibrated: that offset (median of the differences) in the camera's terms, cm: along the ray
+  // to the lab's pelvis (> 0: further), up (> 0: higher), across (> 0: to the camera's right);
+  // and the median of the pelvis's difference in the picture, pixels.
+  double offsetAlong = NAN, offsetUp = NAN, offsetAcross = NAN, pixelMedian = NAN;
+  // The path's length in the same terms (sums of each frame's step along the ray, up, across), m.
+  double pathAlong = 0, pathUp = 0, pathAcross = 0, truePathAlong = 0, truePathUp = 0, truePathAcross = 0;
 };
 
 constexpr int kLeftHip = 23, kRightHip = 24, kLeftAnkle = 27, kRightAnkle = 28;
@@ -152,7 +158,8 @@ constexpr BodyJoints kBlazePose33{{kLeftHip, kRightHip}, {kLeftAnkle, kRightAnkl
 constexpr BodyJoints kSmpl24{{0, 0}, {7, 8}};
 
 SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::SkeletonSequence& lab, bool align,
-                             const BodyJoints& j = kBlazePose33, const std::vector<std::array<bool, 2>>& held = {}) {
+                             const BodyJoints& j = kBlazePose33, const std::vector<std::array<bool, 2>>& held = {},
+                             const at::Camera* camera = nullptr) {
   const auto joint = [](const cv::Mat& f, int j) {
     return Eigen::Vector3d(f.at<float>(0, 4 * j), f.at<float>(0, 4 * j + 1), f.at<float>(0, 4 * j + 2));
   };
@@ -201,6 +208,28 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
   for (const Sample& x : s)
     if (x.seen) residual.push_back((x.pelvis - offset - x.truePelvis).norm());
   out.offsetRemovedMedian = percentile(residual, 0.5);
+  if (camera) {
+    std::vector<double> along, up, across, pixels;
+    for (const Sample& x : s) {
+      if (!x.seen) continue;
+      const Eigen::Vector3d d = x.pelvis - x.truePelvis;
+      const Eigen::Vector3d ray = (x.truePelvis - camera->centre()).normalized();
+      const Eigen::Vector3d side = ray.cross(Eigen::Vector3d::UnitY()).normalized();
+      along.push_back(100 * d.dot(ray)), up.push_back(100 * d.y()), across.push_back(100 * d.dot(side));
+      pixels.push_back((camera->project(x.pelvis) - camera->project(x.truePelvis)).norm());
+    }
+    out.offsetAlong = percentile(along, 0.5), out.offsetUp = percentile(up, 0.5), out.offsetAcross = percentile(across, 0.5);
+    out.pixelMedian = percentile(pixels, 0.5);
+    // The path split the same way (each frame's step, the lab's ray at that frame).
+    for (std::size_t i = 1; i < s.size(); ++i) {
+      if (!s[i].seen || !s[i - 1].seen) continue;
+      const Eigen::Vector3d ray = (s[i].truePelvis - camera->centre()).normalized();
+      const Eigen::Vector3d side = ray.cross(Eigen::Vector3d::UnitY()).normalized();
+      const Eigen::Vector3d d = s[i].pelvis - s[i - 1].pelvis, t = s[i].truePelvis - s[i - 1].truePelvis;
+      out.pathAlong += std::abs(d.dot(ray)), out.pathUp += std::abs(d.y()), out.pathAcross += std::abs(d.dot(side));
+      out.truePathAlong += std::abs(t.dot(ray)), out.truePathUp += std::abs(t.y()), out.truePathAcross += std::abs(t.dot(side));
+    }
+  }
   // Differences over consecutive seen frames only.
   std::vector<double> accel, truthAccel, accelError, slide, truthSlide;
   double path = 0, truthPath = 0;
@@ -258,12 +287,16 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
   std::printf("  %-5s %-12s %6s | %21s %8s | %15s %17s | %17s %9s | %20s | %15s\n", "cam", "camera", "frames", "pelvis cm: med p90",
               "-offset", "accel p95 / lab", "accel error mean", "sliding mean p90", "lab", "held, lab's moving", "path m / lab");
   double worst[4] = {0, 0, 0, 0};  // calibrated: pelvis median, accel ratio, sliding, path error
+  std::vector<at::CalibratedCamera> cameras = at::readCalibration(calibration);
+  at::calibrationToYUp(cameras);
+  std::vector<std::string> offsets;  // the calibrated rows' offsets, printed after the table
   // Each camera calibrated and with the default field of view, and calibrated without the lag
   // (trajectory-lag=0, as live runs it): the lag's share in the same run.
   struct Row {
     bool calibrated, causal;
   };
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
+    double imageMiss = NAN, rayBound = NAN;  // per camera: BlazePose's image hips, whatever the lag
     for (const Row row : {Row{true, false}, Row{false, false}, Row{true, true}}) {
       const bool calibrated = row.calibrated;
       const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate " +
@@ -271,7 +304,40 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
                                (row.causal ? " trajectory-lag=0" : "") + " ! application/x-skeleton,layout=blazepose-33,space=world";
       std::vector<std::array<bool, 2>> held;
       const std::vector<cv::Mat> frames = pullFrames(line, false, &held);
-      const SteadinessFigures f = steadiness(frames, lab, !calibrated, kBlazePose33, held);
+      const SteadinessFigures f = steadiness(frames, lab, !calibrated, kBlazePose33, held,
+                                             calibrated ? &at::calibratedCamera(cameras, cam, calibration).camera : nullptr);
+      if (calibrated) {
+        // BlazePose's own hips in the picture against the lab's projected: the part of the miss
+        // no depth can remove (the two keypoint sets disagree in the image itself).
+        if (std::isnan(imageMiss)) {
+          const std::vector<cv::Mat> image = pullFrames("filesrc location=" + p2s + "/videos/" + cam +
+                                                        ".mp4 ! decodebin ! videoconvert ! poseestimate ! "
+                                                        "application/x-skeleton,layout=blazepose-33,space=image", false);
+          const at::Camera& c = at::calibratedCamera(cameras, cam, calibration).camera;
+          std::vector<double> miss, bound;
+          const Eigen::Matrix3d toRay = c.R.transpose() * c.K.inverse();
+          for (std::size_t i = 0; i < std::min(image.size(), lab.frames.size()); ++i) {
+            const cv::Mat& m = image[i];
+            if (m.cols < 4 * 25 || m.at<float>(0, 4 * kLeftHip + 3) <= 0 || m.at<float>(0, 4 * kRightHip + 3) <= 0) continue;
+            const Eigen::Vector2d ours(0.5 * (m.at<float>(0, 4 * kLeftHip) + m.at<float>(0, 4 * kRightHip)),
+                                       0.5 * (m.at<float>(0, 4 * kLeftHip + 1) + m.at<float>(0, 4 * kRightHip + 1)));
+            const at::Skeleton& l = lab.frames[i];
+            const Eigen::Vector3d truth = (l.position[kLeftHip] + l.position[kRightHip]) / 2;
+            miss.push_back((ours - c.project(truth)).norm());
+            // The nearest a pelvis on the ray through BlazePose's hips can come to the lab's: what
+            // a perfect depth would leave.
+            const Eigen::Vector3d ray = (toRay * ours.homogeneous()).normalized();
+            const Eigen::Vector3d v = truth - c.centre();
+            bound.push_back((v - std::max(0.0, v.dot(ray)) * ray).norm());
+          }
+          imageMiss = percentile(miss, 0.5), rayBound = percentile(bound, 0.5);
+        }
+        char text[300];
+        std::snprintf(text, sizeof text, "  %-5s %-12s | %6.1f %6.1f %7.1f | %7.1f %9.1f %9.1f | %4.2f / %4.2f %4.2f / %4.2f %4.2f / %4.2f\n",
+                      cam, row.causal ? "calib, lag 0" : "calibrated", f.offsetAlong, f.offsetUp, f.offsetAcross, f.pixelMedian,
+                      imageMiss, 100 * rayBound, f.pathAlong, f.truePathAlong, f.pathUp, f.truePathUp, f.pathAcross, f.truePathAcross);
+        offsets.push_back(text);
+      }
       std::printf("  %-5s %-12s %6d | %10.1f %10.1f %8.1f | %7.1f / %5.1f %8.1f %8.1f | %8.1f %8.1f %9.1f | %4.0f%% %6.1f mm/frame | "
                   "%6.2f / %6.2f\n", cam,
                   row.causal ? "calib, lag 0" : calibrated ? "calibrated" : "default fov", f.frames, 100 * f.pelvisMedian, 100 * f.pelvisP90,
@@ -284,6 +350,13 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
       worst[3] = std::max(worst[3], std::abs(f.path / f.truthPath - 1));
     }
   }
+  std::printf("calibrated, where the pelvis's error lies: the offset (median difference, cm) along the camera's ray to the lab's\n"
+              "pelvis, up and across; the median miss in the picture (px) of ours and of BlazePose's own image hips, and the median\n"
+              "error (cm) of a pelvis on the ray through those hips at the best depth (what no depth can remove); the path (m) along\n"
+              "the ray, up and across, ours / the lab's\n"
+              "  %-5s %-12s | %6s %6s %7s | %7s %9s %9s | %11s %11s %11s\n", "cam", "camera", "along", "up", "across", "px ours",
+              "BlazePose", "best, cm", "path along", "up", "across");
+  for (const std::string& o : offsets) std::printf("%s", o.c_str());
   std::printf("calibrated, worst camera: pelvis median %.1f cm (goal < 8), acceleration p95 %.2fx the lab's (goal <= 1.5), "
               "sliding %.1f mm/frame (goal < 5), path %.0f%% off (goal within 15%%)\n",
               worst[0], worst[1], worst[2], 100 * worst[3]);
