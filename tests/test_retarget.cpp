@@ -363,6 +363,36 @@ TEST(Retarget, TheViewHoldsAWalkByItsSteadyReachNotEachFramesLimbs) {
   EXPECT_GT(steady.leastRoom, eachFrame.leastRoom - 0.05) << "held in as well, within a few centimetres";
 }
 
+// A person who stands where the view has too little room for him (a narrow photo, arms out) is
+// not pulled into it while a foot is planted: that pull slides the planted foot over the
+// picture's floor. Once neither foot is planted, the pull brings him in.
+TEST(Retarget, TheViewDoesNotDragABodyThatStands) {
+  const Skeleton base = standingH36m();
+  const int lAnkle = base.layout->indexOf("LFoot");
+  // Floor room: 1 m about the origin, minus the body's reach; he starts 0.95 m out.
+  const auto room = [](const Eigen::Vector2d& p, const Eigen::AlignedBox3d& body) {
+    return 1.0 - std::max(std::abs(p.x() + body.min().x()), std::abs(p.x() + body.max().x()));
+  };
+  const auto run = [&](bool standing) {
+    RetargetOptions o;
+    o.trajectory = TrajectoryMode::Fit;
+    o.floorHeight = 0.0;
+    o.startPoint = Eigen::Vector2d(0.95, 0);
+    o.floorSlack = room;
+    Retargeter r(measureBoneLengths(base), o);
+    FootContacts contacts;
+    contacts.planted = {standing, standing};
+    std::vector<Eigen::Vector3d> ankle;
+    for (int f = 0; f < 60; ++f) ankle.push_back(r.process(base, 1.0 / 30, &contacts).position[lAnkle]);
+    return ankle;
+  };
+  const std::vector<Eigen::Vector3d> stands = run(true), floats = run(false);
+  double slide = 0;
+  for (std::size_t f = 1; f < stands.size(); ++f) slide = std::max(slide, (stands[f] - stands[f - 1]).norm());
+  EXPECT_LT(slide, 1e-3) << "the planted feet slid while the body was pulled into view";
+  EXPECT_LT(floats.back().x(), floats.front().x() - 0.2) << "a body without a planted foot is pulled into view";
+}
+
 TEST(Trajectory, AWalkOutOfTheAreaSlowsAtItsEdgeAndCanTurnBack) {
   const at::FloorSlack disc = [](const Eigen::Vector2d& p) { return 1.0 - p.norm(); };
   Eigen::Vector2d p(0, 0);

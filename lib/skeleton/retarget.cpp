@@ -41,6 +41,7 @@ void Retargeter::setTargetDirections(const Skeleton& target) {
 void Retargeter::reset() {
   started_ = false;
   turn_ = 0.0;
+  recentrePull_ = 1.0;
   startHeight_ = startFeetHeight_ = groundOffset_ = 0.0;
   lastRaw_.setZero();
   confined_.setZero();
@@ -207,7 +208,16 @@ Skeleton Retargeter::process(const Skeleton& source, double dt, const FootContac
     const FloorSlack slack = [&](const Eigen::Vector2d& p) { return options_.floorSlack(p, reach_); };
     if (first) confined_ = Eigen::Vector2d(start.x(), start.z());
     else confined_ = confineStep(slack, confined_, raw - lastRaw_);
-    if (dt > 0 && options_.recentreSpeed > 0) confined_ = recentre(slack, confined_, options_.recentreSpeed * dt);
+    // Pulled back towards more room while no foot is planted (the contacts of the frame before):
+    // a body pulled while it stands slides its planted feet over the picture's floor. The pull
+    // eases in and out over `recentreEase` so that it starts and stops without a jolt.
+    const FootContacts& standing = planted ? *planted : contacts_;
+    const bool onAFoot = standing.planted[0] || standing.planted[1];
+    if (first) recentrePull_ = onAFoot ? 0.0 : 1.0;
+    else if (dt > 0)
+      recentrePull_ += (1 - std::exp(-dt / std::max(1e-3, options_.recentreEase))) * ((onAFoot ? 0.0 : 1.0) - recentrePull_);
+    if (dt > 0 && options_.recentreSpeed > 0 && recentrePull_ > 1e-3)
+      confined_ = recentre(slack, confined_, recentrePull_ * options_.recentreSpeed * dt);
     wantMid.x() = confined_.x();
     wantMid.z() = confined_.y();
   }

@@ -55,6 +55,8 @@ struct RetargetOptions {
   // Fit: how fast (m/s) the path is pulled back towards more room when the body has less than
   // the confinement's margin (a jump near the top of the picture, a start close to its edge).
   double recentreSpeed = 0.4;
+  // s: Fit: the pull waits while a foot is planted, and eases in and out over this time constant.
+  double recentreEase = 0.2;
   // s: Fit: the body's box that floorSlack sees, smoothed with this time constant.
   double reachSeconds = 0.3;
   bool footLock = true;
@@ -112,6 +114,7 @@ class Retargeter {
   int sourceLegCount_ = 0;
   double ratio_ = 1.0;
   double turn_ = 0.0;
+  double recentrePull_ = 1.0;  // 0..1: how much of recentreSpeed pulls now (0 while a foot is planted)
   double startHeight_ = 0.0;               // Fit/in-place: the feet midpoint's height at the start
   Eigen::Vector2d lastRaw_ = Eigen::Vector2d::Zero(), confined_ = Eigen::Vector2d::Zero();
   Eigen::AlignedBox3d reach_;  // the body's box as the view's confinement sees it
