@@ -209,26 +209,29 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
     if (x.seen) residual.push_back((x.pelvis - offset - x.truePelvis).norm());
   out.offsetRemovedMedian = percentile(residual, 0.5);
   if (camera) {
+    // A vector near the lab's pelvis `at`, in the camera's terms: along the ray to it, up, across.
+    const auto terms = [&](const Eigen::Vector3d& d, const Eigen::Vector3d& at) {
+      const Eigen::Vector3d ray = (at - camera->centre()).normalized();
+      return Eigen::Vector3d(d.dot(ray), d.y(), d.dot(ray.cross(Eigen::Vector3d::UnitY()).normalized()));
+    };
     std::vector<double> along, up, across, pixels;
     for (const Sample& x : s) {
       if (!x.seen) continue;
-      const Eigen::Vector3d d = x.pelvis - x.truePelvis;
-      const Eigen::Vector3d ray = (x.truePelvis - camera->centre()).normalized();
-      const Eigen::Vector3d side = ray.cross(Eigen::Vector3d::UnitY()).normalized();
-      along.push_back(100 * d.dot(ray)), up.push_back(100 * d.y()), across.push_back(100 * d.dot(side));
+      const Eigen::Vector3d d = 100 * terms(x.pelvis - x.truePelvis, x.truePelvis);
+      along.push_back(d.x()), up.push_back(d.y()), across.push_back(d.z());
       pixels.push_back((camera->project(x.pelvis) - camera->project(x.truePelvis)).norm());
     }
     out.offsetAlong = percentile(along, 0.5), out.offsetUp = percentile(up, 0.5), out.offsetAcross = percentile(across, 0.5);
     out.pixelMedian = percentile(pixels, 0.5);
     // The path split the same way (each frame's step, the lab's ray at that frame).
+    Eigen::Vector3d path = Eigen::Vector3d::Zero(), truePath = Eigen::Vector3d::Zero();
     for (std::size_t i = 1; i < s.size(); ++i) {
       if (!s[i].seen || !s[i - 1].seen) continue;
-      const Eigen::Vector3d ray = (s[i].truePelvis - camera->centre()).normalized();
-      const Eigen::Vector3d side = ray.cross(Eigen::Vector3d::UnitY()).normalized();
-      const Eigen::Vector3d d = s[i].pelvis - s[i - 1].pelvis, t = s[i].truePelvis - s[i - 1].truePelvis;
-      out.pathAlong += std::abs(d.dot(ray)), out.pathUp += std::abs(d.y()), out.pathAcross += std::abs(d.dot(side));
-      out.truePathAlong += std::abs(t.dot(ray)), out.truePathUp += std::abs(t.y()), out.truePathAcross += std::abs(t.dot(side));
+      path += terms(s[i].pelvis - s[i - 1].pelvis, s[i].truePelvis).cwiseAbs();
+      truePath += terms(s[i].truePelvis - s[i - 1].truePelvis, s[i].truePelvis).cwiseAbs();
     }
+    out.pathAlong = path.x(), out.pathUp = path.y(), out.pathAcross = path.z();
+    out.truePathAlong = truePath.x(), out.truePathUp = truePath.y(), out.truePathAcross = truePath.z();
   }
   // Differences over consecutive seen frames only.
   std::vector<double> accel, truthAccel, accelError, slide, truthSlide;
@@ -274,6 +277,32 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
   return out;
 }
 
+// BlazePose's own hips in the picture against the lab's pelvis projected (median pixels), and the
+// median error of a pelvis on the ray through those hips at the best depth, m: the part of the
+// miss no depth can remove (the two keypoint sets disagree in the image itself).
+struct HipsInPicture {
+  double miss = NAN, bestOnRay = NAN;
+};
+
+HipsInPicture blazePoseHips(const std::string& video, const at::SkeletonSequence& lab, const at::Camera& c) {
+  const std::vector<cv::Mat> image = pullFrames("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! "
+                                                "application/x-skeleton,layout=blazepose-33,space=image", false);
+  std::vector<double> miss, bound;
+  const Eigen::Matrix3d toRay = c.R.transpose() * c.K.inverse();
+  for (std::size_t i = 0; i < std::min(image.size(), lab.frames.size()); ++i) {
+    const cv::Mat& m = image[i];
+    if (m.cols < 4 * (kRightHip + 1) || m.at<float>(0, 4 * kLeftHip + 3) <= 0 || m.at<float>(0, 4 * kRightHip + 3) <= 0) continue;
+    const Eigen::Vector2d ours(0.5 * (m.at<float>(0, 4 * kLeftHip) + m.at<float>(0, 4 * kRightHip)),
+                               0.5 * (m.at<float>(0, 4 * kLeftHip + 1) + m.at<float>(0, 4 * kRightHip + 1)));
+    const Eigen::Vector3d truth = (lab.frames[i].position[kLeftHip] + lab.frames[i].position[kRightHip]) / 2;
+    miss.push_back((ours - c.project(truth)).norm());
+    const Eigen::Vector3d ray = (toRay * ours.homogeneous()).normalized();
+    const Eigen::Vector3d v = truth - c.centre();
+    bound.push_back((v - std::max(0.0, v.dot(ray)) * ray).norm());
+  }
+  return {percentile(miss, 0.5), percentile(bound, 0.5)};
+}
+
 int steadinessMain(const std::string& data, const at::BodyModel& model, const at::TargetBuildOptions& options) {
   const std::string p2s = data + "/multiview/pose2sim_single";
   const std::string calibration = p2s + "/calibration/Calib_cams01-03.toml";
@@ -296,7 +325,8 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
     bool calibrated, causal;
   };
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
-    double imageMiss = NAN, rayBound = NAN;  // per camera: BlazePose's image hips, whatever the lag
+    const at::Camera& camera = at::calibratedCamera(cameras, cam, calibration).camera;
+    HipsInPicture hips;  // per camera: BlazePose's image hips, whatever the lag
     for (const Row row : {Row{true, false}, Row{false, false}, Row{true, true}}) {
       const bool calibrated = row.calibrated;
       const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate " +
@@ -305,37 +335,13 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
       std::vector<std::array<bool, 2>> held;
       const std::vector<cv::Mat> frames = pullFrames(line, false, &held);
       const SteadinessFigures f = steadiness(frames, lab, !calibrated, kBlazePose33, held,
-                                             calibrated ? &at::calibratedCamera(cameras, cam, calibration).camera : nullptr);
+                                             calibrated ? &camera : nullptr);
       if (calibrated) {
-        // BlazePose's own hips in the picture against the lab's projected: the part of the miss
-        // no depth can remove (the two keypoint sets disagree in the image itself).
-        if (std::isnan(imageMiss)) {
-          const std::vector<cv::Mat> image = pullFrames("filesrc location=" + p2s + "/videos/" + cam +
-                                                        ".mp4 ! decodebin ! videoconvert ! poseestimate ! "
-                                                        "application/x-skeleton,layout=blazepose-33,space=image", false);
-          const at::Camera& c = at::calibratedCamera(cameras, cam, calibration).camera;
-          std::vector<double> miss, bound;
-          const Eigen::Matrix3d toRay = c.R.transpose() * c.K.inverse();
-          for (std::size_t i = 0; i < std::min(image.size(), lab.frames.size()); ++i) {
-            const cv::Mat& m = image[i];
-            if (m.cols < 4 * 25 || m.at<float>(0, 4 * kLeftHip + 3) <= 0 || m.at<float>(0, 4 * kRightHip + 3) <= 0) continue;
-            const Eigen::Vector2d ours(0.5 * (m.at<float>(0, 4 * kLeftHip) + m.at<float>(0, 4 * kRightHip)),
-                                       0.5 * (m.at<float>(0, 4 * kLeftHip + 1) + m.at<float>(0, 4 * kRightHip + 1)));
-            const at::Skeleton& l = lab.frames[i];
-            const Eigen::Vector3d truth = (l.position[kLeftHip] + l.position[kRightHip]) / 2;
-            miss.push_back((ours - c.project(truth)).norm());
-            // The nearest a pelvis on the ray through BlazePose's hips can come to the lab's: what
-            // a perfect depth would leave.
-            const Eigen::Vector3d ray = (toRay * ours.homogeneous()).normalized();
-            const Eigen::Vector3d v = truth - c.centre();
-            bound.push_back((v - std::max(0.0, v.dot(ray)) * ray).norm());
-          }
-          imageMiss = percentile(miss, 0.5), rayBound = percentile(bound, 0.5);
-        }
+        if (std::isnan(hips.miss)) hips = blazePoseHips(p2s + "/videos/" + cam + ".mp4", lab, camera);
         char text[300];
         std::snprintf(text, sizeof text, "  %-5s %-12s | %6.1f %6.1f %7.1f | %7.1f %9.1f %9.1f | %4.2f / %4.2f %4.2f / %4.2f %4.2f / %4.2f\n",
                       cam, row.causal ? "calib, lag 0" : "calibrated", f.offsetAlong, f.offsetUp, f.offsetAcross, f.pixelMedian,
-                      imageMiss, 100 * rayBound, f.pathAlong, f.truePathAlong, f.pathUp, f.truePathUp, f.pathAcross, f.truePathAcross);
+                      hips.miss, 100 * hips.bestOnRay, f.pathAlong, f.truePathAlong, f.pathUp, f.truePathUp, f.pathAcross, f.truePathAcross);
         offsets.push_back(text);
       }
       std::printf("  %-5s %-12s %6d | %10.1f %10.1f %8.1f | %7.1f / %5.1f %8.1f %8.1f | %8.1f %8.1f %9.1f | %4.0f%% %6.1f mm/frame | "
