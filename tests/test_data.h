@@ -1,10 +1,13 @@
 // Where the shared test data is: $ACTIONTRANSFER_DATA (meson test sets it from -Ddata_dir).
 #pragma once
 
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <system_error>
+#include <unistd.h>
 #include <fstream>
 #include <sstream>
-#include <chrono>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -23,12 +26,44 @@ inline std::string readText(const std::string& p) {
   return ss.str();
 }
 
+// The folder a test binary writes its files into: $TMPDIR/at_test_XXXXXX, made on first use. It
+// is removed when the binary ends with every test passed; after a failure it stays, and its path
+// is printed, so that what the test wrote can be looked at. Only the process that made it removes
+// it (a forked child's exit does not).
+class TestFolder {
+ public:
+  static const std::string& path() {
+    static TestFolder folder;
+    return folder.path_;
+  }
+  ~TestFolder() {
+    if (::getpid() != owner_) return;
+    const ::testing::UnitTest* run = ::testing::UnitTest::GetInstance();
+    if (run && run->Failed()) {
+      std::fprintf(stderr, "the test files are kept in %s\n", path_.c_str());
+      return;
+    }
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+
+ private:
+  TestFolder() : owner_(::getpid()) {
+    const char* tmp = std::getenv("TMPDIR");
+    std::string pattern = std::string(tmp && *tmp ? tmp : "/tmp") + "/at_test_XXXXXX";
+    if (!::mkdtemp(pattern.data())) {
+      std::perror(("cannot make a folder for the test files: " + pattern).c_str());
+      std::abort();
+    }
+    path_ = pattern;
+  }
+  std::string path_;
+  pid_t owner_;
+};
+
+// A file of `text` named `name` in the binary's test folder; its path.
 inline std::string writeTemp(const std::string& name, const std::string& text) {
-  const char* tmp = std::getenv("TMPDIR");
-  // The process id and its start time: a later process given the same id finds nothing of this one's.
-  static const std::string run = std::to_string(::getpid()) + "_" +
-                                 std::to_string(std::chrono::system_clock::now().time_since_epoch().count() % 1000000007);
-  std::string p = std::string(tmp ? tmp : "/tmp") + "/at_test_" + run + "_" + name;
+  const std::string p = TestFolder::path() + "/" + name;
   std::ofstream(p, std::ios::binary) << text;
   return p;
 }
