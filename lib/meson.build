@@ -23,6 +23,7 @@ lib_sources = files(
   'render/gl_context_egl.cpp',
   'render/gl_context_osmesa.cpp',
   'render/mesh_renderer.cpp',
+  'render/yuv420.cpp',
   'body/body_model.cpp',
   'body/makehuman.cpp',
   'body/model_file.cpp',

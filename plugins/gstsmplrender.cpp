@@ -5,7 +5,8 @@
  * GPU, textured from a UV atlas (or coloured by part, IUV, normals, depth, a mask), drawn offscreen
  * through its own EGL or OSMesa context, over a transparent, coloured or picture background.
  * Width, height and frame rate come from downstream (default 640x480 at the poses' rate); poses
- * are sampled at the output rate. The default camera stands in front of the first frame's body
+ * are sampled at the output rate. RGBA, RGBx and BGRA, or I420 for an encoder (only the body's
+ * box converted each frame, in the colour matrix the caps say). The default camera stands in front of the first frame's body
  * and shows all of it.
  *
  * ## Example launch line
@@ -40,7 +41,7 @@ static GstStaticPadTemplate sink_template =
     GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(AT_BODY_POSE_CAPS));
 static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
     "src", GST_PAD_SRC, GST_PAD_ALWAYS,
-    GST_STATIC_CAPS("video/x-raw, format=(string){ RGBA, RGBx, BGRA }, width=(int)[1,8192], height=(int)[1,8192], "
+    GST_STATIC_CAPS("video/x-raw, format=(string){ RGBA, RGBx, BGRA, I420 }, width=(int)[1,8192], height=(int)[1,8192], "
                     "framerate=(fraction)[0/1,MAX]"));
 
 G_DEFINE_TYPE(GstSmplRender, at_smpl_render, GST_TYPE_ELEMENT);
@@ -178,7 +179,7 @@ static gboolean negotiate(GstSmplRender* self) {
   gst_caps_unref(templ);
   if (gst_caps_is_empty(caps)) {
     gst_caps_unref(caps);
-    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("downstream takes no RGBA, RGBx or BGRA video"), (nullptr));
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("downstream takes no RGBA, RGBx, BGRA or I420 video"), (nullptr));
     return FALSE;
   }
   caps = gst_caps_truncate(caps);
@@ -195,6 +196,24 @@ static gboolean negotiate(GstSmplRender* self) {
     gst_caps_unref(caps);
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("unusable output caps"), (nullptr));
     return FALSE;
+  }
+  if (GST_VIDEO_INFO_FORMAT(&info) == GST_VIDEO_FORMAT_I420) {
+    if (st.render.mode == at::RenderMode::Iuv || st.render.mode == at::RenderMode::Depth) {
+      gst_caps_unref(caps);
+      GST_ELEMENT_ERROR(self, CORE, NEGOTIATION,
+                        ("mode=%s gives values, not a picture: it needs RGBA, RGBx or BGRA, not I420", at::renderModeName(st.render.mode)),
+                        (nullptr));
+      return FALSE;
+    }
+    // The colour matrix said in the caps (the size's default where downstream left it open),
+    // so that the encoder marks the stream with the matrix its pixels were made with.
+    // Each chroma sample is its 2x2 pixels' mean (at::rgbaToI420): centred, as in JPEG.
+    if (!gst_structure_has_field(gst_caps_get_structure(caps, 0), "chroma-site")) info.chroma_site = GST_VIDEO_CHROMA_SITE_JPEG;
+    gst_caps_unref(caps);
+    caps = gst_video_info_to_caps(&info);
+    gdouble kr = 0.299, kb = 0.114;
+    if (!gst_video_color_matrix_get_Kr_Kb(info.colorimetry.matrix, &kr, &kb)) kr = 0.299, kb = 0.114;
+    st.yuv = at::YuvMatrix{kr, kb, info.colorimetry.range == GST_VIDEO_COLOR_RANGE_0_255};
   }
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT, caps);
   if (!gst_pad_push_event(self->srcpad, gst_event_new_caps(caps))) {
@@ -297,10 +316,14 @@ static GstFlowReturn render_and_push(GstSmplRender* self, const AtBodyPoseFrame&
   }
   const auto order = GST_VIDEO_INFO_FORMAT(&st.video) == GST_VIDEO_FORMAT_BGRA ? at::PixelOrder::BGRA : at::PixelOrder::RGBA;
   const auto t0 = std::chrono::steady_clock::now();
+  auto plane = [&](int k) { return static_cast<std::uint8_t*>(GST_VIDEO_FRAME_PLANE_DATA(&frame, k)); };
+  auto stride = [&](int k) { return static_cast<std::size_t>(GST_VIDEO_FRAME_PLANE_STRIDE(&frame, k)); };
   try {
-    st.renderer->render(f.rotations, f.translation, st.view, st.render, order,
-                        static_cast<std::uint8_t*>(GST_VIDEO_FRAME_PLANE_DATA(&frame, 0)),
-                        static_cast<std::size_t>(GST_VIDEO_FRAME_PLANE_STRIDE(&frame, 0)));
+    if (GST_VIDEO_INFO_FORMAT(&st.video) == GST_VIDEO_FORMAT_I420)
+      st.renderer->renderI420(f.rotations, f.translation, st.view, st.render, st.yuv,
+                              at::I420Planes{plane(0), plane(1), plane(2), stride(0), stride(1), stride(2)});
+    else
+      st.renderer->render(f.rotations, f.translation, st.view, st.render, order, plane(0), stride(0));
   } catch (const std::exception& e) {
     gst_video_frame_unmap(&frame);
     gst_buffer_unref(out);

@@ -56,6 +56,7 @@ struct AtSmplRenderState {
   bool have_pose_caps = false;
   gint in_fps_n = 0, in_fps_d = 1;
   GstVideoInfo video;
+  at::YuvMatrix yuv;  // for I420 output: the caps' colour matrix
   bool have_video = false;
   GstBufferPool* pool = nullptr;
   gint64 next_frame = -1;  // index of the next output frame at the output rate; -1: from the next input

@@ -17,6 +17,7 @@
 #include "render/body_framing.h"
 #include "render/gl_context.h"
 #include "render/mesh_renderer.h"
+#include "render/yuv420.h"
 #include "test_data.h"
 #include "test_model.h"
 
@@ -527,6 +528,114 @@ TEST(MeshRenderer, TheEdgeAntialiasLooksLikeMultisamplingAndKeepsTheInsideSharp)
   // And nowhere else does it change the frame: outside the outline it is the plate.
   cv::reduce(cv::Mat(edge != none).reshape(1, none.rows * none.cols), differs, 1, cv::REDUCE_MAX);
   EXPECT_EQ(cv::countNonZero(differs.reshape(1, none.rows) & ~around), 0);
+}
+
+// An I420 frame as one image: Y, then U and V side by side below it (for comparing planes).
+struct I420Frame {
+  cv::Mat y, u, v;
+  I420Frame(int width, int height)
+      : y(height, width, CV_8U, cv::Scalar(7)), u((height + 1) / 2, (width + 1) / 2, CV_8U, cv::Scalar(7)),
+        v((height + 1) / 2, (width + 1) / 2, CV_8U, cv::Scalar(7)) {}
+  I420Planes planes() { return {y.data, u.data, v.data, y.step, u.step, v.step}; }
+  double worst(const I420Frame& o) const {
+    return std::max({cv::norm(y, o.y, cv::NORM_INF), cv::norm(u, o.u, cv::NORM_INF), cv::norm(v, o.v, cv::NORM_INF)});
+  }
+};
+
+// The converter gives OpenCV's BT.601 limited-range I420 to within rounding, BT.709 and full
+// range by their definitions, odd sizes with the last row and column counted twice, and a
+// part converted into its place in a frame the same as the whole frame converted.
+TEST(Yuv420, MatchesOpenCvAndTheDefinitions) {
+  // Random colours, each on 2x2 pixels: OpenCV takes a block's chroma from one of its pixels,
+  // the converter from their mean.
+  cv::Mat blocks(45, 60, CV_8UC4), rgba;
+  cv::randu(blocks, cv::Scalar::all(0), cv::Scalar::all(256));
+  cv::resize(blocks, rgba, cv::Size(120, 90), 0, 0, cv::INTER_NEAREST);
+  I420Frame ours(120, 90);
+  rgbaToI420(rgba, false, YuvMatrix{}, ours.planes());
+  cv::Mat theirs;
+  cv::cvtColor(rgba, theirs, cv::COLOR_RGBA2YUV_I420);  // one block: Y, then U, then V
+  const cv::Mat theirU(45, 60, CV_8U, theirs.data + 120 * 90), theirV(45, 60, CV_8U, theirs.data + 120 * 90 + 45 * 60);
+  EXPECT_LE(cv::norm(ours.y, theirs.rowRange(0, 90), cv::NORM_INF), 1);
+  EXPECT_LE(cv::norm(ours.u, theirU, cv::NORM_INF), 1);
+  EXPECT_LE(cv::norm(ours.v, theirV, cv::NORM_INF), 1);
+  rgba.col(7).setTo(cv::Scalar(255, 0, 0, 255));
+  rgba.row(8).setTo(cv::Scalar(0, 0, 255, 255));
+  rgbaToI420(rgba, false, YuvMatrix{}, ours.planes());
+  // Pure colours by the definitions: BT.709 limited, and BT.601 full range.
+  auto one = [](cv::Scalar colour, const YuvMatrix& m) {
+    I420Frame f(2, 2);
+    rgbaToI420(cv::Mat(2, 2, CV_8UC4, colour), false, m, f.planes());
+    return cv::Vec3i(f.y.at<uchar>(0, 0), f.u.at<uchar>(0, 0), f.v.at<uchar>(0, 0));
+  };
+  const YuvMatrix bt709{0.2126, 0.0722, false};
+  EXPECT_EQ(one(cv::Scalar(255, 255, 255, 255), bt709), cv::Vec3i(235, 128, 128));
+  EXPECT_EQ(one(cv::Scalar(0, 0, 0, 255), bt709), cv::Vec3i(16, 128, 128));
+  EXPECT_EQ(one(cv::Scalar(255, 0, 0, 255), bt709), cv::Vec3i(63, 102, 240));
+  EXPECT_EQ(one(cv::Scalar(0, 0, 255, 255), YuvMatrix{0.299, 0.114, true}), cv::Vec3i(29, 255, 107));
+  // BGRA order, an odd size, a part into its place.
+  cv::Mat bgra;
+  cv::cvtColor(rgba, bgra, cv::COLOR_RGBA2BGRA);
+  I420Frame swapped(120, 90);
+  rgbaToI420(bgra, true, YuvMatrix{}, swapped.planes());
+  EXPECT_EQ(ours.worst(swapped), 0);
+  I420Frame odd(119, 89), oddTwice(120, 90);
+  rgbaToI420(rgba(cv::Rect(0, 0, 119, 89)), false, YuvMatrix{}, odd.planes());
+  cv::Mat padded;
+  cv::copyMakeBorder(rgba(cv::Rect(0, 0, 119, 89)), padded, 0, 1, 0, 1, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+  rgbaToI420(padded, false, YuvMatrix{}, oddTwice.planes());
+  EXPECT_EQ(cv::norm(odd.y, oddTwice.y(cv::Rect(0, 0, 119, 89)), cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(odd.u, oddTwice.u, cv::NORM_INF), 0);
+  I420Frame part = ours;
+  part.y = ours.y.clone(), part.u = ours.u.clone(), part.v = ours.v.clone();
+  part.y(cv::Rect(20, 10, 40, 30)).setTo(0);
+  part.u(cv::Rect(10, 5, 20, 15)).setTo(0);
+  rgbaToI420(rgba(cv::Rect(20, 10, 40, 30)), false, YuvMatrix{}, part.planes(), 20, 10);
+  EXPECT_EQ(ours.worst(part), 0);
+  EXPECT_THROW(rgbaToI420(rgba, false, YuvMatrix{}, part.planes(), 1, 0), std::invalid_argument);
+}
+
+// renderI420 is the RGBA frame converted: over an image, a colour and transparency (black), on
+// the edge-anti-aliased and the plain paths, frame after frame as the body moves (the background
+// comes back where the body was), and after the background changes.
+TEST(MeshRenderer, I420FramesAreTheRgbaFramesConverted) {
+  NEED_MODEL();
+  auto x = open(GlBackend::Auto);
+  const int w = 322, h = 240;
+  Scene s = makeScene(*x.renderer, w, h);
+  Background plate;
+  plate.kind = Background::Kind::Image;
+  plate.image = cv::Mat(h, w, CV_8UC4);
+  for (int y = 0; y < h; ++y)
+    for (int xx = 0; xx < w; ++xx) plate.image.at<cv::Vec4b>(y, xx) = cv::Vec4b(xx % 256, y, (xx * 7 + y * 3) % 256, 255);
+  Background blue;
+  blue.kind = Background::Kind::Colour;
+  blue.colour = {20, 40, 220, 255};
+  Background black = blue;
+  black.colour = {0, 0, 0, 255};
+  const YuvMatrix bt709{0.2126, 0.0722, false};
+  for (Antialias aa : {Antialias::Edge, Antialias::None}) {
+    RenderSettings rs;
+    rs.antialias = aa;
+    for (const Background* bg : std::initializer_list<const Background*>{&plate, &blue, nullptr}) {
+      x.renderer->setBackground(bg ? *bg : Background{});
+      for (int step = 0; step < 3; ++step) {
+        const Eigen::Vector3d at = s.translation + Eigen::Vector3d(0.25 * (step - 1), 0, 0);
+        I420Frame direct(w, h), converted(w, h);
+        x.renderer->renderI420(s.pose, at, s.camera, rs, bt709, direct.planes());
+        // Transparency drops to black: the same as a black background.
+        if (!bg) x.renderer->setBackground(black);
+        rgbaToI420(x.renderer->render(s.pose, at, s.camera, rs), false, bt709, converted.planes());
+        if (!bg) x.renderer->setBackground(Background{});
+        EXPECT_EQ(direct.worst(converted), 0) << "step " << step << (aa == Antialias::Edge ? ", edge" : ", none")
+                                              << (bg == &plate ? ", image" : bg ? ", colour" : ", transparent");
+      }
+    }
+  }
+  RenderSettings depth;
+  depth.mode = RenderMode::Depth;
+  I420Frame f(w, h);
+  EXPECT_THROW(x.renderer->renderI420(s.pose, s.translation, s.camera, depth, bt709, f.planes()), RenderError);
 }
 
 TEST(Camera, ParsesAndRejects) {

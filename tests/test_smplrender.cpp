@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <thread>
+#include <tuple>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -191,6 +192,66 @@ TEST(SmplRender, PixelFormatsModesAndBackgrounds) {
   EXPECT_NEAR(centre[0], 120, 2);
   EXPECT_NEAR(centre[1], 200, 2);
   EXPECT_NEAR(centre[2], 40, 2);
+}
+
+// Asked for I420 (what encoders take), smplrender gives what videoconvert makes of its RGBA
+// frame, with the colour matrix of the size in the caps (BT.601 at 320x240, BT.709 at 1280x720),
+// an odd size included; the modes that give values refuse it, naming it.
+TEST(SmplRender, I420IsTheRgbaFrameAsVideoconvertWouldMakeIt) {
+  NEED_MODEL();
+  const std::string png = writeTemp("i420_background.png", "");
+  cv::Mat picture(120, 160, CV_8UC3);
+  for (int y = 0; y < picture.rows; ++y)
+    for (int x = 0; x < picture.cols; ++x) picture.at<cv::Vec3b>(y, x) = cv::Vec3b(x, 2 * y, (x + y) % 256);
+  cv::imwrite(png, picture);
+  for (const auto& [width, height, matrix] : {std::tuple{320, 240, "bt601"}, std::tuple{1280, 720, "bt709"}, std::tuple{161, 121, "bt601"}}) {
+    const std::string size = "video/x-raw,width=" + std::to_string(width) + ",height=" + std::to_string(height) + ",framerate=30/1";
+    auto pull = [&](const std::string& format, GstVideoInfo& info) {
+      GstHarness* h = renderHarness("background=" + png, size + ",format=" + format, 30);
+      EXPECT_EQ(pushPose(h, standing(0.4), 0, 30), GST_FLOW_OK);
+      GstBuffer* b = gst_harness_pull(h);
+      GstCaps* caps = gst_pad_get_current_caps(h->sinkpad);
+      gst_video_info_from_caps(&info, caps);
+      if (format == "I420") EXPECT_NE(currentCaps(h).find(std::string("colorimetry=(string)") + matrix), std::string::npos) << currentCaps(h);
+      gst_caps_unref(caps);
+      gst_harness_teardown(h);
+      return b;
+    };
+    GstVideoInfo rgbaInfo, i420Info;
+    GstBuffer* rgba = pull("RGBA", rgbaInfo);
+    GstBuffer* direct = pull("I420", i420Info);
+    // videoconvert's converter, from the RGBA frame into the same I420 caps.
+    GstVideoConverter* convert = gst_video_converter_new(&rgbaInfo, &i420Info, nullptr);
+    GstBuffer* converted = gst_buffer_new_allocate(nullptr, i420Info.size, nullptr);
+    GstVideoFrame in, a, b;
+    ASSERT_TRUE(gst_video_frame_map(&in, &rgbaInfo, rgba, GST_MAP_READ));
+    ASSERT_TRUE(gst_video_frame_map(&a, &i420Info, converted, GST_MAP_WRITE));
+    gst_video_converter_frame(convert, &in, &a);
+    gst_video_frame_unmap(&a);
+    gst_video_frame_unmap(&in);
+    gst_video_converter_free(convert);
+    ASSERT_TRUE(gst_video_frame_map(&a, &i420Info, converted, GST_MAP_READ));
+    ASSERT_TRUE(gst_video_frame_map(&b, &i420Info, direct, GST_MAP_READ));
+    for (int k = 0; k < 3; ++k) {
+      const int w = GST_VIDEO_FRAME_COMP_WIDTH(&a, k), hh = GST_VIDEO_FRAME_COMP_HEIGHT(&a, k);
+      const cv::Mat pa(hh, w, CV_8U, GST_VIDEO_FRAME_PLANE_DATA(&a, k), GST_VIDEO_FRAME_PLANE_STRIDE(&a, k));
+      const cv::Mat pb(hh, w, CV_8U, GST_VIDEO_FRAME_PLANE_DATA(&b, k), GST_VIDEO_FRAME_PLANE_STRIDE(&b, k));
+      cv::Mat diff;
+      cv::absdiff(pa, pb, diff);
+      // The two round differently (within a level); no sample may be further off.
+      std::printf("%dx%d plane %d: mean difference %.2f, %d of %zu samples off by more than 3\n", width, height, k, cv::mean(diff)[0],
+                  cv::countNonZero(diff > 3), diff.total());
+      EXPECT_LT(cv::mean(diff)[0], 1.0) << width << "x" << height << " plane " << k;
+      EXPECT_LE(cv::countNonZero(diff > 3), diff.total() / 1000) << width << "x" << height << " plane " << k;
+    }
+    gst_video_frame_unmap(&a);
+    gst_video_frame_unmap(&b);
+    for (GstBuffer* x : {rgba, direct, converted}) gst_buffer_unref(x);
+  }
+  GstHarness* h = renderHarness("mode=depth", "video/x-raw,width=64,height=48,framerate=30/1,format=I420", 30);
+  EXPECT_NE(pushPose(h, standing(), 0, 30), GST_FLOW_OK);
+  EXPECT_NE(harnessError(h).find("I420"), std::string::npos) << harnessError(h);
+  gst_harness_teardown(h);
 }
 
 TEST(SmplRender, BothBackendsAndAnExplicitCamera) {

@@ -199,15 +199,18 @@ int cmdTransfer(int argc, char** argv) {
     width += width % 2, height += height % 2;
   }
   if (width) caps += ",width=" + std::to_string(width) + ",height=" + std::to_string(height);
-  line += " ! " + caps + " ! queue max-size-buffers=4 ! videoconvert";
+  // The encoders take I420, which smplrender makes itself: only the body's box is converted
+  // each frame, where a converter after it would convert the whole frame.
+  const bool encoded = format == "mp4" || format == "mkv" || format == "webm";
+  line += " ! " + caps + (encoded ? ",format=I420" : ",format=RGBA") + " ! queue max-size-buffers=4";
   const std::string sink = " ! filesink name=output location=" + inQuotes(output.writePath());
   if (format == "mp4" || format == "mkv")
-    line += " ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! h264parse ! " +
-            std::string(format == "mp4" ? "mp4mux" : "matroskamux") + " name=mux" + sink;
+    line += " ! x264enc speed-preset=veryfast ! h264parse ! " + std::string(format == "mp4" ? "mp4mux" : "matroskamux") +
+            " name=mux" + sink;
   else if (format == "webm")
     line += " ! vp8enc deadline=1 cpu-used=8 ! webmmux name=mux" + sink;
   else
-    line += " ! video/x-raw,format=RGBA ! pngenc ! multifilesink name=output location=" + inQuotes(output.writePath());
+    line += " ! pngenc ! multifilesink name=output location=" + inQuotes(output.writePath());
 
   GstElement* pipeline = launchPipeline(line);
   struct Unref {

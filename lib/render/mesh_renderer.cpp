@@ -603,6 +603,7 @@ void MeshRenderer::setBackground(const Background& b) {
     throw RenderError("the background image must be an RGBA image");
   background_ = b;
   backgroundFrame_.release();  // scaled and uploaded at the first frame
+  ++backgroundSerial_;
 }
 
 void MeshRenderer::fitBackgroundToFrame(int width, int height, PixelOrder order) {
@@ -669,6 +670,12 @@ void MeshRenderer::ensureTargets(int width, int height, int samples) {
 
 void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
                           const RenderSettings& s, PixelOrder order, std::uint8_t* pixels, std::size_t stride) {
+  draw(pose, translation, camera, s, order, pixels, stride, false);
+}
+
+cv::Rect MeshRenderer::draw(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
+                            const RenderSettings& s, PixelOrder order, std::uint8_t* pixels, std::size_t stride,
+                            bool forI420) {
   if (stride % 4 != 0 || stride < static_cast<std::size_t>(camera.width) * 4)
     throw RenderError("row stride " + std::to_string(stride) + " does not hold " + std::to_string(camera.width) +
                       " RGBA pixels");
@@ -769,6 +776,7 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     gl_.PixelStorei(GL_PACK_ROW_LENGTH, 0);
   };
   const cv::Rect frame(0, 0, camera.width, camera.height);
+  cv::Rect drawn = frame;
   if (!multisample && !feathered) {
     gl_.BindFramebuffer(GL_FRAMEBUFFER, fbo_);
     gl_.Viewport(0, 0, camera.width, camera.height);
@@ -780,10 +788,17 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
     // CPU rasteriser clearing, filling, resolving and reading the whole frame cost more than the
     // body. The rest of the frame is the background, copied here; inside the box the body goes
     // over it with its coverage (multisampled, or its outline's), so the edges blend with it.
-    const cv::Rect body = coverage(a, camera, s.clipNear);
-    cv::Mat out(camera.height, camera.width, CV_8UC4, pixels, stride);
+    cv::Rect body = coverage(a, camera, s.clipNear);
+    if (forI420 && !body.empty()) {
+      // On even pixels, as I420's chroma samples cover two by two.
+      const int x0 = body.x & ~1, y0 = body.y & ~1;
+      body = cv::Rect(x0, y0, ((body.br().x + 1) & ~1) - x0, ((body.br().y + 1) & ~1) - y0) & frame;
+    }
+    drawn = body;
+    // For I420, only the body's box: the caller has the rest of the background already.
+    cv::Mat out = cv::Mat(camera.height, camera.width, CV_8UC4, pixels, stride)(forI420 ? body : frame);
     if (bg == Background::Kind::Image) {
-      backgroundFrame_.copyTo(out);
+      backgroundFrame_(forI420 ? body : frame).copyTo(out);
     } else if (bg == Background::Kind::Colour) {
       const auto& c = background_.colour;
       out.setTo(order == PixelOrder::RGBA ? cv::Scalar(c[0], c[1], c[2], c[3]) : cv::Scalar(c[2], c[1], c[0], c[3]));
@@ -811,7 +826,7 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
       bodyPixels_.create(body.height, body.width, CV_8UC4);
       readBack(body, bodyPixels_.data, bodyPixels_.step);
       if (feathered) smoothSilhouette(bodyPixels_, edgeDrawn_, edgeAlpha_, edgeLevel_);
-      if (bg == Background::Kind::Transparent) {
+      if (bg == Background::Kind::Transparent && !forI420) {
         cv::Mat into(body.height, body.width, CV_8UC4, corner, stride);
         bodyPixels_.copyTo(into);
         // Compositors take straight alpha: the coverage is divided out (edge pixels only).
@@ -824,6 +839,46 @@ void MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translati
   gl_.BindFramebuffer(GL_FRAMEBUFFER, 0);
   const GLenum error = gl_.GetError();
   if (error != GL_NO_ERROR) throw RenderError("OpenGL error " + std::to_string(error) + " while rendering");
+  return drawn;
+}
+
+void MeshRenderer::renderI420(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
+                              const RenderSettings& s, const YuvMatrix& matrix, const I420Planes& out) {
+  if (s.mode == RenderMode::Iuv || s.mode == RenderMode::Depth)
+    throw RenderError(std::string("mode ") + renderModeName(s.mode) + " gives values, not a picture: it needs RGBA, not I420");
+  const cv::Rect frame(0, 0, camera.width, camera.height);
+  const cv::Size chroma((camera.width + 1) / 2, (camera.height + 1) / 2);
+  // The background outside the body is the same in every frame: converted once, copied after.
+  const auto key = std::make_tuple(camera.width, camera.height, matrix.kr, matrix.kb, matrix.fullRange, backgroundSerial_);
+  if (yuvBackground_.y.empty() || yuvBackground_.key != key) {
+    cv::Mat plain;
+    if (background_.kind == Background::Kind::Image) {
+      CurrentContext current(context_);  // the scaled image is uploaded too
+      fitBackgroundToFrame(camera.width, camera.height, PixelOrder::RGBA);
+      plain = backgroundFrame_;
+    } else {
+      const auto& c = background_.colour;
+      plain = cv::Mat(camera.height, camera.width, CV_8UC4,
+                      background_.kind == Background::Kind::Colour ? cv::Scalar(c[0], c[1], c[2], c[3]) : cv::Scalar::all(0));
+    }
+    yuvBackground_.y.create(camera.height, camera.width, CV_8U);
+    yuvBackground_.u.create(chroma, CV_8U);
+    yuvBackground_.v.create(chroma, CV_8U);
+    rgbaToI420(plain, false, matrix,
+               I420Planes{yuvBackground_.y.data, yuvBackground_.u.data, yuvBackground_.v.data, yuvBackground_.y.step,
+                          yuvBackground_.u.step, yuvBackground_.v.step});
+    yuvBackground_.key = key;
+  }
+  if (rgbaScratch_.cols != camera.width || rgbaScratch_.rows != camera.height) rgbaScratch_.create(camera.height, camera.width, CV_8UC4);
+  const cv::Rect box = draw(pose, translation, camera, s, PixelOrder::RGBA, rgbaScratch_.data, rgbaScratch_.step, true) & frame;
+  if (box == frame) {  // drawn whole
+    rgbaToI420(rgbaScratch_, false, matrix, out);
+    return;
+  }
+  yuvBackground_.y.copyTo(cv::Mat(camera.height, camera.width, CV_8U, out.y, out.yStride));
+  yuvBackground_.u.copyTo(cv::Mat(chroma, CV_8U, out.u, out.uStride));
+  yuvBackground_.v.copyTo(cv::Mat(chroma, CV_8U, out.v, out.vStride));
+  if (!box.empty()) rgbaToI420(rgbaScratch_(box), false, matrix, out, box.x, box.y);
 }
 
 cv::Mat MeshRenderer::render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <array>
+#include <tuple>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -16,6 +17,7 @@
 #include "body/body_model.h"
 #include "common/camera.h"
 #include "render/gl_context.h"
+#include "render/yuv420.h"
 
 namespace at {
 
@@ -105,11 +107,22 @@ class MeshRenderer {
               const RenderSettings& settings, PixelOrder order, std::uint8_t* pixels, std::size_t stride);
   cv::Mat render(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
                  const RenderSettings& settings);  // RGBA
+  // One frame as I420 (what the encoders take), alpha dropped: a transparent background is
+  // black. Only the body's box is converted; the background's planes are converted once and
+  // copied. Throws RenderError for the modes that give values (iuv, depth).
+  void renderI420(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera,
+                  const RenderSettings& settings, const YuvMatrix& matrix, const I420Planes& planes);
 
   // GL objects this renderer holds (constant from frame to frame; 0 after destruction).
   int liveObjects() const;
 
  private:
+  // render()'s work: the region whose pixels may differ from the background (the body's box, or
+  // the whole frame where it is drawn whole). With `forI420` the box is on even pixels, the
+  // background is put into `pixels` only inside it (the caller has the rest), and over a
+  // transparent background the colour stays premultiplied (over black).
+  cv::Rect draw(const BodyPose& pose, const Eigen::Vector3d& translation, const Camera& camera, const RenderSettings& settings,
+                PixelOrder order, std::uint8_t* pixels, std::size_t stride, bool forI420);
   void uploadVertices(const Vertices& shaped);
   // The frame's pixels the posed body can cover: the bone boxes (boneBoxes_) moved by their
   // skinning transforms and projected; empty when none is in view, the whole frame when one
@@ -152,6 +165,12 @@ class MeshRenderer {
   cv::Mat bodyPixels_;  // the body's box as read back, before it goes over the background
   cv::Mat edgeDrawn_, edgeAlpha_, edgeLevel_;  // the edge anti-aliasing's scratch (Antialias::Edge)
   PixelOrder backgroundOrder_ = PixelOrder::RGBA;
+  unsigned backgroundSerial_ = 0;  // one more at each setBackground
+  cv::Mat rgbaScratch_;            // renderI420's frame before the conversion
+  struct YuvBackground {  // the background's planes (renderI420)
+    std::tuple<int, int, double, double, bool, unsigned> key{};  // size, matrix, backgroundSerial_
+    cv::Mat y, u, v;
+  } yuvBackground_;
   void fitBackgroundToFrame(int width, int height, PixelOrder order);
   struct Uniforms {
     GLint bones, worldToCamera, projection, mode, partColours, depthRange;
