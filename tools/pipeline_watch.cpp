@@ -87,6 +87,7 @@ std::string debianPackageOfElement(const std::string& element) {
       {"decodebin", "gstreamer1.0-plugins-base"},        // element
       {"videoconvert", "gstreamer1.0-plugins-base"},     // element
       {"videoscale", "gstreamer1.0-plugins-base"},       // element
+      {"videorate", "gstreamer1.0-plugins-base"},        // element
       {"appsink", "gstreamer1.0-plugins-base"},          // element
       {"h264parse", "gstreamer1.0-plugins-bad"},         // element
       {"x264enc", "gstreamer1.0-plugins-ugly"},          // element

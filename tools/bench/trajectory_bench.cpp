@@ -25,7 +25,10 @@
 //     shows (smplposegen's posed model, which smplrender draws): in the world, and projected
 //     through the render camera (pixels of the pelvis's acceleration and of the ankles' steps
 //     while the lab's are planted).
-// Usage: trajectory_bench [--quick | --steadiness]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
+// With --steadiness --rate N, the same with the videos dropped to N frames/s before poseestimate
+// (as transfer runs a 60 fps video into 30 frames/s) and the lab's keypoints sampled alike: the
+// per-frame figures are then per N-th of a second, the lab's beside them.
+// Usage: trajectory_bench [--quick | --steadiness [--rate N]]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
 #include "bench_main.h"
 
 #include <gst/app/gstappsink.h>
@@ -123,6 +126,13 @@ std::optional<cv::Point2d> anklesOf(at::PoseTracker& tracker, const cv::Mat& rgb
   if (height) *height = cv::boundingRect(l.mask > 0.5).height;
   return cv::Point2d(0.5 * (l.image[27].x() + l.image[28].x()), 0.5 * (l.image[27].y() + l.image[28].y()));
 }
+
+// --rate: the videos' frames dropped to a rate before poseestimate, and the lab's sampled alike.
+struct SourceRate {
+  int step = 1;                   // lab frames per source frame
+  std::string decode = " ! decodebin";  // what comes before videoconvert ! poseestimate
+  double planted = 0.003;         // a lab ankle moving less than this in a frame is planted, m
+} gRate;
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return NAN;
@@ -244,13 +254,13 @@ SteadinessFigures steadiness(const std::vector<cv::Mat>& ours, const at::Skeleto
       if (!held[i][side]) continue;
       const double truthStep = (s[i].trueAnkles[side] - s[i - 1].trueAnkles[side]).norm();
       ++heldFrames;
-      if (truthStep >= 0.003) ++heldMoving, heldMovingSum += 1000 * truthStep;
+      if (truthStep >= gRate.planted) ++heldMoving, heldMovingSum += 1000 * truthStep;
     }
     path += (s[i].pelvis - s[i - 1].pelvis).norm();
     truthPath += (s[i].truePelvis - s[i - 1].truePelvis).norm();
     for (int side = 0; side < 2; ++side) {
       const double truthStep = (s[i].trueAnkles[side] - s[i - 1].trueAnkles[side]).norm();
-      if (truthStep >= 0.003) continue;  // the lab's foot is not planted
+      if (truthStep >= gRate.planted) continue;  // the lab's foot is not planted
       slide.push_back(1000 * (s[i].ankles[side] - s[i - 1].ankles[side]).norm());
       truthSlide.push_back(1000 * truthStep);
     }
@@ -285,7 +295,7 @@ struct HipsInPicture {
 };
 
 HipsInPicture blazePoseHips(const std::string& video, const at::SkeletonSequence& lab, const at::Camera& c) {
-  const std::vector<cv::Mat> image = pullFrames("filesrc location=" + video + " ! decodebin ! videoconvert ! poseestimate ! "
+  const std::vector<cv::Mat> image = pullFrames("filesrc location=" + video + gRate.decode + " ! videoconvert ! poseestimate ! "
                                                 "application/x-skeleton,layout=blazepose-33,space=image", false);
   std::vector<double> miss, bound;
   const Eigen::Matrix3d toRay = c.R.transpose() * c.K.inverse();
@@ -309,10 +319,14 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
   at::MotionReadOptions o;
   o.layout = &at::jointLayout("blazepose-33");
   o.restFrame = at::RestFrame::Keep;
-  const at::SkeletonSequence lab =
-      at::readMotionFile(p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc", o);
-  std::printf("steadiness of a video source: Pose2Sim, each camera on its own, frames 0-%zu at 60 fps, against the lab's "
-              "keypoints\n", lab.frames.size() - 1);
+  at::SkeletonSequence lab = at::readMotionFile(p2s + "/trc/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc", o);
+  if (gRate.step > 1) {
+    std::vector<at::Skeleton> kept;
+    for (std::size_t i = 0; i < lab.frames.size(); i += gRate.step) kept.push_back(lab.frames[i]);
+    lab.frames = kept;
+  }
+  std::printf("steadiness of a video source: Pose2Sim, each camera on its own, %zu frames at %d fps, against the lab's "
+              "keypoints\n", lab.frames.size(), 60 / gRate.step);
   std::printf("  %-5s %-12s %6s | %21s %8s | %15s %17s | %17s %9s | %20s | %15s\n", "cam", "camera", "frames", "pelvis cm: med p90",
               "-offset", "accel p95 / lab", "accel error mean", "sliding mean p90", "lab", "held, lab's moving", "path m / lab");
   double worst[4] = {0, 0, 0, 0};  // calibrated: pelvis median, accel ratio, sliding, path error
@@ -329,7 +343,7 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
     HipsInPicture hips;  // per camera: BlazePose's image hips, whatever the lag
     for (const Row row : {Row{true, false}, Row{false, false}, Row{true, true}}) {
       const bool calibrated = row.calibrated;
-      const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate " +
+      const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4" + gRate.decode + " ! videoconvert ! poseestimate " +
                                (calibrated ? "calibration=" + calibration + " camera=" + cam : std::string()) +
                                (row.causal ? " trajectory-lag=0" : "") + " ! application/x-skeleton,layout=blazepose-33,space=world";
       std::vector<std::array<bool, 2>> held;
@@ -394,7 +408,7 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
                           {"defaults, keep", "", "keep", ""}};
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
     for (const Chain& chain : chains) {
-      const std::string retargeted = "filesrc location=" + p2s + "/videos/" + cam + ".mp4 ! decodebin ! videoconvert ! poseestimate" +
+      const std::string retargeted = "filesrc location=" + p2s + "/videos/" + cam + ".mp4" + gRate.decode + " ! videoconvert ! poseestimate" +
                                      chain.source + " calibration=" + calibration + " camera=" + cam + " ! skelretarget target=" +
                                      target + " trajectory=" + chain.trajectory + " fixed-point=pelvis";
       // In the layout the fit gets.
@@ -422,7 +436,7 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
       for (std::size_t i = 1; i < bodies.size() && i < lab.frames.size(); ++i) {
         for (int side = 0; side < 2; ++side) {
           const int a = kSmpl24.ankles[side], l = side ? kRightAnkle : kLeftAnkle;
-          if ((lab.frames[i].position[l] - lab.frames[i - 1].position[l]).norm() < 0.003)
+          if ((lab.frames[i].position[l] - lab.frames[i - 1].position[l]).norm() < gRate.planted)
             slide.push_back((pixel(bodies[i], a) - pixel(bodies[i - 1], a)).norm());
         }
         if (i + 1 < bodies.size())
@@ -461,7 +475,19 @@ int benchMain(int argc, char** argv) {
   o.poseModelDir = benchEnv("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   o.prior = &prior;
   o.atlasSize = 128;
-  if (argc > 1 && !std::strcmp(argv[1], "--steadiness")) return steadinessMain(data, model, o);
+  if (argc > 1 && !std::strcmp(argv[1], "--steadiness")) {
+    if (argc > 3 && !std::strcmp(argv[2], "--rate")) {
+      const int rate = std::atoi(argv[3]);
+      if (rate < 1 || rate > 60 || 60 % rate) {
+        std::fprintf(stderr, "--rate: a divisor of the clips' 60 frames/s\n");
+        return 2;
+      }
+      gRate.step = 60 / rate;
+      gRate.decode = " ! decodebin ! videorate drop-only=true max-rate=" + std::to_string(rate);
+      gRate.planted = 0.003 * gRate.step;
+    }
+    return steadinessMain(data, model, o);
+  }
   std::vector<at::CalibratedCamera> cams = at::readCalibration(p2s + "/calibration/Calib_cams01-03.toml");
   at::calibrationToYUp(cams);
 
