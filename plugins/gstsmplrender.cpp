@@ -6,8 +6,8 @@
  * through its own EGL or OSMesa context, over a transparent, coloured or picture background.
  * Width, height and frame rate come from downstream (default 640x480 at the poses' rate); poses
  * are sampled at the output rate. RGBA, RGBx and BGRA, or I420 for an encoder (only the body's
- * box converted each frame, in the colour matrix the caps say). The default camera stands in front of the first frame's body
- * and shows all of it.
+ * box converted each frame, in the colour matrix the caps say). The default camera stands in
+ * front of the first frame's body and shows all of it.
  *
  * ## Example launch line
  * |[
@@ -205,10 +205,10 @@ static gboolean negotiate(GstSmplRender* self) {
                         (nullptr));
       return FALSE;
     }
-    // The colour matrix said in the caps (the size's default where downstream left it open),
-    // so that the encoder marks the stream with the matrix its pixels were made with.
     // Each chroma sample is its 2x2 pixels' mean (at::rgbaToI420): centred, as in JPEG.
     if (!gst_structure_has_field(gst_caps_get_structure(caps, 0), "chroma-site")) info.chroma_site = GST_VIDEO_CHROMA_SITE_JPEG;
+    // The colour matrix said in the caps (the size's default where downstream left it open),
+    // so that the encoder marks the stream with the matrix its pixels were made with.
     gst_caps_unref(caps);
     caps = gst_video_info_to_caps(&info);
     gdouble kr = 0.299, kb = 0.114;

@@ -60,18 +60,16 @@ void rgbaToI420(const cv::Mat& rgba, bool bgra, const YuvMatrix& m, const I420Pl
                        ((m.fullRange ? 0 : 16) << 16) + (1 << 15), (128 << 16) + (1 << 15)};
   const int w = rgba.cols, h = rgba.rows;
   // On the caller's thread: beside an encoder on two cores, a parallel loop only waits for a core.
-  {
-    for (int py = 0; py < (h + 1) / 2; ++py) {
-      const bool two = 2 * py + 1 < h;
-      const std::uint8_t* top = rgba.ptr<std::uint8_t>(2 * py);
-      const std::uint8_t* bottom = rgba.ptr<std::uint8_t>(two ? 2 * py + 1 : 2 * py);
-      std::uint8_t* yTop = out.y + (y + 2 * py) * out.yStride + x;
-      std::uint8_t* yBottom = two ? yTop + out.yStride : yTop;
-      std::uint8_t* u = out.u + (y / 2 + py) * out.uStride + x / 2;
-      std::uint8_t* v = out.v + (y / 2 + py) * out.vStride + x / 2;
-      if (bgra) rowPair<2, 0>(top, bottom, w, two, yTop, yBottom, u, v, k);
-      else rowPair<0, 2>(top, bottom, w, two, yTop, yBottom, u, v, k);
-    }
+  for (int py = 0; py < (h + 1) / 2; ++py) {
+    const bool two = 2 * py + 1 < h;
+    const std::uint8_t* top = rgba.ptr<std::uint8_t>(2 * py);
+    const std::uint8_t* bottom = rgba.ptr<std::uint8_t>(two ? 2 * py + 1 : 2 * py);
+    std::uint8_t* yTop = out.y + (y + 2 * py) * out.yStride + x;
+    std::uint8_t* yBottom = two ? yTop + out.yStride : yTop;
+    std::uint8_t* u = out.u + (y / 2 + py) * out.uStride + x / 2;
+    std::uint8_t* v = out.v + (y / 2 + py) * out.vStride + x / 2;
+    if (bgra) rowPair<2, 0>(top, bottom, w, two, yTop, yBottom, u, v, k);
+    else rowPair<0, 2>(top, bottom, w, two, yTop, yBottom, u, v, k);
   }
 }
 
