@@ -26,7 +26,7 @@
 //     through the render camera (pixels of the pelvis's acceleration and of the ankles' steps
 //     while the lab's are planted).
 // With --steadiness --rate N, the same with the videos dropped to N frames/s before poseestimate
-// (as transfer runs a 60 fps video into 30 frames/s) and the lab's keypoints sampled alike: the
+// (as a 30 fps video of the same scene would come) and the lab's keypoints sampled alike: the
 // per-frame figures are then per N-th of a second, the lab's beside them.
 // Usage: trajectory_bench [--quick | --steadiness [--rate N]]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
 #include "bench_main.h"
