@@ -1,14 +1,15 @@
 // Where the shared test data is: $ACTIONTRANSFER_DATA (meson test sets it from -Ddata_dir).
 #pragma once
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <system_error>
-#include <unistd.h>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <system_error>
 
 #include <gtest/gtest.h>
 

@@ -115,13 +115,11 @@ inline void reportMemory(const PipelineTiming& t) {
               static_cast<unsigned long long>(t.sampleEvery), t.rssLast / 1024.0, t.rssMax / 1024.0);
 }
 
-// Before gst_init: the elements from another build's plugins/ folder only (a registry of its own),
-// for figures before and after a change in one run.
-// The registry file goes when the benchmark ends.
+// Before gst_init: the elements from another build's plugins/ folder only (a registry of its own,
+// removed when the benchmark ends), for figures before and after a change in one run.
 inline void useElementsFrom(const std::string& pluginDir) {
   static std::string registry;
-  const gchar* tmp = g_get_tmp_dir();
-  registry = std::string(tmp) + "/at_bench_registry_" + std::to_string(getpid()) + ".bin";
+  registry = std::string(g_get_tmp_dir()) + "/at_bench_registry_" + std::to_string(getpid()) + ".bin";
   g_setenv("GST_PLUGIN_PATH_1_0", pluginDir.c_str(), TRUE);
   g_setenv("GST_REGISTRY_1_0", registry.c_str(), TRUE);
   std::atexit([] { std::remove(registry.c_str()); });
