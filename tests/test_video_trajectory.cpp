@@ -347,19 +347,23 @@ TEST(FixedLagTrajectory, GivesEveryFrameOnceTheLagLaterShakingLessAndNotBehind) 
 }
 
 // Standing on the left foot, the right foot flat on the floor slides 0.3 m out to the side
-// between 1.0 s and 1.5 s (0.6 m/s, across the camera's view) and stays.
-PoseLandmarks shiftingFoot(const Camera& c, double t, std::mt19937& rng) {
-  std::normal_distribution<double> noise(0, 0.003);
+// from 1.0 s at `speed` (across the camera's view) and stays. `scatter`: pixels of noise on the
+// right foot's image landmarks, the same for its ankle, heel and toe in a frame (BlazePose's
+// landmarks of a still foot wander together, by 4-5 cm at 4 m on Pose2Sim's phone videos).
+PoseLandmarks shiftingFoot(const Camera& c, double t, std::mt19937& rng, double speed = 0.6, double scatter = 0) {
+  std::normal_distribution<double> noise(0, 0.003), pixels(0, 1);
   auto body = walkingBody(0);
   const Eigen::Vector3d root(0, 0.92, -4.0);
   std::array<Eigen::Vector3d, kBlazePoseLandmarks> world;
   for (int i = 0; i < kBlazePoseLandmarks; ++i) world[i] = root + Eigen::Vector3d(body[i].x(), -body[i].y(), -body[i].z());
-  const double moved = 0.6 * std::clamp(t - 1.0, 0.0, 0.5);
+  const double moved = std::min(0.3, speed * std::max(0.0, t - 1.0));
   for (int i : {28, 30, 32}) world[i].x() -= moved;
   world[26].x() -= 0.5 * moved;
   std::array<Eigen::Vector3d, kBlazePoseLandmarks> inCamera;
   for (int i = 0; i < kBlazePoseLandmarks; ++i) inCamera[i] = c.toCamera(world[i]) - c.toCamera(root);
   PoseLandmarks p = seen(inCamera, c.toCamera(root), c.K);
+  const Eigen::Vector3d wander(scatter * pixels(rng), scatter * pixels(rng), 0);
+  for (int i : {28, 30, 32}) p.image[i] += wander;
   for (auto& w : p.world) w += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
   const Eigen::Vector3d hips = (p.world[kLeftHip] + p.world[kRightHip]) / 2;
   for (auto& w : p.world) w -= hips;
@@ -391,6 +395,69 @@ TEST(FixedLagTrajectory, AFootIsHeldFromWhenItStoppedAndLetGoWhenItStarted) {
   EXPECT_NEAR(laggedLand, 1.5, 0.05) << "the causal contact began at " << causalLand;
   EXPECT_GT(causalLift, laggedLift + 0.05);
   EXPECT_GT(causalLand, laggedLand + 0.05);
+}
+
+TEST(MonocularTrajectory, AtThirtyFramesPerSecondAStillFootsScatteredLandmarksRarelyLiftItAStepStillDoes) {
+  // The contacts' speed is a line through 0.2 s: at 30 fps through 7 frames, and 10 pixels of
+  // scatter (4.4 cm at 4 m) make the line through a still foot's landmarks faster than the
+  // 0.6 m/s that lifts a foot about one frame in ten. A foot lifts only when it is surely that
+  // fast. Over 20 runs of a second of standing then a step (1.5 m/s): the still foot let go and
+  // planted again (a jump of the held foot each time) at most 5 times in all, where a plain speed
+  // threshold lets it go 33 times; the step is let go in every run, at most 0.1 s after the run
+  // without the scatter lets it go.
+  const Camera c = levelCamera();
+  const auto run = [&](unsigned seed, double scatter, int* falseLifts) {
+    std::mt19937 rng(seed);
+    MonocularTrajectory trajectory(c, true);
+    double lift = -1;
+    bool was = false;
+    for (int f = 0; f < 60; ++f) {
+      const double t = f / 30.0;
+      EXPECT_TRUE(trajectory.process(shiftingFoot(c, t, rng, 1.5, scatter), t));
+      const bool planted = trajectory.feet()[1].planted;
+      if (t < 1.0 && was && !planted) ++*falseLifts;
+      if (t >= 1.0 && !planted && lift < 0) lift = t;
+      was = planted;
+    }
+    return lift;
+  };
+  int cleanLifts = 0, falseLifts = 0;
+  const double clean = run(1, 0, &cleanLifts);
+  EXPECT_EQ(cleanLifts, 0);
+  ASSERT_GT(clean, 0);
+  EXPECT_LE(clean, 1.1);
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    const double lift = run(seed, 10, &falseLifts);
+    EXPECT_GT(lift, 0) << "run " << seed << ": the step was never let go";
+    EXPECT_LE(lift, clean + 0.1 + 1e-9) << "run " << seed << ": the step let go at " << lift << " s, without the scatter at " << clean;
+  }
+  EXPECT_LE(falseLifts, 5) << "the still foot let go " << falseLifts << " times";
+}
+
+TEST(MonocularTrajectory, AFootCarryingTheBodyAloneIsNotLetGoForItsLandmarksWandering) {
+  // The balance at 30 fps, the right foot 0.2 m up in the air. From 1.5 s to 1.9 s the planted
+  // left foot's landmarks wander 30 pixels down the picture and back (7 cm at 4 m, up to 1 m/s in
+  // the picture: along a line, as on Pose2Sim's cam02, where the other foot swings past it). A
+  // foot that lifts rises; this one carries the body and stays.
+  const Camera c = levelCamera();
+  std::mt19937 rng(17);
+  MonocularTrajectory trajectory(c, true);
+  double largestStep = 0;
+  Eigen::Vector3d last = Eigen::Vector3d::Zero();
+  for (int f = 0; f < 90; ++f) {
+    const double t = f / 30.0;
+    PoseLandmarks p = balancing(c, t, 1.0, 0.005, rng);
+    if (t > 1.5 && t < 1.9)
+      for (int i : {27, 29, 31}) p.image[i].y() += 30 * std::sin(M_PI * (t - 1.5) / 0.4);
+    const auto world = trajectory.process(p, t);
+    ASSERT_TRUE(world);
+    if (t >= 0.5) {
+      EXPECT_TRUE(trajectory.feet()[0].planted) << t << " s: let go";
+      largestStep = std::max(largestStep, ((*world)[27] - last).norm());
+    }
+    last = (*world)[27];
+  }
+  EXPECT_LT(largestStep, 0.005) << "the held ankle moved " << largestStep << " m in a frame";
 }
 
 TEST(FixedLagTrajectory, WithoutALagItIsTheCausalTrajectory) {

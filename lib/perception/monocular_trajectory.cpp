@@ -285,17 +285,36 @@ void PlantedFeet::reset() {
 }
 
 namespace {
-// Theil-Sen: the median of the slopes between every two samples, which a few swapped or misplaced
-// landmarks in the window do not move.
-double robustSlope(const std::vector<std::pair<double, double>>& samples) {
+// A line through (seconds, value) samples: Theil-Sen's slope (the median of the slopes between
+// every two samples, which a few swapped or misplaced landmarks in the window do not move), and
+// its standard error from the samples' scatter about the line (the residuals' median absolute
+// deviation, robust to those same outliers).
+struct RobustLine {
+  double slope = 0, slopeError = 0;
+};
+
+RobustLine robustLine(const std::vector<std::pair<double, double>>& samples) {
   std::vector<double> slopes;
   for (std::size_t i = 0; i < samples.size(); ++i)
     for (std::size_t j = i + 1; j < samples.size(); ++j)
       if (samples[j].first - samples[i].first > 1e-6)
         slopes.push_back((samples[j].second - samples[i].second) / (samples[j].first - samples[i].first));
-  if (slopes.empty()) return 0;
-  std::nth_element(slopes.begin(), slopes.begin() + slopes.size() / 2, slopes.end());
-  return slopes[slopes.size() / 2];
+  if (slopes.empty()) return {};
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  RobustLine line;
+  line.slope = median(slopes);
+  std::vector<double> offsets, residuals;
+  double meanTime = 0;
+  for (const auto& [t, v] : samples) offsets.push_back(v - line.slope * t), meanTime += t / samples.size();
+  const double offset = median(offsets);
+  double spread = 0;  // the sum of squared time deviations
+  for (const auto& [t, v] : samples) residuals.push_back(std::abs(v - offset - line.slope * t)), spread += (t - meanTime) * (t - meanTime);
+  // 1.4826 MAD: the standard deviation of normally distributed residuals.
+  if (spread > 0) line.slopeError = 1.4826 * median(residuals) / std::sqrt(spread);
+  return line;
 }
 }  // namespace
 
@@ -348,8 +367,13 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     for (const Seen& h : history_)
       if (h.seen[side]) xs.emplace_back(h.seconds, h.image[side].x()), ys.emplace_back(h.seconds, h.image[side].y());
     if (xs.size() < 3) continue;
-    const double pixels = std::hypot(robustSlope(xs), robustSlope(ys));
-    const double speed = pixels * std::max(0.1, placed.joints[kAnkles[side]].z()) / focal;
+    const RobustLine lx = robustLine(xs), ly = robustLine(ys);
+    const double pixels = std::hypot(lx.slope, ly.slope);
+    // The speed's standard error along the direction it moves (the delta method).
+    const double pixelsError =
+        pixels > 0 ? std::hypot(lx.slope * lx.slopeError, ly.slope * ly.slopeError) / pixels : std::hypot(lx.slopeError, ly.slopeError);
+    const double toMetres = std::max(0.1, placed.joints[kAnkles[side]].z()) / focal;
+    const double speed = pixels * toMetres, speedError = pixelsError * toMetres;
     const bool otherSeen = now.seen[1 - side];
     const double above = otherSeen ? height[side] - std::min(height[side], height[1 - side]) : 0.0;
     if (speed >= settings_.plantSpeed) slowSince_[side] = -1;
@@ -358,8 +382,11 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     // stays still there: a platform, a step.
     const bool offFloor = floor && height[side] > settings_.lifted &&
                           !(slowSince_[side] >= 0 && seconds - slowSince_[side] >= settings_.standing);
+    // The other foot well up in the air: this one carries the body, and it is not its image speed
+    // that lifts it (a landmark's wander over a few frames looks like a step) but its rising.
+    const bool bearing = otherSeen && height[1 - side] - height[side] >= settings_.lifted;
     if (was)
-      f.planted = speed < settings_.liftSpeed && above < settings_.lifted && !offFloor;
+      f.planted = (bearing || speed - settings_.liftSure * speedError < settings_.liftSpeed) && above < settings_.lifted && !offFloor;
     else
       f.planted = speed < settings_.plantSpeed && !offFloor &&
                   (above < settings_.aboveOther || (floor && height[side] < settings_.nearFloor));

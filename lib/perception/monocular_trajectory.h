@@ -172,12 +172,18 @@ class FloorEstimator {
 // across the ray at the foot's depth, which the body-size depth does not disturb), and the foot
 // is low: near the floor, or not above the other foot. Hysteresis (slower and lower to plant than
 // to lift) keeps the contacts from flickering; so does a planted foot unseen for a moment staying
-// planted. A foot is never planted while unseen otherwise.
+// planted. A planted foot lifts when it is surely fast (its speed past the threshold by more than
+// the landmarks' scatter explains) or rises; while the other foot is well up in the air it carries
+// the body, and only rising lifts it (so a foot pivoting or sliding under a body on one leg is
+// held). A foot is never planted while unseen otherwise.
 class PlantedFeet {
  public:
   struct Settings {
     double plantSpeed = 0.3;    // m/s: the foot slower than this over `window` is planted ...
-    double liftSpeed = 0.6;     // ... until faster than this
+    double liftSpeed = 0.6;     // ... until surely faster than this: by `liftSure` standard errors of that speed
+    // (a still foot's landmarks scatter, and at 30 fps, where a window holds 7 of them, a line
+    // through them can look fast; a foot that lifts moves along a line)
+    double liftSure = 2.0;
     double window = 0.2;        // s: the speed is a robust line through the window (at 60 fps a pixel of jitter is fast)
     double aboveOther = 0.05;   // m: a foot this much higher than the other is not planted ...
     double nearFloor = 0.08;    // ... unless this near the floor
