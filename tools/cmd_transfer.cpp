@@ -132,9 +132,12 @@ int cmdTransfer(int argc, char** argv) {
     usageError("--motion-camera and --motion-fov are for a motion video, not " + motion, kTransferUsage);
   // A motion file is resampled to the output's rate where it is read: the retargeting and the
   // fit then work on the poses that are drawn (a 120 Hz capture into 30 frames/s: a quarter).
+  // A video faster than the output (a 60 fps phone clip into 30 frames/s) is dropped to the
+  // output's rate before the pose estimation: the frames never drawn are never estimated.
   std::string line = "filesrc name=input location=" + inQuotes(motion) +
                      (motionFile ? " ! motionparse framerate=" + std::to_string(fps) + "/1"
-                                 : " ! decodebin name=decode ! videoconvert ! poseestimate layout=smpl-24");
+                                 : " ! decodebin name=decode ! videorate drop-only=true max-rate=" + std::to_string(fps) +
+                                       " ! videoconvert ! poseestimate layout=smpl-24");
   if (!motionCamera.empty()) {
     at::calibratedCamera(at::readCalibration(calibration), motionCamera, calibration);  // a clear error now
     line += " calibration=" + inQuotes(calibration) + " camera=" + inQuotes(motionCamera) +
