@@ -506,7 +506,7 @@ static void at_skel_retarget_class_init(GstSkelRetargetClass* klass) {
       g_param_spec_double("contact-speed", "Contact speed",
                           "... and slower than this many leg lengths per second", 0.0, 5.0, DEFAULT_CONTACT_SPEED, flags));
   g_object_class_install_property(gobject_class, PROP_BLEND_FRAMES,
-      g_param_spec_int("blend-frames", "Blend frames", "Frames over which a foot lock fades in and out", 1, 120,
+      g_param_spec_int("blend-frames", "Blend frames", "Frames over which a foot lock fades in (it fades out over 0.2 s)", 1, 120,
                        DEFAULT_BLEND_FRAMES, flags));
   g_object_class_install_property(gobject_class, PROP_SMOOTHING,
       g_param_spec_double("smoothing", "Smoothing",

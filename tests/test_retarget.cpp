@@ -231,6 +231,39 @@ TEST(Retarget, PlantedFootStaysStillUnderTheLock) {
   for (int f = 56; f < 70; ++f) EXPECT_LT((locked[f + 1] - locked[f]).norm(), 0.08) << f;
 }
 
+TEST(FootLock, LetsAFootGoOverTheSameTimeAtAnyFrameRate) {
+  // The left ankle held while the body moves 8 cm forward, then let go: the foot goes from where
+  // it was held to where the body has it over 0.2 s, at 30 and at 60 frames/s alike (faded over
+  // a count of frames it went twice as fast at 60).
+  const JointLayout& l = jointLayout("h36m-17");
+  const int ankle = l.indexOf("LFoot");
+  const auto letGo = [&](double fps, double* speed) {
+    FootLock lock(l);
+    const double dt = 1.0 / fps;
+    double freed = -1;
+    *speed = 0;
+    Eigen::Vector3d last = Eigen::Vector3d::Zero();
+    for (int f = 0; f * dt < 1.0; ++f) {
+      const double t = f * dt;
+      Skeleton s = standingH36m();
+      for (auto& p : s.position) p.z() += 0.08 * std::min(t, 0.4) / 0.4;
+      const Eigen::Vector3d free = s.position[ankle];
+      lock.apply(s, FootContacts{{t < 0.5, false}}, f == 0 ? 0.0 : dt);
+      if (t > 0.5) *speed = std::max(*speed, (s.position[ankle] - last).norm() / dt);
+      if (t >= 0.5 && freed < 0 && (s.position[ankle] - free).norm() < 1e-6) freed = t - 0.5;
+      last = s.position[ankle];
+    }
+    return freed;
+  };
+  double speed30 = 0, speed60 = 0;
+  const double at30 = letGo(30, &speed30), at60 = letGo(60, &speed60);
+  EXPECT_NEAR(at30, 0.2, 1.0 / 30 + 1e-9);
+  EXPECT_NEAR(at60, 0.2, 1.0 / 60 + 1e-9);
+  // 8 cm in 0.2 s: 0.4 m/s.
+  EXPECT_NEAR(speed30, 0.4, 0.05);
+  EXPECT_NEAR(speed60, 0.4, 0.05);
+}
+
 TEST(Retarget, FootSkateOnTheCmuWalkIsSmallerWithTheLock) {
   AT_DATA_FILE(f, "mocap/cmu/131_01.bvh");
   const SkeletonSequence seq = walk();

@@ -507,14 +507,14 @@ Eigen::Vector3d pelvisOf(const std::array<Eigen::Vector3d, kBlazePoseLandmarks>&
 // The joints with the planted feet held where they landed (frames in order through one lock).
 std::array<Eigen::Vector3d, kBlazePoseLandmarks> withFeetHeld(FootLock& lock,
                                                               const std::array<Eigen::Vector3d, kBlazePoseLandmarks>& joints,
-                                                              const FootContacts& contacts) {
+                                                              const FootContacts& contacts, double dt) {
   static const JointLayout& layout = jointLayout("blazepose-33");
   Skeleton world(layout);
   for (int i = 0; i < kBlazePoseLandmarks; ++i) {
     world.position[i] = joints[i];
     world.confidence[i] = 1;
   }
-  lock.apply(world, contacts);
+  lock.apply(world, contacts, dt);
   std::array<Eigen::Vector3d, kBlazePoseLandmarks> out;
   for (int i = 0; i < kBlazePoseLandmarks; ++i) out[i] = world.position[i];
   return out;
@@ -531,6 +531,7 @@ void MonocularTrajectory::reset() {
   scale_.reset();
   level_.reset();
   lock_.reset();
+  lockedAt_ = -1;
   anchoredSole_ = {-1, -1};
   shownAt_ = -1;
   everPlanted_ = false;
@@ -542,7 +543,9 @@ std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTraject
                                                                                              double seconds) {
   std::optional<Placement> placed = place(pose, seconds);
   if (!placed) return std::nullopt;
-  return withFeetHeld(lock_, placed->joints, placed->contacts);
+  const double dt = lockedAt_ >= 0 ? seconds - lockedAt_ : 0.0;
+  lockedAt_ = seconds;
+  return withFeetHeld(lock_, placed->joints, placed->contacts, dt);
 }
 
 std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const PoseLandmarks& pose, double seconds) {
@@ -552,6 +555,7 @@ std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const P
     floorEstimator_.update(raw, seconds);
     feet_.reset();
     lock_.reset();
+    lockedAt_ = -1;
     anchoredSole_ = {-1, -1};
     return std::nullopt;
   }
@@ -752,8 +756,9 @@ FixedLagTrajectory::Frame FixedLagTrajectory::emit(std::size_t c) {
   std::array<Eigen::Vector3d, kBlazePoseLandmarks> smoothed;
   for (int j = 0; j < kBlazePoseLandmarks; ++j) smoothed[j] = path / pathWeights + pose[j] / poseWeights;
   // A new run (after a gap, a jump in time): the feet held in the last one are not held in this one.
-  if (h.run != lockRun_) lock_.reset(), lockRun_ = h.run;
-  f.joints = withFeetHeld(lock_, smoothed, f.contacts);
+  if (h.run != lockRun_) lock_.reset(), lockRun_ = h.run, lockedAt_ = -1;
+  f.joints = withFeetHeld(lock_, smoothed, f.contacts, lockedAt_ >= 0 ? h.seconds - lockedAt_ : 0.0);
+  lockedAt_ = h.seconds;
   return f;
 }
 

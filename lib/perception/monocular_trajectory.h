@@ -327,6 +327,7 @@ class MonocularTrajectory {
   BodyScale scale_;
   FloorLevel level_;
   FootLock lock_;
+  double lockedAt_ = -1;  // s: the frame the lock last held (its fades go by time)
   FloorPlane shownFloor_;  // uncalibrated: the floor the output world stands on, eased towards the fitted one
   double shownAt_ = -1;
   int shownLevels_ = 0;
@@ -382,6 +383,7 @@ class FixedLagTrajectory {
   MonocularTrajectory trajectory_;
   double lag_;
   FootLock lock_;  // applied as the frames are given, in their order
+  double lockedAt_ = -1;  // s: the frame given last to the lock
   std::deque<Held> held_;
   int run_ = 0, lockRun_ = -1;  // the run being given, and the one the lock holds feet for
 };

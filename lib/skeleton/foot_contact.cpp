@@ -109,8 +109,9 @@ FootLock::FootLock(const JointLayout& layout, FootContactOptions options) : legs
 
 void FootLock::reset() { state_ = {}; }
 
-void FootLock::apply(Skeleton& s, const FootContacts& contacts) {
+void FootLock::apply(Skeleton& s, const FootContacts& contacts, double dt) {
   const double step = 1.0 / std::max(1, options_.blendFrames);
+  dt = std::isfinite(dt) ? std::clamp(dt, 0.0, 1.0) : 0.0;
   for (int side = 0; side < 2; ++side) {
     const LegJoints& leg = legs_[side];
     State& st = state_[side];
@@ -123,20 +124,20 @@ void FootLock::apply(Skeleton& s, const FootContacts& contacts) {
     if (contacts.planted[side]) {
       if (!st.planted) st.lockPosition = ankle + st.lastCorrection;  // where the foot landed (as shown)
       st.planted = true;
-      st.fadeLeft = 0;
+      st.releaseLeft = 0;
       st.weight = std::min(1.0, st.weight + step);
       // Blend from the fading correction of before towards the full lock.
       correction = st.weight * (st.lockPosition - ankle) + (1.0 - st.weight) * st.lastCorrection;
     } else {
       if (st.planted) {
-        // Lifted: fade out, linearly over blendFrames, what the lock was correcting.
+        // Lifted: fade out, linearly over releaseSeconds, what the lock was correcting.
         st.releaseCorrection = st.lastCorrection;
-        st.fadeLeft = std::max(1, options_.blendFrames);
+        st.releaseLeft = options_.releaseSeconds;
       }
       st.planted = false;
       st.weight = 0.0;
-      if (st.fadeLeft > 0) --st.fadeLeft;
-      correction = st.releaseCorrection * (st.fadeLeft * step);
+      st.releaseLeft = std::max(0.0, st.releaseLeft - dt);
+      correction = st.releaseCorrection * (options_.releaseSeconds > 0 ? st.releaseLeft / options_.releaseSeconds : 0.0);
     }
     if (correction.norm() < 1e-9) {
       st.lastCorrection = Eigen::Vector3d::Zero();

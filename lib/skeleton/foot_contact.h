@@ -1,6 +1,6 @@
 // Foot contacts and the foot lock: which foot is planted (low and slow, thresholds relative to
 // the body's leg length), and a two-bone leg IK that holds a planted ankle where it landed,
-// blending in and out over a few frames so the correction never jumps.
+// blending in over a few frames and out over 0.2 s so the correction never jumps.
 #pragma once
 
 #include <array>
@@ -15,7 +15,11 @@ namespace at {
 struct FootContactOptions {
   double heightFraction = 0.04;  // planted: the ankle within this * leg length of its floor level
   double speedFraction = 0.4;    // ... and slower than this * leg length per second
-  int blendFrames = 4;           // frames over which the lock fades in and out
+  int blendFrames = 4;           // frames over which the lock fades in
+  // s over which a lifted foot's lock fades out. The foot goes from where it was held to where the
+  // motion has it, often centimetres: over a count of frames it would jump twice as fast at 60 fps
+  // as at 30 (over 4 frames, 13 cm in 0.05 s on Pose2Sim's cam01).
+  double releaseSeconds = 0.2;
   // A lock the leg cannot reach (the hip moved further than thigh and shin): false, the ankle
   // stops where the stretched leg ends; true, the foot stays and the shin stretches (for
   // landmark streams, whose bone lengths retargeting does not use).
@@ -58,7 +62,8 @@ class FootContactDetector {
 class FootLock {
  public:
   FootLock(const JointLayout& layout, FootContactOptions options = {});
-  void apply(Skeleton& s, const FootContacts& contacts);
+  // `dt`: seconds since the previous frame.
+  void apply(Skeleton& s, const FootContacts& contacts, double dt);
   void reset();
 
  private:
@@ -70,7 +75,7 @@ class FootLock {
     Eigen::Vector3d lastCorrection = Eigen::Vector3d::Zero();
     Eigen::Vector3d releaseCorrection = Eigen::Vector3d::Zero();
     double weight = 0.0;
-    int fadeLeft = 0;
+    double releaseLeft = 0.0;  // s of the fade out still to come
   };
   std::array<State, 2> state_;
 };

@@ -242,7 +242,7 @@ Skeleton Retargeter::process(const Skeleton& source, double dt, const FootContac
   for (auto& p : out.position) p += shift;
 
   contacts_ = planted ? *planted : detector_.update(out, dt);
-  if (options_.footLock) lock_.apply(out, contacts_);
+  if (options_.footLock) lock_.apply(out, contacts_, dt);
   return out;
 }
 
