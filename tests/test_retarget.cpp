@@ -247,10 +247,10 @@ TEST(FootLock, LetsAFootGoOverTheSameTimeAtAnyFrameRate) {
       const double t = f * dt;
       Skeleton s = standingH36m();
       for (auto& p : s.position) p.z() += 0.08 * std::min(t, 0.4) / 0.4;
-      const Eigen::Vector3d free = s.position[ankle];
+      const Eigen::Vector3d unheld = s.position[ankle];
       lock.apply(s, FootContacts{{t < 0.5, false}}, f == 0 ? 0.0 : dt);
       if (t > 0.5) *speed = std::max(*speed, (s.position[ankle] - last).norm() / dt);
-      if (t >= 0.5 && freed < 0 && (s.position[ankle] - free).norm() < 1e-6) freed = t - 0.5;
+      if (t >= 0.5 && freed < 0 && (s.position[ankle] - unheld).norm() < 1e-6) freed = t - 0.5;
       last = s.position[ankle];
     }
     return freed;
