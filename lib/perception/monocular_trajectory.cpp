@@ -531,7 +531,6 @@ void MonocularTrajectory::reset() {
   scale_.reset();
   level_.reset();
   lock_.reset();
-  lockedAt_ = -1;
   anchoredSole_ = {-1, -1};
   shownAt_ = -1;
   everPlanted_ = false;
@@ -541,11 +540,10 @@ void MonocularTrajectory::reset() {
 
 std::optional<std::array<Eigen::Vector3d, kBlazePoseLandmarks>> MonocularTrajectory::process(const PoseLandmarks& pose,
                                                                                              double seconds) {
+  const double previous = lastPlaced_;  // the last frame placed, the one the lock last held
   std::optional<Placement> placed = place(pose, seconds);
   if (!placed) return std::nullopt;
-  const double dt = lockedAt_ >= 0 ? seconds - lockedAt_ : 0.0;
-  lockedAt_ = seconds;
-  return withFeetHeld(lock_, placed->joints, placed->contacts, dt);
+  return withFeetHeld(lock_, placed->joints, placed->contacts, previous >= 0 ? seconds - previous : 0.0);
 }
 
 std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const PoseLandmarks& pose, double seconds) {
@@ -555,7 +553,6 @@ std::optional<MonocularTrajectory::Placement> MonocularTrajectory::place(const P
     floorEstimator_.update(raw, seconds);
     feet_.reset();
     lock_.reset();
-    lockedAt_ = -1;
     anchoredSole_ = {-1, -1};
     return std::nullopt;
   }

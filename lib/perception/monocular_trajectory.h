@@ -327,7 +327,6 @@ class MonocularTrajectory {
   BodyScale scale_;
   FloorLevel level_;
   FootLock lock_;
-  double lockedAt_ = -1;  // s: the frame the lock last held (its fades go by time)
   FloorPlane shownFloor_;  // uncalibrated: the floor the output world stands on, eased towards the fitted one
   double shownAt_ = -1;
   int shownLevels_ = 0;

@@ -6,10 +6,10 @@
 #pragma once
 
 #include <array>
-#include <tuple>
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <opencv2/core.hpp>
