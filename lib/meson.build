@@ -52,6 +52,7 @@ lib_sources = files(
   'target/target_builder.cpp',
   'target/plate.cpp',
   'target/patch_inpaint.cpp',
+  'target/learned_inpaint.cpp',
   'target/keyframes.cpp',
   'target/photo_exif.cpp',
   'eval/image_metrics.cpp',

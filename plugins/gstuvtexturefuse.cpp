@@ -29,6 +29,7 @@
 #include "videoframe.h"
 #include "render/gl_context.h"
 #include "target/calibration.h"
+#include "target/learned_inpaint.h"
 #include "target/target_builder.h"
 
 GST_DEBUG_CATEGORY_STATIC(uvtexturefuse_debug);
@@ -68,6 +69,9 @@ static gboolean start(GstUvTextureFuse* self) {
   }
   at::TargetBuildOptions o;
   o.prior = st.prior.get();
+  // The plate's hole filled by the learned completion where the build converted its network.
+  const char* models = g_getenv("ACTIONTRANSFER_POSE_MODELS");
+  o.inpaintModel = at::LearnedInpainter::fileIn(models ? models : AT_DEFAULT_POSE_MODELS);
   o.atlasSize = s.atlas_size;
   o.keyframes = std::max(1, s.keyframes);
   st.builder = std::make_unique<at::TargetBuilder>(*st.model, o);

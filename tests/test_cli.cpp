@@ -190,6 +190,14 @@ TEST(Cli, TargetFromTwoCalibratedPhotosOfThePose2SimMan) {
                  "/man.target");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("2 views"), std::string::npos) << r.output;
+  // His place in the plate filled with the room: by the learned completion where the build has
+  // its network, else by Telea's method with a warning that says so.
+  if (fileExists(std::string(poseModels) + "/migan.onnx")) {
+    EXPECT_NE(r.output.find("with the person inpainted (learned completion, MI-GAN)"), std::string::npos) << r.output;
+  } else {
+    EXPECT_NE(r.output.find("inpainting network not found"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("with the person inpainted (telea)"), std::string::npos) << r.output;
+  }
   {  // the moment's pose refined against both photos' silhouettes before the clothing
     const size_t at = r.output.find("poses refined against the silhouettes: IoU ");
     ASSERT_NE(at, std::string::npos) << r.output;

@@ -25,6 +25,7 @@
 #include "target/target_profile.h"
 #include "target/photo_exif.h"
 #include "target/keyframes.h"
+#include "target/learned_inpaint.h"
 #include "target/patch_inpaint.h"
 #include "target/plate.h"
 #include "perception/blazepose.h"
@@ -376,6 +377,89 @@ TEST(Plate, AnEmptyScenesPhotoIsAlignedAndColourMatchedBehindThePerson) {
   cv::cvtColor(look, look, cv::COLOR_RGB2BGR);
   cv::resize(look, look, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
   cv::imwrite("plate_from_empty_photo.jpg", look);
+}
+
+// The man's place in Pose2Sim cam01's frame 0 (half size), filled by the learned completion and by
+// Telea's diffusion, judged against the room the other frames show there. Both are far from the
+// truth where it holds what nothing around the hole tells (the skeleton model behind him), so the
+// error alone does not choose; the detail does: Telea's smear has a third of the room's gradient
+// there, the learned completion most of it (windows, cabinets, the platform's edges go on).
+TEST(Plate, ALearnedCompletionFillsAPersonsPlaceWithTheRoomWhereTeleaSmearsIt) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
+  try {
+    LearnedInpainter("/no/such/dir/migan.onnx");
+    ADD_FAILURE() << "a missing network was taken";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/no/such/dir/migan.onnx"), std::string::npos) << e.what();
+  }
+  const std::string network = LearnedInpainter::fileIn(testPoseModelDir());
+  if (!std::ifstream(network).good()) GTEST_SKIP() << network << ": no inpainting network (scripts/setup fetches MI-GAN)";
+  cv::VideoCapture capture(video);
+  ASSERT_TRUE(capture.isOpened());
+  PoseTrackerOptions o;
+  o.mask = true;
+  o.smoothing = false;
+  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
+  std::vector<cv::Mat> frames, covered;
+  cv::Mat bgr, person;
+  for (int i = 0; i < 100 && capture.read(bgr); ++i) {
+    if (i % 3) continue;
+    cv::Mat rgb;
+    cv::resize(bgr, bgr, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    const PoseLandmarks l = tracker.process(rgb, i / 60.0);
+    ASSERT_TRUE(l.found) << "frame " << i;
+    cv::Mat c = l.mask > 0.5;
+    if (i == 0) person = c.clone();
+    cv::dilate(c, c, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
+    frames.push_back(rgb), covered.push_back(c);
+  }
+  const MedianBackground room = medianBackground(frames, covered, 3);
+  const cv::Mat& photo = frames[0];
+  cv::Mat hole;
+  cv::dilate(person, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
+  const cv::Mat judged = hole & room.seen;
+  ASSERT_GT(cv::countNonZero(judged), 5000);
+  const auto detail = [&](const cv::Mat& rgb) {
+    cv::Mat grey, gx, gy, magnitude;
+    cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+    cv::Sobel(grey, gx, CV_32F, 1, 0);
+    cv::Sobel(grey, gy, CV_32F, 0, 1);
+    cv::magnitude(gx, gy, magnitude);
+    return cv::mean(magnitude, judged)[0];
+  };
+  const auto error = [&](const cv::Mat& plate) {
+    cv::Mat d;
+    cv::absdiff(plate, room.plate, d);
+    const cv::Scalar e = cv::mean(d, judged);
+    return (e[0] + e[1] + e[2]) / 3;
+  };
+  LearnedInpainter learned(network);
+  const cv::Mat filled = learned.inpaint(photo, hole), smeared = inpaintPlate(photo, hole, PlateInpaint::Telea);
+  const double truth = detail(room.plate);
+  std::printf("the man's place: detail (gradient against the room's) %.2f learned, %.2f Telea; mean error %.1f vs %.1f\n",
+              detail(filled) / truth, detail(smeared) / truth, error(filled), error(smeared));
+  EXPECT_GT(detail(filled), 0.5 * truth);
+  EXPECT_GT(detail(filled), 2 * detail(smeared));
+  EXPECT_LT(error(filled), 1.5 * error(smeared));
+  // The man is gone: his place is not his colours (his shorts are dark, the room there light).
+  cv::Mat d;
+  cv::absdiff(filled, photo, d);
+  EXPECT_GT(cv::mean(d, person)[0], 20);
+  // Away from the hole the photo is kept exactly.
+  cv::Mat near, changed;
+  cv::dilate(hole, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(15, 15)));
+  cv::absdiff(filled, photo, changed);
+  std::vector<cv::Mat> channels;
+  cv::split(changed, channels);
+  EXPECT_EQ(cv::countNonZero((channels[0] | channels[1] | channels[2]) & (near == 0)), 0);
+  EXPECT_EQ(cv::norm(filled, learned.inpaint(photo, hole), cv::NORM_INF), 0.0) << "the same input, the same plate";
+  cv::Mat look;
+  cv::hconcat(std::vector<cv::Mat>{photo, room.plate, smeared, filled}, look);
+  cv::cvtColor(look, look, cv::COLOR_RGB2BGR);
+  cv::resize(look, look, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  cv::imwrite("plate_learned.jpg", look);
 }
 
 // A wall of tiles (straight joints every 16 px) behind a person-shaped hole: the exemplar-based

@@ -32,6 +32,7 @@
 #include "perception/blazepose.h"
 #include "perception/person_matter.h"
 #include "target/calibration.h"
+#include "target/learned_inpaint.h"
 #include "target/plate.h"
 #include "target/target_profile.h"
 #include "texture/uv_texture.h"
@@ -75,6 +76,8 @@ const char* kEvalUsage =
     "                       the rendered frame-0 body best on the person there (silhouette IoU):\n"
     "                       how much of a gap is where the body lands, not what it looks like\n"
     "  --fused-texture      render the target's fused texture, not its views blended by direction\n"
+    "  --no-learned-plate   the plate (frame 0 with the person's place filled) by Telea's inpainting,\n"
+    "                       not by the learned completion the target step uses\n"
     "  --per-frame FILE     write a CSV line per compared frame: box SSIM and PSNR of the three,\n"
     "                       the silhouette IoU, how far the rendered body's centre of area lies\n"
     "                       from the real person's (px) and the ratio of their areas: where a\n"
@@ -163,7 +166,7 @@ int cmdEval(int argc, char** argv) {
   const Args a = parseArgs(argc, argv, 2,
                            {"--target", "--motion", "--calibration", "--calibration-up", "--camera", "--video", "--frames",
                             "--save-frames", "--model", "--image-weight", "--per-frame", "--keypoints"},
-                           {"--register-camera", "--fused-texture"}, kEvalUsage);
+                           {"--register-camera", "--fused-texture", "--no-learned-plate"}, kEvalUsage);
   const std::string target = a.get("--target"), motion = a.get("--motion"), calibration = a.get("--calibration");
   const std::string cameraName = a.get("--camera"), video = a.get("--video"), save = a.get("--save-frames");
   const std::string model = a.get("--model", env("ACTIONTRANSFER_MODEL", AT_DEFAULT_MODEL)), up = a.get("--calibration-up", "z");
@@ -299,7 +302,18 @@ int cmdEval(int argc, char** argv) {
     }
   }
   cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
-  const cv::Mat plate = at::inpaintPlate(reference, hole);
+  // The plate as the target step makes it: the learned completion where its network is.
+  cv::Mat plate;
+  std::string plateMethod = at::plateInpaintName(at::kPlateInpaint);
+  const std::string inpaintPath = at::LearnedInpainter::fileIn(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS));
+  if (!a.flag("--no-learned-plate") && std::ifstream(inpaintPath).good()) {
+    plate = at::LearnedInpainter(inpaintPath).inpaint(reference, hole);
+    plateMethod = "learned completion (MI-GAN)";
+  } else {
+    if (!a.flag("--no-learned-plate"))
+      std::fprintf(stderr, "actiontransfer: warning: %s: no inpainting network; the plate is inpainted by Telea's method\n", inpaintPath.c_str());
+    plate = at::inpaintPlate(reference, hole);
+  }
   if (!save.empty()) {
     cv::Mat bgr;
     cv::cvtColor(plate, bgr, cv::COLOR_RGB2BGR);
@@ -402,6 +416,7 @@ int cmdEval(int argc, char** argv) {
   }
   std::printf("frames   %d  (from %d, camera %s, %dx%d, box %.0f%% of the frame)\n", compared, first, cameraName.c_str(),
               frame.cols, frame.rows, 100.0 * boxArea / compared / (frame.cols * frame.rows));
+  std::printf("plate    %s\n", plateMethod.c_str());
   const std::pair<const char*, const Sums*> methods[] = {{"render", &ours}, {"reference", &copy}, {"warp", &warp}, {"plate", &empty}};
   for (const auto& [name, s] : methods) std::printf("ssim     full  %-9s  %.4f\n", name, s->ssimFull / compared);
   for (const auto& [name, s] : methods) std::printf("psnr     full  %-9s  %.2f\n", name, s->psnrFull / compared);

@@ -20,6 +20,7 @@
 #include "perception/people_tracker.h"
 #include "perception/person_matter.h"
 #include "render/gl_context.h"
+#include "target/learned_inpaint.h"
 #include "target/target_builder.h"
 
 namespace {
@@ -52,6 +53,8 @@ const char* kTargetUsage =
     "                       to the first photo and put behind the person, the way to a clean background\n"
     "  --no-matte           BlazePose's coarse person mask for the silhouettes, texture and plate, not\n"
     "                       Robust Video Matting's matte\n"
+    "  --no-learned-plate   the person's place in the plate inpainted by Telea's method (a smear), not\n"
+    "                       filled with the room by the learned completion (MI-GAN)\n"
     "  --keyframes N        views a video gives at most (1-16, default 8)\n"
     "  --person P           in a video: largest (default), a number ('actiontransfer track' numbers\n"
     "                       them) or x,y: who the target is ('transfer' calls it --target-person)\n"
@@ -148,6 +151,7 @@ void makeTarget(const std::vector<std::string>& photos, const Args& a, const std
   o.emptyPlate = a.get("--plate");
   if (!o.emptyPlate.empty()) at::readImageFile(o.emptyPlate, cv::IMREAD_REDUCED_GRAYSCALE_8);  // unreadable: said now
   if (!a.flag("--no-matte")) o.matteModel = at::PersonMatter::fileIn(o.poseModelDir);
+  if (!a.flag("--no-learned-plate")) o.inpaintModel = at::LearnedInpainter::fileIn(o.poseModelDir);
   const at::BodyModel m = at::loadAnyBodyModel(model);
   std::unique_ptr<at::PosePrior> prior;
   const std::string priorPath = env("ACTIONTRANSFER_PRIOR", AT_DEFAULT_PRIOR);
@@ -232,7 +236,8 @@ int cmdTarget(int argc, char** argv) {
   std::vector<std::string> withValue = targetOptions();
   withValue.push_back("--output");
   withValue.push_back("--person");
-  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement", "--no-matte"}, kTargetUsage, true);
+  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement", "--no-matte", "--no-learned-plate"},
+                            kTargetUsage, true);
   makeTarget(a.positional, a, a.outputs.empty() ? "" : a.outputs.back(), kTargetUsage);
   return 0;
 }

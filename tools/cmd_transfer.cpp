@@ -73,7 +73,8 @@ int cmdTransfer(int argc, char** argv) {
   std::vector<std::string> withValue = {"--target", "--motion", "--output", "--background", "--size", "--fps", "--camera",
                                         "--format", "--trajectory", "--motion-camera", "--motion-fov", "--person"};
   for (const std::string& o : targetOptions()) withValue.push_back(o);
-  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement", "--no-matte", "--fused-texture"},
+  const Args a = parseArgs(argc, argv, 2, withValue, {"--no-shape", "--no-clothing", "--no-pose-refinement", "--no-matte", "--no-learned-plate",
+                                                      "--fused-texture"},
                             kTransferUsage, true);
   std::string target = a.get("--target");
   const std::string motion = a.get("--motion"), background = a.get("--background", "plate");

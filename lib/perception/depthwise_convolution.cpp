@@ -129,6 +129,10 @@ class DepthwiseLayer : public cv::dnn::Layer {
   // but this one is faster still on BlazePose's small planes (61 against 67 ms for the detector).
   static bool takes(const cv::dnn::LayerParams& p) {
     if (p.blobs.empty() || p.blobs[0].dims != 4 || p.blobs[0].type() != CV_32F) return false;
+    // The TensorFlow importer's parameters, one number each; the ONNX importer's are lists (a
+    // network read from ONNX keeps OpenCV's own layer).
+    for (const char* name : {"stride", "pad", "dilation"})
+      if (p.has(name) && p.get(name).size() != 1) return false;
     const cv::Mat& w = p.blobs[0];
     if (w.size[1] != 1 || w.size[0] != p.get<int>("num_output", 0)) return false;
     if (std::max(w.size[2], w.size[3]) < 3) return false;

@@ -16,11 +16,13 @@ namespace at {
 // patches matched coarse to fine with the gradients, voted into the hole).
 enum class PlateInpaint { Telea, NavierStokes, ShiftMap, FsrFast, Exemplar };
 const char* plateInpaintName(PlateInpaint m);
-// The method the plates are made with: the one with the lowest error against the revealed
-// background on Pose2Sim's three cameras (plate_bench: mean absolute error 29.1 / 27.9 / 25.1 for
-// Telea, 29.5 / 26.6 / 26.5 for Navier-Stokes; shift-map 38.1 / 35.6 and FSR 38.1 / 29.7 on the
-// first two, at 60-100 times the time). The patch methods copy texture from elsewhere in the room
-// into a hole as tall as a person, and copy the wrong texture; diffusion blurs but stays near.
+// The method the plates are made with where the learned completion's network is not there
+// (learned_inpaint.h, which the target step uses where it is): of these, the one with the lowest
+// error against the revealed background on Pose2Sim's three cameras (plate_bench: mean absolute
+// error 29.1 / 27.9 / 25.1 for Telea, 29.5 / 26.6 / 26.5 for Navier-Stokes; shift-map 38.3 / 35.9
+// and FSR 38.2 / 29.6 on the first two, at 10-60 times the time). The patch methods copy texture
+// from elsewhere in the room into a hole as tall as a person, and copy the wrong texture;
+// diffusion blurs but stays near.
 constexpr PlateInpaint kPlateInpaint = PlateInpaint::Telea;
 
 // `rgb` (8-bit, 3 channels) with the pixels where `hole` (8-bit, non-zero) is set filled in. Only

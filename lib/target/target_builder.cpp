@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -25,6 +26,7 @@
 #include "perception/person_matter.h"
 #include "target/photo_exif.h"
 #include "target/keyframes.h"
+#include "target/learned_inpaint.h"
 #include "target/plate.h"
 #include "texture/uv_texture.h"
 
@@ -77,6 +79,22 @@ struct TargetBuilder::Impl {
   Impl(const BodyModel& model, const TargetBuildOptions& o) : m(model), options(o) {}
   std::unique_ptr<PersonMatter> matter;
   bool matterOpened = false;
+  std::unique_ptr<LearnedInpainter> inpainter;
+  bool inpainterOpened = false;
+  // The person's place (and what a video never showed) filled: by the learned completion where its
+  // network is, else by Telea's method. `how` says which, for the report.
+  cv::Mat inpaint(const cv::Mat& rgb, const cv::Mat& hole, std::vector<std::string>& warnings, std::string& how) {
+    if (!inpainterOpened && !options.inpaintModel.empty()) {
+      inpainterOpened = true;
+      try {
+        inpainter = std::make_unique<LearnedInpainter>(options.inpaintModel);
+      } catch (const std::exception& e) {
+        warnings.push_back(std::string(e.what()) + "; the plate is inpainted by Telea's method, which smears the room into the hole");
+      }
+    }
+    how = inpainter ? "learned completion, MI-GAN" : plateInpaintName(kPlateInpaint);
+    return inpainter ? inpainter->inpaint(rgb, hole) : inpaintPlate(rgb, hole);
+  }
   // A view's BlazePose mask -> the matte's part of the person (a still: its states settled on it).
   bool matte(TargetViewInput& in, std::vector<std::string>& warnings) {
     if (options.matteModel.empty() || !in.landmarks.found || in.landmarks.mask.empty()) return false;
@@ -389,7 +407,8 @@ namespace {
 
 // The plate of a fixed camera's video: the median of its frames where the person does not stand,
 // what no frame shows inpainted. Empty when `main` is a photo or the camera moved.
-cv::Mat videoPlate(const TargetViewInput& main, std::map<int, BackgroundSamples>& backgrounds, std::string& how) {
+cv::Mat videoPlate(const TargetViewInput& main, std::map<int, BackgroundSamples>& backgrounds, std::string& how,
+                   const std::function<cv::Mat(const cv::Mat&, const cv::Mat&)>& inpaint) {
   if (main.frame < 0) return {};
   auto it = backgrounds.find(main.source);
   if (it == backgrounds.end() || it->second.size() < 3) return {};
@@ -409,7 +428,7 @@ cv::Mat videoPlate(const TargetViewInput& main, std::map<int, BackgroundSamples>
   const cv::Mat unseen = median.seen == 0;
   how = main.photo + ": the median of " + std::to_string(samples.size()) + " frames where the person is not (" +
         number("%.1f", 100.0 * cv::countNonZero(unseen) / unseen.total()) + "% of the picture never clear, inpainted)";
-  return inpaintPlate(median.plate, unseen);
+  return inpaint(median.plate, unseen);
 }
 
 }  // namespace
@@ -504,12 +523,17 @@ TargetBuild TargetBuilder::finish() {
                       aligned.inliers, aligned.matches, aligned.roomDifference);
         b.backgroundSource = impl_->options.emptyPlate + " aligned to " + view.photo + how;
       } else {
-        b.background = videoPlate(in, backgrounds, b.backgroundSource);
+        std::string method;
+        b.background = videoPlate(in, backgrounds, b.backgroundSource, [&](const cv::Mat& rgb, const cv::Mat& unseen) {
+          return impl_->inpaint(rgb, unseen, b.warnings, method);
+        });
+        if (!b.background.empty()) b.backgroundSource += " (" + method + ")";
       }
       if (b.background.empty()) {
-        b.background = inpaintPlate(in.rgb, hole);
-        if (b.backgroundSource.empty())
-          b.backgroundSource = view.photo + " with the person inpainted (" + plateInpaintName(kPlateInpaint) + ")";
+        std::string method;
+        b.background = impl_->inpaint(in.rgb, hole, b.warnings, method);
+        if (b.backgroundSource.empty()) b.backgroundSource = view.photo + " with the person inpainted";
+        b.backgroundSource += " (" + method + ")";
       }
     }
     if (overlayRenderer) b.overlays.push_back(fitOverlay(*overlayRenderer, fit, in.rgb));

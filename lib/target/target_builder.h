@@ -54,6 +54,10 @@ struct TargetBuildOptions {
   // A photo of the empty scene (plateFromEmptyPhoto): aligned to the first view and put behind
   // the person, instead of his place inpainted or a video's median.
   std::string emptyPlate;
+  // The learned completion's network (LearnedInpainter::fileIn): the person's place in the plate
+  // filled with the room by it. Empty: Telea's inpainting (kPlateInpaint); a missing file: the
+  // same, with a warning.
+  std::string inpaintModel;
 };
 
 struct TargetBuild {

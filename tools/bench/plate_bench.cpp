@@ -3,7 +3,10 @@
 // OpenCV's methods, and judged against the true background there: the median of frames 1-99 in
 // which the man does not cover the pixel (where he moved away from where he stood in frame 0).
 // Prints, per camera and method, the mean absolute error (0-255) and PSNR over the revealed part
-// of the hole, and the time. kPlateInpaint (lib/target/plate.h) is the method these figures chose.
+// of the hole, the grey images' SSIM and gradient error there, the detail (the plate's gradient
+// magnitude as a share of the truth's: a smear's is small), and the time; then the learned
+// completion (MI-GAN, lib/target/learned_inpaint.h) where the build converted its network, which
+// the plates use. kPlateInpaint (lib/target/plate.h) is the method without it.
 // Usage: plate_bench [OUT_DIR]   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_POSE_MODELS;
 //        OUT_DIR: each camera's truth and plates as JPEG, to look at)
 #include "bench_main.h"
@@ -12,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -22,6 +26,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "perception/blazepose.h"
+#include "target/learned_inpaint.h"
 #include "target/plate.h"
 
 namespace {
@@ -49,7 +54,14 @@ int benchMain(int argc, char** argv) {
   const std::string data = benchEnv("ACTIONTRANSFER_DATA", AT_DEFAULT_DATA);
   const std::string models = benchEnv("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS);
   const std::string out = argc > 1 ? argv[1] : "";
-  std::map<at::PlateInpaint, double> errorSum;
+  std::map<std::string, double> errorSum;
+  // MI-GAN (lib/target/learned_inpaint.h), where the build converted it.
+  std::unique_ptr<at::LearnedInpainter> learned;
+  try {
+    learned = std::make_unique<at::LearnedInpainter>(at::LearnedInpainter::fileIn(models));
+  } catch (const std::exception& e) {
+    std::printf("no learned completion: %s\n", e.what());
+  }
   std::printf("plates from frame 0 against the background later frames reveal (Pose2Sim)\n");
   for (const char* cam : {"cam01", "cam02", "cam03"}) {
     const std::string video = data + "/multiview/pose2sim_single/videos/" + cam + ".mp4";
@@ -95,10 +107,7 @@ int benchMain(int argc, char** argv) {
       cv::cvtColor(truth.plate, show, cv::COLOR_RGB2BGR);
       cv::imwrite(out + "/" + cam + "_truth.jpg", show);
     }
-    for (at::PlateInpaint m : kMethods) {
-      const auto t = Clock::now();
-      const cv::Mat plate = at::inpaintPlate(first, hole, m);
-      const double seconds = since(t);
+    const auto judge = [&](const std::string& name, const cv::Mat& plate, double seconds) {
       cv::Mat diff;
       cv::absdiff(plate(region), truth.plate, diff);
       diff.convertTo(diff, CV_32F);
@@ -108,7 +117,7 @@ int benchMain(int argc, char** argv) {
       const cv::Mat d = diff.mul(judged3);
       const cv::Scalar abs = cv::sum(d), sq = cv::sum(d.mul(d));
       const double mae = (abs[0] + abs[1] + abs[2]) / (3.0 * n), mse = (sq[0] + sq[1] + sq[2]) / (3.0 * n);
-      errorSum[m] += mae;
+      errorSum[name] += mae;
       // Structure, which a smear lacks and MAE does not see: SSIM of the grey images, and how far
       // the gradients are from the truth's (a smear's error is the truth's own edges; edges carried
       // on across the hole where the room's run come nearer).
@@ -118,21 +127,41 @@ int benchMain(int argc, char** argv) {
       cv::quality::QualitySSIM::compute(truthGrey, plateGrey, ssimMap);
       const double ssim = cv::mean(ssimMap, judged)[0];
       cv::Mat gd;
-      cv::absdiff(greyGradient(plate(region)), greyGradient(truth.plate), gd);
+      const cv::Mat pg = greyGradient(plate(region)), tg = greyGradient(truth.plate);
+      cv::absdiff(pg, tg, gd);
       const cv::Scalar g = cv::mean(gd, judged);
-      std::printf("    %-14s mean abs error %5.1f, PSNR %5.2f dB, SSIM %.3f, gradient error %.2f, %6.2f s\n", at::plateInpaintName(m),
-                  mae, 10 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9)), ssim, g[0] + g[1], seconds);
+      // Detail: the plate's gradient there as a share of the truth's (a smear's is small).
+      const auto magnitude = [&](const cv::Mat& xy) {
+        std::vector<cv::Mat> c;
+        cv::split(xy, c);
+        cv::Mat m;
+        cv::magnitude(c[0], c[1], m);
+        return cv::mean(m, judged)[0];
+      };
+      const double detail = magnitude(pg) / std::max(1e-9, magnitude(tg));
+      std::printf("    %-14s mean abs error %5.1f, PSNR %5.2f dB, SSIM %.3f, gradient error %.2f, detail %.2f, %6.2f s\n",
+                  name.c_str(), mae, 10 * std::log10(255.0 * 255.0 / std::max(mse, 1e-9)), ssim, g[0] + g[1], detail, seconds);
       if (!out.empty()) {
         cv::Mat show;
         cv::cvtColor(plate(region), show, cv::COLOR_RGB2BGR);
-        cv::imwrite(out + "/" + cam + "_" + at::plateInpaintName(m) + ".jpg", show);
+        cv::imwrite(out + "/" + cam + "_" + name + ".jpg", show);
       }
+    };
+    for (at::PlateInpaint m : kMethods) {
+      const auto t = Clock::now();
+      const cv::Mat plate = at::inpaintPlate(first, hole, m);
+      judge(at::plateInpaintName(m), plate, since(t));
+    }
+    if (learned) {
+      const auto t = Clock::now();
+      const cv::Mat plate = learned->inpaint(first, hole);
+      judge("learned", plate, since(t));
     }
   }
-  at::PlateInpaint best = kMethods[0];
+  std::string best = at::plateInpaintName(kMethods[0]);
   for (const auto& [m, e] : errorSum)
     if (e < errorSum[best]) best = m;
-  std::printf("lowest error over the cameras: %s (the plates use %s)\n", at::plateInpaintName(best),
-              at::plateInpaintName(at::kPlateInpaint));
+  std::printf("lowest error over the cameras: %s (the plates use %s, %s where its network is)\n", best.c_str(),
+              at::plateInpaintName(at::kPlateInpaint), learned ? "learned" : "the learned completion");
   return 0;
 }
