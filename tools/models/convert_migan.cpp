@@ -11,6 +11,7 @@
 //   depthwise transposed convolution with that 2x2 kernel (cv::dnn broadcasts no 1x1xHxW factor);
 // - each fixed noise map added over every channel (1x1xHxW) as the custom layer AtAddMap.
 // Usage: convert_migan migan_pipeline_v2.onnx migan.onnx
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -347,12 +348,13 @@ class Converter {
       const int64_t axis = x.size() > 3 && !x[3].v.empty() ? static_cast<int64_t>(x[3].v[0]) : 0;
       const int64_t step = x.size() > 4 && !x[4].v.empty() ? static_cast<int64_t>(x[4].v[0]) : 1;
       const int64_t size = x[0].dims.at(axis);
-      auto clampIndex = [&](double i, bool end) {
+      // ONNX's bounds: negative from the end, clamped (to -1 at the front for a backward slice).
+      auto clampIndex = [&](double i) {
         int64_t k = i > 9e18 ? size : i < -9e18 ? -size - 1 : static_cast<int64_t>(i);
         if (k < 0) k += size;
-        return step > 0 ? std::clamp<int64_t>(k, 0, size) : std::clamp<int64_t>(k, -1, size - 1) + (end ? 0 : 0);
+        return step > 0 ? std::clamp<int64_t>(k, 0, size) : std::clamp<int64_t>(k, -1, size - 1);
       };
-      const int64_t begin = clampIndex(x[1].v[0], false), end = clampIndex(x[2].v[0], true);
+      const int64_t begin = clampIndex(x[1].v[0]), end = clampIndex(x[2].v[0]);
       std::vector<int64_t> picked;
       for (int64_t i = begin; step > 0 ? i < end : i > end; i += step) picked.push_back(i);
       const int64_t inner = x[0].dims.size() == 2 && axis == 0 ? x[0].dims[1] : 1;
