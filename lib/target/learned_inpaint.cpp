@@ -68,8 +68,10 @@ LearnedInpainter::LearnedInpainter(const std::string& path) {
 }
 
 cv::Rect LearnedInpainter::contextOf(const cv::Rect& hole, const cv::Size& frame) {
-  // Square where the picture allows, the hole's larger side and as much again around it.
-  const int side = 2 * std::max(hole.width, hole.height);
+  // Square where the picture allows: the hole's larger side and half as much again, a quarter of
+  // it each way. More context (the side doubled) gave the network less resolution for the same
+  // hole and, on the snow of the COCO skier, a pale blob of its own in the fill.
+  const int side = 3 * std::max(hole.width, hole.height) / 2;
   const cv::Point centre(hole.x + hole.width / 2, hole.y + hole.height / 2);
   cv::Rect r(centre.x - side / 2, centre.y - side / 2, side, side);
   r.x = std::clamp(r.x, 0, std::max(0, frame.width - r.width));

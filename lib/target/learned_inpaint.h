@@ -21,7 +21,7 @@ class LearnedInpainter {
   explicit LearnedInpainter(const std::string& path);
   static std::string fileIn(const std::string& dir) { return dir + "/migan.onnx"; }
   // `rgb` (8-bit, 3 channels) with the pixels where `hole` (8-bit, non-zero) is set filled in. The
-  // network sees the hole's box with as much again of the picture around it, scaled to 512x512;
+  // network sees the hole's box with a quarter of its larger side more each way, scaled to 512x512;
   // its picture goes back into the hole, blended over a few pixels at its edge. Throws
   // std::invalid_argument on mismatched inputs.
   cv::Mat inpaint(const cv::Mat& rgb, const cv::Mat& hole);
