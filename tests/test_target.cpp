@@ -285,18 +285,23 @@ TEST(Plate, TheMedianOfTheFramesWhereNobodyStandsIsTheRoom) {
 // where the man is not) as the photo of the empty scene: taken as it is, and as another shot
 // would give it (closer, turned a little, smaller, darker and warmer). Either way the plate behind
 // him is the room, far nearer than his place inpainted; a photo of another place is refused.
-TEST(Plate, AnEmptyScenesPhotoIsAlignedAndColourMatchedBehindThePerson) {
-  NEED_POSE_MODELS();
-  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
-  AT_DATA_FILE(elsewhere, "images/coco_skier/000000000785.jpg");
+namespace {
+// Pose2Sim cam01 at half size, every third frame of its 100: the frames (RGB), the man's mask in
+// frame 0, and the room: the median of the frames where he is not (his mask grown by 20 px).
+struct Cam01Room {
+  std::vector<cv::Mat> frames;
+  cv::Mat person;
+  MedianBackground room;
+};
+void cam01Room(const std::string& video, Cam01Room& out) {
   cv::VideoCapture capture(video);
   ASSERT_TRUE(capture.isOpened());
   PoseTrackerOptions o;
   o.mask = true;
   o.smoothing = false;
   PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
-  std::vector<cv::Mat> frames, covered;
-  cv::Mat bgr, person;
+  std::vector<cv::Mat> covered;
+  cv::Mat bgr;
   for (int i = 0; i < 100 && capture.read(bgr); ++i) {
     if (i % 3) continue;
     cv::Mat rgb;
@@ -305,12 +310,25 @@ TEST(Plate, AnEmptyScenesPhotoIsAlignedAndColourMatchedBehindThePerson) {
     const PoseLandmarks l = tracker.process(rgb, i / 60.0);
     ASSERT_TRUE(l.found) << "frame " << i;
     cv::Mat c = l.mask > 0.5;
-    if (i == 0) person = c.clone();
+    if (i == 0) out.person = c.clone();
     cv::dilate(c, c, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
-    frames.push_back(rgb), covered.push_back(c);
+    out.frames.push_back(rgb), covered.push_back(c);
   }
+  out.room = medianBackground(out.frames, covered, 3);
+}
+}  // namespace
+
+TEST(Plate, AnEmptyScenesPhotoIsAlignedAndColourMatchedBehindThePerson) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
+  AT_DATA_FILE(elsewhere, "images/coco_skier/000000000785.jpg");
+  Cam01Room r;
+  cam01Room(video, r);
+  if (HasFatalFailure()) return;
+  const std::vector<cv::Mat>& frames = r.frames;
+  const cv::Mat& person = r.person;
+  const MedianBackground& room = r.room;
   ASSERT_GE(frames.size(), 30u);
-  const MedianBackground room = medianBackground(frames, covered, 3);
   const cv::Mat empty = inpaintPlate(room.plate, room.seen == 0);
   const cv::Mat& photo = frames[0];
   // Judged where he stands in frame 0 and the other frames show the room.
@@ -395,27 +413,12 @@ TEST(Plate, ALearnedCompletionFillsAPersonsPlaceWithTheRoomWhereTeleaSmearsIt) {
   }
   const std::string network = LearnedInpainter::fileIn(testPoseModelDir());
   if (!std::ifstream(network).good()) GTEST_SKIP() << network << ": no inpainting network (scripts/setup fetches MI-GAN)";
-  cv::VideoCapture capture(video);
-  ASSERT_TRUE(capture.isOpened());
-  PoseTrackerOptions o;
-  o.mask = true;
-  o.smoothing = false;
-  PoseTracker tracker(BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Full), o);
-  std::vector<cv::Mat> frames, covered;
-  cv::Mat bgr, person;
-  for (int i = 0; i < 100 && capture.read(bgr); ++i) {
-    if (i % 3) continue;
-    cv::Mat rgb;
-    cv::resize(bgr, bgr, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    const PoseLandmarks l = tracker.process(rgb, i / 60.0);
-    ASSERT_TRUE(l.found) << "frame " << i;
-    cv::Mat c = l.mask > 0.5;
-    if (i == 0) person = c.clone();
-    cv::dilate(c, c, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
-    frames.push_back(rgb), covered.push_back(c);
-  }
-  const MedianBackground room = medianBackground(frames, covered, 3);
+  Cam01Room r;
+  cam01Room(video, r);
+  if (HasFatalFailure()) return;
+  const std::vector<cv::Mat>& frames = r.frames;
+  const cv::Mat& person = r.person;
+  const MedianBackground& room = r.room;
   const cv::Mat& photo = frames[0];
   cv::Mat hole;
   cv::dilate(person, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));

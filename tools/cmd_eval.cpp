@@ -303,17 +303,12 @@ int cmdEval(int argc, char** argv) {
   }
   cv::dilate(hole, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(41, 41)));
   // The plate as the target step makes it: the learned completion where its network is.
-  cv::Mat plate;
-  std::string plateMethod = at::plateInpaintName(at::kPlateInpaint);
-  const std::string inpaintPath = at::LearnedInpainter::fileIn(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS));
-  if (!a.flag("--no-learned-plate") && std::ifstream(inpaintPath).good()) {
-    plate = at::LearnedInpainter(inpaintPath).inpaint(reference, hole);
-    plateMethod = "learned completion (MI-GAN)";
-  } else {
-    if (!a.flag("--no-learned-plate"))
-      std::fprintf(stderr, "actiontransfer: warning: %s: no inpainting network; the plate is inpainted by Telea's method\n", inpaintPath.c_str());
-    plate = at::inpaintPlate(reference, hole);
-  }
+  at::PlateFiller filler(a.flag("--no-learned-plate")
+                             ? ""
+                             : at::LearnedInpainter::fileIn(env("ACTIONTRANSFER_POSE_MODELS", AT_DEFAULT_POSE_MODELS)));
+  if (!filler.warning().empty()) std::fprintf(stderr, "actiontransfer: warning: %s\n", filler.warning().c_str());
+  const cv::Mat plate = filler.fill(reference, hole);
+  const std::string plateMethod = filler.method();
   if (!save.empty()) {
     cv::Mat bgr;
     cv::cvtColor(plate, bgr, cv::COLOR_RGB2BGR);

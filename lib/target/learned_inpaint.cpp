@@ -12,6 +12,7 @@
 
 #include "common/error.h"
 #include "perception/depthwise_convolution.h"
+#include "target/plate.h"
 
 namespace at {
 
@@ -33,7 +34,7 @@ class AddMapLayer : public cv::dnn::Layer {
     inputs.getMatVector(in);
     outputs.getMatVector(out);
     // The importer gives a constant input to a layer of ours as its blob.
-    const cv::Mat& map = in.size() > 1 ? in[1] : blobs.at(0);
+    const cv::Mat& map = blobs.at(0);
     const cv::Mat& x = in[0];
     const int channels = x.size[1];
     const std::size_t plane = static_cast<std::size_t>(x.size[2]) * x.size[3];
@@ -132,6 +133,27 @@ cv::Mat LearnedInpainter::inpaint(const cv::Mat& rgb, const cv::Mat& holeIn) {
   cv::Mat blended = a.mul(cv::Scalar::all(1.0) - w3) + b.mul(w3);
   blended.convertTo(region, CV_8UC3);
   return out8;
+}
+
+}  // namespace at
+
+namespace at {
+
+PlateFiller::PlateFiller(const std::string& network) {
+  if (network.empty()) return;
+  try {
+    learned_ = std::make_unique<LearnedInpainter>(network);
+  } catch (const std::exception& e) {
+    warning_ = std::string(e.what()) + "; the plate is inpainted by Telea's method, which smears the room into the hole";
+  }
+}
+
+PlateFiller::~PlateFiller() = default;
+
+const char* PlateFiller::method() const { return learned_ ? "learned completion, MI-GAN" : plateInpaintName(kPlateInpaint); }
+
+cv::Mat PlateFiller::fill(const cv::Mat& rgb, const cv::Mat& hole) {
+  return learned_ ? learned_->inpaint(rgb, hole) : inpaintPlate(rgb, hole);
 }
 
 }  // namespace at

@@ -7,6 +7,7 @@
 // surroundings at 512x512, so a hole in a large photo is filled less sharply than the room around it.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -30,6 +31,21 @@ class LearnedInpainter {
 
  private:
   cv::dnn::Net net_;
+};
+
+// The plate's filler: the learned completion where its network opens, else Telea's inpainting
+// (kPlateInpaint), with a warning that says why when a network was named.
+class PlateFiller {
+ public:
+  explicit PlateFiller(const std::string& network);  // empty: Telea's, without a warning
+  ~PlateFiller();
+  cv::Mat fill(const cv::Mat& rgb, const cv::Mat& hole);
+  const char* method() const;                              // for reports
+  const std::string& warning() const { return warning_; }  // empty unless a named network failed to open
+
+ private:
+  std::unique_ptr<LearnedInpainter> learned_;
+  std::string warning_;
 };
 
 }  // namespace at

@@ -79,21 +79,15 @@ struct TargetBuilder::Impl {
   Impl(const BodyModel& model, const TargetBuildOptions& o) : m(model), options(o) {}
   std::unique_ptr<PersonMatter> matter;
   bool matterOpened = false;
-  std::unique_ptr<LearnedInpainter> inpainter;
-  bool inpainterOpened = false;
-  // The person's place (and what a video never showed) filled: by the learned completion where its
-  // network is, else by Telea's method. `how` says which, for the report.
+  std::unique_ptr<PlateFiller> filler;  // opened for the first plate
+  // The person's place (and what a video never showed) filled; `how` says how, for the report.
   cv::Mat inpaint(const cv::Mat& rgb, const cv::Mat& hole, std::vector<std::string>& warnings, std::string& how) {
-    if (!inpainterOpened && !options.inpaintModel.empty()) {
-      inpainterOpened = true;
-      try {
-        inpainter = std::make_unique<LearnedInpainter>(options.inpaintModel);
-      } catch (const std::exception& e) {
-        warnings.push_back(std::string(e.what()) + "; the plate is inpainted by Telea's method, which smears the room into the hole");
-      }
+    if (!filler) {
+      filler = std::make_unique<PlateFiller>(options.inpaintModel);
+      if (!filler->warning().empty()) warnings.push_back(filler->warning());
     }
-    how = inpainter ? "learned completion, MI-GAN" : plateInpaintName(kPlateInpaint);
-    return inpainter ? inpainter->inpaint(rgb, hole) : inpaintPlate(rgb, hole);
+    how = filler->method();
+    return filler->fill(rgb, hole);
   }
   // A view's BlazePose mask -> the matte's part of the person (a still: its states settled on it).
   bool matte(TargetViewInput& in, std::vector<std::string>& warnings) {
