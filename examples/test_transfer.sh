@@ -38,9 +38,18 @@ cat "$out/stdout" "$out/stderr"
 echo "the transfer took $seconds s"
 grep -qE 'CRITICAL|Traceback' "$out/stderr" && fail "criticals or a traceback on stderr"
 
-# Progress: lines (stdout is a file here), rising, about twice a second, ending at 100%.
+# Progress: lines (stdout is a file here), rising, about twice a second, ending at 100%. How many
+# lines twice a second gives depends on how long the video step ran on this machine (the whole run
+# less the target step); a fast machine renders this short walk in a second or two. The first
+# report may come before the duration is known, so it may have no percentage.
 grep '^progress:' "$out/stdout" | grep -oE '[0-9]+%' | tr -d % > "$out/percent"
-[ "$(wc -l < "$out/percent")" -ge 3 ] || fail "fewer than 3 progress lines"
+target_seconds=$(sed -n 's/^target: done in \([0-9.]*\) s$/\1/p' "$out/stdout")
+[ -n "$target_seconds" ] || fail "no 'target: done in N s' line"
+video_seconds=$(awk -v a="$seconds" -v b="$target_seconds" 'BEGIN { printf "%.1f", a - b }')
+need=$(awk -v s="$video_seconds" 'BEGIN { print (s > 3.5) ? 3 : (s > 2) ? 2 : 1 }')
+lines=$(wc -l < "$out/percent")
+echo "the video step took about $video_seconds s: $lines progress lines with a percentage (at least $need)"
+[ "$lines" -ge "$need" ] || fail "$lines progress lines in $video_seconds s, fewer than $need"
 [ "$(tail -1 "$out/percent")" = 100 ] || fail "the progress did not reach 100%"
 sort -n -c "$out/percent" || fail "the progress went backwards"
 
