@@ -631,6 +631,31 @@ TEST(LegSwapGuard, PutsBackSwappedFeetAndLetsLegsPassEachOther) {
   EXPECT_EQ(late, 0);
 }
 
+// Balancing on the left leg, the right foot swung in past the standing one and out again: where
+// the feet are close the model's labels slip unseen (either way is as near), and once the feet are
+// apart again the labels are right. The guard must not carry the slip on by swapping the right
+// labels for a second: that would cross the thighs, each knee on the other hip's side.
+TEST(LegSwapGuard, DoesNotCarryAnUnseenSlipOnAcrossTheThighs) {
+  const Eigen::Matrix3d K = testK();
+  LegSwapGuard guard;
+  int wrongAfter = 0;
+  for (int f = 0; f < 90; ++f) {
+    const double t = f / 60.0;
+    auto body = walkingBody(0);
+    // The right foot: out at the side, in to where the left foot stands at frame 31, out again.
+    const double in = std::max(0.0, 1.0 - std::abs(f - 31) / 8.0);
+    const double foot = -0.45 + 0.55 * in;
+    for (int i : {28, 30, 32}) body[i].x() = foot;
+    body[26].x() = 0.5 * (-0.1 + foot);
+    PoseLandmarks p = seen(body, Eigen::Vector3d(0, 0, 3.5), K);
+    const PoseLandmarks truth = p;
+    if (f >= 31 && f <= 33) swapLegs(p);  // the slip, from where the feet meet
+    guard.correct(p, t);
+    if (f >= 38) wrongAfter += (p.image[27] - truth.image[27]).norm() > 1e-9;
+  }
+  EXPECT_EQ(wrongAfter, 0) << "frames with the legs swapped after the feet were apart again";
+}
+
 TEST(Intrinsics, FromADiagonalFieldOfView) {
   const Eigen::Matrix3d K = intrinsicsFromDiagonalFov(1920, 1080, 90);
   EXPECT_NEAR(K(0, 0), std::hypot(1920, 1080) / 2, 1e-6);

@@ -87,7 +87,14 @@ bool LegSwapGuard::correct(PoseLandmarks& pose, double seconds) {
   if (have_ && seconds >= lastSeen_ && seconds - lastSeen_ <= settings_.forgetSeconds) {
     const double given = (feet[0] - feet_[0]).norm() + (feet[1] - feet_[1]).norm();
     const double exchanged = (feet[0] - feet_[1]).norm() + (feet[1] - feet_[0]).norm();
-    if (exchanged < 0.5 * given && given > settings_.minJump * pose.region.size) {
+    // A swap that would cross the thighs (each knee farther from its own hip than from the other)
+    // is the guard's own mistake carried on from one ambiguous frame, where the feet passed: the
+    // model's legs stand.
+    auto at = [&](int i) { return Eigen::Vector2d(pose.image[i].head<2>()); };
+    const double thighs = (at(25) - at(23)).norm() + (at(26) - at(24)).norm();
+    const double crossed = (at(26) - at(23)).norm() + (at(25) - at(24)).norm();
+    const bool crosses = crossed - thighs > settings_.maxThighCross * pose.region.size;
+    if (exchanged < 0.5 * given && given > settings_.minJump * pose.region.size && !crosses) {
       if (!swapping_) swapping_ = true, swappingSince_ = seconds;
       if (seconds - swappingSince_ <= settings_.trustSeconds) {
         swapLegs(pose);
@@ -96,7 +103,7 @@ bool LegSwapGuard::correct(PoseLandmarks& pose, double seconds) {
       } else {
         swapping_ = false;  // held too long for a slip: the model's labels stand
       }
-    } else if (!(exchanged < given)) {
+    } else if (!(exchanged < given) || crosses) {
       swapping_ = false;
     }
   } else {

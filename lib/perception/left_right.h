@@ -48,6 +48,9 @@ class LegSwapGuard {
  public:
   struct Settings {
     double minJump = 0.04;        // of the person's box size: smaller moves are jitter
+    // Of the box size: a swap that would put each knee this much farther from its own hip (summed)
+    // than as given crosses the thighs, which a leg swap of the model's never needs.
+    double maxThighCross = 0.05;
     double forgetSeconds = 0.2;   // unseen this long, the feet may be anywhere
     double trustSeconds = 1.0;
   };
