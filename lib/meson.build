@@ -37,7 +37,6 @@ lib_sources = files(
   'fit/surface_offsets.cpp',
   'fit/silhouette_match.cpp',
   'fit/silhouette_pose.cpp',
-  'perception/analysis_frame.cpp',
   'perception/blazepose.cpp',
   'perception/depthwise_convolution.cpp',
   'perception/left_right.cpp',

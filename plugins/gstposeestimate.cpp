@@ -24,10 +24,7 @@
  * person gives what is held. trajectory-lag=0 is causal (live use).
  * A skeleton stream carries the chosen person only, so the others are then followed 15 times a
  * second rather than every frame (the video output's AtPoseMeta has everybody in every frame).
- * It reads the decoder's I420 or NV12 as well as RGB, converting with GStreamer's own converter;
- * with analysis-size the models look at the frame shrunk to that many pixels along its longer
- * side, and every pixel in and out (person=, the landmarks, the masks, the image joints) is still
- * the video's own.
+ * It reads the decoder's I420 or NV12 as well as RGB, converting with GStreamer's own converter.
  *
  * ## Example launch lines
  * |[
@@ -39,7 +36,6 @@
  */
 #include "gstposeestimate.h"
 
-#include <algorithm>
 #include <optional>
 
 #include <opencv2/imgproc.hpp>
@@ -56,11 +52,11 @@ GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 
 enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, PROP_MASK, PROP_LAYOUT, PROP_SPACE, PROP_TRACKING,
        PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV, PROP_PERSON, PROP_MAX_PEOPLE,
-       PROP_SPLIT_DETECTION, PROP_TRAJECTORY_LAG, PROP_ANALYSIS_SIZE };
+       PROP_SPLIT_DETECTION, PROP_TRAJECTORY_LAG };
 #define DEFAULT_MIN_CONFIDENCE 0.5
-// I420 and NV12 as decoders give them: the frame is converted to RGB where it is shrunk.
+// I420 and NV12 as decoders give them: converted here into one buffer kept from frame to frame,
+// where a videoconvert before would give a new frame-sized buffer each frame.
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx, I420, NV12 }"
-#define MIN_ANALYSIS_SIZE 256
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
     "sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(GST_VIDEO_CAPS_MAKE(VIDEO_FORMATS)));
@@ -297,75 +293,45 @@ static void record_latency(GstPoseEstimate* self, gint64 started) {
   }
 }
 
-/* The video to RGB at the analysis size with GStreamer's own converters (videoscale's and
- * videoconvert's), so that the video's colorimetry is honoured: scaled first in the video's own
- * format, where each plane is scaled on its own (the converter's fast path; scaling while converting
- * goes through its general line-by-line path, half again as slow), then converted. */
-static void free_analysis_converter(GstPoseEstimate* self) {
-  if (self->scaler) gst_video_converter_free(self->scaler);
+/* A YUV video to RGB with GStreamer's own converter (videoconvert's: the video's colorimetry
+ * honoured, the same pixels), into one buffer reused frame after frame. */
+static void free_rgb_converter(GstPoseEstimate* self) {
   if (self->converter) gst_video_converter_free(self->converter);
-  self->scaler = self->converter = nullptr;
-  gst_clear_buffer(&self->scaled_buffer);
-  gst_clear_buffer(&self->analysis_buffer);
+  self->converter = nullptr;
+  gst_clear_buffer(&self->rgb_buffer);
 }
 
-static GstVideoConverter* converter_into(const GstVideoInfo& in, GstVideoFormat format, cv::Size size, GstVideoInfo& out,
-                                         GstBuffer*& buffer) {
-  gst_video_info_set_format(&out, format, size.width, size.height);
+static gboolean make_rgb_converter(GstPoseEstimate* self, const GstVideoInfo& in) {
+  free_rgb_converter(self);
+  if (!GST_VIDEO_INFO_IS_YUV(&in)) return TRUE;  // the RGB formats are read as they are
+  GstVideoInfo& out = self->rgb_info;
+  gst_video_info_set_format(&out, GST_VIDEO_FORMAT_RGB, GST_VIDEO_INFO_WIDTH(&in), GST_VIDEO_INFO_HEIGHT(&in));
   out.fps_n = in.fps_n, out.fps_d = in.fps_d, out.par_n = in.par_n, out.par_d = in.par_d;  // as the converter wants
   out.interlace_mode = in.interlace_mode;
-  if (format != GST_VIDEO_FORMAT_RGB) out.colorimetry = in.colorimetry, out.chroma_site = in.chroma_site;
-  // Bilinear with its taps widened to the shrink (videoscale's default): the frame loses what the
-  // models would not see, without the aliasing of dropped pixels.
-  GstStructure* config = gst_structure_new("GstVideoConverter", GST_VIDEO_CONVERTER_OPT_RESAMPLER_METHOD,
-                                           GST_TYPE_VIDEO_RESAMPLER_METHOD, GST_VIDEO_RESAMPLER_METHOD_LINEAR, nullptr);
-  GstVideoConverter* c = gst_video_converter_new(const_cast<GstVideoInfo*>(&in), &out, config);
-  if (c) buffer = gst_buffer_new_allocate(nullptr, GST_VIDEO_INFO_SIZE(&out), nullptr);
-  return c;
+  self->converter = gst_video_converter_new(const_cast<GstVideoInfo*>(&in), &out, nullptr);
+  if (!self->converter) return FALSE;
+  self->rgb_buffer = gst_buffer_new_allocate(nullptr, GST_VIDEO_INFO_SIZE(&out), nullptr);
+  return self->rgb_buffer != nullptr;
 }
 
-static gboolean make_analysis_converter(GstPoseEstimate* self, const GstVideoInfo& in, cv::Size size) {
-  free_analysis_converter(self);
-  const GstVideoInfo* at = &in;
-  if (size != cv::Size(GST_VIDEO_INFO_WIDTH(&in), GST_VIDEO_INFO_HEIGHT(&in))) {
-    self->scaler = converter_into(in, GST_VIDEO_INFO_FORMAT(&in), size, self->scaled_info, self->scaled_buffer);
-    if (!self->scaler) return FALSE;
-    at = &self->scaled_info;
-  }
-  if (GST_VIDEO_INFO_FORMAT(&in) == GST_VIDEO_FORMAT_RGB) return TRUE;
-  self->converter = converter_into(*at, GST_VIDEO_FORMAT_RGB, size, self->analysis_info, self->analysis_buffer);
-  return self->converter != nullptr;
-}
-
-/* Runs `work` on the frame as the models see it: RGB at the analysis size. */
+/* Runs `work` on the frame in RGB. */
 template <typename Work>
-static void with_analysis_rgb(GstPoseEstimate* self, const GstVideoFrame& frame, Work&& work) {
-  GstVideoFrame scaled, rgb;
-  const GstVideoFrame* at = &frame;
-  if (self->scaler) {
-    if (!gst_video_frame_map(&scaled, &self->scaled_info, self->scaled_buffer, GST_MAP_READWRITE))
-      throw std::runtime_error("cannot map the scaled frame");
-    gst_video_converter_frame(self->scaler, &frame, &scaled);
-    at = &scaled;
+static void with_rgb(GstPoseEstimate* self, const GstVideoFrame& frame, Work&& work) {
+  if (!self->converter) {
+    work(at_video_frame_rgb(frame));
+    return;
   }
-  if (self->converter) {
-    if (!gst_video_frame_map(&rgb, &self->analysis_info, self->analysis_buffer, GST_MAP_READWRITE)) {
-      if (self->scaler) gst_video_frame_unmap(&scaled);
-      throw std::runtime_error("cannot map the analysis frame");
-    }
-    gst_video_converter_frame(self->converter, at, &rgb);
-  }
-  auto unmap = [&] {
-    if (self->converter) gst_video_frame_unmap(&rgb);
-    if (self->scaler) gst_video_frame_unmap(&scaled);
-  };
+  GstVideoFrame rgb;
+  if (!gst_video_frame_map(&rgb, &self->rgb_info, self->rgb_buffer, GST_MAP_READWRITE))
+    throw std::runtime_error("cannot map the RGB frame");
+  gst_video_converter_frame(self->converter, &frame, &rgb);
   try {
-    work(at_video_frame_rgb(self->converter ? rgb : *at));
+    work(at_video_frame_rgb(rgb));
   } catch (...) {
-    unmap();
+    gst_video_frame_unmap(&rgb);
     throw;
   }
-  unmap();
+  gst_video_frame_unmap(&rgb);
 }
 
 static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffer* buf) {
@@ -397,8 +363,7 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
   at::PoseLandmarks pose;
   at::PeopleFrame people;
   try {
-    // The models work in the analysis frame; what they found goes on in the video's pixels.
-    with_analysis_rgb(self, frame, [&](const cv::Mat& rgb) {
+    with_rgb(self, frame, [&](const cv::Mat& rgb) {
       if (*self->people) {
         people = (*self->people)->process(rgb, seconds);
         if (people.chosen >= 0) pose = people.people[people.chosen];
@@ -413,10 +378,6 @@ static GstFlowReturn at_pose_estimate_chain(GstPad*, GstObject* parent, GstBuffe
                                   : (*self->matter)->matteStill(rgb, pose.region, pose.mask);
         if (people.chosen >= 0) people.people[people.chosen].mask = pose.mask;
       }
-      const at::AnalysisScale scale =
-          at::AnalysisScale::between(cv::Size(GST_VIDEO_FRAME_WIDTH(&frame), GST_VIDEO_FRAME_HEIGHT(&frame)), rgb.size());
-      pose = scale.toFrame(std::move(pose));
-      for (at::PoseLandmarks& p : people.people) p = scale.toFrame(std::move(p));
     });
   } catch (const std::exception& e) {
     gst_video_frame_unmap(&frame);
@@ -514,26 +475,11 @@ static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstE
         gst_event_unref(event);
         return FALSE;
       }
-      const cv::Size analysis = at::analysisSize(cv::Size(GST_VIDEO_INFO_WIDTH(&info), GST_VIDEO_INFO_HEIGHT(&info)),
-                                                 static_cast<int>(self->settings->analysis_size));
-      if (analysis != *self->analysis && self->frames > 0) reset_temporal_state(self, "new frame size");
-      *self->analysis = analysis;
-      if (!make_analysis_converter(self, info, analysis)) {
-        GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("cannot convert %" GST_PTR_FORMAT " to RGB at %dx%d", caps, analysis.width,
-                                                    analysis.height), (nullptr));
+      if (!make_rgb_converter(self, info)) {
+        GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("cannot convert %" GST_PTR_FORMAT " to RGB", caps), (nullptr));
         gst_event_unref(event);
         return FALSE;
       }
-      if (*self->people) {
-        // A pixel choice is in the video's pixels; the tracker sees the analysis frame's.
-        at::PersonChoice choice = at::PersonChoice::parse(self->settings->person);
-        if (choice.kind == at::PersonChoice::Kind::Pixel)
-          choice.pixel = at::AnalysisScale::between(cv::Size(GST_VIDEO_INFO_WIDTH(&info), GST_VIDEO_INFO_HEIGHT(&info)), analysis)
-                             .toAnalysis(choice.pixel);
-        (*self->people)->setChoice(choice);
-      }
-      GST_INFO_OBJECT(self, "%dx%d, the models see %dx%d", GST_VIDEO_INFO_WIDTH(&info), GST_VIDEO_INFO_HEIGHT(&info),
-                      analysis.width, analysis.height);
       self->video = info;
       make_trajectory(self);
       const gboolean ok = negotiate(self, caps);
@@ -607,8 +553,7 @@ static GstStateChangeReturn at_pose_estimate_change_state(GstElement* element, G
     self->people->reset();
     self->trajectory->reset();
     self->latency->reset();
-    free_analysis_converter(self);
-    *self->analysis = cv::Size();
+    free_rgb_converter(self);
     gst_video_info_init(&self->video);
   }
   return ret;
@@ -644,15 +589,6 @@ static void at_pose_estimate_set_property(GObject* object, guint id, const GValu
     }
     case PROP_MAX_PEOPLE: s.max_people = g_value_get_int(value); break;
     case PROP_SPLIT_DETECTION: s.split_detection = g_value_get_boolean(value); break;
-    case PROP_ANALYSIS_SIZE: {
-      const guint size = g_value_get_uint(value);
-      if (size != 0 && size < MIN_ANALYSIS_SIZE)
-        g_warning("poseestimate: analysis-size %u is below %d, too small for the detector's view (kept %u)", size,
-                  MIN_ANALYSIS_SIZE, s.analysis_size);
-      else
-        s.analysis_size = size;
-      break;
-    }
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -678,7 +614,6 @@ static void at_pose_estimate_get_property(GObject* object, guint id, GValue* val
     case PROP_PERSON: g_value_set_string(value, s.person.c_str()); break;
     case PROP_MAX_PEOPLE: g_value_set_int(value, s.max_people); break;
     case PROP_SPLIT_DETECTION: g_value_set_boolean(value, s.split_detection); break;
-    case PROP_ANALYSIS_SIZE: g_value_set_uint(value, s.analysis_size); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
 }
@@ -693,8 +628,7 @@ static void at_pose_estimate_finalize(GObject* object) {
   delete self->left_right;
   delete self->legs;
   delete self->calibrated;
-  delete self->analysis;
-  free_analysis_converter(self);
+  free_rgb_converter(self);
   delete self->settings;
   delete self->out;
   delete self->latency;
@@ -782,14 +716,6 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
                            "so the slowest frame is bounded by the slower model, not their sum (live use); a person "
                            "found again is posed a frame later",
                            FALSE, flags));
-  g_object_class_install_property(gobject_class, PROP_ANALYSIS_SIZE,
-      g_param_spec_uint("analysis-size", "Analysis size",
-                        "Longest side, in pixels, of the frame the models look at: a larger video is shrunk to it "
-                        "as it is converted to RGB (the detector sees 224 pixels and the landmark model 256), and "
-                        "what they find is given in the video's own pixels; 1280 makes a phone's 1080x1920 video "
-                        "about an eighth faster through transfer, but moves where the model's left and right slip "
-                        "(docs/evaluation.md). 0: the whole frame (at least 256 otherwise)",
-                        0, 16384, 0, flags));
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(element_class, "Pose estimation", "Filter/Analyzer/Video",
@@ -823,9 +749,8 @@ static void at_pose_estimate_init(GstPoseEstimate* self) {
   self->left_right = new at::LeftRightGuard();
   self->legs = new at::LegSwapGuard();
   self->calibrated = new std::unique_ptr<at::Camera>();
-  self->analysis = new cv::Size();
-  self->scaler = self->converter = nullptr;
-  self->scaled_buffer = self->analysis_buffer = nullptr;
+  self->converter = nullptr;
+  self->rgb_buffer = nullptr;
   self->out = new AtSkeletonFormat();
   gst_video_info_init(&self->video);
   self->skeleton_out = FALSE;

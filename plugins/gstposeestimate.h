@@ -7,7 +7,6 @@
 #include <memory>
 #include <string>
 
-#include "perception/analysis_frame.h"
 #include "perception/blazepose.h"
 #include "perception/left_right.h"
 #include "perception/monocular_trajectory.h"
@@ -44,7 +43,6 @@ struct AtPoseEstimateSettings {
   int max_people = 4;              // tracked at once
   bool split_detection = false;    // a detection frame does not also run the landmark model
   guint trajectory_lag_ms = 100;   // world frames held this long, their path smoothed with the frames after
-  guint analysis_size = 0;         // longest side of the frame the models see (0: the frame's own)
 };
 
 /* A frame held while the trajectory's lag passes: what its output buffer needs. */
@@ -71,13 +69,9 @@ struct _GstPoseEstimate {
   std::deque<AtHeldFrame>* held;                        // frames in the trajectory's lag, oldest first
   std::unique_ptr<at::Camera>* calibrated;               // the calibration's camera, read at start
   GstVideoInfo video;
-  cv::Size* analysis;         // the frame the models see (at::analysisSize of the video's)
-  GstVideoConverter* scaler;     // the video -> that size, in its own format (none: it is that size)
-  GstVideoInfo scaled_info;
-  GstBuffer* scaled_buffer;      // the scaler's output, reused frame after frame
-  GstVideoConverter* converter;  // ... -> RGB (none: the video is RGB)
-  GstVideoInfo analysis_info;
-  GstBuffer* analysis_buffer;
+  GstVideoConverter* converter;  // a YUV video -> RGB for the models (none: the video is RGB)
+  GstVideoInfo rgb_info;
+  GstBuffer* rgb_buffer;         // the converter's output, reused frame after frame
   gboolean skeleton_out;      // negotiated: a skeleton stream instead of the video
   AtSkeletonFormat* out;
   guint64 frames;

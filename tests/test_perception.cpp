@@ -12,7 +12,6 @@
 #include <opencv2/videoio.hpp>
 
 #include "common/error.h"
-#include "perception/analysis_frame.h"
 #include "perception/blazepose.h"
 #include "perception/person_matter.h"
 #include "perception/person_segmenter.h"
@@ -347,36 +346,6 @@ TEST(BlazePose, MissingAndCorruptModelsNameTheFile) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(junk), std::string::npos) << e.what();
   }
-}
-
-// The frame the pose models see: a phone's portrait frame shrunk to 1280 along its longer side,
-// and pixels mapped both ways with the pixel centres kept.
-TEST(AnalysisFrame, APhoneFrameIsShrunkAndItsPixelsMapBack) {
-  EXPECT_EQ(analysisSize({1080, 1920}, 1280), cv::Size(720, 1280));
-  EXPECT_EQ(analysisSize({1920, 1081}, 1280), cv::Size(1280, 720));  // even, for I420's chroma
-  EXPECT_EQ(analysisSize({640, 360}, 1280), cv::Size(640, 360));     // smaller: as it is
-  EXPECT_EQ(analysisSize({1080, 1920}, 0), cv::Size(1080, 1920));    // 0: the whole frame
-  const cv::Size frame(1080, 1920), size = analysisSize(frame, 1280);
-
-  // Pixels both ways, centres kept: the frame's pixel 0 is the analysis frame's -1/6.
-  const AnalysisScale scale = AnalysisScale::between(frame, size);
-  EXPECT_NEAR(scale.toAnalysis({0, 0}).x, 0.5 * 720 / 1080 - 0.5, 1e-12);
-  PoseLandmarks p;
-  p.found = true;
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) p.image[i] = Eigen::Vector3d(10 * i, 20 * i, i);
-  p.region.centre = Eigen::Vector2d(360, 640);
-  p.region.size = 600;
-  p.mask = cv::Mat(size, CV_32F, cv::Scalar(0.5));
-  const PoseLandmarks back = scale.toFrame(p);
-  for (int i = 0; i < kBlazePoseLandmarks; ++i) {
-    const cv::Point2d there = scale.toAnalysis({back.image[i].x(), back.image[i].y()});
-    EXPECT_NEAR(there.x, p.image[i].x(), 1e-9);
-    EXPECT_NEAR(there.y, p.image[i].y(), 1e-9);
-    EXPECT_NEAR(back.image[i].z(), 1.5 * p.image[i].z(), 1e-9) << "z is in the pixel scale";
-  }
-  EXPECT_NEAR(back.region.size, 900, 1e-9);
-  EXPECT_NEAR(back.region.centre.x(), 540.25, 1e-9);
-  EXPECT_EQ(back.mask.size(), frame) << "the mask at the video's size";
 }
 
 TEST(OneEuro, SmoothsNoiseAndFollowsMoves) {

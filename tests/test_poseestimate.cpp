@@ -268,70 +268,28 @@ TEST(PoseEstimate, Sports2dVideoToSkeletonsAndOnToTheBodyModel) {
             "");
 }
 
-// analysis-size: 0 (the whole frame, the default) or at least 256 pixels; a smaller one is refused
-// with a warning and the last good value kept.
-TEST(PoseEstimate, AnalysisSizeBelowTheDetectorsViewIsRefused) {
-  GstElement* e = gst_element_factory_make("poseestimate", nullptr);
-  ASSERT_TRUE(e);
-  guint size = 0;
-  g_object_get(e, "analysis-size", &size, nullptr);
-  EXPECT_EQ(size, 0u);
-  g_object_set(e, "analysis-size", 640u, nullptr);
-  g_object_set(e, "analysis-size", 100u, nullptr);
-  g_object_get(e, "analysis-size", &size, nullptr);
-  EXPECT_EQ(size, 640u);
-  g_object_set(e, "analysis-size", 0u, nullptr);
-  g_object_get(e, "analysis-size", &size, nullptr);
-  EXPECT_EQ(size, 0u);
-  gst_object_unref(e);
-}
-
-// A phone's portrait video (Pose2Sim cam02, 1080x1920) with analysis-size=1280: the models see it
-// shrunk to 1280 along its longer side, taken from the decoder's I420, and what they find is in
-// the video's own pixels: the landmarks where the whole frame in RGB puts them, and a person
-// chosen by a pixel of the video found there. Read from I420 whole, it is the RGB frame's result.
-TEST(PoseEstimate, APhoneVideoIsAnalysedShrunkAndAnswersInItsOwnPixels) {
+// A phone's portrait video (Pose2Sim cam02, 1080x1920) read as the decoder gives it, in I420
+// (converted in poseestimate, without a videoconvert's new RGB buffer each frame), and in RGB from
+// videoconvert: the same landmarks in every frame.
+TEST(PoseEstimate, APhoneVideoInI420GivesWhatItsRgbGives) {
   NEED_POSE_MODELS();
   AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam02.mp4");
-  auto landmarks = [&](const std::string& format, const std::string& properties) {
+  auto landmarks = [&](const std::string& format) {
     const std::string json = writeTemp("phone_" + format + ".json", "");
     const std::string error =
         runLaunch("filesrc location=" + video + " ! decodebin ! videoconvert ! video/x-raw,format=" + format +
-                      " ! poseestimate " + properties +
-                      " ! application/x-skeleton,space=image,layout=blazepose-33 ! motionenc ! filesink location=" + json,
+                      " ! poseestimate ! application/x-skeleton,space=image,layout=blazepose-33 ! motionenc ! filesink "
+                      "location=" + json,
                   120);
-    EXPECT_EQ(error, "") << properties;
+    EXPECT_EQ(error, "") << format;
     return error.empty() ? nlohmann::json::parse(readText(json))["frames"] : nlohmann::json::array();
   };
-  const nlohmann::json whole = landmarks("RGB", ""), shrunk = landmarks("I420", "analysis-size=1280");
-  EXPECT_EQ(landmarks("I420", ""), whole) << "I420 converted whole, as videoconvert would";
-  ASSERT_EQ(whole.size(), shrunk.size());
-  ASSERT_EQ(whole.size(), 100u);
-  std::vector<double> apart;
-  for (size_t f = 0; f < whole.size(); ++f)
-    for (int j = 0; j < 33; ++j) {
-      const auto &a = whole[f][j], &b = shrunk[f][j];
-      if (a[3].get<double>() > 0 && b[3].get<double>() > 0)
-        apart.push_back(std::hypot(a[0].get<double>() - b[0].get<double>(), a[1].get<double>() - b[1].get<double>()));
-    }
-  ASSERT_GE(apart.size(), 0.8 * 33 * whole.size());
-  std::sort(apart.begin(), apart.end());
-  const double median = apart[apart.size() / 2], p90 = apart[apart.size() * 9 / 10];
-  std::printf("landmarks from the shrunk I420 frame against the whole RGB frame: median %.1f px, p90 %.1f px\n", median, p90);
-  // (Not the same landmarks: the model's left and right slip in other frames of the shrunk video,
-  // which p90 shows; a frame left in the shrunk frame's pixels would be hundreds of pixels off.)
-  EXPECT_LT(median, 10.0);
-  // The person at a pixel of the video (near his lowest landmark, far from where that pixel
-  // would fall in the shrunk frame's coordinates) is followed.
-  int lowest = 0;
-  for (int j = 0; j < 33; ++j)
-    if (whole[0][j][3].get<double>() > 0 && whole[0][j][1].get<double>() > whole[0][lowest][1].get<double>()) lowest = j;
-  const int x = static_cast<int>(whole[0][lowest][0].get<double>()), y = static_cast<int>(whole[0][lowest][1].get<double>()) - 20;
-  const nlohmann::json chosen =
-      landmarks("I420", "analysis-size=1280 person=" + std::to_string(x) + "," + std::to_string(y));
+  const nlohmann::json rgb = landmarks("RGB"), i420 = landmarks("I420");
+  ASSERT_EQ(rgb.size(), 100u);
   int found = 0;
-  for (const auto& f : chosen) found += f[0][3].get<double>() > 0 || f[11][3].get<double>() > 0;
-  EXPECT_GE(found, 90) << "person=" << x << "," << y;
+  for (const auto& f : i420) found += f[0][3].get<double>() > 0;
+  EXPECT_GE(found, 95);
+  EXPECT_EQ(i420, rgb);
 }
 
 TEST(PoseEstimate, MissingModelsFailNamingTheFile) {

@@ -74,12 +74,6 @@ class PeopleTracker {
   PeopleTracker(const BlazePoseFiles& files, const std::string& otherLandmarks, const PeopleTrackerOptions& options);
   PeopleFrame process(const cv::Mat& rgb, double seconds);
   void reset();
-  // Whom to follow, in the pixels of the frames `process` is given (a pixel choice is the
-  // caller's to scale when those are not the video's own); starts afresh, as reset().
-  void setChoice(const PersonChoice& choice) {
-    options_.choice = choice;
-    reset();
-  }
   // The chosen identity once decided (0 before).
   int chosenId() const { return chosenId_; }
   // Identities seen so far with the frames they were seen in and their last box.

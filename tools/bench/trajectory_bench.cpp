@@ -27,8 +27,9 @@
 //     while the lab's are planted).
 // With --steadiness --rate N, the same with the videos dropped to N frames/s before poseestimate
 // (as a 30 fps video of the same scene would come) and the lab's keypoints sampled alike: the
-// per-frame figures are then per N-th of a second, the lab's beside them.
-// Usage: trajectory_bench [--quick | --steadiness [--rate N] [--analysis-size N]]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
+// per-frame figures are then per N-th of a second, the lab's beside them. --rgb: the videos
+// converted to RGB before poseestimate, as before it read the decoder's I420 itself.
+// Usage: trajectory_bench [--quick | --steadiness [--rate N] [--rgb]]   (data: $ACTIONTRANSFER_DATA; models as the CLI finds them)
 #include "bench_main.h"
 
 #include <gst/app/gstappsink.h>
@@ -132,8 +133,7 @@ struct SourceRate {
   int step = 1;                   // lab frames per source frame
   std::string decode = " ! decodebin";  // what comes before videoconvert ! poseestimate
   double planted = 0.003;         // a lab ankle moving less than this in a frame is planted, m
-  std::string analysis;           // --analysis-size N: poseestimate's, to compare with the whole frame (0)
-  std::string format;             // --rgb: the frames converted to RGB before poseestimate (else the decoder's I420)
+  std::string format;             // --rgb: the frames converted to RGB before poseestimate (else it reads the decoder's I420)
 } gRate;
 
 double percentile(std::vector<double> v, double q) {
@@ -297,7 +297,7 @@ struct HipsInPicture {
 };
 
 HipsInPicture blazePoseHips(const std::string& video, const at::SkeletonSequence& lab, const at::Camera& c) {
-  const std::vector<cv::Mat> image = pullFrames("filesrc location=" + video + gRate.decode + " ! videoconvert" + gRate.format + " ! poseestimate" + gRate.analysis + " ! "
+  const std::vector<cv::Mat> image = pullFrames("filesrc location=" + video + gRate.decode + " ! videoconvert" + gRate.format + " ! poseestimate ! "
                                                 "application/x-skeleton,layout=blazepose-33,space=image", false);
   std::vector<double> miss, bound;
   const Eigen::Matrix3d toRay = c.R.transpose() * c.K.inverse();
@@ -345,7 +345,7 @@ int steadinessMain(const std::string& data, const at::BodyModel& model, const at
     HipsInPicture hips;  // per camera: BlazePose's image hips, whatever the lag
     for (const Row row : {Row{true, false}, Row{false, false}, Row{true, true}}) {
       const bool calibrated = row.calibrated;
-      const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4" + gRate.decode + " ! videoconvert" + gRate.format + " ! poseestimate" + gRate.analysis + " " +
+      const std::string line = "filesrc location=" + p2s + "/videos/" + cam + ".mp4" + gRate.decode + " ! videoconvert" + gRate.format + " ! poseestimate " +
                                (calibrated ? "calibration=" + calibration + " camera=" + cam : std::string()) +
                                (row.causal ? " trajectory-lag=0" : "") + " ! application/x-skeleton,layout=blazepose-33,space=world";
       std::vector<std::array<bool, 2>> held;
@@ -478,8 +478,6 @@ int benchMain(int argc, char** argv) {
   o.prior = &prior;
   o.atlasSize = 128;
   if (argc > 1 && !std::strcmp(argv[1], "--steadiness")) {
-    for (int i = 2; i + 1 < argc; ++i)
-      if (!std::strcmp(argv[i], "--analysis-size")) gRate.analysis = std::string(" analysis-size=") + argv[i + 1];
     for (int i = 2; i < argc; ++i)
       if (!std::strcmp(argv[i], "--rgb")) gRate.format = " ! video/x-raw,format=RGB";
     if (argc > 3 && !std::strcmp(argv[2], "--rate")) {
