@@ -54,8 +54,8 @@ enum { PROP_0, PROP_MODEL, PROP_MODEL_DIR, PROP_MIN_CONFIDENCE, PROP_SMOOTHING, 
        PROP_TRAJECTORY, PROP_CALIBRATION, PROP_CAMERA, PROP_CALIBRATION_UP, PROP_FOV, PROP_PERSON, PROP_MAX_PEOPLE,
        PROP_SPLIT_DETECTION, PROP_TRAJECTORY_LAG };
 #define DEFAULT_MIN_CONFIDENCE 0.5
-// I420 and NV12 as decoders give them: converted here into one buffer kept from frame to frame,
-// where a videoconvert before would give a new frame-sized buffer each frame.
+// I420 and NV12 as decoders give them: converted here into one buffer kept from frame to frame
+// (through a videoconvert before, each frame's RGB was new memory: page faults, kernel time).
 #define VIDEO_FORMATS "{ RGB, BGR, RGBA, BGRA, RGBx, BGRx, I420, NV12 }"
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
