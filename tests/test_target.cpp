@@ -325,9 +325,7 @@ TEST(Plate, AnEmptyScenesPhotoIsAlignedAndColourMatchedBehindThePerson) {
   Cam01Room r;
   cam01Room(video, r);
   if (HasFatalFailure()) return;
-  const std::vector<cv::Mat>& frames = r.frames;
-  const cv::Mat& person = r.person;
-  const MedianBackground& room = r.room;
+  const auto& [frames, person, room] = r;
   ASSERT_GE(frames.size(), 30u);
   const cv::Mat empty = inpaintPlate(room.plate, room.seen == 0);
   const cv::Mat& photo = frames[0];
@@ -416,9 +414,7 @@ TEST(Plate, ALearnedCompletionFillsAPersonsPlaceWithTheRoomWhereTeleaSmearsIt) {
   Cam01Room r;
   cam01Room(video, r);
   if (HasFatalFailure()) return;
-  const std::vector<cv::Mat>& frames = r.frames;
-  const cv::Mat& person = r.person;
-  const MedianBackground& room = r.room;
+  const auto& [frames, person, room] = r;
   const cv::Mat& photo = frames[0];
   cv::Mat hole;
   cv::dilate(person, hole, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21)));
