@@ -38,7 +38,6 @@ lib_sources = files(
   'fit/silhouette_match.cpp',
   'fit/silhouette_pose.cpp',
   'perception/blazepose.cpp',
-  'perception/depthwise_convolution.cpp',
   'perception/left_right.cpp',
   'perception/monocular_trajectory.cpp',
   'perception/people_tracker.cpp',
@@ -65,9 +64,18 @@ osmesa_dep = dependency('osmesa')
 toml_dep = dependency('tomlplusplus')  # camera calibration files
 exif_dep = dependency('libexif')  # photos' focal lengths
 lib_inc = include_directories('.')
+# The depthwise layer without fused multiply-adds: its vectorised loops and their scalar ends
+# (and the AVX-512, AVX2 and baseline builds of them) then round alike, so a value does not
+# depend on which of them computed it, nor on the processor.
+depthwise_lib = static_library('depthwise', 'perception/depthwise_convolution.cpp',
+  include_directories : lib_inc,
+  dependencies : [opencv_dep],
+  cpp_args : ['-ffp-contract=off'],
+  pic : true)
 actiontransfer_lib = static_library('actiontransfer', lib_sources,
   include_directories : lib_inc,
   dependencies : [eigen_dep, json_dep, opencv_dep, libzip_dep, egl_dep, osmesa_dep, toml_dep, exif_dep],
+  link_whole : depthwise_lib,
   pic : true)
 actiontransfer_dep = declare_dependency(link_with : actiontransfer_lib,
   include_directories : lib_inc,

@@ -145,3 +145,42 @@ TEST(DepthwiseConvolution, MatchesOpenCVsOwnLayerOnEveryShapeAndThePoseModelsWho
   for (size_t i = 0; i < landmarks.size(); ++i)
     expectClose(landmarks[i], landmarks2[i], "lite landmark output " + std::to_string(i), 2e-3);
 }
+
+// The same bits as plain float arithmetic (each tap's product rounded, then added, in the kernel's
+// order) on every shape, whatever the processor: a contracted multiply-add rounds once instead of
+// twice, and where the vectorised loop used it and its scalar end did not (or the AVX-512 build one
+// way and the AVX2 build another), a value depended on its column and on the machine, and so did
+// the landmarks downstream.
+TEST(DepthwiseConvolution, GivesPlainFloatArithmeticsBitsOnEveryShape) {
+  struct Shape {
+    int channels, size, k, stride;
+  };
+  for (const Shape& s : {Shape{24, 128, 5, 1}, Shape{33, 31, 3, 1}, Shape{16, 23, 7, 1}, Shape{64, 64, 5, 2},
+                         Shape{20, 63, 3, 2}, Shape{16, 65, 7, 2}}) {
+    const std::string what = std::to_string(s.channels) + "x" + std::to_string(s.size) + " k" + std::to_string(s.k) +
+                             " stride " + std::to_string(s.stride);
+    const int inShape[] = {1, s.channels, s.size, s.size}, wShape[] = {s.channels, 1, s.k, s.k};
+    cv::Mat input(4, inShape, CV_32F), weights(4, wShape, CV_32F), bias(1, s.channels, CV_32F);
+    cv::randu(input, -1, 1);
+    cv::randu(weights, -1, 1);
+    cv::randu(bias, -1, 1);
+    const int out = (s.size + s.stride - 1) / s.stride, pad = ((out - 1) * s.stride + s.k - s.size) / 2;
+    const cv::Mat got = depthwiseConvolution(input, weights, bias, s.stride, s.stride, pad, pad, out, out);
+    int differ = 0;
+    for (int c = 0; c < s.channels; ++c)
+      for (int y = 0; y < out; ++y)
+        for (int x = 0; x < out; ++x) {
+          volatile float sum = bias.at<float>(c);  // volatile: each step rounded to float, never fused
+          for (int ky = 0; ky < s.k; ++ky)
+            for (int kx = 0; kx < s.k; ++kx) {
+              const int iy = y * s.stride + ky - pad, ix = x * s.stride + kx - pad;
+              const float v = iy >= 0 && iy < s.size && ix >= 0 && ix < s.size ? input.ptr<float>(0, c)[iy * s.size + ix] : 0.f;
+              volatile float product = weights.ptr<float>(c)[ky * s.k + kx] * v;
+              sum = sum + product;
+            }
+          const float want = sum;
+          if (got.ptr<float>(0, c)[y * out + x] != want) ++differ;
+        }
+    EXPECT_EQ(differ, 0) << what << ": of " << s.channels * out * out << " values";
+  }
+}

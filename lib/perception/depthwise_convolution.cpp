@@ -46,6 +46,31 @@ inline __attribute__((always_inline)) void convolvePadded(const float* padded, i
   }
 }
 
+// The same with a column stride of 2 over a plane split by column parity: each padded row holds
+// its even columns, then (from `half` on) its odd ones. Output x's taps are then contiguous in
+// both halves, and the row loop vectorises as at stride 1 (gathering every other value does not).
+template <int K>
+inline __attribute__((always_inline)) void convolveSplit(const float* padded, int pitch, int half, const float* kernel,
+                                                         float bias, int strideY, float* out, int outHeight,
+                                                         int outWidth) {
+  float w[K * K];
+  std::copy(kernel, kernel + K * K, w);
+  for (int y = 0; y < outHeight; ++y) {
+    const float* top = padded + static_cast<size_t>(y) * strideY * pitch;
+    float* o = out + static_cast<size_t>(y) * outWidth;
+    for (int x = 0; x < outWidth; ++x) {
+      // The taps summed in the order of convolvePadded's: the same values to the last bit.
+      float acc = bias;
+      for (int ky = 0; ky < K; ++ky) {
+        const float* even = top + ky * pitch;
+        const float* odd = even + half;
+        for (int kx = 0; kx < K; ++kx) acc += w[ky * K + kx] * ((kx & 1) ? odd[x + kx / 2] : even[x + kx / 2]);
+      }
+      o[x] = acc;
+    }
+  }
+}
+
 // On x86-64 each kernel size is compiled for AVX-512, AVX2 and the baseline, and the loader picks
 // one for the processor it runs on (AVX-512 does sixteen outputs of a row at once).
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -58,10 +83,19 @@ inline __attribute__((always_inline)) void convolvePadded(const float* padded, i
                                    int strideX, float* out, int outHeight, int outWidth) {                      \
     convolvePadded<K>(padded, pitch, kernel, bias, strideY, strideX, out, outHeight, outWidth);                 \
   }
+#define AT_CONVOLVE_SPLIT_K(K)                                                                               \
+  AT_CLONES void convolveSplit##K(const float* padded, int pitch, int half, const float* kernel, float bias,   \
+                                  int strideY, float* out, int outHeight, int outWidth) {                      \
+    convolveSplit<K>(padded, pitch, half, kernel, bias, strideY, out, outHeight, outWidth);                    \
+  }
 AT_CONVOLVE_K(3)
 AT_CONVOLVE_K(5)
 AT_CONVOLVE_K(7)
+AT_CONVOLVE_SPLIT_K(3)
+AT_CONVOLVE_SPLIT_K(5)
+AT_CONVOLVE_SPLIT_K(7)
 #undef AT_CONVOLVE_K
+#undef AT_CONVOLVE_SPLIT_K
 
 // Any other kernel: the same sums, not unrolled.
 void convolvePadded(const float* padded, int pitch, const float* kernel, int kh, int kw, float bias, int strideY,
@@ -76,12 +110,44 @@ void convolvePadded(const float* padded, int pitch, const float* kernel, int kh,
     }
 }
 
+// One channel at a column stride of 2: copied into a zero border with its columns split by
+// parity (see convolveSplit), then convolved.
+void convolveSplitPlane(const float* in, int height, int width, const float* kernel, int k, float bias, int strideY,
+                        int padTop, int padLeft, float* out, int outHeight, int outWidth, int rows, int pitch,
+                        std::vector<float>& buffer) {
+  const int half = (pitch + 1) / 2, splitPitch = 2 * half;
+  buffer.assign(static_cast<size_t>(rows) * splitPitch, 0.f);
+  for (int y = 0; y < height; ++y) {
+    float* even = buffer.data() + static_cast<size_t>(y + padTop) * splitPitch;
+    float* odd = even + half;
+    const float* row = in + static_cast<size_t>(y) * width;
+    // Input column x lands at padded column x + padLeft: the even ones first, then the odd.
+    const int firstEven = padLeft & 1, firstOdd = 1 - firstEven;
+    const int evens = (width - firstEven + 1) / 2, odds = (width - firstOdd + 1) / 2;
+    float* evenAt = even + (firstEven + padLeft) / 2;
+    float* oddAt = odd + (firstOdd + padLeft) / 2;
+    for (int i = 0; i < evens; ++i) evenAt[i] = row[firstEven + 2 * i];
+    for (int i = 0; i < odds; ++i) oddAt[i] = row[firstOdd + 2 * i];
+  }
+  if (k == 3)
+    convolveSplit3(buffer.data(), splitPitch, half, kernel, bias, strideY, out, outHeight, outWidth);
+  else if (k == 5)
+    convolveSplit5(buffer.data(), splitPitch, half, kernel, bias, strideY, out, outHeight, outWidth);
+  else
+    convolveSplit7(buffer.data(), splitPitch, half, kernel, bias, strideY, out, outHeight, outWidth);
+}
+
 // One channel: copied into a zero border (so no tap needs a bounds test), then convolved.
 void convolvePlane(const float* in, int height, int width, const float* kernel, int kh, int kw, float bias,
                    int strideY, int strideX, int padTop, int padLeft, float* out, int outHeight, int outWidth,
                    std::vector<float>& buffer) {
   const int rows = std::max(height + padTop, (outHeight - 1) * strideY + kh);
   const int pitch = std::max(width + padLeft, (outWidth - 1) * strideX + kw);
+  if (strideX == 2 && kh == kw && (kw == 3 || kw == 5 || kw == 7)) {
+    convolveSplitPlane(in, height, width, kernel, kw, bias, strideY, padTop, padLeft, out, outHeight, outWidth, rows,
+                       pitch, buffer);
+    return;
+  }
   buffer.resize(static_cast<size_t>(rows) * pitch);
   // Only the border is zeroed: the plane's own values overwrite the rest.
   float* b = buffer.data();
