@@ -148,9 +148,9 @@ TEST(DepthwiseConvolution, MatchesOpenCVsOwnLayerOnEveryShapeAndThePoseModelsWho
 
 // The same bits as plain float arithmetic (each tap's product rounded, then added, in the kernel's
 // order) on every shape, whatever the processor: a contracted multiply-add rounds once instead of
-// twice, and where the vectorised loop used it and its scalar end did not (or the AVX-512 build one
-// way and the AVX2 build another), a value depended on its column and on the machine, and so did
-// the landmarks downstream.
+// twice, and where some of the layer's loops used it and others did not (and the AVX-512 and AVX2
+// builds split a row between them differently), a value depended on its column and could depend
+// on the machine, and so could the landmarks downstream.
 TEST(DepthwiseConvolution, GivesPlainFloatArithmeticsBitsOnEveryShape) {
   struct Shape {
     int channels, size, k, stride;
