@@ -12,6 +12,7 @@
 #include <string>
 
 #include "cli.h"
+#include "encoder.h"
 #include "perception/people_tracker.h"
 #include "target/calibration.h"
 #include "target/target_profile.h"
@@ -209,7 +210,7 @@ int cmdTransfer(int argc, char** argv) {
   line += " ! " + caps + (encoded ? ",format=I420" : ",format=RGBA") + " ! queue max-size-buffers=4";
   const std::string sink = " ! filesink name=output location=" + inQuotes(output.writePath());
   if (format == "mp4" || format == "mkv")
-    line += " ! x264enc speed-preset=veryfast ! h264parse ! " + std::string(format == "mp4" ? "mp4mux" : "matroskamux") +
+    line += " ! " + x264Encoder() + " ! h264parse ! " + std::string(format == "mp4" ? "mp4mux" : "matroskamux") +
             " name=mux" + sink;
   else if (format == "webm")
     line += " ! vp8enc deadline=1 cpu-used=8 ! webmmux name=mux" + sink;

@@ -3,6 +3,7 @@
 // whole video -> skeleton stream pipeline in frames/s.
 // Usage: pose_bench   (models: $ACTIONTRANSFER_POSE_MODELS, data: $ACTIONTRANSFER_DATA)
 #include "bench_main.h"
+#include "../encoder.h"
 #include <gst/gst.h>
 
 #include <algorithm>
@@ -190,8 +191,8 @@ int benchMain(int argc, char** argv) {
       {"full", " trajectory=false ! application/x-skeleton ! fakesink"},
       {"full", " ! application/x-skeleton ! fakesink"},
       {"full", " ! skelretarget target-model=default ! smplposegen ! smplrender ! video/x-raw,width=640,height=480 ! "
-               "queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! "
-               "mp4mux ! filesink location=/dev/null"}};
+               "queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! " + x264Encoder() +
+               " ! mp4mux ! filesink location=/dev/null"}};
   for (const auto& [variant, rest] : lines) {
     const std::string launch = source + variant + rest;
     GstElement* p = gst_parse_launch(launch.c_str(), nullptr);

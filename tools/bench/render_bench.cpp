@@ -8,6 +8,7 @@
 //                  before and after a change in the same run (the renderer alone is this build's)
 //   (data: $ACTIONTRANSFER_DATA, model: $ACTIONTRANSFER_MODEL)
 #include "bench_main.h"
+#include "../encoder.h"
 #include "pipeline_timing.h"
 #include <gst/gst.h>
 
@@ -160,10 +161,12 @@ int benchMain(int argc, char** argv) {
   {
     const PipelineTiming alone =
         medianPipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! fakesink");
-    const PipelineTiming whole = medianPipeline(
-        upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! queue max-size-buffers=4 "
-                   "! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast ! h264parse ! mp4mux "
-                   "! filesink location=/dev/null");
+    // The encoder as transfer runs it (x264Encoder: half the cores), and with x264's own count.
+    const std::string toH264 = upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 "
+                               "! queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! ";
+    const std::string muxed = " ! h264parse ! mp4mux ! filesink location=/dev/null";
+    const PipelineTiming whole = medianPipeline(toH264 + x264Encoder() + muxed);
+    const PipelineTiming ownThreads = medianPipeline(toH264 + "x264enc speed-preset=veryfast" + muxed);
     // The encoder alone on the same frames: rendered once into a raw I420 file, read back from
     // the page cache (the file is 1.4 MB a frame).
     const std::string raw = std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/render_bench_" +
@@ -172,16 +175,21 @@ int benchMain(int argc, char** argv) {
                                              "! videoconvert ! video/x-raw,format=I420 ! filesink location=" + raw);
     const PipelineTiming encoder =
         made.error.empty() ? medianPipeline("filesrc location=" + raw + " blocksize=1382400 ! rawvideoparse width=1280 height=720 "
-                                            "format=i420 framerate=30/1 ! x264enc name=probe speed-preset=veryfast ! h264parse "
+                                            "format=i420 framerate=30/1 ! " + x264Encoder() + " name=probe ! h264parse "
                                             "! mp4mux ! filesink location=/dev/null")
                            : made;
     std::remove(raw.c_str());
+    const std::string encoderName = x264Encoder().substr(std::string("x264enc ").size());
     reportTiming("median of 3: smplrender at 30/s, 1280x720 ! fakesink", alone);
-    reportTiming("median of 3: x264 (veryfast) alone on those frames, 720p", encoder);
-    reportTiming("median of 3: BVH -> 1280x720 30/s H.264 (veryfast) mp4", whole);
+    reportTiming(("median of 3: x264 (" + encoderName + ") alone on those frames, 720p").c_str(), encoder);
+    reportTiming(("median of 3: BVH -> 1280x720 30/s H.264 (" + encoderName + ") mp4").c_str(), whole);
+    reportTiming("median of 3: the same with x264's own thread count", ownThreads);
     if (alone.error.empty() && whole.error.empty()) {
       std::printf("  the whole pipeline at %.2f of the renderer alone (%.2f after the first frame)\n", whole.fps() / alone.fps(),
                   whole.steadyFps() / alone.steadyFps());
+      if (ownThreads.error.empty())
+        std::printf("  with x264's own thread count at %.2f of the renderer alone (%.2f after the first frame)\n",
+                    ownThreads.fps() / alone.fps(), ownThreads.steadyFps() / alone.steadyFps());
       if (encoder.error.empty())
         std::printf("  the whole pipeline at %.2f of its slower stage alone (%.2f after the first frame)\n",
                     whole.fps() / std::min(alone.fps(), encoder.fps()), whole.steadyFps() / std::min(alone.steadyFps(), encoder.steadyFps()));

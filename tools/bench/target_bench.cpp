@@ -15,6 +15,7 @@
 //                    figures before and after a change in the same run
 //   (data: $ACTIONTRANSFER_DATA, models: $ACTIONTRANSFER_MODEL, _PRIOR, _POSE_MODELS)
 #include "bench_main.h"
+#include "../encoder.h"
 #include "pipeline_timing.h"
 #include <gst/gst.h>
 
@@ -195,8 +196,8 @@ int benchMain(int argc, char** argv) {
   const std::string walk = "filesrc location=" + data + "/mocap/cmu/131_01.bvh ! motionparse framerate=30/1";
   const std::string tail = " ! skelretarget target=" + dir + " trajectory=fit ! smplposegen target=" + dir +
                            " ! smplrender name=probe target=" + dir;
-  const std::string h264 = " ! queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! x264enc speed-preset=veryfast "
-                           "! h264parse ! mp4mux ! filesink location=/dev/null";
+  const std::string h264 = " ! queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! " + x264Encoder() +
+                           " ! h264parse ! mp4mux ! filesink location=/dev/null";
   std::printf("transfer as the command runs it, median of 3 runs:\n");
   reportTiming("131_01.bvh -> 1080x1920 30/s H.264 (the photo's camera)",
                medianPipeline(walk + tail + " ! video/x-raw,framerate=30/1,width=1080,height=1920" + h264));
