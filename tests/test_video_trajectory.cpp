@@ -773,8 +773,9 @@ TEST(VideoTrajectory, Pose2SimEachCameraOnItsOwnAgainstTheLabKeypoints) {
     // calibrated guard.
     EXPECT_LT(median(soles2), 0.075) << cam;
     // Without calibration the depth along the ray jumps by some 15 cm at one frame of cam02, and
-    // which frame moves with float rounding in the pose network (AVX2 and AVX-512 round apart): the
-    // aligned median measures 5.7-10.1 cm across the cameras, and the guard leaves 3 cm for that.
+    // which frame moves with float rounding in the pose network (OpenCV's layers pick their code by
+    // processor): the aligned median measures 5.7-10.1 cm across the cameras, and the guard leaves
+    // 3 cm for that.
     EXPECT_LT(aligned.median, 0.13) << cam;
   }
 }

@@ -7,7 +7,7 @@
 
 // x264's own thread count (one and a half a core) is for an encoder alone on the machine; in
 // these pipelines the renderer's rasteriser threads, and the pose model's, use every core too,
-// and on two cores the encoder's frame threads cost more in waiting and switching than they win.
+// and on two cores the encoder's frame threads cost more than they win (more CPU, a slower run).
 // It gets half the cores (docs/evaluation.md, "The encoder's threads").
 inline std::string x264Encoder(const std::string& preset = "veryfast") {
   const unsigned threads = std::max(1u, std::thread::hardware_concurrency() / 2);
