@@ -64,10 +64,10 @@ osmesa_dep = dependency('osmesa')
 toml_dep = dependency('tomlplusplus')  # camera calibration files
 exif_dep = dependency('libexif')  # photos' focal lengths
 lib_inc = include_directories('.')
-# The depthwise layer without fused multiply-adds: its vectorised loops and their scalar ends
-# (and the AVX-512, AVX2 and baseline builds of them) then round alike, so a value does not
-# depend on which of them computed it, nor on the processor.
-depthwise_lib = static_library('depthwise', 'perception/depthwise_convolution.cpp',
+# The depthwise and pointwise layers without fused multiply-adds: their vectorised loops and their
+# scalar ends (and the AVX-512, AVX2 and baseline builds of them) then round alike, so a value does
+# not depend on which of them computed it, nor on the processor.
+depthwise_lib = static_library('depthwise', 'perception/depthwise_convolution.cpp', 'perception/pointwise_convolution.cpp',
   include_directories : lib_inc,
   dependencies : [opencv_dep],
   cpp_args : ['-ffp-contract=off'],

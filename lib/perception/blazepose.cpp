@@ -56,7 +56,7 @@ std::vector<Eigen::Vector2d> detectorAnchors() {
 cv::dnn::Net loadModelNet(const std::string& path, const std::string& what) {
   if (!std::ifstream(path).good()) throw InputError(path, 0, what + " not found (scripts/setup converts it into build/tools/models)");
   try {
-    useFastDepthwiseConvolution();
+    useFastConvolutionLayers();
     cv::dnn::Net net = cv::dnn::readNetFromTensorflow(path);
     if (net.empty()) throw InputError(path, 0, "not a TensorFlow graph cv::dnn can read");
     net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);

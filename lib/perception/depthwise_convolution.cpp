@@ -1,5 +1,7 @@
 #include "perception/depthwise_convolution.h"
 
+#include "perception/pointwise_convolution.h"
+
 #include <algorithm>
 #include <mutex>
 #include <string>
@@ -207,11 +209,16 @@ class DepthwiseLayer : public cv::dnn::Layer {
     return mode.empty() || mode == "SAME" || mode == "VALID";
   }
 
-  // The activation that follows (ReLU, ReLU6) is applied to each plane as it is made, as OpenCV's
-  // convolution does, instead of as a pass of its own.
+  // The activations that follow (ReLU, ReLU6; MobileNetV3's hard sigmoid in RVM is three: add 3,
+  // ReLU6, divide by 6) are applied to each plane as it is made, in their order, as OpenCV's
+  // convolution does, instead of as passes of their own. OpenCV offers them one at a time.
   bool setActivation(const cv::Ptr<cv::dnn::ActivationLayer>& layer) override {
-    activation_ = layer;
-    return !layer.empty();
+    if (layer.empty()) {
+      activations_.clear();
+      return false;
+    }
+    activations_.push_back(layer);
+    return true;
   }
 
   bool getMemoryShapes(const std::vector<cv::dnn::MatShape>& inputs, int, std::vector<cv::dnn::MatShape>& outputs,
@@ -241,11 +248,11 @@ class DepthwiseLayer : public cv::dnn::Layer {
     cv::Mat& out = outputs[0];
     int top, left, bottom, right;
     pads(in.size[2], in.size[3], top, left, bottom, right);
-    run(in, blobs[0], bias_, strideY_, strideX_, top, left, out, activation_.get());
+    run(in, blobs[0], bias_, strideY_, strideX_, top, left, out, activations_);
   }
 
   static void run(const cv::Mat& in, const cv::Mat& weights, const cv::Mat& bias, int strideY, int strideX, int top,
-                  int left, cv::Mat& out, const cv::dnn::ActivationLayer* activation = nullptr) {
+                  int left, cv::Mat& out, const std::vector<cv::Ptr<cv::dnn::ActivationLayer>>& activations = {}) {
     const int channels = in.size[1], height = in.size[2], width = in.size[3], filters = out.size[1];
     const int multiplier = filters / channels;
     const int outHeight = out.size[2], outWidth = out.size[3], kh = weights.size[2], kw = weights.size[3];
@@ -260,10 +267,9 @@ class DepthwiseLayer : public cv::dnn::Layer {
         convolvePlane(src + (static_cast<size_t>(n) * channels + c / multiplier) * plane, height, width,
                       w + static_cast<size_t>(c) * kh * kw, kh, kw, bias.empty() ? 0.f : bias.at<float>(c), strideY,
                       strideX, top, left, dst + i * outPlane, outHeight, outWidth, buffer);
-        if (activation) {
-          float* p = dst + i * outPlane;
+        float* p = dst + i * outPlane;
+        for (const auto& activation : activations)
           activation->forwardSlice(p, p, static_cast<int>(outPlane), outPlane, c, c + 1);
-        }
       }
     });
   }
@@ -284,17 +290,18 @@ class DepthwiseLayer : public cv::dnn::Layer {
   int kh_, kw_, strideY_, strideX_, padTop_, padLeft_, padBottom_, padRight_;
   std::string padMode_;
   cv::Mat bias_;
-  cv::Ptr<cv::dnn::ActivationLayer> activation_;
+  std::vector<cv::Ptr<cv::dnn::ActivationLayer>> activations_;
 };
 
 cv::Ptr<cv::dnn::Layer> createConvolution(cv::dnn::LayerParams& p) {
   if (DepthwiseLayer::takes(p)) return cv::makePtr<DepthwiseLayer>(p);
+  if (cv::Ptr<cv::dnn::Layer> pointwise = pointwiseLayerFor(p)) return pointwise;
   return cv::dnn::ConvolutionLayer::create(p);
 }
 
 }  // namespace
 
-void useFastDepthwiseConvolution() {
+void useFastConvolutionLayers() {
   static std::once_flag once;
   std::call_once(once, [] { cv::dnn::LayerFactory::registerLayer("Convolution", createConvolution); });
 }

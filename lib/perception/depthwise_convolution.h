@@ -10,8 +10,9 @@
 
 namespace at {
 
-// Installs the layer for every net read afterwards, once per process; safe to call again.
-void useFastDepthwiseConvolution();
+// Installs this layer and the pointwise one (perception/pointwise_convolution.h) for every net
+// read afterwards, once per process; safe to call again.
+void useFastConvolutionLayers();
 
 // The convolution itself, for tests: `input` NCHW (CV_32F), `weights` F x 1 x kh x kw (F a
 // multiple of the channels; filter f reads channel f / (F / C)), `bias` F values or empty,

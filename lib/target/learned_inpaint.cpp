@@ -57,7 +57,7 @@ LearnedInpainter::LearnedInpainter(const std::string& path) {
     throw InputError(path, 0, "inpainting network not found (scripts/setup fetches MI-GAN and the build converts it)");
   static std::once_flag once;
   std::call_once(once, [] { cv::dnn::LayerFactory::registerLayer("AtAddMap", AddMapLayer::create); });
-  useFastDepthwiseConvolution();  // its 3x3 depthwise layers, as BlazePose's
+  useFastConvolutionLayers();  // its 3x3 depthwise layers, as BlazePose's
   try {
     net_ = cv::dnn::readNetFromONNX(path);
   } catch (const cv::Exception& e) {

@@ -147,7 +147,7 @@ int benchMain(int argc, char** argv) {
       theirs.setInput(blob);
       theirs.forward(out, theirs.getUnconnectedOutLayersNames());
     });
-    at::useFastDepthwiseConvolution();
+    at::useFastConvolutionLayers();
     cv::dnn::Net ours = cv::dnn::readNetFromTensorflow(dir + "/blazepose-detector.pb");
     time("detector net, ours (lib/perception)", [&] {
       ours.setInput(blob);

@@ -1,10 +1,12 @@
-// The depthwise convolution layer installed in cv::dnn (lib/perception/depthwise_convolution)
-// against OpenCV's own: single layers of every kernel, stride and padding the importers make, a
-// fused ReLU6, a depth multiplier, the convolutions it leaves to OpenCV, and the BlazePose detector and landmark
-// models whole. OpenCV's results are taken first: once installed, the layer serves every net the
-// process reads afterwards.
+// The depthwise and pointwise convolution layers installed in cv::dnn
+// (lib/perception/depthwise_convolution, pointwise_convolution) against OpenCV's own: single layers
+// of every kernel, stride and padding the importers make, fused activations (one, and the three of a
+// hard sigmoid), a depth multiplier, grouped 1x1 kernels, the convolutions they leave to OpenCV, and
+// the BlazePose detector and landmark models whole. OpenCV's results are taken first: once
+// installed, the layers serve every net the process reads afterwards.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -12,6 +14,7 @@
 
 #include "perception/blazepose.h"
 #include "perception/depthwise_convolution.h"
+#include "perception/pointwise_convolution.h"
 #include "test_data.h"
 #include "test_model.h"
 
@@ -24,6 +27,7 @@ struct Case {
   cv::dnn::LayerParams params;
   int channels, height, width;
   bool relu6 = false;
+  bool hardSigmoid = false;  // MobileNetV3's (RVM's): add 3, ReLU6, divide by 6, three layers fused
 };
 
 cv::dnn::LayerParams convolution(int outputs, int inputsPerFilter, int k, int stride, const std::string& padding,
@@ -64,9 +68,25 @@ std::vector<Case> cases() {
   c.push_back(relu);
   // A depth multiplier: each of 12 channels feeds two filters in a row.
   c.push_back({"k5, two filters a channel", convolution(24, 1, 5, 2, "2", true), 12, 15, 15});
-  // Not depthwise: OpenCV's own computes them (8 filters of all 3 channels; a 1x1 kernel).
+  Case hard{"k5 with a hard sigmoid after it", convolution(16, 1, 5, 2, "SAME", true), 16, 20, 20};
+  hard.hardSigmoid = true;
+  c.push_back(hard);
+  // Not depthwise nor 1x1: OpenCV's own computes it (8 filters of all 3 channels).
   c.push_back({"a full 3x3 convolution", convolution(8, 3, 3, 1, "1", true), 3, 16, 16});
+  // 1x1: the pointwise layer. Planes of 32 pixels a run and ends of 16, 8, 4 and single pixels;
+  // filters 8 at a time and the rest one by one; groups (a 1x1 depthwise kernel is 12 groups of one).
+  c.push_back({"1x1, 24 of 8 channels, 33x33", convolution(24, 8, 1, 1, "SAME", true), 8, 33, 33});
+  c.push_back({"1x1, 13 of 40 channels, 5x5, no bias", convolution(13, 40, 1, 1, "VALID", false), 40, 5, 5});
+  c.push_back({"1x1, 192 of 96 channels, 1x1", convolution(192, 96, 1, 1, "0", true), 96, 1, 1});
+  c.push_back({"1x1, two groups of 8 filters of 4 channels", convolution(16, 4, 1, 1, "SAME", true), 8, 7, 9});
   c.push_back({"a 1x1 depthwise kernel", convolution(12, 1, 1, 1, "SAME", true), 12, 9, 9});
+  Case relu1{"1x1 with ReLU6 after it", convolution(32, 16, 1, 1, "SAME", true), 16, 19, 19, true};
+  c.push_back(relu1);
+  Case hard1{"1x1 with a hard sigmoid after it", convolution(40, 24, 1, 1, "SAME", true), 24, 1, 1};
+  hard1.hardSigmoid = true;
+  c.push_back(hard1);
+  // Strided: OpenCV's own.
+  c.push_back({"1x1 at stride 2", convolution(16, 8, 1, 2, "SAME", true), 8, 12, 12});
   return c;
 }
 
@@ -79,6 +99,16 @@ cv::Mat run(const Case& c, const cv::Mat& input) {
     r.set("min_value", 0.f);
     r.set("max_value", 6.f);
     net.addLayerToPrev("relu6", "ReLU6", r);
+  }
+  if (c.hardSigmoid) {
+    cv::dnn::LayerParams add, relu6, divide;
+    add.set("shift", 3.f);
+    relu6.set("min_value", 0.f);
+    relu6.set("max_value", 6.f);
+    divide.set("scale", 1.f / 6);
+    net.addLayerToPrev("add", "Power", add);
+    net.addLayerToPrev("relu6", "ReLU6", relu6);
+    net.addLayerToPrev("divide", "Power", divide);
   }
   net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   net.setInput(input);
@@ -109,7 +139,7 @@ void expectClose(const cv::Mat& a, const cv::Mat& b, const std::string& what, do
 
 }  // namespace
 
-TEST(DepthwiseConvolution, MatchesOpenCVsOwnLayerOnEveryShapeAndThePoseModelsWhole) {
+TEST(ConvolutionLayers, MatchOpenCVsOwnOnEveryShapeAndThePoseModelsWhole) {
   const std::vector<Case> all = cases();
   std::vector<cv::Mat> inputs, theirs;
   for (const Case& c : all) {
@@ -127,23 +157,34 @@ TEST(DepthwiseConvolution, MatchesOpenCVsOwnLayerOnEveryShapeAndThePoseModelsWho
     landmarks = runModel(testPoseModelDir() + "/blazepose-lite.pb", 256);
   }
 
-  useFastDepthwiseConvolution();
+  useFastConvolutionLayers();
   for (size_t i = 0; i < all.size(); ++i) expectClose(theirs[i], run(all[i], inputs[i]), all[i].what);
-  // The layer really is ours where it should be: the functions agree with the layer.
+  // The layers really are ours where they should be: the functions agree with the layers.
   const Case& k5 = all[3 * 3 * 2 + 1];  // k5, stride 1, SAME, 28 wide
   ASSERT_EQ(k5.params.get<int>("kernel_size"), 5);
   cv::Mat bias = k5.params.blobs[1];
   expectClose(theirs[3 * 3 * 2 + 1],
               depthwiseConvolution(inputs[3 * 3 * 2 + 1], k5.params.blobs[0], bias, 1, 1, 2, 2, 28, 31), "the function");
+  const auto pointwise = std::find_if(all.begin(), all.end(), [](const Case& c) { return c.what == "1x1, 24 of 8 channels, 33x33"; });
+  ASSERT_NE(pointwise, all.end());
+  const size_t i1x1 = pointwise - all.begin();
+  const cv::Mat ours = run(*pointwise, inputs[i1x1]);
+  EXPECT_EQ(cv::norm(ours, pointwiseConvolution(inputs[i1x1], pointwise->params.blobs[0], pointwise->params.blobs[1]),
+                     cv::NORM_INF), 0)
+      << "the net's 1x1 layer is not the pointwise one";
+  EXPECT_GT(cv::norm(ours, theirs[i1x1], cv::NORM_INF), 0) << "OpenCV's layer sums in another order; the same bits mean the same layer";
 
   if (!models) GTEST_SKIP() << "no converted pose models in " << testPoseModelDir() << " (scripts/setup fetches them)";
   const std::vector<cv::Mat> detector2 = runModel(testPoseModelDir() + "/blazepose-detector.pb", 224);
   const std::vector<cv::Mat> landmarks2 = runModel(testPoseModelDir() + "/blazepose-lite.pb", 256);
   ASSERT_EQ(detector.size(), detector2.size());
   ASSERT_EQ(landmarks.size(), landmarks2.size());
-  for (size_t i = 0; i < detector.size(); ++i) expectClose(detector[i], detector2[i], "detector output " + std::to_string(i), 2e-3);
+  // Two kinds of layer that sum in another order than OpenCV's, eighty of them in a row: within a
+  // hundredth of each output's range (measured on this machine: the lite model's landmarks 0.0013
+  // pixel apart, its mask 0.0044 at most; a wrong layer moves them by tenths and more).
+  for (size_t i = 0; i < detector.size(); ++i) expectClose(detector[i], detector2[i], "detector output " + std::to_string(i), 1e-2);
   for (size_t i = 0; i < landmarks.size(); ++i)
-    expectClose(landmarks[i], landmarks2[i], "lite landmark output " + std::to_string(i), 2e-3);
+    expectClose(landmarks[i], landmarks2[i], "lite landmark output " + std::to_string(i), 1e-2);
 }
 
 // The same bits as plain float arithmetic (each tap's product rounded, then added, in the kernel's
@@ -182,5 +223,39 @@ TEST(DepthwiseConvolution, GivesPlainFloatArithmeticsBitsOnEveryShape) {
           if (got.ptr<float>(0, c)[y * out + x] != want) ++differ;
         }
     EXPECT_EQ(differ, 0) << what << ": of " << s.channels * out * out << " values";
+  }
+}
+
+// The pointwise layer the same way: each value the bias plus the products in the order of the
+// input channels, each rounded, on every shape (runs of 32 pixels and the narrower ends, filters 8
+// at a time and one by one, groups), whatever the processor.
+TEST(PointwiseConvolution, GivesPlainFloatArithmeticsBitsOnEveryShape) {
+  struct Shape {
+    int filters, channels, groups, height, width;
+  };
+  for (const Shape& s : {Shape{24, 8, 1, 33, 33}, Shape{13, 40, 1, 5, 5}, Shape{192, 96, 1, 1, 1},
+                         Shape{16, 8, 2, 7, 9}, Shape{12, 12, 12, 9, 9}, Shape{40, 576, 1, 8, 8}}) {
+    const std::string what = std::to_string(s.filters) + " of " + std::to_string(s.channels) + " channels, " +
+                             std::to_string(s.groups) + " groups, " + std::to_string(s.height) + "x" + std::to_string(s.width);
+    const int perFilter = s.channels / s.groups, perGroup = s.filters / s.groups, plane = s.height * s.width;
+    const int inShape[] = {1, s.channels, s.height, s.width}, wShape[] = {s.filters, perFilter, 1, 1};
+    cv::Mat input(4, inShape, CV_32F), weights(4, wShape, CV_32F), bias(1, s.filters, CV_32F);
+    cv::randu(input, -1, 1);
+    cv::randu(weights, -1, 1);
+    cv::randu(bias, -1, 1);
+    const cv::Mat got = pointwiseConvolution(input, weights, bias);
+    ASSERT_EQ(got.size[1], s.filters) << what;
+    int differ = 0;
+    for (int f = 0; f < s.filters; ++f)
+      for (int p = 0; p < plane; ++p) {
+        volatile float sum = bias.at<float>(f);  // volatile: each step rounded to float, never fused
+        for (int i = 0; i < perFilter; ++i) {
+          volatile float product = weights.ptr<float>(f)[i] * input.ptr<float>(0, f / perGroup * perFilter + i)[p];
+          sum = sum + product;
+        }
+        const float want = sum;
+        if (got.ptr<float>(0, f)[p] != want) ++differ;
+      }
+    EXPECT_EQ(differ, 0) << what << ": of " << s.filters * plane << " values";
   }
 }

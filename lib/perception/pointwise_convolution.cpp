@@ -1,0 +1,221 @@
+#include "perception/pointwise_convolution.h"
+
+#include <algorithm>
+#include <cstring>
+#include <string>
+#include <vector>
+
+// OpenCV's layer header names parameters its empty default bodies do not use.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#include <opencv2/dnn/all_layers.hpp>
+#pragma GCC diagnostic pop
+
+namespace at {
+
+namespace {
+
+// CO output channels by PB pixels of one plane: the sums stay in registers while the input
+// channels go by (each adds one row of PB values, loaded once for all CO channels). `in` and
+// `out` step by `plane` floats a channel; `w` holds CO rows of `inputs` weights.
+template <int CO, int PB>
+inline __attribute__((always_inline)) void pointwiseBlock(const float* in, size_t plane, int inputs, const float* w,
+                                                          const float* bias, float* out) {
+  float acc[CO][PB];
+  for (int c = 0; c < CO; ++c)
+    for (int j = 0; j < PB; ++j) acc[c][j] = bias[c];
+  for (int i = 0; i < inputs; ++i) {
+    const float* x = in + i * plane;
+    for (int c = 0; c < CO; ++c) {
+      const float weight = w[c * inputs + i];
+      for (int j = 0; j < PB; ++j) acc[c][j] += weight * x[j];
+    }
+  }
+  for (int c = 0; c < CO; ++c) std::memcpy(out + c * plane, acc[c], sizeof acc[c]);
+}
+
+using BlockFunction = void (*)(const float*, size_t, int, const float*, const float*, float*);
+
+// On x86-64 each block is compiled for AVX-512, AVX2 and the baseline, and the loader picks one
+// for the processor (AVX-512 holds the 8 x 32 sums in 16 registers). Without fused multiply-adds
+// (this file's -ffp-contract=off) all of them, and the narrow blocks of a plane's end, round alike.
+#if defined(__x86_64__) && defined(__GNUC__)
+#define AT_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define AT_CLONES
+#endif
+#define AT_POINTWISE_BLOCK(CO, PB)                                                                         \
+  AT_CLONES void pointwiseBlock##CO##x##PB(const float* in, size_t plane, int inputs, const float* w,     \
+                                           const float* bias, float* out) {                               \
+    pointwiseBlock<CO, PB>(in, plane, inputs, w, bias, out);                                               \
+  }
+AT_POINTWISE_BLOCK(8, 32)
+AT_POINTWISE_BLOCK(8, 16)
+AT_POINTWISE_BLOCK(8, 8)
+AT_POINTWISE_BLOCK(8, 4)
+AT_POINTWISE_BLOCK(1, 32)
+AT_POINTWISE_BLOCK(1, 16)
+AT_POINTWISE_BLOCK(1, 8)
+AT_POINTWISE_BLOCK(1, 4)
+#undef AT_POINTWISE_BLOCK
+void pointwiseBlock8x1(const float* in, size_t plane, int inputs, const float* w, const float* bias, float* out) {
+  pointwiseBlock<8, 1>(in, plane, inputs, w, bias, out);
+}
+void pointwiseBlock1x1(const float* in, size_t plane, int inputs, const float* w, const float* bias, float* out) {
+  pointwiseBlock<1, 1>(in, plane, inputs, w, bias, out);
+}
+
+constexpr int kPixelWidths[] = {32, 16, 8, 4, 1};
+
+BlockFunction blockFor(int channels, int pixels) {
+  const BlockFunction eight[] = {pointwiseBlock8x32, pointwiseBlock8x16, pointwiseBlock8x8, pointwiseBlock8x4,
+                                 pointwiseBlock8x1};
+  const BlockFunction one[] = {pointwiseBlock1x32, pointwiseBlock1x16, pointwiseBlock1x8, pointwiseBlock1x4,
+                               pointwiseBlock1x1};
+  const int k = static_cast<int>(std::find(std::begin(kPixelWidths), std::end(kPixelWidths), pixels) - kPixelWidths);
+  return channels == 8 ? eight[k] : one[k];
+}
+
+struct Span {
+  int start, width;
+};
+
+// out (N x F x plane) = weights (F x inputs a group) * in (N x C x plane) + bias, then the
+// activation, in tiles of a block of output channels by a run of pixels, spread over OpenCV's
+// threads.
+void pointwise(const cv::Mat& in, const cv::Mat& weights, const std::vector<float>& bias, cv::Mat& out,
+               const std::vector<cv::Ptr<cv::dnn::ActivationLayer>>& activations) {
+  const int batch = in.size[0], channels = in.size[1], filters = weights.size[0], inputs = weights.size[1];
+  const int groups = channels / inputs, perGroup = filters / groups;
+  const size_t plane = static_cast<size_t>(in.size[2]) * in.size[3];
+  // A plane in runs of 32 pixels, its end in narrower ones; a group's filters in blocks of 8, its
+  // last few one at a time.
+  std::vector<Span> runs, blocks;
+  for (size_t p = 0; p < plane;) {
+    const int width = *std::find_if(std::begin(kPixelWidths), std::end(kPixelWidths),
+                                    [&](int w) { return p + w <= plane; });
+    runs.push_back({static_cast<int>(p), width});
+    p += width;
+  }
+  for (int g = 0; g < groups; ++g)
+    for (int f = 0; f < perGroup;) {
+      const int width = f + 8 <= perGroup ? 8 : 1;
+      blocks.push_back({g * perGroup + f, width});
+      f += width;
+    }
+  const float* src = in.ptr<float>();
+  const float* w = weights.ptr<float>();
+  float* dst = out.ptr<float>();
+  const int perImage = static_cast<int>(runs.size() * blocks.size());
+  cv::parallel_for_(cv::Range(0, batch * perImage), [&](const cv::Range& r) {
+    for (int t = r.start; t < r.end; ++t) {
+      const int n = t / perImage, run = t % perImage / static_cast<int>(blocks.size()),
+                block = t % static_cast<int>(blocks.size());
+      const Span pixels = runs[run], outputs = blocks[block];
+      const int group = outputs.start / perGroup;
+      float* o = dst + (static_cast<size_t>(n) * filters + outputs.start) * plane + pixels.start;
+      blockFor(outputs.width, pixels.width)(src + (static_cast<size_t>(n) * channels + group * inputs) * plane +
+                                                pixels.start,
+                                            plane, inputs, w + static_cast<size_t>(outputs.start) * inputs,
+                                            bias.data() + outputs.start, o);
+      for (const auto& activation : activations)
+        activation->forwardSlice(o, o, pixels.width, plane, outputs.start, outputs.start + outputs.width);
+    }
+  });
+}
+
+int intParam(const cv::dnn::LayerParams& p, const char* name, int value) { return p.has(name) ? p.get<int>(name) : value; }
+
+class PointwiseLayer : public cv::dnn::Layer {
+ public:
+  explicit PointwiseLayer(const cv::dnn::LayerParams& p) : Layer(p) {
+    setParamsFrom(p);
+    type = "PointwiseConvolution";  // not "Convolution": OpenCV fuses into those as its own class
+    bias_.assign(blobs[0].size[0], 0.f);
+    if (blobs.size() > 1) {
+      const cv::Mat b = blobs[1].reshape(1, 1);
+      CV_Assert(static_cast<int>(b.total()) == blobs[0].size[0] && b.type() == CV_32F);
+      std::copy(b.ptr<float>(), b.ptr<float>() + b.total(), bias_.begin());
+    }
+  }
+
+  // Whether `p` is a layer this one computes: a 1x1 kernel at stride 1 without padding, with the
+  // TensorFlow importer's parameters (one number each; the ONNX importer's are lists, and a
+  // network read from ONNX keeps OpenCV's own layer).
+  static bool takes(const cv::dnn::LayerParams& p) {
+    if (p.blobs.empty() || p.blobs[0].dims != 4 || p.blobs[0].type() != CV_32F || !p.blobs[0].isContinuous())
+      return false;
+    for (const char* name : {"stride", "pad", "dilation"})
+      if (p.has(name) && p.get(name).size() != 1) return false;
+    const cv::Mat& w = p.blobs[0];
+    if (w.size[2] != 1 || w.size[3] != 1 || w.size[0] != p.get<int>("num_output", 0)) return false;
+    for (const char* name : {"stride", "stride_h", "stride_w"})
+      if (intParam(p, name, 1) != 1) return false;
+    for (const char* name : {"pad", "pad_h", "pad_w", "pad_t", "pad_l", "pad_b", "pad_r"})
+      if (intParam(p, name, 0) != 0) return false;
+    const std::string mode = p.get<std::string>("pad_mode", "");
+    return mode.empty() || mode == "SAME" || mode == "VALID";
+  }
+
+  // The activations that follow (ReLU, ReLU6; MobileNetV3's hard sigmoid in RVM is three: add 3,
+  // ReLU6, divide by 6) are applied to each tile as it is made, in their order, as OpenCV's
+  // convolution does, instead of as passes of their own. OpenCV offers them one at a time.
+  bool setActivation(const cv::Ptr<cv::dnn::ActivationLayer>& layer) override {
+    if (layer.empty()) {
+      activations_.clear();
+      return false;
+    }
+    activations_.push_back(layer);
+    return true;
+  }
+
+  bool getMemoryShapes(const std::vector<cv::dnn::MatShape>& inputs, int, std::vector<cv::dnn::MatShape>& outputs,
+                       std::vector<cv::dnn::MatShape>&) const override {
+    CV_Assert(inputs.size() == 1 && inputs[0].size() == 4);
+    const int filters = blobs[0].size[0], perFilter = blobs[0].size[1];
+    CV_Assert(inputs[0][1] > 0 && inputs[0][1] % perFilter == 0 && filters % (inputs[0][1] / perFilter) == 0);
+    outputs.assign(1, cv::dnn::MatShape{inputs[0][0], filters, inputs[0][2], inputs[0][3]});
+    return false;
+  }
+
+  void forward(cv::InputArrayOfArrays inputsArr, cv::OutputArrayOfArrays outputsArr,
+               cv::OutputArrayOfArrays internalsArr) override {
+    if (inputsArr.depth() == CV_16S) {  // half precision: OpenCV converts and calls us in float
+      forward_fallback(inputsArr, outputsArr, internalsArr);
+      return;
+    }
+    std::vector<cv::Mat> inputs, outputs;
+    inputsArr.getMatVector(inputs);
+    outputsArr.getMatVector(outputs);
+    pointwise(inputs[0], blobs[0], bias_, outputs[0], activations_);
+  }
+
+ private:
+  std::vector<float> bias_;
+  std::vector<cv::Ptr<cv::dnn::ActivationLayer>> activations_;
+};
+
+}  // namespace
+
+cv::Ptr<cv::dnn::Layer> pointwiseLayerFor(cv::dnn::LayerParams& p) {
+  if (!PointwiseLayer::takes(p)) return {};
+  return cv::makePtr<PointwiseLayer>(p);
+}
+
+cv::Mat pointwiseConvolution(const cv::Mat& input, const cv::Mat& weights, const cv::Mat& bias) {
+  CV_Assert(input.dims == 4 && input.type() == CV_32F && input.isContinuous() && weights.dims == 4 &&
+            weights.type() == CV_32F && weights.isContinuous() && weights.size[2] == 1 && weights.size[3] == 1 &&
+            input.size[1] % weights.size[1] == 0 && weights.size[0] % (input.size[1] / weights.size[1]) == 0);
+  std::vector<float> b(weights.size[0], 0.f);
+  if (!bias.empty()) {
+    const cv::Mat row = bias.reshape(1, 1);
+    CV_Assert(static_cast<int>(row.total()) == weights.size[0] && row.type() == CV_32F);
+    std::copy(row.ptr<float>(), row.ptr<float>() + row.total(), b.begin());
+  }
+  const int shape[] = {input.size[0], weights.size[0], input.size[2], input.size[3]};
+  cv::Mat out(4, shape, CV_32F);
+  pointwise(input, weights, b, out, {});
+  return out;
+}
+
+}  // namespace at
