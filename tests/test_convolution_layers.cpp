@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/dnn.hpp>
@@ -228,7 +229,8 @@ TEST(DepthwiseConvolution, GivesPlainFloatArithmeticsBitsOnEveryShape) {
 
 // The pointwise layer the same way: each value the bias plus the products in the order of the
 // input channels, each rounded, on every shape (runs of 32 pixels and the narrower ends, filters 8
-// at a time and one by one, groups), whatever the processor.
+// at a time and one by one, groups), with each of its code paths that this processor runs
+// (AVX-512, AVX2, SSE: the same bits on any machine).
 TEST(PointwiseConvolution, GivesPlainFloatArithmeticsBitsOnEveryShape) {
   struct Shape {
     int filters, channels, groups, height, width;
@@ -243,19 +245,26 @@ TEST(PointwiseConvolution, GivesPlainFloatArithmeticsBitsOnEveryShape) {
     cv::randu(input, -1, 1);
     cv::randu(weights, -1, 1);
     cv::randu(bias, -1, 1);
-    const cv::Mat got = pointwiseConvolution(input, weights, bias);
-    ASSERT_EQ(got.size[1], s.filters) << what;
-    int differ = 0;
-    for (int f = 0; f < s.filters; ++f)
-      for (int p = 0; p < plane; ++p) {
-        volatile float sum = bias.at<float>(f);  // volatile: each step rounded to float, never fused
-        for (int i = 0; i < perFilter; ++i) {
-          volatile float product = weights.ptr<float>(f)[i] * input.ptr<float>(0, f / perGroup * perFilter + i)[p];
-          sum = sum + product;
+    const std::pair<PointwiseCode, const char*> codes[] = {{PointwiseCode::Best, "the best"},
+                                                           {PointwiseCode::Avx512, "AVX-512"},
+                                                           {PointwiseCode::Avx2, "AVX2"},
+                                                           {PointwiseCode::Baseline, "SSE"}};
+    for (const auto& [code, name] : codes) {
+      const cv::Mat got = pointwiseConvolution(input, weights, bias, code);
+      if (got.empty() && code != PointwiseCode::Best && code != PointwiseCode::Baseline) continue;  // not this processor's
+      ASSERT_EQ(got.size[1], s.filters) << what << ", " << name;
+      int differ = 0;
+      for (int f = 0; f < s.filters; ++f)
+        for (int p = 0; p < plane; ++p) {
+          volatile float sum = bias.at<float>(f);  // volatile: each step rounded to float, never fused
+          for (int i = 0; i < perFilter; ++i) {
+            volatile float product = weights.ptr<float>(f)[i] * input.ptr<float>(0, f / perGroup * perFilter + i)[p];
+            sum = sum + product;
+          }
+          const float want = sum;
+          if (got.ptr<float>(0, f)[p] != want) ++differ;
         }
-        const float want = sum;
-        if (got.ptr<float>(0, f)[p] != want) ++differ;
-      }
-    EXPECT_EQ(differ, 0) << what << ": of " << s.filters * plane << " values";
+      EXPECT_EQ(differ, 0) << what << ", " << name << ": of " << s.filters * plane << " values";
+    }
   }
 }

@@ -15,65 +15,114 @@ namespace at {
 
 namespace {
 
-// CO output channels by PB pixels of one plane: the sums stay in registers while the input
-// channels go by (each adds one row of PB values, loaded once for all CO channels). `in` and
+// Vectors of floats (GCC's vector extensions): each lane is computed as plain float arithmetic
+// would, whatever the width, so every width below gives the same bits.
+typedef float Floats16 __attribute__((vector_size(64)));
+typedef float Floats8 __attribute__((vector_size(32)));
+typedef float Floats4 __attribute__((vector_size(16)));
+
+template <typename V>
+inline __attribute__((always_inline)) void load(V& v, const float* p) {
+  std::memcpy(&v, p, sizeof v);
+}
+
+// CO output channels by NV vectors of pixels of one plane: the sums stay in registers while the
+// input channels go by (each adds one row of pixels, loaded once for all CO channels). `in` and
 // `out` step by `plane` floats a channel; `w` holds CO rows of `inputs` weights.
-template <int CO, int PB>
+template <int CO, int NV, typename V>
 inline __attribute__((always_inline)) void pointwiseBlock(const float* in, size_t plane, int inputs, const float* w,
                                                           const float* bias, float* out) {
-  float acc[CO][PB];
+  constexpr int lanes = sizeof(V) / sizeof(float);
+  V acc[CO][NV];
   for (int c = 0; c < CO; ++c)
-    for (int j = 0; j < PB; ++j) acc[c][j] = bias[c];
+    for (int k = 0; k < NV; ++k)
+      for (int l = 0; l < lanes; ++l) acc[c][k][l] = bias[c];
   for (int i = 0; i < inputs; ++i) {
     const float* x = in + i * plane;
+    V row[NV];
+    for (int k = 0; k < NV; ++k) load(row[k], x + k * lanes);
     for (int c = 0; c < CO; ++c) {
       const float weight = w[c * inputs + i];
-      for (int j = 0; j < PB; ++j) acc[c][j] += weight * x[j];
+      for (int k = 0; k < NV; ++k) acc[c][k] += weight * row[k];
     }
   }
-  for (int c = 0; c < CO; ++c) std::memcpy(out + c * plane, acc[c], sizeof acc[c]);
+  for (int c = 0; c < CO; ++c)
+    for (int k = 0; k < NV; ++k) std::memcpy(out + c * plane + k * lanes, &acc[c][k], sizeof(V));
+}
+
+// The last pixels of a plane (fewer than 4), one at a time.
+template <int CO>
+void pointwiseSingle(const float* in, size_t plane, int inputs, const float* w, const float* bias, float* out) {
+  float acc[CO];
+  for (int c = 0; c < CO; ++c) acc[c] = bias[c];
+  for (int i = 0; i < inputs; ++i)
+    for (int c = 0; c < CO; ++c) acc[c] += w[c * inputs + i] * in[i * plane];
+  for (int c = 0; c < CO; ++c) out[c * plane] = acc[c];
+}
+
+// A tile of CO channels by PB pixels in strips of S pixels, each strip NV vectors of V.
+template <int CO, int PB, int NV, typename V>
+inline __attribute__((always_inline)) void pointwiseTile(const float* in, size_t plane, int inputs, const float* w,
+                                                         const float* bias, float* out) {
+  constexpr int strip = NV * static_cast<int>(sizeof(V) / sizeof(float));
+  static_assert(PB % strip == 0, "a tile is whole strips");
+  for (int p = 0; p < PB; p += strip) pointwiseBlock<CO, NV, V>(in + p, plane, inputs, w, bias, out + p);
 }
 
 using BlockFunction = void (*)(const float*, size_t, int, const float*, const float*, float*);
-
-// On x86-64 each block is compiled for AVX-512, AVX2 and the baseline, and the loader picks one
-// for the processor (AVX-512 holds the 8 x 32 sums in 16 registers). Without fused multiply-adds
-// (this file's -ffp-contract=off) all of them, and the narrow blocks of a plane's end, round alike.
-#if defined(__x86_64__) && defined(__GNUC__)
-#define AT_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define AT_CLONES
-#endif
-#define AT_POINTWISE_BLOCK(CO, PB)                                                                         \
-  AT_CLONES void pointwiseBlock##CO##x##PB(const float* in, size_t plane, int inputs, const float* w,     \
-                                           const float* bias, float* out) {                               \
-    pointwiseBlock<CO, PB>(in, plane, inputs, w, bias, out);                                               \
-  }
-AT_POINTWISE_BLOCK(8, 32)
-AT_POINTWISE_BLOCK(8, 16)
-AT_POINTWISE_BLOCK(8, 8)
-AT_POINTWISE_BLOCK(8, 4)
-AT_POINTWISE_BLOCK(1, 32)
-AT_POINTWISE_BLOCK(1, 16)
-AT_POINTWISE_BLOCK(1, 8)
-AT_POINTWISE_BLOCK(1, 4)
-#undef AT_POINTWISE_BLOCK
-void pointwiseBlock8x1(const float* in, size_t plane, int inputs, const float* w, const float* bias, float* out) {
-  pointwiseBlock<8, 1>(in, plane, inputs, w, bias, out);
-}
-void pointwiseBlock1x1(const float* in, size_t plane, int inputs, const float* w, const float* bias, float* out) {
-  pointwiseBlock<1, 1>(in, plane, inputs, w, bias, out);
-}
-
 constexpr int kPixelWidths[] = {32, 16, 8, 4, 1};
 
-BlockFunction blockFor(int channels, int pixels) {
-  const BlockFunction eight[] = {pointwiseBlock8x32, pointwiseBlock8x16, pointwiseBlock8x8, pointwiseBlock8x4,
-                                 pointwiseBlock8x1};
-  const BlockFunction one[] = {pointwiseBlock1x32, pointwiseBlock1x16, pointwiseBlock1x8, pointwiseBlock1x4,
-                               pointwiseBlock1x1};
+// Each processor's tiles, 8 channels and 1 by 32, 16, 8, 4 pixels, as many sums in registers as
+// it has room for: AVX-512 holds 8 x 32 in 16 of its 32 registers, AVX2 8 x 8 in 8 of its 16
+// (8 x 16 spilled), SSE 8 x 4. Picked once, at the first call.
+struct Tiles {
+  BlockFunction eight[5], one[5];
+};
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define AT_TILES(NAME, TARGET, V32, NV32, V16, NV16)                                                        \
+  template <int CO, int PB>                                                                                 \
+  __attribute__((target(TARGET))) void NAME(const float* in, size_t plane, int inputs, const float* w,      \
+                                            const float* bias, float* out) {                                \
+    if constexpr (CO == 8 && PB == 32) pointwiseTile<CO, PB, NV32, V32>(in, plane, inputs, w, bias, out); \
+    else if constexpr (PB >= 16) pointwiseTile<CO, PB, NV16, V16>(in, plane, inputs, w, bias, out);         \
+    else if constexpr (PB == 8) pointwiseTile<CO, PB, 1, Floats8>(in, plane, inputs, w, bias, out);         \
+    else pointwiseTile<CO, PB, 1, Floats4>(in, plane, inputs, w, bias, out);                               \
+  }
+AT_TILES(tileAvx512, "avx512f", Floats16, 2, Floats16, 1)
+AT_TILES(tileAvx2, "avx2", Floats8, 1, Floats8, 1)
+#undef AT_TILES
+#endif
+
+template <int CO, int PB>
+void tileBaseline(const float* in, size_t plane, int inputs, const float* w, const float* bias, float* out) {
+  pointwiseTile<CO, PB, 1, Floats4>(in, plane, inputs, w, bias, out);
+}
+
+#define AT_TILE_SET(T) \
+  Tiles { {T<8, 32>, T<8, 16>, T<8, 8>, T<8, 4>, pointwiseSingle<8>}, {T<1, 32>, T<1, 16>, T<1, 8>, T<1, 4>, pointwiseSingle<1>} }
+
+const Tiles* tilesFor(PointwiseCode code) {
+  static const Tiles baseline = AT_TILE_SET(tileBaseline);
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const Tiles avx512 = AT_TILE_SET(tileAvx512), avx2 = AT_TILE_SET(tileAvx2);
+  static const bool hasAvx512 = __builtin_cpu_supports("avx512f"), hasAvx2 = __builtin_cpu_supports("avx2");
+  switch (code) {
+    case PointwiseCode::Best: return hasAvx512 ? &avx512 : hasAvx2 ? &avx2 : &baseline;
+    case PointwiseCode::Avx512: return hasAvx512 ? &avx512 : nullptr;
+    case PointwiseCode::Avx2: return hasAvx2 ? &avx2 : nullptr;
+    case PointwiseCode::Baseline: return &baseline;
+  }
+  return nullptr;
+#else
+  return code == PointwiseCode::Best || code == PointwiseCode::Baseline ? &baseline : nullptr;
+#endif
+}
+#undef AT_TILE_SET
+
+BlockFunction blockFor(const Tiles& tiles, int channels, int pixels) {
   const int k = static_cast<int>(std::find(std::begin(kPixelWidths), std::end(kPixelWidths), pixels) - kPixelWidths);
-  return channels == 8 ? eight[k] : one[k];
+  return channels == 8 ? tiles.eight[k] : tiles.one[k];
 }
 
 struct Span {
@@ -84,7 +133,7 @@ struct Span {
 // activation, in tiles of a block of output channels by a run of pixels, spread over OpenCV's
 // threads.
 void pointwise(const cv::Mat& in, const cv::Mat& weights, const std::vector<float>& bias, cv::Mat& out,
-               const std::vector<cv::Ptr<cv::dnn::ActivationLayer>>& activations) {
+               const std::vector<cv::Ptr<cv::dnn::ActivationLayer>>& activations, const Tiles& tiles) {
   const int batch = in.size[0], channels = in.size[1], filters = weights.size[0], inputs = weights.size[1];
   const int groups = channels / inputs, perGroup = filters / groups;
   const size_t plane = static_cast<size_t>(in.size[2]) * in.size[3];
@@ -114,7 +163,7 @@ void pointwise(const cv::Mat& in, const cv::Mat& weights, const std::vector<floa
       const Span pixels = runs[run], outputs = blocks[block];
       const int group = outputs.start / perGroup;
       float* o = dst + (static_cast<size_t>(n) * filters + outputs.start) * plane + pixels.start;
-      blockFor(outputs.width, pixels.width)(src + (static_cast<size_t>(n) * channels + group * inputs) * plane +
+      blockFor(tiles, outputs.width, pixels.width)(src + (static_cast<size_t>(n) * channels + group * inputs) * plane +
                                                 pixels.start,
                                             plane, inputs, w + static_cast<size_t>(outputs.start) * inputs,
                                             bias.data() + outputs.start, o);
@@ -187,7 +236,7 @@ class PointwiseLayer : public cv::dnn::Layer {
     std::vector<cv::Mat> inputs, outputs;
     inputsArr.getMatVector(inputs);
     outputsArr.getMatVector(outputs);
-    pointwise(inputs[0], blobs[0], bias_, outputs[0], activations_);
+    pointwise(inputs[0], blobs[0], bias_, outputs[0], activations_, *tilesFor(PointwiseCode::Best));
   }
 
  private:
@@ -202,7 +251,9 @@ cv::Ptr<cv::dnn::Layer> pointwiseLayerFor(cv::dnn::LayerParams& p) {
   return cv::makePtr<PointwiseLayer>(p);
 }
 
-cv::Mat pointwiseConvolution(const cv::Mat& input, const cv::Mat& weights, const cv::Mat& bias) {
+cv::Mat pointwiseConvolution(const cv::Mat& input, const cv::Mat& weights, const cv::Mat& bias, PointwiseCode code) {
+  const Tiles* tiles = tilesFor(code);
+  if (!tiles) return {};
   CV_Assert(input.dims == 4 && input.type() == CV_32F && input.isContinuous() && weights.dims == 4 &&
             weights.type() == CV_32F && weights.isContinuous() && weights.size[2] == 1 && weights.size[3] == 1 &&
             input.size[1] % weights.size[1] == 0 && weights.size[0] % (input.size[1] / weights.size[1]) == 0);
@@ -214,7 +265,7 @@ cv::Mat pointwiseConvolution(const cv::Mat& input, const cv::Mat& weights, const
   }
   const int shape[] = {input.size[0], weights.size[0], input.size[2], input.size[3]};
   cv::Mat out(4, shape, CV_32F);
-  pointwise(input, weights, b, out, {});
+  pointwise(input, weights, b, out, {}, *tiles);
   return out;
 }
 
