@@ -90,8 +90,23 @@ struct Tiles {
     else pointwiseTile<CO, PB, 1, Floats4>(in, plane, inputs, w, bias, out);                               \
   }
 AT_TILES(tileAvx512, "avx512f", Floats16, 2, Floats16, 1)
-AT_TILES(tileAvx2, "avx2", Floats8, 1, Floats8, 1)
 #undef AT_TILES
+// AVX2 has 16 registers: 8 channels by 16 pixels would spill, so a tile of 16 pixels or more goes
+// as two halves of 4 channels by 16 (8 sums, each input row loaded for 4 channels), which loads
+// fewer weights a product than 8 channels by 8.
+template <int CO, int PB>
+__attribute__((target("avx2"))) void tileAvx2(const float* in, size_t plane, int inputs, const float* w,
+                                              const float* bias, float* out) {
+  if constexpr (PB >= 16) {
+    constexpr int part = CO == 8 ? 4 : 1;
+    for (int c = 0; c < CO; c += part)
+      pointwiseTile<part, PB, 2, Floats8>(in, plane, inputs, w + c * inputs, bias + c, out + c * plane);
+  } else if constexpr (PB == 8) {
+    pointwiseTile<CO, PB, 1, Floats8>(in, plane, inputs, w, bias, out);
+  } else {
+    pointwiseTile<CO, PB, 1, Floats4>(in, plane, inputs, w, bias, out);
+  }
+}
 #endif
 
 template <int CO, int PB>
