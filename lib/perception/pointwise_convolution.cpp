@@ -60,7 +60,7 @@ void pointwiseSingle(const float* in, size_t plane, int inputs, const float* w, 
   for (int c = 0; c < CO; ++c) out[c * plane] = acc[c];
 }
 
-// A tile of CO channels by PB pixels in strips of S pixels, each strip NV vectors of V.
+// A tile of CO channels by PB pixels, in strips of NV vectors of V side by side.
 template <int CO, int PB, int NV, typename V>
 inline __attribute__((always_inline)) void pointwiseTile(const float* in, size_t plane, int inputs, const float* w,
                                                          const float* bias, float* out) {
@@ -73,8 +73,8 @@ using BlockFunction = void (*)(const float*, size_t, int, const float*, const fl
 constexpr int kPixelWidths[] = {32, 16, 8, 4, 1};
 
 // Each processor's tiles, 8 channels and 1 by 32, 16, 8, 4 pixels, as many sums in registers as
-// it has room for: AVX-512 holds 8 x 32 in 16 of its 32 registers, AVX2 8 x 8 in 8 of its 16
-// (8 x 16 spilled), SSE 8 x 4. Picked once, at the first call.
+// it has room for: AVX-512 holds 8 x 32 in 16 of its 32 registers, AVX2 4 x 16 in 8 of its 16,
+// SSE 8 x 4. Picked once, at the first call.
 struct Tiles {
   BlockFunction eight[5], one[5];
 };
