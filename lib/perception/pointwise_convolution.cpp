@@ -34,9 +34,11 @@ inline __attribute__((always_inline)) void pointwiseBlock(const float* in, size_
                                                           const float* bias, float* out) {
   constexpr int lanes = sizeof(V) / sizeof(float);
   V acc[CO][NV];
-  for (int c = 0; c < CO; ++c)
-    for (int k = 0; k < NV; ++k)
-      for (int l = 0; l < lanes; ++l) acc[c][k][l] = bias[c];
+  for (int c = 0; c < CO; ++c) {
+    V start{};
+    for (int l = 0; l < lanes; ++l) start[l] = bias[c];  // a broadcast, -0.0 kept as it is
+    for (int k = 0; k < NV; ++k) acc[c][k] = start;
+  }
   for (int i = 0; i < inputs; ++i) {
     const float* x = in + i * plane;
     V row[NV];
