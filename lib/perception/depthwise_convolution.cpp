@@ -1,18 +1,12 @@
 #include "perception/depthwise_convolution.h"
 
-#include "perception/pointwise_convolution.h"
-
 #include <algorithm>
 #include <mutex>
 #include <string>
 #include <vector>
 
-#include <opencv2/dnn.hpp>
-// OpenCV's layer header names parameters its empty default bodies do not use.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#include <opencv2/dnn/all_layers.hpp>
-#pragma GCC diagnostic pop
+#include "perception/convolution_layer.h"
+#include "perception/pointwise_convolution.h"
 
 namespace at {
 
@@ -171,17 +165,9 @@ void convolvePlane(const float* in, int height, int width, const float* kernel, 
     convolvePadded(buffer.data(), pitch, kernel, kh, kw, bias, strideY, strideX, out, outHeight, outWidth);
 }
 
-int intParam(const cv::dnn::LayerParams& p, const std::string& name, const std::string& fallback, int value) {
-  if (p.has(name)) return p.get<int>(name);
-  if (!fallback.empty() && p.has(fallback)) return p.get<int>(fallback);
-  return value;
-}
-
-class DepthwiseLayer : public cv::dnn::Layer {
+class DepthwiseLayer : public OwnConvolutionLayer {
  public:
-  explicit DepthwiseLayer(const cv::dnn::LayerParams& p) : Layer(p) {
-    setParamsFrom(p);
-    type = "DepthwiseConvolution";  // not "Convolution": OpenCV fuses into those as its own class
+  explicit DepthwiseLayer(const cv::dnn::LayerParams& p) : OwnConvolutionLayer(p, "DepthwiseConvolution") {
     kh_ = blobs[0].size[2], kw_ = blobs[0].size[3];
     strideY_ = intParam(p, "stride_h", "stride", 1), strideX_ = intParam(p, "stride_w", "stride", 1);
     padMode_ = p.get<std::string>("pad_mode", "");
@@ -196,29 +182,11 @@ class DepthwiseLayer : public cv::dnn::Layer {
   // filters as outputs, one or more a channel), a kernel of 3x3 or more, no dilation. OpenCV's 3x3 path is not slow,
   // but this one is faster still on BlazePose's small planes (61 against 67 ms for the detector).
   static bool takes(const cv::dnn::LayerParams& p) {
-    if (p.blobs.empty() || p.blobs[0].dims != 4 || p.blobs[0].type() != CV_32F) return false;
-    // The TensorFlow importer's parameters, one number each; the ONNX importer's are lists (a
-    // network read from ONNX keeps OpenCV's own layer).
-    for (const char* name : {"stride", "pad", "dilation"})
-      if (p.has(name) && p.get(name).size() != 1) return false;
+    if (!fromTensorflowImporter(p)) return false;
     const cv::Mat& w = p.blobs[0];
     if (w.size[1] != 1 || w.size[0] != p.get<int>("num_output", 0)) return false;
     if (std::max(w.size[2], w.size[3]) < 3) return false;
-    if (intParam(p, "dilation_h", "dilation", 1) != 1 || intParam(p, "dilation_w", "dilation", 1) != 1) return false;
-    const std::string mode = p.get<std::string>("pad_mode", "");
-    return mode.empty() || mode == "SAME" || mode == "VALID";
-  }
-
-  // The activations that follow (ReLU, ReLU6; MobileNetV3's hard sigmoid in RVM is three: add 3,
-  // ReLU6, divide by 6) are applied to each plane as it is made, in their order, as OpenCV's
-  // convolution does, instead of as passes of their own. OpenCV offers them one at a time.
-  bool setActivation(const cv::Ptr<cv::dnn::ActivationLayer>& layer) override {
-    if (layer.empty()) {
-      activations_.clear();
-      return false;
-    }
-    activations_.push_back(layer);
-    return true;
+    return intParam(p, "dilation_h", "dilation", 1) == 1 && intParam(p, "dilation_w", "dilation", 1) == 1;
   }
 
   bool getMemoryShapes(const std::vector<cv::dnn::MatShape>& inputs, int, std::vector<cv::dnn::MatShape>& outputs,
@@ -235,24 +203,14 @@ class DepthwiseLayer : public cv::dnn::Layer {
     return false;
   }
 
-  void forward(cv::InputArrayOfArrays inputsArr, cv::OutputArrayOfArrays outputsArr,
-               cv::OutputArrayOfArrays internalsArr) override {
-    if (inputsArr.depth() == CV_16S) {  // half precision: OpenCV converts and calls us in float
-      forward_fallback(inputsArr, outputsArr, internalsArr);
-      return;
-    }
-    std::vector<cv::Mat> inputs, outputs;
-    inputsArr.getMatVector(inputs);
-    outputsArr.getMatVector(outputs);
-    const cv::Mat& in = inputs[0];
-    cv::Mat& out = outputs[0];
+  void compute(const cv::Mat& in, cv::Mat& out) const override {
     int top, left, bottom, right;
     pads(in.size[2], in.size[3], top, left, bottom, right);
-    run(in, blobs[0], bias_, strideY_, strideX_, top, left, out, activations_);
+    run(in, blobs[0], bias_, strideY_, strideX_, top, left, out, activations());
   }
 
   static void run(const cv::Mat& in, const cv::Mat& weights, const cv::Mat& bias, int strideY, int strideX, int top,
-                  int left, cv::Mat& out, const std::vector<cv::Ptr<cv::dnn::ActivationLayer>>& activations = {}) {
+                  int left, cv::Mat& out, const Activations& activations = {}) {
     const int channels = in.size[1], height = in.size[2], width = in.size[3], filters = out.size[1];
     const int multiplier = filters / channels;
     const int outHeight = out.size[2], outWidth = out.size[3], kh = weights.size[2], kw = weights.size[3];
@@ -290,7 +248,6 @@ class DepthwiseLayer : public cv::dnn::Layer {
   int kh_, kw_, strideY_, strideX_, padTop_, padLeft_, padBottom_, padRight_;
   std::string padMode_;
   cv::Mat bias_;
-  std::vector<cv::Ptr<cv::dnn::ActivationLayer>> activations_;
 };
 
 cv::Ptr<cv::dnn::Layer> createConvolution(cv::dnn::LayerParams& p) {

@@ -5,11 +5,7 @@
 #include <string>
 #include <vector>
 
-// OpenCV's layer header names parameters its empty default bodies do not use.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#include <opencv2/dnn/all_layers.hpp>
-#pragma GCC diagnostic pop
+#include "perception/convolution_layer.h"
 
 namespace at {
 
@@ -150,7 +146,7 @@ struct Span {
 // activation, in tiles of a block of output channels by a run of pixels, spread over OpenCV's
 // threads.
 void pointwise(const cv::Mat& in, const cv::Mat& weights, const std::vector<float>& bias, cv::Mat& out,
-               const std::vector<cv::Ptr<cv::dnn::ActivationLayer>>& activations, const Tiles& tiles) {
+               const Activations& activations, const Tiles& tiles) {
   const int batch = in.size[0], channels = in.size[1], filters = weights.size[0], inputs = weights.size[1];
   const int groups = channels / inputs, perGroup = filters / groups;
   const size_t plane = static_cast<size_t>(in.size[2]) * in.size[3];
@@ -190,13 +186,9 @@ void pointwise(const cv::Mat& in, const cv::Mat& weights, const std::vector<floa
   });
 }
 
-int intParam(const cv::dnn::LayerParams& p, const char* name, int value) { return p.has(name) ? p.get<int>(name) : value; }
-
-class PointwiseLayer : public cv::dnn::Layer {
+class PointwiseLayer : public OwnConvolutionLayer {
  public:
-  explicit PointwiseLayer(const cv::dnn::LayerParams& p) : Layer(p) {
-    setParamsFrom(p);
-    type = "PointwiseConvolution";  // not "Convolution": OpenCV fuses into those as its own class
+  explicit PointwiseLayer(const cv::dnn::LayerParams& p) : OwnConvolutionLayer(p, "PointwiseConvolution") {
     bias_.assign(blobs[0].size[0], 0.f);
     if (blobs.size() > 1) {
       const cv::Mat b = blobs[1].reshape(1, 1);
@@ -205,33 +197,15 @@ class PointwiseLayer : public cv::dnn::Layer {
     }
   }
 
-  // Whether `p` is a layer this one computes: a 1x1 kernel at stride 1 without padding, with the
-  // TensorFlow importer's parameters (one number each; the ONNX importer's are lists, and a
-  // network read from ONNX keeps OpenCV's own layer).
+  // Whether `p` is a layer this one computes: a 1x1 kernel at stride 1 without padding.
   static bool takes(const cv::dnn::LayerParams& p) {
-    if (p.blobs.empty() || p.blobs[0].dims != 4 || p.blobs[0].type() != CV_32F || !p.blobs[0].isContinuous())
-      return false;
-    for (const char* name : {"stride", "pad", "dilation"})
-      if (p.has(name) && p.get(name).size() != 1) return false;
+    if (!fromTensorflowImporter(p)) return false;
     const cv::Mat& w = p.blobs[0];
     if (w.size[2] != 1 || w.size[3] != 1 || w.size[0] != p.get<int>("num_output", 0)) return false;
     for (const char* name : {"stride", "stride_h", "stride_w"})
-      if (intParam(p, name, 1) != 1) return false;
+      if (intParam(p, name, "", 1) != 1) return false;
     for (const char* name : {"pad", "pad_h", "pad_w", "pad_t", "pad_l", "pad_b", "pad_r"})
-      if (intParam(p, name, 0) != 0) return false;
-    const std::string mode = p.get<std::string>("pad_mode", "");
-    return mode.empty() || mode == "SAME" || mode == "VALID";
-  }
-
-  // The activations that follow (ReLU, ReLU6; MobileNetV3's hard sigmoid in RVM is three: add 3,
-  // ReLU6, divide by 6) are applied to each tile as it is made, in their order, as OpenCV's
-  // convolution does, instead of as passes of their own. OpenCV offers them one at a time.
-  bool setActivation(const cv::Ptr<cv::dnn::ActivationLayer>& layer) override {
-    if (layer.empty()) {
-      activations_.clear();
-      return false;
-    }
-    activations_.push_back(layer);
+      if (intParam(p, name, "", 0) != 0) return false;
     return true;
   }
 
@@ -244,21 +218,12 @@ class PointwiseLayer : public cv::dnn::Layer {
     return false;
   }
 
-  void forward(cv::InputArrayOfArrays inputsArr, cv::OutputArrayOfArrays outputsArr,
-               cv::OutputArrayOfArrays internalsArr) override {
-    if (inputsArr.depth() == CV_16S) {  // half precision: OpenCV converts and calls us in float
-      forward_fallback(inputsArr, outputsArr, internalsArr);
-      return;
-    }
-    std::vector<cv::Mat> inputs, outputs;
-    inputsArr.getMatVector(inputs);
-    outputsArr.getMatVector(outputs);
-    pointwise(inputs[0], blobs[0], bias_, outputs[0], activations_, *tilesFor(PointwiseCode::Best));
+  void compute(const cv::Mat& in, cv::Mat& out) const override {
+    pointwise(in, blobs[0], bias_, out, activations(), *tilesFor(PointwiseCode::Best));
   }
 
  private:
   std::vector<float> bias_;
-  std::vector<cv::Ptr<cv::dnn::ActivationLayer>> activations_;
 };
 
 }  // namespace

@@ -1,8 +1,9 @@
 // A pointwise (1x1) convolution layer for cv::dnn. BlazePose's models are mostly depthwise layers
-// followed by 1x1 convolutions; OpenCV 4.6's path for those was two thirds of each model's time
+// followed by 1x1 convolutions; OpenCV 4.6's path for those was more than half of each model's time
 // (41 GFLOP/s on one core of the development VM). This one keeps a block of 8 output channels by
 // 32 pixels in registers while it runs through the input channels (on AVX-512; 4 by 16 on AVX2):
-// 1.1 to 3.6 times as fast as OpenCV's on the models' shapes with AVX-512, about as fast with AVX2. Installed with the depthwise layer (useFastConvolutionLayers), it takes the 1x1
+// 1.1 to 3.6 times as fast as OpenCV's on the models' shapes with AVX-512, about as fast with
+// AVX2. Installed with the depthwise layer (useFastConvolutionLayers), it takes the 1x1
 // convolutions of stride 1 without padding that the TensorFlow importer makes, grouped or not.
 #pragma once
 
