@@ -46,6 +46,7 @@
 #include "imagejointsmeta.h"
 #include "posemeta.h"
 #include "videoframe.h"
+#include "rate_preference.h"
 
 GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 #define GST_CAT_DEFAULT poseestimate_debug
@@ -257,7 +258,11 @@ static gboolean negotiate(GstPoseEstimate* self, GstCaps* incaps) {
     out = gst_caps_ref(incaps);
   } else if (!gst_caps_is_empty(skeleton)) {
     self->skeleton_out = TRUE;
-    skeleton = gst_caps_make_writable(gst_caps_truncate(skeleton));
+    // One skeleton per frame: of the rates downstream takes, the video's own (a renderer further
+    // on may prefer another, for a source that resamples; rate_preference.h).
+    GstCaps* ours = at_caps_taking_rate_first(skeleton, self->video.fps_n, self->video.fps_d);
+    gst_caps_unref(skeleton);
+    skeleton = gst_caps_make_writable(gst_caps_truncate(ours));
     GstStructure* st = gst_caps_get_structure(skeleton, 0);
     const at::JointLayout& wanted = at_joint_layout_from_enum(self->settings->layout);
     gst_structure_fixate_field_string(st, "layout", wanted.name.c_str());

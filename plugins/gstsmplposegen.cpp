@@ -28,6 +28,7 @@
 #include "fit/view_fit.h"
 #include "footcontactsmeta.h"
 #include "imagejointsmeta.h"
+#include "rate_preference.h"
 #include "target/target_profile.h"
 
 GST_DEBUG_CATEGORY_STATIC(smplposegen_debug);
@@ -140,6 +141,13 @@ static GstFlowReturn at_smpl_pose_gen_chain(GstPad*, GstObject* parent, GstBuffe
                  self->last->evaluations);
   self->frames++;
   return gst_pad_push(self->srcpad, out);
+}
+
+/* A pose per skeleton, at the skeletons' rate: the rate downstream asks for is upstream's to make
+ * (rate_preference.h). */
+static gboolean at_smpl_pose_gen_sink_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  if (GST_QUERY_TYPE(query) == GST_QUERY_CAPS) return at_answer_caps_query_with_downstream_rate(pad, AT_SMPL_POSE_GEN(parent)->srcpad, query);
+  return gst_pad_query_default(pad, parent, query);
 }
 
 static gboolean at_smpl_pose_gen_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
@@ -280,6 +288,7 @@ static void at_smpl_pose_gen_init(GstSmplPoseGen* self) {
   self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
   gst_pad_set_chain_function(self->sinkpad, at_smpl_pose_gen_chain);
   gst_pad_set_event_function(self->sinkpad, at_smpl_pose_gen_sink_event);
+  gst_pad_set_query_function(self->sinkpad, at_smpl_pose_gen_sink_query);
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);

@@ -21,6 +21,7 @@
 #include "render/body_framing.h"
 #include "body/model_file.h"
 #include "bodyposestream.h"
+#include "rate_preference.h"
 #include "common/error.h"
 #include "target/target_profile.h"
 
@@ -344,6 +345,13 @@ static GstFlowReturn render_and_push(GstSmplRender* self, const AtBodyPoseFrame&
   return gst_pad_push(self->srcpad, out);
 }
 
+/* Upstream is told the frame rate asked of us (rate_preference.h): a motion file is then read at
+ * the rate drawn, and no pose is retargeted and fitted only to be dropped here. */
+static gboolean at_smpl_render_sink_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  if (GST_QUERY_TYPE(query) == GST_QUERY_CAPS) return at_answer_caps_query_with_downstream_rate(pad, AT_SMPL_RENDER(parent)->srcpad, query);
+  return gst_pad_query_default(pad, parent, query);
+}
+
 static gboolean at_smpl_render_src_query(GstPad* pad, GstObject* parent, GstQuery* query) {
   if (GST_QUERY_TYPE(query) == GST_QUERY_LATENCY) return AT_SMPL_RENDER(parent)->latency->answer(pad, parent, query);
   return gst_pad_query_default(pad, parent, query);
@@ -655,6 +663,7 @@ static void at_smpl_render_init(GstSmplRender* self) {
   self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
   gst_pad_set_chain_function(self->sinkpad, at_smpl_render_chain);
   gst_pad_set_event_function(self->sinkpad, at_smpl_render_sink_event);
+  gst_pad_set_query_function(self->sinkpad, at_smpl_render_sink_query);
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_set_query_function(self->srcpad, at_smpl_render_src_query);

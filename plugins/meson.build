@@ -1,6 +1,7 @@
 # The GStreamer plugin `actiontransfer`: thin elements around lib/.
 plugin_sources = files(
   'skeletonstream.cpp',
+  'rate_preference.cpp',
   'gstmotionparse.cpp',
   'gstmotionenc.cpp',
   'gstskelretarget.cpp',

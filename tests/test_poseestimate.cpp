@@ -165,6 +165,30 @@ TEST(PoseEstimate, VideoPassesThroughWithThePoseMeta) {
   gst_harness_teardown(h);
 }
 
+// A skeleton a frame: a renderer further on that prefers another rate (it tells a motion file's
+// reader the rate it draws) does not change the rate poseestimate's skeletons say they come at.
+TEST(PoseEstimate, SkeletonsKeepTheVideosRateWhateverDownstreamPrefers) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(image, "images/coco_skier/000000000785.jpg");
+  const cv::Mat rgb = skierRgb();
+  GstHarness* h = gst_harness_new_parse("poseestimate layout=smpl-24 ! smplposegen");
+  // The harness's sink prefers 10 poses/s (first), and takes any rate.
+  gst_harness_set_sink_caps_str(h, "application/x-body-pose, framerate=(fraction)10/1; application/x-body-pose");
+  gst_harness_set_src_caps_str(h, videoCaps(rgb, 30).c_str());
+  ASSERT_EQ(gst_harness_push(h, rgbBuffer(rgb, 0, 30)), GST_FLOW_OK);
+  ASSERT_TRUE(gst_harness_push_event(h, gst_event_new_eos()));  // the trajectory's lag holds the frame till then
+  std::vector<GstBuffer*> out = pullAll(h);
+  EXPECT_EQ(out.size(), 1u);
+  unrefAll(out);
+  GstCaps* caps = gst_pad_get_current_caps(h->sinkpad);
+  ASSERT_TRUE(caps);
+  gint n = 0, d = 0;
+  ASSERT_TRUE(gst_structure_get_fraction(gst_caps_get_structure(caps, 0), "framerate", &n, &d));
+  EXPECT_EQ(n * 1.0 / d, 30.0);
+  gst_caps_unref(caps);
+  gst_harness_teardown(h);
+}
+
 // The mask the meta carries, pushed through "poseestimate PROPERTIES" on the skier; the bus's
 // warnings counted.
 cv::Mat skierMetaMask(const cv::Mat& rgb, const std::string& properties, int* warnings = nullptr) {

@@ -503,6 +503,47 @@ TEST(SmplRender, AThousandFramesAndRestartsInOneProcess) {
   EXPECT_EQ(b, "");
 }
 
+// The buffers through the element named "count" (an identity) of `description`, run to its end.
+int buffersThrough(const std::string& description) {
+  GstElement* p = gst_parse_launch(description.c_str(), nullptr);
+  if (!p) return -1;
+  int n = 0;
+  GstElement* count = gst_bin_get_by_name(GST_BIN(p), "count");
+  g_object_set(count, "signal-handoffs", TRUE, nullptr);
+  g_signal_connect(count, "handoff", G_CALLBACK(+[](GstElement*, GstBuffer*, gpointer n) { ++*static_cast<int*>(n); }), &n);
+  gst_object_unref(count);
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  GstBus* bus = gst_element_get_bus(p);
+  GstMessage* m = gst_bus_timed_pop_filtered(bus, 120 * GST_SECOND, static_cast<GstMessageType>(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  if (!m || GST_MESSAGE_TYPE(m) != GST_MESSAGE_EOS) n = -1;
+  if (m) gst_message_unref(m);
+  gst_object_unref(bus);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+  return n;
+}
+
+// The rate asked of the renderer reaches the motion file's reader: a 120/s BVH drawn at 30
+// frames/s is read at 30/s, so no pose is retargeted and fitted only to be dropped; asked
+// nothing, the renderer draws the file's rate; asked more, the reader interpolates the poses
+// between (rather than the renderer repeating each).
+TEST(SmplRender, AMotionFileIsReadAtTheRateDrawn) {
+  NEED_MODEL();
+  AT_DATA_FILE(walk, "mocap/cmu/02_01.bvh");  // 343 frames at 120/s
+  const std::string poses = "filesrc location=" + walk + " ! motionparse ! skelretarget target-model=default ! smplposegen "
+                            "! identity name=count ! smplrender ! ";
+  EXPECT_EQ(buffersThrough(poses + "video/x-raw,width=64,height=48,framerate=30/1 ! fakesink"), 86);
+  // ... through the elements an encoder comes after (they pass the rate on).
+  EXPECT_EQ(buffersThrough(poses + "queue ! videoconvert ! video/x-raw,format=I420,width=64,height=48,framerate=30/1 ! fakesink"), 86);
+  EXPECT_EQ(buffersThrough(poses + "video/x-raw,width=64,height=48 ! fakesink"), 343);
+  EXPECT_EQ(buffersThrough(poses + "video/x-raw,width=64,height=48,framerate=240/1 ! fakesink"), 685);  // 342 intervals of 1/120 s at 1/240
+  // A property asking for a rate gives way to the rate drawn.
+  EXPECT_EQ(buffersThrough("filesrc location=" + walk + " ! motionparse framerate=60/1 ! skelretarget target-model=default "
+                           "! smplposegen ! identity name=count ! smplrender ! video/x-raw,width=64,height=48,framerate=30/1 "
+                           "! fakesink"),
+            86);
+}
+
 TEST(SmplRender, CmuWalkToWebmDecodesToEveryFrame) {
   NEED_MODEL();
   AT_DATA_FILE(walk, "mocap/cmu/02_01.bvh");  // 343 frames at 120/s -> 86 at 30/s
