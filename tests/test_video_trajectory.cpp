@@ -212,7 +212,7 @@ Camera levelCamera() {
 // body is built in the world (Y up) and seen by `c`; BlazePose's world landmarks come out
 // `size` times the body's (an average person's skeleton) with `jitter` metres of noise each.
 PoseLandmarks balancing(const Camera& c, double t, double size, double jitter, std::mt19937& rng,
-                        std::array<Eigen::Vector3d, kBlazePoseLandmarks>* truth = nullptr) {
+                        std::array<Eigen::Vector3d, kBlazePoseLandmarks>* truth = nullptr, double swingHeight = 0.2) {
   std::normal_distribution<double> noise(0, jitter);
   const Eigen::Vector3d foot(0.1, 0.0, -4.0);  // the left heel, planted
   const Eigen::Vector3d sway(0.06 * std::sin(2 * M_PI * 0.7 * t), 0, 0.04 * std::sin(2 * M_PI * 0.5 * t));
@@ -222,7 +222,7 @@ PoseLandmarks balancing(const Camera& c, double t, double size, double jitter, s
   for (int i = 0; i < kBlazePoseLandmarks; ++i) world[i] = root + Eigen::Vector3d(body[i].x(), -body[i].y(), -body[i].z());
   for (int i : {27, 29, 31}) world[i] -= sway;  // the left foot stays; the leg leans
   world[25] -= 0.5 * sway;
-  const Eigen::Vector3d swing(0, 0.2, 0.2 * std::sin(2 * M_PI * 1.1 * t));
+  const Eigen::Vector3d swing(0, swingHeight, 0.2 * std::sin(2 * M_PI * 1.1 * t));
   for (int i : {28, 30, 32}) world[i] += swing;
   world[26] += 0.5 * swing;
   if (truth) *truth = world;
@@ -458,6 +458,61 @@ TEST(MonocularTrajectory, AFootCarryingTheBodyAloneIsNotLetGoForItsLandmarksWand
     last = (*world)[27];
   }
   EXPECT_LT(largestStep, 0.005) << "the held ankle moved " << largestStep << " m in a frame";
+}
+
+TEST(MonocularTrajectory, AFootCarryingTheBodyIsNotLetGoForOneFrameThatPutsItOnTheOther) {
+  // The balance at 60 fps, the planted left foot's landmarks wandering down the picture and back
+  // from 1.3 s to 1.7 s (as in the test above: too fast for its speed to hold it; it is held
+  // because the right foot is in the air). In one frame in the middle the model puts them (image
+  // and world) on the right foot, 0.2 m up, as BlazePose does for a frame where it loses which
+  // foot is which. A foot that lifts rises frame after frame; this one is back the next frame,
+  // and stays held.
+  const Camera c = levelCamera();
+  std::mt19937 rng(23);
+  MonocularTrajectory trajectory(c, true);
+  double largestStep = 0;
+  Eigen::Vector3d last = Eigen::Vector3d::Zero();
+  for (int f = 0; f < 150; ++f) {
+    const double t = f / 60.0;
+    PoseLandmarks p = balancing(c, t, 1.0, 0.005, rng);
+    if (t > 1.3 && t < 1.7)
+      for (int i : {27, 29, 31}) p.image[i].y() += 30 * std::sin(M_PI * (t - 1.3) / 0.4);
+    if (f == 90)
+      for (int k = 0; k < 3; ++k) {
+        const int left = 27 + 2 * k, right = 28 + 2 * k;  // ankle, heel, toe
+        p.image[left] = p.image[right];
+        p.world[left] = p.world[right];
+      }
+    const auto world = trajectory.process(p, t);
+    ASSERT_TRUE(world);
+    if (t >= 0.5) {
+      EXPECT_TRUE(trajectory.feet()[0].planted) << "frame " << f << ": let go";
+      if (f != 90) largestStep = std::max(largestStep, ((*world)[27] - last).norm());
+    }
+    if (f != 90) last = (*world)[27];
+  }
+  EXPECT_LT(largestStep, 0.005) << "the held ankle moved " << largestStep << " m in a frame";
+}
+
+TEST(MonocularTrajectory, AFootCarryingTheBodyKeepsItWhileTheOtherHoversNearTheLiftedHeight) {
+  // The balance at 30 fps with the right foot only 0.16 m up, its height shaking by 2 cm from frame
+  // to frame, so that it is now more, now less than `lifted` above the left; the planted left
+  // foot's landmarks wander down the picture and back, as in the test above. The left carries the
+  // body the whole time: the wander must not lift it whenever the right dips under 0.15 m.
+  const Camera c = levelCamera();
+  std::mt19937 rng(29);
+  std::normal_distribution<double> hover(0.0, 0.02);
+  MonocularTrajectory trajectory(c, true);
+  int letGo = 0;
+  for (int f = 0; f < 90; ++f) {
+    const double t = f / 30.0;
+    PoseLandmarks p = balancing(c, t, 1.0, 0.005, rng, nullptr, 0.16 + hover(rng));
+    if (t > 1.5 && t < 1.9)
+      for (int i : {27, 29, 31}) p.image[i].y() += 30 * std::sin(M_PI * (t - 1.5) / 0.4);
+    ASSERT_TRUE(trajectory.process(p, t));
+    if (t >= 0.5) letGo += !trajectory.feet()[0].planted;
+  }
+  EXPECT_EQ(letGo, 0) << "frames the carrying foot was let go";
 }
 
 TEST(FixedLagTrajectory, WithoutALagItIsTheCausalTrajectory) {

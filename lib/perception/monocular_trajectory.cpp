@@ -282,6 +282,7 @@ void PlantedFeet::reset() {
   feet_ = {};
   slowSince_ = {-1, -1};
   unseenSince_ = {-1, -1};
+  bearing_ = {false, false};
 }
 
 namespace {
@@ -321,7 +322,7 @@ RobustLine robustLine(const std::vector<std::pair<double, double>>& samples) {
 const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks& pose, const PlacedLandmarks& placed,
                                                            const FloorPlane* floor, double level, double focal,
                                                            double seconds) {
-  Seen now{seconds, {}, {false, false}};
+  Seen now{seconds, {}, {false, false}, {0, 0}};
   std::array<double, 2> height = {0, 0};
   for (int side = 0; side < 2; ++side) {
     // The foot in the image: the mean of ankle, heel and toe (three landmarks jitter less than one).
@@ -338,11 +339,13 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     feet_[side].sole = up.dot(placed.joints[heel]) < up.dot(placed.joints[toe]) ? heel : toe;
     feet_[side].position = placed.joints[feet_[side].sole];
     height[side] = up.dot(feet_[side].position) + (floor ? floor->height - level : 0.0);
+    now.height[side] = height[side];
   }
   while (!history_.empty() && (history_.back().seconds >= seconds || seconds - history_.front().seconds > settings_.window))
     history_.pop_front();  // out of order (a seek), or out of the window
   history_.push_back(now);
   const bool filled = seconds - history_.front().seconds >= 0.75 * settings_.window;
+  const std::array<double, 2> recent = {recentHeight(0), recentHeight(1)};
   for (int side = 0; side < 2; ++side) {
     Foot& f = feet_[side];
     const bool was = f.planted;
@@ -375,16 +378,20 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
     const double toMetres = std::max(0.1, placed.joints[kAnkles[side]].z()) / focal;
     const double speed = pixels * toMetres, speedError = pixelsError * toMetres;
     const bool otherSeen = now.seen[1 - side];
-    const double above = otherSeen ? height[side] - std::min(height[side], height[1 - side]) : 0.0;
+    // A planted foot's heights: the recent median (kRecentHeights), so one frame does not lift it.
+    const std::array<double, 2>& h = was ? recent : height;
+    const double above = otherSeen ? h[side] - std::min(h[side], h[1 - side]) : 0.0;
     if (speed >= settings_.plantSpeed) slowSince_[side] = -1;
     else if (slowSince_[side] < 0) slowSince_[side] = seconds;
     // Well above the floor a foot is in the air (a jump's apex is slow for a moment), unless it
     // stays still there: a platform, a step.
-    const bool offFloor = floor && height[side] > settings_.lifted &&
+    const bool offFloor = floor && h[side] > settings_.lifted &&
                           !(slowSince_[side] >= 0 && seconds - slowSince_[side] >= settings_.standing);
     // The other foot well up in the air: this one carries the body, and it is not its image speed
     // that lifts it (a landmark's wander over a few frames looks like a step) but its rising.
-    const bool bearing = otherSeen && height[1 - side] - height[side] >= settings_.lifted;
+    const bool bearing = was && otherSeen &&
+                         (h[1 - side] - h[side] >= settings_.lifted || (bearing_[side] && h[1 - side] - h[side] >= settings_.stillBearing));
+    bearing_[side] = bearing;
     if (was)
       f.planted = (bearing || speed - settings_.liftSure * speedError < settings_.liftSpeed) && above < settings_.lifted && !offFloor;
     else
@@ -392,6 +399,16 @@ const std::array<PlantedFeet::Foot, 2>& PlantedFeet::update(const PoseLandmarks&
                   (above < settings_.aboveOther || (floor && height[side] < settings_.nearFloor));
   }
   return feet_;
+}
+
+double PlantedFeet::recentHeight(int side) const {
+  std::array<double, kRecentHeights> last{};
+  int n = 0;
+  for (auto it = history_.rbegin(); it != history_.rend() && n < kRecentHeights; ++it)
+    if (it->seen[side]) last[n++] = it->height[side];
+  if (n == 0) return 0.0;
+  std::sort(last.begin(), last.begin() + n);
+  return n % 2 ? last[n / 2] : (last[n / 2 - 1] + last[n / 2]) / 2;
 }
 
 void BodyScale::reset() {

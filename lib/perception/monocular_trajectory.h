@@ -175,7 +175,8 @@ class FloorEstimator {
 // planted. A planted foot lifts when it is surely fast (its speed past the threshold by more than
 // the landmarks' scatter explains) or rises; while the other foot is well up in the air it carries
 // the body, and only rising lifts it (so a foot pivoting or sliding under a body on one leg is
-// held). A foot is never planted while unseen otherwise.
+// held). A planted foot's rising is judged on its recent heights' median, not one frame's. A foot
+// is never planted while unseen otherwise.
 class PlantedFeet {
  public:
   struct Settings {
@@ -188,10 +189,20 @@ class PlantedFeet {
     double aboveOther = 0.05;   // m: a foot this much higher than the other is not planted ...
     double nearFloor = 0.08;    // ... unless this near the floor
     double lifted = 0.15;       // m above the floor and the other foot: lifted, whatever its speed ...
+    // m: a foot carrying the body (the other `lifted` above it) carries it until the other comes
+    // down to this above it (hysteresis: near `lifted` the heights' noise would flip it frame by
+    // frame, and each flip hands the lift to the image speed, which a wandering landmark fakes)
+    double stillBearing = 0.08;
     double standing = 0.4;      // ... unless it stays slow this long (s) above the floor: it stands on something
     double minVisibility = 0.5;
     double hiddenHold = 0.15;   // s: a planted foot unseen this long at most stays planted (a leg passing in front)
   };
+  // Whether a planted foot has risen (above the floor, above the other foot, or the other foot
+  // above it) is judged on each foot's median height over its last three frames: the model now and
+  // then puts a foot centimetres off for one frame (both feet at one height, where it loses which
+  // is which), and a held foot let go there slides to wherever its landmarks go before it is
+  // planted again. A foot that lifts rises frame after frame, and is seen to a frame later.
+  static constexpr int kRecentHeights = 3;
   PlantedFeet() : PlantedFeet(Settings{}) {}
   explicit PlantedFeet(Settings s) : settings_(s) {}
   struct Foot {
@@ -214,11 +225,15 @@ class PlantedFeet {
     double seconds;
     std::array<Eigen::Vector2d, 2> image;  // left, right
     std::array<bool, 2> seen;
+    std::array<double, 2> height;          // the soles' heights (as `update` measures them)
   };
+  // A foot's height over its last `kRecentHeights` seen frames in the window, the median.
+  double recentHeight(int side) const;
   std::deque<Seen> history_;
   std::array<Foot, 2> feet_;
   std::array<double, 2> slowSince_ = {-1, -1};  // seconds: slow since then
   std::array<double, 2> unseenSince_ = {-1, -1};  // seconds: unseen since then
+  std::array<bool, 2> bearing_ = {false, false};    // carrying the body (the other foot in the air)
 };
 
 // The person's size, from the ground: BlazePose's metric landmarks have an average person's size,
