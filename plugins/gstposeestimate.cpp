@@ -45,8 +45,8 @@
 #include "footcontactsmeta.h"
 #include "imagejointsmeta.h"
 #include "posemeta.h"
-#include "videoframe.h"
 #include "rate_preference.h"
+#include "videoframe.h"
 
 GST_DEBUG_CATEGORY_STATIC(poseestimate_debug);
 #define GST_CAT_DEFAULT poseestimate_debug

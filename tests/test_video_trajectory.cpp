@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 
@@ -434,85 +436,85 @@ TEST(MonocularTrajectory, AtThirtyFramesPerSecondAStillFootsScatteredLandmarksRa
   EXPECT_LE(falseLifts, 5) << "the still foot let go " << falseLifts << " times";
 }
 
-TEST(MonocularTrajectory, AFootCarryingTheBodyAloneIsNotLetGoForItsLandmarksWandering) {
-  // The balance at 30 fps, the right foot 0.2 m up in the air. From 1.5 s to 1.9 s the planted
-  // left foot's landmarks wander 30 pixels down the picture and back (7 cm at 4 m, up to 1 m/s in
-  // the picture: along a line, as on Pose2Sim's cam02, where the other foot swings past it). A
-  // foot that lifts rises; this one carries the body and stays.
+namespace {
+
+struct CarriedRun {
+  int letGo = 0;             // frames from 0.5 s on where the left foot was not planted
+  double largestStep = 0;    // m, the held left ankle's largest step between frames not edited
+};
+
+// The balance on the left foot (`balancing`, the right foot `swingHeight` up) at `fps` for
+// `frames`, through a calibrated MonocularTrajectory. From `wanderFrom` for 0.4 s the planted left
+// foot's landmarks wander 30 pixels down the picture and back (7 cm at 4 m, up to 1 m/s in the
+// picture: along a line, as on Pose2Sim's cam02, where the other foot swings past it), too fast
+// for its speed to hold it: it is held only as the foot that carries the body. `edit` may change
+// a frame's landmarks further (true: it did; that frame's step is not counted).
+CarriedRun carryOnTheLeftFoot(int fps, int frames, unsigned seed, double wanderFrom,
+                              const std::function<double(std::mt19937&)>& swingHeight,
+                              const std::function<bool(PoseLandmarks&, int)>& edit = {}) {
   const Camera c = levelCamera();
-  std::mt19937 rng(17);
+  std::mt19937 rng(seed);
   MonocularTrajectory trajectory(c, true);
-  double largestStep = 0;
-  Eigen::Vector3d last = Eigen::Vector3d::Zero();
-  for (int f = 0; f < 90; ++f) {
-    const double t = f / 30.0;
-    PoseLandmarks p = balancing(c, t, 1.0, 0.005, rng);
-    if (t > 1.5 && t < 1.9)
-      for (int i : {27, 29, 31}) p.image[i].y() += 30 * std::sin(M_PI * (t - 1.5) / 0.4);
+  CarriedRun run;
+  std::optional<Eigen::Vector3d> last;
+  for (int f = 0; f < frames; ++f) {
+    const double t = static_cast<double>(f) / fps;
+    const double height = swingHeight(rng);
+    PoseLandmarks p = balancing(c, t, 1.0, 0.005, rng, nullptr, height);
+    if (t > wanderFrom && t < wanderFrom + 0.4)
+      for (int i : {27, 29, 31}) p.image[i].y() += 30 * std::sin(M_PI * (t - wanderFrom) / 0.4);
+    const bool edited = edit && edit(p, f);
     const auto world = trajectory.process(p, t);
-    ASSERT_TRUE(world);
+    EXPECT_TRUE(world) << "frame " << f;
+    if (!world) continue;
     if (t >= 0.5) {
-      EXPECT_TRUE(trajectory.feet()[0].planted) << t << " s: let go";
-      largestStep = std::max(largestStep, ((*world)[27] - last).norm());
+      run.letGo += !trajectory.feet()[0].planted;
+      if (!edited && last) run.largestStep = std::max(run.largestStep, ((*world)[27] - *last).norm());
     }
-    last = (*world)[27];
+    if (!edited) last = (*world)[27];
   }
-  EXPECT_LT(largestStep, 0.005) << "the held ankle moved " << largestStep << " m in a frame";
+  return run;
+}
+
+double inTheAir(std::mt19937&) { return 0.2; }
+
+}  // namespace
+
+TEST(MonocularTrajectory, AFootCarryingTheBodyAloneIsNotLetGoForItsLandmarksWandering) {
+  // The balance at 30 fps, the right foot 0.2 m up in the air, the left foot's landmarks wandering
+  // from 1.5 s. A foot that lifts rises; this one carries the body and stays.
+  const CarriedRun run = carryOnTheLeftFoot(30, 90, 17, 1.5, inTheAir);
+  EXPECT_EQ(run.letGo, 0) << "frames the carrying foot was let go";
+  EXPECT_LT(run.largestStep, 0.005) << "the held ankle moved " << run.largestStep << " m in a frame";
 }
 
 TEST(MonocularTrajectory, AFootCarryingTheBodyIsNotLetGoForOneFrameThatPutsItOnTheOther) {
-  // The balance at 60 fps, the planted left foot's landmarks wandering down the picture and back
-  // from 1.3 s to 1.7 s (as in the test above: too fast for its speed to hold it; it is held
-  // because the right foot is in the air). In one frame in the middle the model puts them (image
-  // and world) on the right foot, 0.2 m up, as BlazePose does for a frame where it loses which
-  // foot is which. A foot that lifts rises frame after frame; this one is back the next frame,
-  // and stays held.
-  const Camera c = levelCamera();
-  std::mt19937 rng(23);
-  MonocularTrajectory trajectory(c, true);
-  double largestStep = 0;
-  Eigen::Vector3d last = Eigen::Vector3d::Zero();
-  for (int f = 0; f < 150; ++f) {
-    const double t = f / 60.0;
-    PoseLandmarks p = balancing(c, t, 1.0, 0.005, rng);
-    if (t > 1.3 && t < 1.7)
-      for (int i : {27, 29, 31}) p.image[i].y() += 30 * std::sin(M_PI * (t - 1.3) / 0.4);
-    if (f == 90)
-      for (int k = 0; k < 3; ++k) {
-        const int left = 27 + 2 * k, right = 28 + 2 * k;  // ankle, heel, toe
-        p.image[left] = p.image[right];
-        p.world[left] = p.world[right];
-      }
-    const auto world = trajectory.process(p, t);
-    ASSERT_TRUE(world);
-    if (t >= 0.5) {
-      EXPECT_TRUE(trajectory.feet()[0].planted) << "frame " << f << ": let go";
-      if (f != 90) largestStep = std::max(largestStep, ((*world)[27] - last).norm());
+  // The balance at 60 fps, the left foot's landmarks wandering from 1.3 s. In one frame in the
+  // middle the model puts them (image and world) on the right foot, 0.2 m up, as BlazePose does for
+  // a frame where it loses which foot is which. A foot that lifts rises frame after frame; this
+  // one is back the next frame, and stays held.
+  const CarriedRun run = carryOnTheLeftFoot(60, 150, 23, 1.3, inTheAir, [](PoseLandmarks& p, int f) {
+    if (f != 90) return false;
+    for (int k = 0; k < 3; ++k) {
+      const int left = 27 + 2 * k, right = 28 + 2 * k;  // ankle, heel, toe
+      p.image[left] = p.image[right];
+      p.world[left] = p.world[right];
     }
-    if (f != 90) last = (*world)[27];
-  }
-  EXPECT_LT(largestStep, 0.005) << "the held ankle moved " << largestStep << " m in a frame";
+    return true;
+  });
+  EXPECT_EQ(run.letGo, 0) << "frames the carrying foot was let go";
+  EXPECT_LT(run.largestStep, 0.005) << "the held ankle moved " << run.largestStep << " m in a frame";
 }
 
 TEST(MonocularTrajectory, AFootCarryingTheBodyKeepsItWhileTheOtherHoversNearTheLiftedHeight) {
   // The balance at 30 fps with the right foot only 0.16 m up, its height shaking by 2 cm from frame
-  // to frame, so that it is now more, now less than `lifted` above the left; the planted left
-  // foot's landmarks wander down the picture and back, as in the test above. The left carries the
-  // body the whole time: the wander must not lift it whenever the right dips under 0.15 m.
-  const Camera c = levelCamera();
-  std::mt19937 rng(29);
-  std::normal_distribution<double> hover(0.0, 0.02);
-  MonocularTrajectory trajectory(c, true);
-  int letGo = 0;
-  for (int f = 0; f < 90; ++f) {
-    const double t = f / 30.0;
-    PoseLandmarks p = balancing(c, t, 1.0, 0.005, rng, nullptr, 0.16 + hover(rng));
-    if (t > 1.5 && t < 1.9)
-      for (int i : {27, 29, 31}) p.image[i].y() += 30 * std::sin(M_PI * (t - 1.5) / 0.4);
-    ASSERT_TRUE(trajectory.process(p, t));
-    if (t >= 0.5) letGo += !trajectory.feet()[0].planted;
-  }
-  EXPECT_EQ(letGo, 0) << "frames the carrying foot was let go";
+  // to frame, so that it is now more, now less than `lifted` above the left, the left foot's
+  // landmarks wandering from 1.5 s. The left carries the body the whole time: the wander must not
+  // lift it whenever the right dips under 0.15 m.
+  const CarriedRun run = carryOnTheLeftFoot(30, 90, 29, 1.5, [](std::mt19937& rng) {
+    return 0.16 + std::normal_distribution<double>(0.0, 0.02)(rng);
+  });
+  EXPECT_EQ(run.letGo, 0) << "frames the carrying foot was let go";
 }
 
 TEST(FixedLagTrajectory, WithoutALagItIsTheCausalTrajectory) {
