@@ -281,9 +281,11 @@ static gboolean negotiate(GstPoseEstimate* self, GstCaps* incaps) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("downstream takes neither this video nor a skeleton stream"), (nullptr));
     return FALSE;
   }
-  // A skeleton stream carries the chosen person only: the others are followed at 15 Hz, enough
-  // to keep them apart from him, at half the cost at 30 frames/s.
-  if (*self->people) (*self->people)->followOthersAt(self->skeleton_out ? 15.0 : 0.0);
+  // The others are looked at 15 times a second, at half the cost at 30 frames/s. A skeleton
+  // stream carries the chosen person only: they keep their landmarks between, enough to keep
+  // them apart from him. The video output draws them: they move with the image between.
+  if (*self->people)
+    (*self->people)->followOthersAt(15.0, self->skeleton_out ? at::OthersBetweenRuns::Held : at::OthersBetweenRuns::Carried);
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT, out);
   const gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(out));
   gst_caps_unref(out);
@@ -710,7 +712,8 @@ static void at_pose_estimate_class_init(GstPoseEstimateClass* klass) {
                           "largest", flags));
   g_object_class_install_property(gobject_class, PROP_MAX_PEOPLE,
       g_param_spec_int("max-people", "Most people",
-                       "How many people are tracked at once; each costs a landmark model run a frame. 1 tracks one "
+                       "How many people are tracked at once; each other than the chosen one costs a lite landmark run "
+                       "15 times a second (carried by the image's motion between on the video output). 1 tracks one "
                        "person and looks for others only while nobody is tracked; once the choice is made, anybody "
                        "else found is let go and the search goes on (the fastest: live use)",
                        1, 16, 4, flags));

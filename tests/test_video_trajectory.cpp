@@ -1146,6 +1146,77 @@ TEST(People, TwoPeopleCrossingKeepTheirNumbers) {
   EXPECT_GE(frames - hidden, frames / 2);
 }
 
+// Looked at 15 times a second, somebody other than the chosen person is carried by the image's
+// motion in the frames between: on an output that draws everybody she walks, not in jumps, at
+// about half the model runs. The man stands; the woman of Pose2Sim's cam01 walks right at 6 px a
+// frame, 30 frames/s.
+TEST(People, OthersLookedAtLessOftenAreCarriedByTheImageBetween) {
+  NEED_POSE_MODELS();
+  AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
+  cv::VideoCapture v(video);
+  cv::Mat first;
+  ASSERT_TRUE(v.read(first));
+  cv::cvtColor(first, first, cv::COLOR_BGR2RGB);
+  auto cutOut = [&](const cv::Rect& r) {
+    cv::Mat c;
+    cv::resize(first(r), c, cv::Size(), 400.0 / r.height, 400.0 / r.height, cv::INTER_AREA);
+    return c;
+  };
+  const cv::Mat man = cutOut(cv::Rect(220, 320, 360, 880)), woman = cutOut(cv::Rect(0, 280, 180, 520));
+  const int frames = 60, step = 6;
+  struct Run {
+    std::vector<double> herX;  // her box's centre, -1 where she is not tracked
+    PeopleTrackerCosts costs;
+  };
+  auto run = [&](OthersBetweenRuns between) {
+    PeopleTrackerOptions o;
+    o.choice = PersonChoice::parse("150,300");  // the man
+    const BlazePoseFiles files = BlazePoseFiles::in(testPoseModelDir(), BlazePoseVariant::Lite);
+    PeopleTracker people(files, files.landmarks, o);
+    people.followOthersAt(15, between);
+    Run r;
+    const cv::Mat canvas(540, 960, CV_8UC3, cv::Scalar(128, 128, 128));
+    for (int k = 0; k < frames; ++k) {
+      cv::Mat f = canvas.clone();
+      man.copyTo(f(cv::Rect(80, 100, man.cols, man.rows)));
+      woman.copyTo(f(cv::Rect(400 + step * k, 100, woman.cols, woman.rows)));
+      const PeopleFrame p = people.process(f, k / 30.0);
+      double x = -1;
+      for (int i = 0; i < static_cast<int>(p.people.size()); ++i)
+        if (i != p.chosen) x = landmarkBox(p.people[i]).x + landmarkBox(p.people[i]).width / 2;
+      r.herX.push_back(x);
+    }
+    r.costs = people.costs();
+    return r;
+  };
+  // Her steps from frame to frame once the choice is made (after the first second).
+  auto steps = [&](const Run& r) {
+    std::vector<double> s;
+    for (int k = 31; k < frames; ++k)
+      if (r.herX[k] >= 0 && r.herX[k - 1] >= 0) s.push_back(r.herX[k] - r.herX[k - 1]);
+    return s;
+  };
+  const Run carried = run(OthersBetweenRuns::Carried), held = run(OthersBetweenRuns::Held);
+  const std::vector<double> carriedSteps = steps(carried), heldSteps = steps(held);
+  ASSERT_GE(carriedSteps.size(), 25u) << "she is tracked after the choice";
+  int still = 0, even = 0;
+  for (double d : carriedSteps) {
+    still += std::abs(d) < 1;
+    even += d > 0.5 * step && d < 1.5 * step;
+  }
+  int heldStill = 0;
+  for (double d : heldSteps) heldStill += std::abs(d) < 1;
+  std::printf("others carried: %d of %zu steps within half a step of %d px, %d still, %d model runs, %d carried; "
+              "held: %d of %zu still\n",
+              even, carriedSteps.size(), step, still, carried.costs.otherRuns, carried.costs.carried, heldStill,
+              heldSteps.size());
+  EXPECT_EQ(still, 0) << "carried, she never stops between runs";
+  EXPECT_GE(even, 0.9 * carriedSteps.size());
+  EXPECT_GE(carried.costs.carried, 12) << "half the frames after the choice are carried";
+  EXPECT_LE(carried.costs.otherRuns, frames - 12);
+  EXPECT_GE(heldStill, 10) << "held, she stops in every other frame (what the test tells apart)";
+}
+
 // A SEGMENT, a FLUSH and a DISCONT buffer each start the numbering afresh; without one, somebody
 // coming back after a gap is confirmed over a few frames and recognised.
 TEST(People, ASegmentAFlushOrADiscontStartTheIdentitiesAfresh) {

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 namespace at {
 
@@ -129,6 +130,7 @@ void PeopleTracker::reset() {
   nextId_ = 1;
   chosenId_ = options_.choice.kind == PersonChoice::Kind::Id ? options_.choice.id : 0;
   lastDetection_ = -1e9;
+  lastFrame_ = -1e9;
   firstSeen_ = -1;
   chosenSeen_ = -1;
 }
@@ -198,6 +200,53 @@ PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) 
                [&] { return otherModel_.run(rgb, t.next, chosenIsOther_ && options_.pose.mask && his); });
 }
 
+// Somebody else's landmarks of the last frame moved into this one by pyramidal Lucas-Kanade
+// flow, inside the patch kept around him; a point the flow loses moves with the median of the
+// others. False (he is held) where the flow follows too few of them.
+bool PeopleTracker::carry(const cv::Mat& rgb, const Track& t, PoseLandmarks& moved) const {
+  if (t.flowPatch.empty() || !t.raw.found) return false;
+  cv::Mat now;
+  cv::cvtColor(rgb(t.flowRect), now, cv::COLOR_RGB2GRAY);
+  std::vector<cv::Point2f> from, to;
+  const cv::Point2f origin(static_cast<float>(t.flowRect.x), static_cast<float>(t.flowRect.y));
+  for (const Eigen::Vector3d& p : t.raw.image) from.emplace_back(cv::Point2f(p.x(), p.y()) - origin);
+  for (const Eigen::Vector2d& p : t.raw.alignment) from.emplace_back(cv::Point2f(p.x(), p.y()) - origin);
+  std::vector<unsigned char> found;
+  std::vector<float> error;
+  cv::calcOpticalFlowPyrLK(t.flowPatch, now, from, to, found, error, cv::Size(21, 21), 3);
+  std::vector<float> dx, dy;
+  for (std::size_t i = 0; i < from.size(); ++i)
+    if (found[i]) dx.push_back(to[i].x - from[i].x), dy.push_back(to[i].y - from[i].y);
+  if (dx.size() < from.size() / 3) return false;
+  auto median = [](std::vector<float> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const cv::Point2f shift(median(dx), median(dy));
+  moved = t.raw;
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    const cv::Point2f d = found[i] ? to[i] - from[i] : shift;
+    if (i < kBlazePoseLandmarks) moved.image[i] += Eigen::Vector3d(d.x, d.y, 0);
+    else moved.alignment[i - kBlazePoseLandmarks] += Eigen::Vector2d(d.x, d.y);
+  }
+  return true;
+}
+
+// The grey frame around a person, grown by a quarter of his box's size each way (room for the
+// flow's window and his motion to the next frame).
+void PeopleTracker::keepPatch(const cv::Mat& rgb, Track& t) const {
+  const cv::Rect2d& b = t.box;
+  const double mx = b.width / 4, my = b.height / 4;
+  t.flowRect = cv::Rect(cv::Point(static_cast<int>(std::floor(b.x - mx)), static_cast<int>(std::floor(b.y - my))),
+                        cv::Point(static_cast<int>(std::ceil(b.br().x + mx)), static_cast<int>(std::ceil(b.br().y + my)))) &
+               cv::Rect(0, 0, rgb.cols, rgb.rows);
+  if (t.flowRect.width < 8 || t.flowRect.height < 8) {
+    t.flowPatch.release();
+    return;
+  }
+  cv::cvtColor(rgb(t.flowRect), t.flowPatch, cv::COLOR_RGB2GRAY);
+}
+
 bool PeopleTracker::choose(double seconds) {
   if (chosenId_ != 0) return true;
   if (options_.choice.kind == PersonChoice::Kind::Pixel) {
@@ -249,8 +298,24 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
     if (!t.alive) continue;
     // Somebody other than the chosen person, looked at less often (followOthersAt): between his
     // runs he stays where his last landmarks put him.
-    const bool resting = othersHz_ > 0 && chosenId_ != 0 && t.id != 0 && t.id != chosenId_ && t.last.found &&
-                         seconds >= t.lastLooked && seconds - t.lastLooked < 0.999 / othersHz_;
+    const bool resting = othersHz_ > 0 && isOther(t) && t.last.found && seconds >= t.lastLooked &&
+                         seconds - t.lastLooked < 0.999 / othersHz_;
+    if (resting && carryOthers_) {
+      const auto start = std::chrono::steady_clock::now();
+      PoseLandmarks moved;
+      const bool carried = carry(rgb, t, moved);
+      costs_.others += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (carried) {
+        ++costs_.carried;
+        // The filters as after a run; his look is not measured again. The model's next look
+        // stays where its last one put him: a region the flow drags along with somebody else's
+        // motion would keep a phantom (a region half on a person, half on the trees) alive.
+        const RegionOfInterest looked = t.next;
+        accept(t, moved, cv::Mat());
+        t.next = looked;
+        continue;
+      }
+    }
     if (resting) {
       t.lastSeen = seconds;
       ++t.hits;
@@ -296,7 +361,7 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   // as someone not to take for him, so he is looked for half as often.
   bool chosenInView = false;
   for (const Track* t : inFrame) chosenInView = chosenInView || (chosenId_ != 0 && t->id == chosenId_);
-  const double interval = options_.detectEvery * (othersHz_ > 0 && chosenInView ? 2 : 1);
+  const double interval = options_.detectEvery * (othersHz_ > 0 && !carryOthers_ && chosenInView ? 2 : 1);
   if (!spent &&
       (inFrame.empty() || (room && (seconds - lastDetection_ >= interval || seconds < lastDetection_)))) {
     lastDetection_ = seconds;
@@ -436,6 +501,17 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
       c = full;
     }
   }
+  // The patches the next frame's flow starts from, for whom it will carry if the next frame
+  // comes as this one came (a frame that comes otherwise looks at him, or holds him).
+  if (carryOthers_ && othersHz_ > 0) {
+    const auto start = std::chrono::steady_clock::now();
+    const double next = seconds + (lastFrame_ < seconds ? seconds - lastFrame_ : 0);
+    for (Track& t : tracks_)
+      if (t.alive && isOther(t) && next - t.lastLooked < 0.999 / othersHz_) keepPatch(rgb, t);
+      else t.flowPatch.release();
+    costs_.others += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  lastFrame_ = seconds;
   for (const PoseLandmarks& p : out.people) {
     Seen& s = seen_[p.person];
     if (s.frames++ == 0) s.first = seconds, s.box = landmarkBox(p);

@@ -59,8 +59,16 @@ struct PeopleTrackerOptions {
 // and the lite model's look at each detection nobody is tracked at), the chosen person's
 // landmarks, and everybody else's (for benchmarks and the per-stage profile).
 struct PeopleTrackerCosts {
-  double detector = 0, chosen = 0, others = 0;
+  double detector = 0, chosen = 0, others = 0;  // others: their runs and their carrying (followOthersAt)
   int detectorRuns = 0, candidateRuns = 0, chosenRuns = 0, otherRuns = 0;
+  int carried = 0;  // frames in which somebody else was carried by the image's motion
+};
+
+// What everybody but the chosen person does between the frames the model looks at him
+// (PeopleTracker::followOthersAt).
+enum class OthersBetweenRuns {
+  Held,     // keeps his last landmarks: enough to keep him apart from the chosen person
+  Carried,  // moves with the image (each landmark's optical flow): for an output that draws him
 };
 
 struct PeopleFrame {
@@ -85,12 +93,16 @@ class PeopleTracker {
   const std::map<int, Seen>& seen() const { return seen_; }
   int detections() const { return detections_; }
   const PeopleTrackerCosts& costs() const { return costs_; }
-  // When only the chosen person's landmarks are used (a skeleton stream), everybody else is
-  // followed `hz` times a second (0: every frame): often enough to keep their identities and
-  // places, which keep the chosen person apart from them, at a part of the cost. In the frames
-  // between, they keep their last landmarks. Before the choice everybody is followed every frame.
-  // Newcomers are then looked for at twice detectEvery while the chosen person is in view.
-  void followOthersAt(double hz) { othersHz_ = hz; }
+  // Everybody but the chosen person is looked at by the model `hz` times a second (0: every
+  // frame), at a part of the cost. In the frames between, `Held`: they keep their last landmarks,
+  // often enough to keep their identities and places, which keep the chosen person apart from
+  // them (a skeleton stream, where only his landmarks go out); newcomers are then looked for at
+  // twice detectEvery while he is in view. `Carried`: their landmarks move with the image, for an
+  // output that draws everybody. Before the choice everybody is looked at every frame.
+  void followOthersAt(double hz, OthersBetweenRuns between = OthersBetweenRuns::Held) {
+    othersHz_ = hz;
+    carryOthers_ = between == OthersBetweenRuns::Carried;
+  }
 
  private:
   struct Track {
@@ -109,11 +121,16 @@ class PeopleTracker {
     bool chosenModelLost = false;   // the chosen model lost him in this frame (the lite one held him)
     PoseLandmarks last;             // the last landmarks given out (filtered)
     double lastLooked = -1e9;       // when the model last ran on him
+    cv::Mat flowPatch;              // carried: the grey frame around him, for the flow into the next
+    cv::Rect flowRect;              // ... where it was cut
   };
   Track& newTrack(double seconds);
   void confirm(Track& t, double seconds);
   bool choose(double seconds);
   PoseLandmarks runLandmarks(const cv::Mat& rgb, Track& t, double seconds);
+  bool carry(const cv::Mat& rgb, const Track& t, PoseLandmarks& moved) const;
+  void keepPatch(const cv::Mat& rgb, Track& t) const;
+  bool isOther(const Track& t) const { return chosenId_ != 0 && t.id != 0 && t.id != chosenId_; }
   PoseDetector detector_;
   PoseLandmarker chosenModel_, otherModel_;
   bool chosenIsOther_ = false;  // one model file for both: the tracking run is the chosen one's
@@ -124,7 +141,9 @@ class PeopleTracker {
   int outputId_ = 0;
   int nextId_ = 1, chosenId_ = 0, detections_ = 0;
   double lastDetection_ = -1e9, firstSeen_ = -1, chosenSeen_ = -1;
+  double lastFrame_ = -1e9;  // the last frame's time (the next one is expected as far on)
   double othersHz_ = 0;
+  bool carryOthers_ = false;
   PeopleTrackerCosts costs_;
 };
 

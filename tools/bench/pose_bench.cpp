@@ -57,23 +57,31 @@ std::vector<cv::Mat> narrowed(const std::vector<cv::Mat>& frames, int width) {
 
 // Everybody tracked against one person, and the trajectory's share, on `frames` (the Sports2D
 // video: two people and a phantom). The tracker's own clock splits each frame: the detector, the
-// chosen person's landmarks, everybody else's; an extra person's cost is the others' runs over
-// the frames each of them is in, against all the rest of a frame (the chosen person's runs,
-// detection, filters).
+// chosen person's landmarks, everybody else's; an extra person's cost is the others' runs (and
+// carrying) over the frames each of them is in, against all the rest of a frame (the chosen
+// person's runs, detection, filters). Where the others are looked at less often, their landmarks
+// are compared with those of the run that looks at everybody every frame.
 void peopleRuns(const std::string& dir, const std::vector<cv::Mat>& frames) {
   std::printf("everybody tracked, one chosen, and the trajectory (%dx%d)\n", frames[0].cols, frames[0].rows);
-  const char* names[] = {"one person (max-people 1)", "everybody (video out)", "everybody, skeleton stream", "one, split detection"};
-  for (int run = 0; run < 4; ++run) {
+  const char* names[] = {"one person (max-people 1)", "everybody, each every frame", "everybody (video out)",
+                         "everybody, skeleton stream", "one, split detection"};
+  // Each frame's others (not the chosen one) in the every-frame run: what the others' landmarks
+  // are held against.
+  std::vector<std::vector<at::PoseLandmarks>> everyFrame(frames.size());
+  for (int run = 0; run < 5; ++run) {
     // 0: one person's cost (the tracker asked for nobody but the first: maxPeople 1);
-    // 1: everybody, each followed every frame (poseestimate's video output, skeletonoverlay's);
-    // 2: everybody, the others followed at 15 Hz (poseestimate's skeleton stream: transfer);
-    // 3: one person with split detection (live's: one model a frame).
+    // 1: everybody, each looked at every frame;
+    // 2: everybody, the others looked at 15 times a second and carried between (poseestimate's
+    //    video output, skeletonoverlay's);
+    // 3: the same, held between (poseestimate's skeleton stream: transfer);
+    // 4: one person with split detection (live's: one model a frame).
     at::PeopleTrackerOptions o;
-    if (run == 0 || run == 3) o.maxPeople = 1;
-    o.splitDetection = run == 3;
+    if (run == 0 || run == 4) o.maxPeople = 1;
+    o.splitDetection = run == 4;
     at::PeopleTracker people(at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Full),
                              at::BlazePoseFiles::in(dir, at::BlazePoseVariant::Lite).landmarks, o);
-    if (run == 2) people.followOthersAt(15);
+    if (run == 2) people.followOthersAt(15, at::OthersBetweenRuns::Carried);
+    if (run == 3) people.followOthersAt(15, at::OthersBetweenRuns::Held);
     at::Camera camera;
     camera.width = frames[0].cols, camera.height = frames[0].rows;
     camera.K = at::intrinsicsFromDiagonalFov(camera.width, camera.height, at::kDefaultDiagonalFovDegrees);
@@ -81,6 +89,7 @@ void peopleRuns(const std::string& dir, const std::vector<cv::Mat>& frames) {
     const auto t = Clock::now();
     double tracked = 0, placing = 0, othersSeen = 0;  // othersSeen: people other than the chosen one, over frames
     int chosen = 0;
+    std::vector<double> apart;  // the others' landmarks from the every-frame run's, % of the person's size
     for (size_t i = 0; i < frames.size(); ++i) {
       const at::PeopleFrame f = people.process(frames[i], i / 30.0);
       tracked += f.people.size();
@@ -91,18 +100,42 @@ void peopleRuns(const std::string& dir, const std::vector<cv::Mat>& frames) {
         trajectory.process(f.people[f.chosen], i / 30.0);
         placing += since(p);
       }
+      for (size_t k = 0; k < f.people.size(); ++k) {
+        if (static_cast<int>(k) == f.chosen) continue;
+        if (run == 1) everyFrame[i].push_back(f.people[k]);
+        if (run != 2 && run != 3) continue;
+        // The every-frame run's person on the same body: the one whose box overlaps most.
+        const cv::Rect2d box = at::landmarkBox(f.people[k]);
+        const at::PoseLandmarks* same = nullptr;
+        double best = 0.5;
+        for (const at::PoseLandmarks& e : everyFrame[i]) {
+          const cv::Rect2d other = at::landmarkBox(e);
+          const double overlap = (box & other).area() / (box | other).area();
+          if (overlap > best) best = overlap, same = &e;
+        }
+        if (!same) continue;
+        for (int j = 11; j < at::kBlazePoseLandmarks; ++j)  // the body's, not the face's
+          if (same->visibility[j] > 0.5)
+            apart.push_back(100 * (f.people[k].image[j] - same->image[j]).head<2>().norm() / same->region.size);
+      }
     }
     const double n = frames.size(), ms = 1000 * since(t) / n;
     const at::PeopleTrackerCosts& c = people.costs();
     const double perPerson = tracked / n, others = 1000 * c.others / n;
-    std::printf("  %-26s %6.1f ms per frame (%.1f frames/s), %.2f people per frame, chosen in %d frames, %d detections;\n"
-                "    %-24s finding people %.1f ms per frame (%d detector, %d lite runs), chosen landmarks %.1f (%d runs), "
-                "others' %.1f (%d runs), trajectory %.2f",
+    std::printf("  %-27s %6.1f ms per frame (%.1f frames/s), %.2f people per frame, chosen in %d frames, %d detections;\n"
+                "    %-25s finding people %.1f ms per frame (%d detector, %d lite runs), chosen landmarks %.1f (%d runs), "
+                "others' %.1f (%d runs, %d carried), trajectory %.2f",
                 names[run], ms, 1000 / ms, perPerson, chosen, people.detections(), "", 1000 * c.detector / n,
-                c.detectorRuns, c.candidateRuns, 1000 * c.chosen / n, c.chosenRuns, others, c.otherRuns, 1000 * placing / n);
+                c.detectorRuns, c.candidateRuns, 1000 * c.chosen / n, c.chosenRuns, others, c.otherRuns, c.carried,
+                1000 * placing / n);
     // An extra person's cost in a frame he is in (the others' runs over the frames they are in)
     // against the rest of a frame's cost.
     if (othersSeen > 0.05 * n) std::printf("; each extra person %.0f%% of one", 100 * (others * n / othersSeen) / (ms - others));
+    if (!apart.empty()) {
+      std::sort(apart.begin(), apart.end());
+      std::printf("; the others' landmarks %.1f%% (median) / %.1f%% (p90) of their size from the every-frame run's",
+                  apart[apart.size() / 2], apart[apart.size() * 9 / 10]);
+    }
     std::printf("\n");
   }
 }
