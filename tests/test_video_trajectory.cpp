@@ -1187,6 +1187,21 @@ TEST(People, OthersLookedAtLessOftenAreCarriedByTheImageBetween) {
       r.herX.push_back(x);
     }
     r.costs = people.costs();
+    // A frame of another size (a stream renegotiated without a reset) is not cut where the last
+    // one's patches were: right after a frame that looked at her (so her patch is kept), one
+    // small frame that would carry her.
+    double lookedAt = 0;
+    for (int k = frames, runs = r.costs.otherRuns; k < frames + 3 && lookedAt == 0; ++k) {
+      cv::Mat f = canvas.clone();
+      man.copyTo(f(cv::Rect(80, 100, man.cols, man.rows)));
+      woman.copyTo(f(cv::Rect(400 + step * k, 100, woman.cols, woman.rows)));
+      people.process(f, k / 30.0);
+      if (people.costs().otherRuns > runs) lookedAt = k / 30.0;
+    }
+    EXPECT_GT(lookedAt, 0);
+    cv::Mat small;
+    cv::resize(canvas, small, cv::Size(320, 180));
+    EXPECT_NO_THROW(people.process(small, lookedAt + 0.001));
     return r;
   };
   // Her steps from frame to frame once the choice is made (after the first second).

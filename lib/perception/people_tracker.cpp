@@ -204,7 +204,8 @@ PoseLandmarks PeopleTracker::runLandmarks(const cv::Mat& rgb, Track& t, double) 
 // flow, inside the patch kept around him; a point the flow loses moves with the median of the
 // others. False (he is held) where the flow follows too few of them.
 bool PeopleTracker::carry(const cv::Mat& rgb, const Track& t, PoseLandmarks& moved) const {
-  if (t.flowPatch.empty() || !t.raw.found) return false;
+  if (t.flowPatch.empty() || !t.raw.found || (t.flowRect & cv::Rect(0, 0, rgb.cols, rgb.rows)) != t.flowRect)
+    return false;  // nothing to start from, or a frame of another size
   cv::Mat now;
   cv::cvtColor(rgb(t.flowRect), now, cv::COLOR_RGB2GRAY);
   std::vector<cv::Point2f> from, to;
@@ -297,7 +298,7 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   for (Track& t : tracks_) {
     if (!t.alive) continue;
     // Somebody other than the chosen person, looked at less often (followOthersAt): between his
-    // runs he stays where his last landmarks put him.
+    // runs he is carried by the image's motion, or stays where his last landmarks put him.
     const bool resting = othersHz_ > 0 && isOther(t) && t.last.found && seconds >= t.lastLooked &&
                          seconds - t.lastLooked < 0.999 / othersHz_;
     if (resting && carryOthers_) {
