@@ -104,7 +104,8 @@ void peopleRuns(const std::string& dir, const std::vector<cv::Mat>& frames) {
         if (static_cast<int>(k) == f.chosen) continue;
         if (run == 1) everyFrame[i].push_back(f.people[k]);
         if (run != 2 && run != 3) continue;
-        // The every-frame run's person on the same body: the one whose box overlaps most.
+        // The every-frame run's person on the same body: the one whose box overlaps most (the
+        // intersection against the two boxes' bounding rectangle, above a half).
         const cv::Rect2d box = at::landmarkBox(f.people[k]);
         const at::PoseLandmarks* same = nullptr;
         double best = 0.5;
