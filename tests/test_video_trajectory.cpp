@@ -40,6 +40,24 @@ namespace {
 
 constexpr int kLeftHip = 23, kRightHip = 24;
 
+// The man on the platform and the woman standing at the back of Pose2Sim's cam01, frame 0, cut
+// out 400 px tall (RGB): two people to move about a canvas.
+void cutOutCam01People(const std::string& video, cv::Mat& man, cv::Mat& woman) {
+  cv::VideoCapture v(video);
+  cv::Mat first;
+  ASSERT_TRUE(v.read(first));
+  cv::cvtColor(first, first, cv::COLOR_BGR2RGB);
+  ASSERT_GE(first.cols, 1000);
+  ASSERT_GE(first.rows, 1900);
+  auto cutOut = [&](const cv::Rect& r) {
+    cv::Mat c;
+    cv::resize(first(r), c, cv::Size(), 400.0 / r.height, 400.0 / r.height, cv::INTER_AREA);
+    return c;
+  };
+  man = cutOut(cv::Rect(220, 320, 360, 880));
+  woman = cutOut(cv::Rect(0, 280, 180, 520));
+}
+
 // A standing body of BlazePose's 33 landmarks, metres, camera axes (y down), hips at the origin,
 // facing the camera; `phase` swings the legs and arms as in a walk.
 std::array<Eigen::Vector3d, kBlazePoseLandmarks> walkingBody(double phase) {
@@ -1072,19 +1090,8 @@ TEST(People, ANumberNobodyHasIsAnErrorNamingWhoThereIs) {
 TEST(People, TwoPeopleCrossingKeepTheirNumbers) {
   NEED_POSE_MODELS();
   AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
-  cv::VideoCapture v(video);
-  cv::Mat first;
-  ASSERT_TRUE(v.read(first));
-  cv::cvtColor(first, first, cv::COLOR_BGR2RGB);
-  // The man on the platform and the woman standing at the back of Pose2Sim's cam01, frame 0.
-  ASSERT_GE(first.cols, 1000);
-  ASSERT_GE(first.rows, 1900);
-  auto cutOut = [&](const cv::Rect& r) {
-    cv::Mat c;
-    cv::resize(first(r), c, cv::Size(), 400.0 / r.height, 400.0 / r.height, cv::INTER_AREA);
-    return c;
-  };
-  const cv::Mat man = cutOut(cv::Rect(220, 320, 360, 880)), woman = cutOut(cv::Rect(0, 280, 180, 520));
+  cv::Mat man, woman;
+  ASSERT_NO_FATAL_FAILURE(cutOutCam01People(video, man, woman));
   const int frames = 40, fps = 10;
   GstHarness* h = gst_harness_new_parse("poseestimate person=150,300");  // the man, where he starts
   const cv::Mat canvas(540, 960, CV_8UC3, cv::Scalar(128, 128, 128));
@@ -1153,17 +1160,16 @@ TEST(People, TwoPeopleCrossingKeepTheirNumbers) {
 TEST(People, OthersLookedAtLessOftenAreCarriedByTheImageBetween) {
   NEED_POSE_MODELS();
   AT_DATA_FILE(video, "multiview/pose2sim_single/videos/cam01.mp4");
-  cv::VideoCapture v(video);
-  cv::Mat first;
-  ASSERT_TRUE(v.read(first));
-  cv::cvtColor(first, first, cv::COLOR_BGR2RGB);
-  auto cutOut = [&](const cv::Rect& r) {
-    cv::Mat c;
-    cv::resize(first(r), c, cv::Size(), 400.0 / r.height, 400.0 / r.height, cv::INTER_AREA);
-    return c;
-  };
-  const cv::Mat man = cutOut(cv::Rect(220, 320, 360, 880)), woman = cutOut(cv::Rect(0, 280, 180, 520));
+  cv::Mat man, woman;
+  ASSERT_NO_FATAL_FAILURE(cutOutCam01People(video, man, woman));
   const int frames = 60, step = 6;
+  const cv::Mat canvas(540, 960, CV_8UC3, cv::Scalar(128, 128, 128));
+  auto frameAt = [&](int k) {  // the man standing, the woman walking right
+    cv::Mat f = canvas.clone();
+    man.copyTo(f(cv::Rect(80, 100, man.cols, man.rows)));
+    woman.copyTo(f(cv::Rect(400 + step * k, 100, woman.cols, woman.rows)));
+    return f;
+  };
   struct Run {
     std::vector<double> herX;  // her box's centre, -1 where she is not tracked
     PeopleTrackerCosts costs;
@@ -1175,12 +1181,8 @@ TEST(People, OthersLookedAtLessOftenAreCarriedByTheImageBetween) {
     PeopleTracker people(files, files.landmarks, o);
     people.followOthersAt(15, between);
     Run r;
-    const cv::Mat canvas(540, 960, CV_8UC3, cv::Scalar(128, 128, 128));
     for (int k = 0; k < frames; ++k) {
-      cv::Mat f = canvas.clone();
-      man.copyTo(f(cv::Rect(80, 100, man.cols, man.rows)));
-      woman.copyTo(f(cv::Rect(400 + step * k, 100, woman.cols, woman.rows)));
-      const PeopleFrame p = people.process(f, k / 30.0);
+      const PeopleFrame p = people.process(frameAt(k), k / 30.0);
       double x = -1;
       for (int i = 0; i < static_cast<int>(p.people.size()); ++i)
         if (i != p.chosen) x = landmarkBox(p.people[i]).x + landmarkBox(p.people[i]).width / 2;
@@ -1192,10 +1194,7 @@ TEST(People, OthersLookedAtLessOftenAreCarriedByTheImageBetween) {
     // small frame that would carry her.
     double lookedAt = 0;
     for (int k = frames, runs = r.costs.otherRuns; k < frames + 3 && lookedAt == 0; ++k) {
-      cv::Mat f = canvas.clone();
-      man.copyTo(f(cv::Rect(80, 100, man.cols, man.rows)));
-      woman.copyTo(f(cv::Rect(400 + step * k, 100, woman.cols, woman.rows)));
-      people.process(f, k / 30.0);
+      people.process(frameAt(k), k / 30.0);
       if (people.costs().otherRuns > runs) lookedAt = k / 30.0;
     }
     EXPECT_GT(lookedAt, 0);

@@ -88,12 +88,18 @@ double appearanceDistance(const cv::Mat& a, const cv::Mat& b) {
 }
 
 namespace {
-// Runs `f`, adding its time to `seconds` and one to `runs` (the tracker's own clock).
+// Runs `f`, adding its time to `seconds` (the tracker's own clock).
+template <typename F>
+void timed(double& seconds, F&& f) {
+  const auto start = std::chrono::steady_clock::now();
+  f();
+  seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+// ... and one to `runs`, giving back what `f` gives.
 template <typename F>
 auto timed(double& seconds, int& runs, F&& f) {
-  const auto start = std::chrono::steady_clock::now();
-  auto result = f();
-  seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  decltype(f()) result;
+  timed(seconds, [&] { result = f(); });
   ++runs;
   return result;
 }
@@ -302,10 +308,9 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
     const bool resting = othersHz_ > 0 && isOther(t) && t.last.found && seconds >= t.lastLooked &&
                          seconds - t.lastLooked < 0.999 / othersHz_;
     if (resting && carryOthers_) {
-      const auto start = std::chrono::steady_clock::now();
       PoseLandmarks moved;
-      const bool carried = carry(rgb, t, moved);
-      costs_.others += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      bool carried = false;
+      timed(costs_.others, [&] { carried = carry(rgb, t, moved); });
       if (carried) {
         ++costs_.carried;
         // The filters as after a run; his look is not measured again. The model's next look
@@ -505,12 +510,12 @@ PeopleFrame PeopleTracker::process(const cv::Mat& rgb, double seconds) {
   // The patches the next frame's flow starts from, for whom it will carry if the next frame
   // comes as this one came (a frame that comes otherwise looks at him, or holds him).
   if (carryOthers_ && othersHz_ > 0) {
-    const auto start = std::chrono::steady_clock::now();
     const double next = seconds + (lastFrame_ < seconds ? seconds - lastFrame_ : 0);
-    for (Track& t : tracks_)
-      if (t.alive && isOther(t) && next - t.lastLooked < 0.999 / othersHz_) keepPatch(rgb, t);
-      else t.flowPatch.release();
-    costs_.others += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    timed(costs_.others, [&] {
+      for (Track& t : tracks_)
+        if (t.alive && isOther(t) && next - t.lastLooked < 0.999 / othersHz_) keepPatch(rgb, t);
+        else t.flowPatch.release();
+    });
   }
   lastFrame_ = seconds;
   for (const PoseLandmarks& p : out.people) {
