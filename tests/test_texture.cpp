@@ -474,3 +474,47 @@ TEST(UvTexture, APersonTurningOnceIsSeenAllRoundAndEightKeyframesSeeAsMuch) {
   std::printf("a turn: PSNR on the seen texels with all 36 frames %.2f dB, with a wrong view added %.2f dB\n", clean, spoiled);
   EXPECT_GT(spoiled, clean - 1.0);
 }
+
+// What nobody saw is filled from the same part of the body: a hand no view saw takes the colour of
+// the forearm it hangs from, not that of the legs and feet which lie next to it in the atlas; an
+// unseen island of a part (the hand's back) takes its own part's seen colour.
+TEST(UvTexture, WhatNobodySawTakesTheColourOfItsOwnPartOfTheBody) {
+  NEED_MODEL();
+  const UvTexelMap map = buildUvTexelMap(model(), 256);
+  const int n = map.size;
+  const cv::Vec3f red(200, 30, 30), green(30, 200, 30), blue(30, 30, 200);
+  ViewSamples view{cv::Mat(n, n, CV_32FC3, cv::Scalar(0, 0, 0)), cv::Mat(n, n, CV_32F, cv::Scalar(0)),
+                   cv::Mat(n, n, CV_32F, cv::Scalar(0))};
+  // Everything seen red but the left arm: its forearm seen green, its hand not at all; the right
+  // hand's palm-side island seen blue in one texel row of three.
+  for (int i = 0; i < n * n; ++i) {
+    const int part = map.part[i];
+    if (part == 255) continue;
+    const auto p = static_cast<BodyPart>(part);
+    cv::Vec3f c = red;
+    if (p == BodyPart::LHand || (p == BodyPart::RHand && (i / n) % 3)) continue;
+    if (p == BodyPart::LLowerArm) c = green;
+    if (p == BodyPart::RHand) c = blue;
+    view.colour.at<cv::Vec3f>(i / n, i % n) = c;
+    view.weight.at<float>(i / n, i % n) = 1;
+    view.facing.at<float>(i / n, i % n) = 1;
+  }
+  const FusedTexture f = fuseViews(map, {view});
+  cv::Vec3d leftHand(0, 0, 0), rightHand(0, 0, 0);
+  int left = 0, right = 0;
+  for (int i = 0; i < n * n; ++i) {
+    if (f.seen.data[i]) continue;
+    const cv::Vec3b c = f.atlas.at<cv::Vec3b>(i / n, i % n);
+    if (map.part[i] == static_cast<int>(BodyPart::LHand)) leftHand += cv::Vec3d(c[0], c[1], c[2]), ++left;
+    if (map.part[i] == static_cast<int>(BodyPart::RHand)) rightHand += cv::Vec3d(c[0], c[1], c[2]), ++right;
+  }
+  ASSERT_GT(left, 100);
+  ASSERT_GT(right, 100);
+  leftHand /= left, rightHand /= right;
+  std::printf("unseen left hand: mean RGB %.0f %.0f %.0f (forearm green); unseen right hand texels: %.0f %.0f %.0f (its seen blue)\n",
+              leftHand[0], leftHand[1], leftHand[2], rightHand[0], rightHand[1], rightHand[2]);
+  EXPECT_GT(leftHand[1], 170);
+  EXPECT_LT(leftHand[0], 60);
+  EXPECT_GT(rightHand[2], 170);
+  EXPECT_LT(rightHand[0], 60);
+}

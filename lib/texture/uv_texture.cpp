@@ -5,6 +5,7 @@
 #include "render/atlas.h"
 
 #include <algorithm>
+#include <cstring>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -73,6 +74,8 @@ UvTexelMap buildUvTexelMap(const BodyModel& m, int size) {
   map.triangle.assign(static_cast<size_t>(size) * size, -1);
   map.weights.assign(static_cast<size_t>(size) * size, Eigen::Vector3f::Zero());
   map.area.assign(static_cast<size_t>(size) * size, 0.0f);
+  map.part.assign(static_cast<size_t>(size) * size, 255);
+  map.point.assign(static_cast<size_t>(size) * size, Eigen::Vector3f::Zero());
   for (int t = 0; t < static_cast<int>(m.uvTriangles.size()); ++t) {
     Eigen::Vector2d corner[3];
     Eigen::Vector3f p[3];
@@ -84,10 +87,13 @@ UvTexelMap buildUvTexelMap(const BodyModel& m, int size) {
     const double texels = 0.5 * std::abs((corner[1] - corner[0]).x() * (corner[2] - corner[0]).y() -
                                          (corner[1] - corner[0]).y() * (corner[2] - corner[0]).x());
     const float perTexel = texels > 0 ? static_cast<float>(0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm() / texels) : 0.0f;
+    const std::uint8_t part = static_cast<std::uint8_t>(triangleBodyPart(m, t));
     rasterize(corner[0], corner[1], corner[2], size, size, [&](int x, int y, const Eigen::Vector3f& w) {
       map.triangle[static_cast<size_t>(y) * size + x] = t;
       map.weights[static_cast<size_t>(y) * size + x] = w;
       map.area[static_cast<size_t>(y) * size + x] = perTexel;
+      map.part[static_cast<size_t>(y) * size + x] = part;
+      map.point[static_cast<size_t>(y) * size + x] = w[0] * p[0] + w[1] * p[1] + w[2] * p[2];
     });
   }
   return map;
@@ -293,6 +299,107 @@ cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known) {
 
 namespace {
 
+// The part a part hangs from, towards the torso (the torso: itself).
+BodyPart partItHangsFrom(BodyPart p) {
+  switch (p) {
+    case BodyPart::Head: return BodyPart::Neck;
+    case BodyPart::LUpperArm: case BodyPart::RUpperArm: case BodyPart::Neck:
+    case BodyPart::LThigh: case BodyPart::RThigh: return BodyPart::Torso;
+    case BodyPart::LLowerArm: return BodyPart::LUpperArm;
+    case BodyPart::RLowerArm: return BodyPart::RUpperArm;
+    case BodyPart::LHand: return BodyPart::LLowerArm;
+    case BodyPart::RHand: return BodyPart::RLowerArm;
+    case BodyPart::LShin: return BodyPart::LThigh;
+    case BodyPart::RShin: return BodyPart::RThigh;
+    case BodyPart::LFoot: return BodyPart::LShin;
+    case BodyPart::RFoot: return BodyPart::RShin;
+    default: return BodyPart::Torso;
+  }
+}
+
+}  // namespace
+
+cv::Mat fillByPart(const cv::Mat& rgb, const cv::Mat& known, const cv::Mat& fill, const UvTexelMap& map) {
+  constexpr int kParts = static_cast<int>(BodyPart::Count);
+  const int n = map.size;
+  CV_Assert(rgb.type() == CV_8UC3 && rgb.rows == n && rgb.cols == n && known.size() == rgb.size() && fill.size() == rgb.size());
+  cv::Mat out = rgb.clone();
+  pullPushFill(rgb, known).copyTo(out, fill & ~known);  // where no part's own colours reach
+  // Each texel (the margins around the islands too) goes with the nearest body texel's island.
+  cv::Mat label(n, n, CV_8U);
+  std::memcpy(label.data, map.part.data(), map.part.size());
+  cv::Mat nearest, labels;
+  cv::distanceTransform(label == 255, nearest, labels, cv::DIST_L2, 3, cv::DIST_LABEL_PIXEL);
+  std::vector<int> labelTexel(static_cast<size_t>(n) * n + 1, -1), nearestTexel(static_cast<size_t>(n) * n);
+  for (int i = 0; i < n * n; ++i)
+    if (label.data[i] != 255) labelTexel[labels.ptr<int>()[i]] = i;
+  for (int i = 0; i < n * n; ++i) nearestTexel[i] = labelTexel[labels.ptr<int>()[i]];
+  std::array<int, kParts> texels{}, seen{};
+  for (int i = 0; i < n * n; ++i)
+    if (label.data[i] < kParts) ++texels[label.data[i]], seen[label.data[i]] += known.data[i] ? 1 : 0;
+  const auto enough = [&](int p) { return texels[p] > 0 && seen[p] >= kPartFillKnown * texels[p]; };
+  for (int p = 0; p < kParts; ++p) {
+    if (!texels[p]) continue;
+    int source = p;  // whose known colours fill this part's islands that know too few of their own
+    while (!enough(source) && source != static_cast<int>(BodyPart::Torso))
+      source = static_cast<int>(partItHangsFrom(static_cast<BodyPart>(source)));
+    if (!enough(source)) continue;  // nothing of the chain seen: the fill from everything stays
+    std::vector<int> sourceKnown;
+    for (int i = 0; i < n * n; ++i)
+      if (label.data[i] == source && known.data[i]) sourceKnown.push_back(i);
+    cv::Mat island;
+    const int islands = cv::connectedComponents(label == p, island, 8, CV_32S);
+    std::vector<std::vector<int>> targets(islands), own(islands), members(islands);
+    for (int i = 0; i < n * n; ++i) {
+      const int t = nearestTexel[i];
+      if (t < 0 || label.data[t] != p) continue;
+      const int c = island.ptr<int>()[t];
+      if (label.data[i] == p) {
+        members[c].push_back(i);
+        if (known.data[i]) own[c].push_back(i);
+      }
+      if (fill.data[i] && !known.data[i]) targets[c].push_back(i);
+    }
+    for (int c = 1; c < islands; ++c) {
+      if (targets[c].empty()) continue;
+      if (own[c].size() >= kPartFillKnown * members[c].size() && !own[c].empty()) {
+        // The island's own known texels, pulled and pushed over its box.
+        cv::Rect box;
+        for (int i : members[c]) box |= cv::Rect(i % n, i / n, 1, 1);
+        for (int i : targets[c]) box |= cv::Rect(i % n, i / n, 1, 1);
+        cv::Mat from(box.size(), CV_8U, cv::Scalar(0));
+        for (int i : own[c]) from.at<std::uint8_t>(i / n - box.y, i % n - box.x) = 255;
+        const cv::Mat filled = pullPushFill(rgb(box), from);
+        for (int i : targets[c]) out.at<cv::Vec3b>(i / n, i % n) = filled.at<cv::Vec3b>(i / n - box.y, i % n - box.x);
+        continue;
+      }
+      // An island that saw (almost) nothing of itself, an ear or the inside of the mouth: one
+      // colour, the mean of the known skin nearest to it on the body (in the rest pose).
+      cv::Vec3f sum(0, 0, 0);
+      int count = 0;
+      const size_t step = std::max<size_t>(1, members[c].size() / 64);
+      for (size_t k = 0; k < members[c].size(); k += step) {
+        const Eigen::Vector3f& q = map.point[members[c][k]];
+        float best = std::numeric_limits<float>::infinity();
+        int at = -1;
+        for (int j : sourceKnown) {
+          const float d = (map.point[j] - q).squaredNorm();
+          if (d < best) best = d, at = j;
+        }
+        if (at >= 0) sum += cv::Vec3f(rgb.at<cv::Vec3b>(at / n, at % n)), ++count;
+      }
+      if (!count) continue;
+      const cv::Vec3f mean = sum / static_cast<float>(count);
+      const cv::Vec3b colour(cv::saturate_cast<std::uint8_t>(mean[0]), cv::saturate_cast<std::uint8_t>(mean[1]),
+                             cv::saturate_cast<std::uint8_t>(mean[2]));
+      for (int i : targets[c]) out.at<cv::Vec3b>(i / n, i % n) = colour;
+    }
+  }
+  return out;
+}
+
+namespace {
+
 // The log ratio most texels of two views agree on: the peak of their histogram, refined by the
 // mean around it. Where a fit is a few pixels off, a texel pairs skin with shorts or the room and
 // its ratio is anything; the texels that pair like with like share one ratio, the cameras'. A
@@ -469,8 +576,8 @@ FusedTexture fuseViews(const UvTexelMap& map, const std::vector<ViewSamples>& vi
     cv::Mat grown;
     cv::dilate(body, grown, cv::Mat(), cv::Point(-1, -1), 3);
     const cv::Mat known = f.seen | f.mirrored;
-    const cv::Mat filled = pullPushFill(f.atlas, known);
-    filled.copyTo(f.atlas, grown & ~known);
+    if (map.part.empty()) pullPushFill(f.atlas, known).copyTo(f.atlas, grown & ~known);
+    else f.atlas = fillByPart(f.atlas, known, grown, map);
   }
   return f;
 }

@@ -22,6 +22,8 @@ struct UvTexelMap {
   std::vector<int> triangle;              // per texel, row-major
   std::vector<Eigen::Vector3f> weights;   // barycentric weights of the triangle's corners
   std::vector<float> area;                // per texel, the rest-pose skin area it covers (m^2)
+  std::vector<std::uint8_t> part;         // per texel, its BodyPart (255: none)
+  std::vector<Eigen::Vector3f> point;     // per texel, where it lies on the template body (rest pose)
   int texels() const;                     // texels on the body
   cv::Mat bodyMask() const;               // CV_8U, 255 on the body's texels
 };
@@ -71,6 +73,16 @@ struct FusedTexture {
 // Every texel not `known` (CV_8U) gets a smooth fill from the known ones only: a weighted pyramid
 // averaged down and filled back up (pull-push). Known texels keep their colour.
 cv::Mat pullPushFill(const cv::Mat& rgb, const cv::Mat& known);
+// pullPushFill within each body part's islands of the atlas: the texels of an island nobody saw
+// (and the margin around it) are filled from that island's known texels only, so an unseen hand
+// takes the hand's skin and not the mean of the shorts, the hair and the feet that lie near it in
+// the atlas. An island known in under kPartFillKnown of its texels (an ear, the inside of the
+// mouth) takes one colour: the mean of the known texels of its part nearest to it on the body.
+// A part known in under kPartFillKnown of its texels takes them from the part it hangs from (hand
+// from forearm, forearm from upper arm, ..., to the torso), and with none of those, from everything
+// known. `fill`: the texels to fill (CV_8U); the rest keep their colour.
+constexpr double kPartFillKnown = 0.05;
+cv::Mat fillByPart(const cv::Mat& rgb, const cv::Mat& known, const cv::Mat& fill, const UvTexelMap& map);
 
 // Cameras differ in exposure and white balance (and a phone's exposure drifts over a video), so
 // the same skin has another colour in each view, and where fusion passes from one view to the
