@@ -17,7 +17,7 @@ lib_tests = {
 }
 test_env.set('ACTIONTRANSFER_MODEL', default_model)
 test_env.set('ACTIONTRANSFER_PRIOR', default_prior)
-body_exe = executable('test_body', 'test_body.cpp', dependencies : [actiontransfer_dep, gtest_dep])
+body_exe = executable('test_body', 'test_body.cpp', dependencies : [actiontransfer_dep, gtest_dep, json_dep])
 test('body', body_exe, env : test_env, depends : body_model, timeout : 300)
 render_exe = executable('test_render', 'test_render.cpp', dependencies : [actiontransfer_dep, gtest_dep])
 test('render', render_exe, env : test_env, depends : body_model, timeout : 300)

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "body/model_file.h"
 #include "body/npz.h"
@@ -329,4 +332,58 @@ TEST(BodyModel, ShapeParametersParseAndValidate) {
   EXPECT_THROW(parseShapeParameters(m, "heigth=0.9"), std::invalid_argument);
   EXPECT_THROW(parseShapeParameters(m, "height=1.5"), std::invalid_argument);
   EXPECT_THROW(parseShapeParameters(m, "height"), std::invalid_argument);
+}
+
+// MakeHuman's base mesh holds its hands flat, fingers straight and spread; the model's hands are
+// relaxed: the fingers drawn together and bent towards the thumb, the thumb and every joint
+// where they were.
+TEST(BodyModel, HandsAreRelaxedNotFlatAndSpread) {
+  NEED_MODEL();
+  AT_DATA_FILE(obj, "makehuman/makehuman/data/3dobjs/base.obj");
+  AT_DATA_FILE(rig, "makehuman/makehuman/data/rigs/default.mhskel");
+  std::vector<Eigen::Vector3d> base;
+  {
+    std::istringstream in(readText(obj));
+    std::string line;
+    while (std::getline(in, line))
+      if (line.rfind("v ", 0) == 0) {
+        std::istringstream v(line.substr(2));
+        Eigen::Vector3d p;
+        v >> p.x() >> p.y() >> p.z();
+        base.push_back(0.1 * p);  // decimetres
+      }
+  }
+  const nlohmann::json joints = nlohmann::json::parse(readText(rig)).at("joints");
+  const auto joint = [&](const std::string& name) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int i : joints.at(name)) sum += base.at(i);
+    return Eigen::Vector3d(sum / joints.at(name).size());
+  };
+  const BodyModel& m = model();
+  // The skin vertex at a rig joint (a fingertip), before and after.
+  const auto tip = [&](const std::string& name) {
+    const Eigen::Vector3d at = joint(name);
+    int best = 0;
+    for (int i = 0; i < m.skinVertices; ++i)
+      if ((base[i] - at).squaredNorm() < (base[best] - at).squaredNorm()) best = i;
+    return best;
+  };
+  for (const std::string side : {".L", ".R"}) {
+    const int index = tip("finger2-3" + side + "____tail"), little = tip("finger5-3" + side + "____tail");
+    const int middle = tip("finger3-3" + side + "____tail"), thumb = tip("finger1-3" + side + "____tail");
+    const auto now = [&](int i) { return Eigen::Vector3d(m.templateVertices.row(i).cast<double>().transpose()); };
+    const double spreadBefore = (base[index] - base[little]).norm(), spreadNow = (now(index) - now(little)).norm();
+    const Eigen::Vector3d knuckle = joint("finger3-1" + side + "____head");
+    const double turned = std::acos((base[middle] - knuckle).normalized().dot((now(middle) - knuckle).normalized())) * 180 / M_PI;
+    const double toThumbBefore = (base[middle] - base[thumb]).norm(), toThumbNow = (now(middle) - now(thumb)).norm();
+    std::printf("hand %s: index to little fingertip %.1f -> %.1f mm; middle fingertip turned %.1f deg about its knuckle, "
+                "%.1f -> %.1f mm from the thumb's tip; the thumb's tip moved %.2f mm\n",
+                side.c_str(), 1000 * spreadBefore, 1000 * spreadNow, turned, 1000 * toThumbBefore, 1000 * toThumbNow,
+                1000 * (now(thumb) - base[thumb]).norm());
+    EXPECT_LT(spreadNow, 0.85 * spreadBefore);
+    EXPECT_GT(turned, 15.0);
+    EXPECT_LT(turned, 45.0);
+    EXPECT_LT(toThumbNow, 0.9 * toThumbBefore);
+    EXPECT_LT((now(thumb) - base[thumb]).norm(), 1e-4);
+  }
 }

@@ -1,6 +1,8 @@
 #include "body/makehuman.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -9,6 +11,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
@@ -127,6 +130,178 @@ int pooledJoint(const std::string& bone) {
   return 15;  // head, jaw, eyes, tongue and the facial bones
 }
 
+// MakeHuman's base mesh holds its hands flat, the fingers straight and spread: hanging at the
+// side they read as claws. A relaxed hand (the resting posture of the hand: the fingers drawn
+// together and bent a little at each joint) is posed into the template with MakeHuman's own
+// finger bones and weights, as linear blend skinning would pose it; every smpl-24 joint stays
+// where it was (the hand joint is the middle finger's knuckle, which that finger turns about).
+// Each finger first turns about its knuckle, along the palm's plane, part of the way towards the
+// middle finger's direction; then its three bones bend towards the palm about one axis. The
+// shape directions are posed with it, so a shaped hand is the shaped flat hand relaxed.
+struct FingerBend {
+  double towardsMiddle = 0.5;                 // of each finger's angle from the middle finger
+  std::array<double, 3> bend{15, 20, 10};     // degrees at the knuckle, the middle and the last joint
+};
+
+struct Rigid {  // x -> r x + t
+  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+};
+
+class RelaxedHands {
+ public:
+  using Joint = std::function<Eigen::Vector3d(const std::string&)>;
+  // `v`: base.obj's vertices (the template before any shape); `weights`: the rig's.
+  RelaxedHands(const std::vector<Eigen::Vector3f>& v, int skin, const nlohmann::json& skel, const nlohmann::json& weights,
+               const std::string& dir, const FingerBend& bend = {})
+      : skin_(skin), bend_(bend), influence_(skin), total_(skin, 0.0) {
+    const auto& joints = skel.at("joints");
+    const Joint joint = [&](const std::string& name) {
+      if (!joints.contains(name)) throw InputError(dir + "/rigs/default.mhskel", 0, "no joint '" + name + "'");
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      int count = 0;
+      for (int i : joints.at(name)) {
+        if (i < 0 || i >= static_cast<int>(v.size())) throw InputError(dir + "/rigs/default.mhskel", 0, "joint vertex out of range");
+        sum += v[i].cast<double>(), ++count;
+        helpers_[name].push_back(i);
+      }
+      if (!count) throw InputError(dir + "/rigs/default.mhskel", 0, "joint '" + name + "' has no vertices");
+      return Eigen::Vector3d(sum / count);
+    };
+    for (const char* side : {".L", ".R"}) {
+      const Eigen::Vector3d wrist = joint(std::string("wrist") + side + "____head");
+      Eigen::Vector3d normal = (joint(name(2, 1, side, "head")) - wrist).cross(joint(name(5, 1, side, "head")) - wrist).normalized();
+      // The palm's side: where the fingers already curl to.
+      double curl = 0;
+      for (int f = 2; f <= 5; ++f) {
+        const Eigen::Vector3d u = (joint(name(f, 1, side, "tail")) - joint(name(f, 1, side, "head"))).normalized();
+        const Eigen::Vector3d distal = joint(name(f, 3, side, "tail")) - joint(name(f, 1, side, "tail"));
+        curl += (distal - distal.dot(u) * u).dot(normal);
+      }
+      if (curl < 0) normal = -normal;
+      const Eigen::Vector3d middle = joint(name(3, 1, side, "tail")) - joint(name(3, 1, side, "head"));
+      const Eigen::Vector3d middleInPalm = (middle - middle.dot(normal) * normal).normalized();
+      for (int f = 2; f <= 5; ++f) {
+        Finger finger;
+        finger.side = side;
+        finger.number = f;
+        const Eigen::Vector3d u = joint(name(f, 1, side, "tail")) - joint(name(f, 1, side, "head"));
+        const Eigen::Vector3d inPalm = (u - u.dot(normal) * normal).normalized();
+        const double apart = std::atan2(inPalm.cross(middleInPalm).dot(normal), inPalm.dot(middleInPalm));
+        finger.together = Eigen::AngleAxisd(bend_.towardsMiddle * apart, normal).toRotationMatrix();
+        finger.axis = (finger.together * u).cross(normal).normalized();  // turning about it moves the finger towards the palm
+        fingers_.push_back(finger);
+      }
+    }
+    bones_ = transforms(joint);
+    for (const auto& [bone, list] : weights.at("weights").items()) {
+      const auto it = bones_.find(bone);
+      for (const auto& pair : list) {
+        const int i = pair.at(0).get<int>();
+        const double w = pair.at(1).get<double>();
+        if (i < 0 || i >= skin || !(w > 0)) continue;
+        total_[i] += w;
+        if (it != bones_.end()) influence_[i].push_back({bone, w});
+      }
+    }
+  }
+
+  // The template's skin vertices posed; returns, per skin vertex, the linear part of its blend.
+  void pose(std::vector<Eigen::Vector3f>& v) const {
+    for (int i = 0; i < skin_; ++i) v[i] = blend(i, bones_, v[i].cast<double>()).cast<float>();
+  }
+
+  // A shape direction's offsets as the posed hand takes them: a skin vertex's offset turns with
+  // its bones, and where the shape moves a finger's joints, the fingers turn about where they are
+  // then. `helper` gives the offset of a rig joint's vertex (zero where the target has none).
+  void turnOffsets(std::vector<int>& index, std::vector<Eigen::Vector3f>& offset, const std::function<Eigen::Vector3d(int)>& helper) const {
+    const Joint moved = [&](const std::string& name) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      const std::vector<int>& ids = helpers_.at(name);
+      for (int i : ids) sum += helper(i);
+      return Eigen::Vector3d(sum / static_cast<double>(ids.size()));
+    };
+    // The bones' transforms are linear in their joints' places: with the joints' offsets in place
+    // of the joints, their translations are what the shape adds.
+    std::map<std::string, Rigid> shift = transforms(moved);
+    for (auto& [bone, g] : shift) g.r.setZero();  // the rotation acts on the offset itself below
+    std::map<int, std::size_t> listed;
+    for (std::size_t k = 0; k < index.size(); ++k) listed[index[k]] = k;
+    for (int i = 0; i < skin_; ++i) {
+      if (influence_[i].empty()) continue;
+      const auto at = listed.find(i);
+      const Eigen::Vector3d o = at == listed.end() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(offset[at->second].cast<double>());
+      const Eigen::Vector3d turned = linear(i) * o + blend(i, shift, Eigen::Vector3d::Zero(), 0.0);
+      if (at != listed.end()) offset[at->second] = turned.cast<float>();
+      else if (turned.squaredNorm() > 0) index.push_back(i), offset.push_back(turned.cast<float>());
+    }
+  }
+
+ private:
+  struct Finger {
+    const char* side = ".L";
+    int number = 2;
+    Eigen::Matrix3d together = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
+  };
+  static std::string name(int finger, int bone, const char* side, const char* end) {
+    return "finger" + std::to_string(finger) + "-" + std::to_string(bone) + side + "____" + end;
+  }
+  // Each finger turned about its knuckle towards the middle finger, then its three bones bent
+  // about their heads, each after the one before (the rotations fixed; the translations follow
+  // the joints given).
+  std::map<std::string, Rigid> transforms(const Joint& joint) const {
+    std::map<std::string, Rigid> out;
+    const auto about = [](const Eigen::Vector3d& centre, const Eigen::Matrix3d& r) {
+      Rigid g;
+      g.r = r;
+      g.t = centre - r * centre;
+      return g;
+    };
+    const auto compose = [](const Rigid& outer, const Rigid& inner) {  // outer after inner
+      Rigid g;
+      g.r = outer.r * inner.r;
+      g.t = outer.r * inner.t + outer.t;
+      return g;
+    };
+    for (const Finger& f : fingers_) {
+      Rigid chain = about(joint(name(f.number, 1, f.side, "head")), f.together);
+      for (int b = 1; b <= 3; ++b) {
+        const Eigen::Vector3d head = chain.r * joint(name(f.number, b, f.side, "head")) + chain.t;
+        chain = compose(about(head, Eigen::AngleAxisd(bend_.bend[b - 1] * M_PI / 180, f.axis).toRotationMatrix()), chain);
+        out["finger" + std::to_string(f.number) + "-" + std::to_string(b) + f.side] = chain;
+      }
+    }
+    return out;
+  }
+  // Linear blend of the bones' transforms by the rig's weights (the other bones stay: `still`
+  // times the point is their part).
+  Eigen::Vector3d blend(int i, const std::map<std::string, Rigid>& bones, const Eigen::Vector3d& x, double still = 1.0) const {
+    if (influence_[i].empty() || !(total_[i] > 0)) return x;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double fingers = 0;
+    for (const auto& [bone, w] : influence_[i]) {
+      const Rigid& g = bones.at(bone);
+      sum += w * (g.r * x + g.t);
+      fingers += w;
+    }
+    return (sum + still * (total_[i] - fingers) * x) / total_[i];
+  }
+  Eigen::Matrix3d linear(int i) const {
+    Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+    double fingers = 0;
+    for (const auto& [bone, w] : influence_[i]) sum += w * bones_.at(bone).r, fingers += w;
+    return (sum + (total_[i] - fingers) * Eigen::Matrix3d::Identity()) / total_[i];
+  }
+  int skin_;
+  FingerBend bend_;
+  std::vector<Finger> fingers_;
+  std::map<std::string, Rigid> bones_;
+  std::map<std::string, std::vector<int>> helpers_;  // a rig joint's vertices
+  std::vector<std::vector<std::pair<std::string, double>>> influence_;  // per skin vertex: its finger bones' weights
+  std::vector<double> total_;  // per skin vertex: the sum of all its weights
+};
+
 struct Target {
   std::vector<int> index;
   std::vector<Eigen::Vector3f> offset;
@@ -163,6 +338,10 @@ BodyModel importMakeHuman(const std::string& dir) {
     for (int v : f.v) skin = std::max(skin, v + 1);
   if (skin > static_cast<int>(obj.v.size())) throw InputError(dir + "/3dobjs/base.obj", 0, "face index beyond the vertices");
 
+  std::vector<Eigen::Vector3f> positions = obj.v;
+  const RelaxedHands hands(obj.v, skin, skel, weights, dir);
+  hands.pose(positions);
+
   BodyModel m;
   m.name = "makehuman-hm08";
   m.skinVertices = skin;
@@ -191,7 +370,7 @@ BodyModel importMakeHuman(const std::string& dir) {
     m.parents[j] = kSmplParents[j];
   }
   m.templateVertices.resize(static_cast<Eigen::Index>(sourceOf.size()), 3);
-  for (std::size_t i = 0; i < sourceOf.size(); ++i) m.templateVertices.row(i) = obj.v[sourceOf[i]].transpose() * static_cast<float>(kUnit);
+  for (std::size_t i = 0; i < sourceOf.size(); ++i) m.templateVertices.row(i) = positions[sourceOf[i]].transpose() * static_cast<float>(kUnit);
 
   // Triangles and the UV-split render mesh.
   std::map<std::pair<int, int>, int> split;
@@ -240,8 +419,19 @@ BodyModel importMakeHuman(const std::string& dir) {
   if (ec || files.empty()) throw InputError(targetDir, 0, "no .target files");
   std::sort(files.begin(), files.end());
   std::map<std::size_t, int> byHash;
+  std::unordered_map<int, int> everyVertex;
+  for (int i = 0; i < static_cast<int>(obj.v.size()); ++i) everyVertex[i] = i;
   for (const auto& file : files) {
     Target t = readTarget(file, modelIndex);
+    {
+      const Target all = readTarget(file, everyVertex);  // the rig joints' vertices among them
+      std::unordered_map<int, Eigen::Vector3f> moved;
+      for (std::size_t k = 0; k < all.index.size(); ++k) moved[all.index[k]] = all.offset[k];
+      hands.turnOffsets(t.index, t.offset, [&](int i) {
+        const auto it = moved.find(i);
+        return it == moved.end() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(it->second.cast<double>());
+      });
+    }
     std::string stem = std::filesystem::path(file).stem().string();
     std::vector<std::string> tokens;
     std::stringstream ss(stem);
