@@ -160,10 +160,11 @@ class RelaxedHands {
       if (!joints.contains(name)) throw InputError(dir + "/rigs/default.mhskel", 0, "no joint '" + name + "'");
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       int count = 0;
+      const bool first = !helpers_.count(name);
       for (int i : joints.at(name)) {
         if (i < 0 || i >= static_cast<int>(v.size())) throw InputError(dir + "/rigs/default.mhskel", 0, "joint vertex out of range");
         sum += v[i].cast<double>(), ++count;
-        helpers_[name].push_back(i);
+        if (first) helpers_[name].push_back(i);
       }
       if (!count) throw InputError(dir + "/rigs/default.mhskel", 0, "joint '" + name + "' has no vertices");
       return Eigen::Vector3d(sum / count);
@@ -206,7 +207,7 @@ class RelaxedHands {
     }
   }
 
-  // The template's skin vertices posed; returns, per skin vertex, the linear part of its blend.
+  // The template's skin vertices (base.obj's, as given to the constructor) posed.
   void pose(std::vector<Eigen::Vector3f>& v) const {
     for (int i = 0; i < skin_; ++i) v[i] = blend(i, bones_, v[i].cast<double>()).cast<float>();
   }
