@@ -222,10 +222,10 @@ class RelaxedHands {
       for (int i : ids) sum += helper(i);
       return Eigen::Vector3d(sum / static_cast<double>(ids.size()));
     };
-    // The bones' transforms are linear in their joints' places: with the joints' offsets in place
-    // of the joints, their translations are what the shape adds.
-    std::map<std::string, Rigid> shift = transforms(moved);
-    for (auto& [bone, g] : shift) g.r.setZero();  // the rotation acts on the offset itself below
+    // The bones' translations are linear in their joints' places: with the joints' offsets in
+    // place of the joints, they are what the shape adds (blended at the origin below: the
+    // rotations act on the offset itself, through linear()).
+    const std::map<std::string, Rigid> shift = transforms(moved);
     std::map<int, std::size_t> listed;
     for (std::size_t k = 0; k < index.size(); ++k) listed[index[k]] = k;
     for (int i = 0; i < skin_; ++i) {
@@ -423,16 +423,19 @@ BodyModel importMakeHuman(const std::string& dir) {
   std::unordered_map<int, int> everyVertex;
   for (int i = 0; i < static_cast<int>(obj.v.size()); ++i) everyVertex[i] = i;
   for (const auto& file : files) {
-    Target t = readTarget(file, modelIndex);
-    {
-      const Target all = readTarget(file, everyVertex);  // the rig joints' vertices among them
-      std::unordered_map<int, Eigen::Vector3f> moved;
-      for (std::size_t k = 0; k < all.index.size(); ++k) moved[all.index[k]] = all.offset[k];
-      hands.turnOffsets(t.index, t.offset, [&](int i) {
-        const auto it = moved.find(i);
-        return it == moved.end() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(it->second.cast<double>());
-      });
+    // Every vertex's offset (the rig joints' among them), then the model's vertices' own.
+    const Target all = readTarget(file, everyVertex);
+    std::unordered_map<int, Eigen::Vector3f> moved;
+    Target t;
+    for (std::size_t k = 0; k < all.index.size(); ++k) {
+      moved[all.index[k]] = all.offset[k];
+      const auto model = modelIndex.find(all.index[k]);
+      if (model != modelIndex.end()) t.index.push_back(model->second), t.offset.push_back(all.offset[k]);
     }
+    hands.turnOffsets(t.index, t.offset, [&](int i) {
+      const auto it = moved.find(i);
+      return it == moved.end() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(it->second.cast<double>());
+    });
     std::string stem = std::filesystem::path(file).stem().string();
     std::vector<std::string> tokens;
     std::stringstream ss(stem);

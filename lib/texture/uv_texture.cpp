@@ -324,7 +324,7 @@ cv::Mat fillByPart(const cv::Mat& rgb, const cv::Mat& known, const cv::Mat& fill
   const int n = map.size;
   CV_Assert(rgb.type() == CV_8UC3 && rgb.rows == n && rgb.cols == n && known.size() == rgb.size() && fill.size() == rgb.size());
   cv::Mat out = rgb.clone();
-  pullPushFill(rgb, known).copyTo(out, fill & ~known);  // where no part's own colours reach
+  cv::Mat unfilled = fill & ~known;  // what no part's own colours reach gets the whole-atlas fill
   // Each texel (the margins around the islands too) goes with the nearest body texel's island.
   cv::Mat label(n, n, CV_8U);
   std::memcpy(label.data, map.part.data(), map.part.size());
@@ -371,6 +371,7 @@ cv::Mat fillByPart(const cv::Mat& rgb, const cv::Mat& known, const cv::Mat& fill
         for (int i : own[c]) from.at<std::uint8_t>(i / n - box.y, i % n - box.x) = 255;
         const cv::Mat filled = pullPushFill(rgb(box), from);
         for (int i : targets[c]) out.at<cv::Vec3b>(i / n, i % n) = filled.at<cv::Vec3b>(i / n - box.y, i % n - box.x);
+        for (int i : targets[c]) unfilled.data[i] = 0;
         continue;
       }
       // An island that saw (almost) nothing of itself, an ear or the inside of the mouth: one
@@ -392,9 +393,10 @@ cv::Mat fillByPart(const cv::Mat& rgb, const cv::Mat& known, const cv::Mat& fill
       const cv::Vec3f mean = sum / static_cast<float>(count);
       const cv::Vec3b colour(cv::saturate_cast<std::uint8_t>(mean[0]), cv::saturate_cast<std::uint8_t>(mean[1]),
                              cv::saturate_cast<std::uint8_t>(mean[2]));
-      for (int i : targets[c]) out.at<cv::Vec3b>(i / n, i % n) = colour;
+      for (int i : targets[c]) out.at<cv::Vec3b>(i / n, i % n) = colour, unfilled.data[i] = 0;
     }
   }
+  if (cv::countNonZero(unfilled)) pullPushFill(rgb, known).copyTo(out, unfilled);
   return out;
 }
 
