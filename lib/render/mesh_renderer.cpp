@@ -28,7 +28,11 @@ const char* renderModeName(RenderMode m) {
 
 namespace {
 
-const char* kMeshVertexShader = R"(#version 330 core
+// The mesh's shaders, one program a mode (MODE, RenderMode's value) and, for the texture, one
+// more that blends the views that saw the skin (BLEND_VIEWS): llvmpipe runs every branch of a
+// shader, taken or not, and interpolates every output, so a shader that chose its mode by a
+// uniform cost each pixel all six (a fifth of the renderer's time at 720p).
+const char* kMeshVertexShader = R"(
 layout(location = 0) in vec3 position;   // shaped rest pose
 layout(location = 1) in vec3 normal;
 layout(location = 2) in vec2 uv;
@@ -41,92 +45,120 @@ layout(location = 8) in vec3 viewDirection2;
 uniform mat4 bones[24];                  // skinning transforms, eq. 2
 uniform mat4 worldToCamera;
 uniform mat4 projection;
+#if MODE == 0 || MODE == 2
+out vec2 vUv;
+#endif
+#if MODE == 1 || MODE == 2
+flat out uint vPart;
+#endif
+#if MODE == 3
+out vec3 vNormal;
+#endif
+#if MODE == 4
+out float vDepth;
+#endif
+#if BLEND_VIEWS
 uniform vec3 cameraCentre;               // world
-uniform int viewCount;                   // views blended (0: the atlas alone)
-uniform vec3 viewGlobal;                 // per blended view, its weight from the body's direction
+uniform vec3 viewGlobal;                 // per blended view, its weight from the body's direction (0: none)
 uniform float viewSpread;
 uniform float viewFloor;
-out vec2 vUv;
-out vec3 vNormal;
-out float vDepth;
 out vec3 vViewWeight;
-flat out uint vPart;
+#endif
 void main() {
   mat4 s = weights.x * bones[joints.x] + weights.y * bones[joints.y] + weights.z * bones[joints.z] +
            weights.w * bones[joints.w];
   vec4 world = s * vec4(position, 1.0);
   vec4 camera = worldToCamera * world;
-  vNormal = mat3(worldToCamera) * (mat3(s) * normal);
+#if MODE == 0 || MODE == 2
   vUv = uv;
-  vDepth = camera.z;
+#endif
+#if MODE == 1 || MODE == 2
   vPart = part;
-  vViewWeight = vec3(0.0);
-  if (viewCount > 0) {
-    // This camera's direction at the point in the rest pose's frame, as the views' are.
-    vec3 d = normalize(inverse(mat3(s)) * (cameraCentre - world.xyz));
-    vec3 c = vec3(dot(d, viewDirection0), dot(d, viewDirection1), dot(d, viewDirection2));
-    // Less a small floor, so that a view too far off to matter is not sampled at all (a CPU
-    // rasteriser pays for every texture fetch), and enters the blend from 0 as it nears.
-    vViewWeight = max(viewGlobal * exp((c - 1.0) / viewSpread) - viewFloor, 0.0);
-  }
+#endif
+#if MODE == 3
+  vNormal = mat3(worldToCamera) * (mat3(s) * normal);
+#endif
+#if MODE == 4
+  vDepth = camera.z;
+#endif
+#if BLEND_VIEWS
+  // This camera's direction at the point in the rest pose's frame, as the views' are.
+  vec3 d = normalize(inverse(mat3(s)) * (cameraCentre - world.xyz));
+  vec3 c = vec3(dot(d, viewDirection0), dot(d, viewDirection1), dot(d, viewDirection2));
+  // Less a small floor, so that a view too far off to matter is not sampled at all (a CPU
+  // rasteriser pays for every texture fetch), and enters the blend from 0 as it nears.
+  vViewWeight = max(viewGlobal * exp((c - 1.0) / viewSpread) - viewFloor, 0.0);
+#endif
   gl_Position = projection * camera;
 }
 )";
 
-const char* kMeshFragmentShader = R"(#version 330 core
+const char* kMeshFragmentShader = R"(
+#if MODE == 0 || MODE == 2
 in vec2 vUv;
-in vec3 vNormal;
-in float vDepth;
-in vec3 vViewWeight;
+#endif
+#if MODE == 1 || MODE == 2
 flat in uint vPart;
-uniform int mode;
+#endif
+#if MODE == 3
+in vec3 vNormal;
+#endif
+#if MODE == 4
+in float vDepth;
+uniform vec2 depthRange;
+#endif
+#if MODE == 0
 uniform sampler2D atlas;
+#endif
+#if MODE == 1
+uniform vec3 partColours[15];
+#endif
+#if BLEND_VIEWS
+in vec3 vViewWeight;
 uniform sampler2DArray views;            // premultiplied by their weights
-uniform int viewCount;
 uniform vec3 viewLayer;
 uniform float fusedWeight;
-uniform vec3 partColours[15];
-uniform vec2 depthRange;
+#endif
 out vec4 colour;
 void main() {
-  if (mode == 0) {
-    vec2 t = vec2(vUv.x, 1.0 - vUv.y);
-    vec3 c = texture(atlas, t).rgb;
-    if (viewCount > 0) {
-      vec3 sum = fusedWeight * c;
-      float weight = fusedWeight;
-      // Unrolled, each fetch behind its own test: a view without weight here is not fetched.
-      if (vViewWeight.x > 0.0) {
-        vec4 v = texture(views, vec3(t, viewLayer.x));
-        sum += vViewWeight.x * v.rgb;
-        weight += vViewWeight.x * v.a;
-      }
-      if (vViewWeight.y > 0.0) {
-        vec4 v = texture(views, vec3(t, viewLayer.y));
-        sum += vViewWeight.y * v.rgb;
-        weight += vViewWeight.y * v.a;
-      }
-      if (vViewWeight.z > 0.0) {
-        vec4 v = texture(views, vec3(t, viewLayer.z));
-        sum += vViewWeight.z * v.rgb;
-        weight += vViewWeight.z * v.a;
-      }
-      c = sum / weight;
-    }
-    colour = vec4(c, 1.0);
-  } else if (mode == 1) {
-    colour = vec4(partColours[vPart], 1.0);
-  } else if (mode == 2) {
-    colour = vec4(float(vPart + 1u) / 255.0, vUv, 1.0);
-  } else if (mode == 3) {
-    vec3 n = normalize(vNormal);
-    colour = vec4(vec3(n.x, -n.y, -n.z) * 0.5 + 0.5, 1.0);  // OpenGL view axes: y up, z to the viewer
-  } else if (mode == 4) {
-    float d = clamp((depthRange.y - vDepth) / (depthRange.y - depthRange.x), 0.0, 1.0);
-    colour = vec4(vec3((1.0 + 254.0 * d) / 255.0), 1.0);
-  } else {
-    colour = vec4(1.0);
+#if MODE == 0
+  vec2 t = vec2(vUv.x, 1.0 - vUv.y);
+  vec3 c = texture(atlas, t).rgb;
+#if BLEND_VIEWS
+  vec3 sum = fusedWeight * c;
+  float weight = fusedWeight;
+  // Unrolled, each fetch behind its own test: a view without weight here is not fetched.
+  if (vViewWeight.x > 0.0) {
+    vec4 v = texture(views, vec3(t, viewLayer.x));
+    sum += vViewWeight.x * v.rgb;
+    weight += vViewWeight.x * v.a;
   }
+  if (vViewWeight.y > 0.0) {
+    vec4 v = texture(views, vec3(t, viewLayer.y));
+    sum += vViewWeight.y * v.rgb;
+    weight += vViewWeight.y * v.a;
+  }
+  if (vViewWeight.z > 0.0) {
+    vec4 v = texture(views, vec3(t, viewLayer.z));
+    sum += vViewWeight.z * v.rgb;
+    weight += vViewWeight.z * v.a;
+  }
+  c = sum / weight;
+#endif
+  colour = vec4(c, 1.0);
+#elif MODE == 1
+  colour = vec4(partColours[vPart], 1.0);
+#elif MODE == 2
+  colour = vec4(float(vPart + 1u) / 255.0, vUv, 1.0);
+#elif MODE == 3
+  vec3 n = normalize(vNormal);
+  colour = vec4(vec3(n.x, -n.y, -n.z) * 0.5 + 0.5, 1.0);  // OpenGL view axes: y up, z to the viewer
+#elif MODE == 4
+  float d = clamp((depthRange.y - vDepth) / (depthRange.y - depthRange.x), 0.0, 1.0);
+  colour = vec4(vec3((1.0 + 254.0 * d) / 255.0), 1.0);
+#else
+  colour = vec4(1.0);
+#endif
 }
 )";
 
@@ -164,9 +196,11 @@ struct StaticVertex {
   throw RenderError(std::string(what) + ": " + log);
 }
 
-GLuint compile(const GlFunctions& gl, GLenum type, const char* source) {
+// `source` after `prefix` (the #version line and the variant's #defines, or nothing).
+GLuint compile(const GlFunctions& gl, GLenum type, const char* prefix, const char* source) {
   GLuint s = gl.CreateShader(type);
-  gl.ShaderSource(s, 1, &source, nullptr);
+  const char* parts[] = {prefix, source};
+  gl.ShaderSource(s, 2, parts, nullptr);
   gl.CompileShader(s);
   GLint ok = 0;
   gl.GetShaderiv(s, GL_COMPILE_STATUS, &ok);
@@ -174,11 +208,11 @@ GLuint compile(const GlFunctions& gl, GLenum type, const char* source) {
   return s;
 }
 
-GLuint link(const GlFunctions& gl, const char* vertex, const char* fragment) {
-  const GLuint vs = compile(gl, GL_VERTEX_SHADER, vertex);
+GLuint link(const GlFunctions& gl, const char* vertex, const char* fragment, const char* prefix = "") {
+  const GLuint vs = compile(gl, GL_VERTEX_SHADER, prefix, vertex);
   GLuint fs = 0;
   try {
-    fs = compile(gl, GL_FRAGMENT_SHADER, fragment);
+    fs = compile(gl, GL_FRAGMENT_SHADER, prefix, fragment);
   } catch (...) {
     gl.DeleteShader(vs);
     throw;
@@ -307,37 +341,43 @@ MeshRenderer::MeshRenderer(GlContext& context, const BodyModel& model, const std
   if (model_.uvTriangles.empty() || model_.uvVertexSource.empty())
     throw RenderError("body model " + model_.name + " has no render mesh");
   CurrentContext current(context_);
-  try {
-    program_ = link(gl_, kMeshVertexShader, kMeshFragmentShader);
-    backgroundProgram_ = link(gl_, kBackgroundVertexShader, kBackgroundFragmentShader);
-  } catch (...) {
-    if (program_) gl_.DeleteProgram(program_);
-    throw;
-  }
-  u_.bones = gl_.GetUniformLocation(program_, "bones");
-  u_.worldToCamera = gl_.GetUniformLocation(program_, "worldToCamera");
-  u_.projection = gl_.GetUniformLocation(program_, "projection");
-  u_.mode = gl_.GetUniformLocation(program_, "mode");
-  u_.partColours = gl_.GetUniformLocation(program_, "partColours");
-  u_.depthRange = gl_.GetUniformLocation(program_, "depthRange");
-  u_.cameraCentre = gl_.GetUniformLocation(program_, "cameraCentre");
-  u_.viewCount = gl_.GetUniformLocation(program_, "viewCount");
-  u_.viewLayer = gl_.GetUniformLocation(program_, "viewLayer");
-  u_.viewGlobal = gl_.GetUniformLocation(program_, "viewGlobal");
-  backgroundSampler_ = gl_.GetUniformLocation(backgroundProgram_, "background");
-  gl_.UseProgram(program_);
-  gl_.Uniform1i(gl_.GetUniformLocation(program_, "atlas"), 0);
-  gl_.Uniform1i(gl_.GetUniformLocation(program_, "views"), 2);
-  gl_.Uniform1i(u_.viewCount, 0);
-  gl_.Uniform1f(gl_.GetUniformLocation(program_, "viewSpread"), kViewSpread);
-  gl_.Uniform1f(gl_.GetUniformLocation(program_, "viewFloor"), kViewFloor);
-  gl_.Uniform1f(gl_.GetUniformLocation(program_, "fusedWeight"), kFusedWeight);
   std::array<float, 3 * static_cast<int>(BodyPart::Count)> colours;
   for (int p = 0; p < static_cast<int>(BodyPart::Count); ++p) {
     const auto c = partColour(static_cast<BodyPart>(p));
     for (int k = 0; k < 3; ++k) colours[3 * p + k] = c[k] / 255.0f;
   }
-  gl_.Uniform3fv(u_.partColours, static_cast<GLsizei>(BodyPart::Count), colours.data());
+  try {
+    backgroundProgram_ = link(gl_, kBackgroundVertexShader, kBackgroundFragmentShader);
+    for (int k = 0; k < kMeshPrograms; ++k) {
+      const bool blendViews = k == kMeshPrograms - 1;
+      const int mode = blendViews ? static_cast<int>(RenderMode::Texture) : k;
+      const std::string prefix = "#version 330 core\n#define MODE " + std::to_string(mode) +
+                                 "\n#define BLEND_VIEWS " + (blendViews ? "1" : "0") + "\n";
+      MeshProgram& p = programs_[k];
+      p.id = link(gl_, kMeshVertexShader, kMeshFragmentShader, prefix.c_str());
+      // A uniform the variant does not use has location -1, which glUniform ignores.
+      p.bones = gl_.GetUniformLocation(p.id, "bones");
+      p.worldToCamera = gl_.GetUniformLocation(p.id, "worldToCamera");
+      p.projection = gl_.GetUniformLocation(p.id, "projection");
+      p.depthRange = gl_.GetUniformLocation(p.id, "depthRange");
+      p.cameraCentre = gl_.GetUniformLocation(p.id, "cameraCentre");
+      p.viewLayer = gl_.GetUniformLocation(p.id, "viewLayer");
+      p.viewGlobal = gl_.GetUniformLocation(p.id, "viewGlobal");
+      gl_.UseProgram(p.id);
+      gl_.Uniform1i(gl_.GetUniformLocation(p.id, "atlas"), 0);
+      gl_.Uniform1i(gl_.GetUniformLocation(p.id, "views"), 2);
+      gl_.Uniform1f(gl_.GetUniformLocation(p.id, "viewSpread"), kViewSpread);
+      gl_.Uniform1f(gl_.GetUniformLocation(p.id, "viewFloor"), kViewFloor);
+      gl_.Uniform1f(gl_.GetUniformLocation(p.id, "fusedWeight"), kFusedWeight);
+      gl_.Uniform3fv(gl_.GetUniformLocation(p.id, "partColours"), static_cast<GLsizei>(BodyPart::Count), colours.data());
+    }
+  } catch (...) {
+    if (backgroundProgram_) gl_.DeleteProgram(backgroundProgram_);
+    for (MeshProgram& p : programs_)
+      if (p.id) gl_.DeleteProgram(p.id);
+    throw;
+  }
+  backgroundSampler_ = gl_.GetUniformLocation(backgroundProgram_, "background");
   gl_.UseProgram(backgroundProgram_);
   gl_.Uniform1i(backgroundSampler_, 1);
   gl_.UseProgram(0);
@@ -403,9 +443,12 @@ MeshRenderer::~MeshRenderer() {
     gl_.DeleteVertexArrays(2, arrays);
     GLuint textures[] = {atlas_, backgroundTexture_, viewAtlases_};
     gl_.DeleteTextures(3, textures);
-    gl_.DeleteProgram(program_);
+    for (MeshProgram& p : programs_) {
+      gl_.DeleteProgram(p.id);
+      p.id = 0;
+    }
     gl_.DeleteProgram(backgroundProgram_);
-    program_ = backgroundProgram_ = vao_ = emptyVao_ = positionBuffer_ = staticBuffer_ = indexBuffer_ = 0;
+    backgroundProgram_ = vao_ = emptyVao_ = positionBuffer_ = staticBuffer_ = indexBuffer_ = 0;
     atlas_ = backgroundTexture_ = viewAtlases_ = viewDirectionBuffer_ = 0;
   } catch (...) {
     // The context is gone with its objects; nothing to release.
@@ -414,7 +457,8 @@ MeshRenderer::~MeshRenderer() {
 
 int MeshRenderer::liveObjects() const {
   int n = 0;
-  for (GLuint o : {program_, backgroundProgram_, vao_, emptyVao_, positionBuffer_, staticBuffer_, indexBuffer_, atlas_,
+  for (const MeshProgram& p : programs_) n += p.id != 0;
+  for (GLuint o : {backgroundProgram_, vao_, emptyVao_, positionBuffer_, staticBuffer_, indexBuffer_, atlas_,
                    backgroundTexture_, viewAtlases_, viewDirectionBuffer_, msaaFbo_, msaaColour_, msaaDepth_, fbo_, colour_, depth_})
     n += o != 0;
   return n;
@@ -730,21 +774,20 @@ cv::Rect MeshRenderer::draw(const BodyPose& pose, const Eigen::Vector3d& transla
     gl_.Enable(GL_CULL_FACE);
     gl_.FrontFace(GL_CW);
     gl_.CullFace(GL_BACK);
-    gl_.UseProgram(program_);
-    gl_.UniformMatrix4fv(u_.bones, kBodyJoints, GL_FALSE, bones.data());
-    gl_.UniformMatrix4fv(u_.worldToCamera, 1, GL_FALSE, worldToCamera.data());
-    gl_.UniformMatrix4fv(u_.projection, 1, GL_FALSE, projection.data());
-    gl_.Uniform1i(u_.mode, static_cast<int>(s.mode));
-    gl_.Uniform2f(u_.depthRange, static_cast<float>(s.depthNear), static_cast<float>(s.depthFar));
+    const MeshProgram& p = programs_[views.count > 0 ? kMeshPrograms - 1 : static_cast<int>(s.mode)];
+    gl_.UseProgram(p.id);
+    gl_.UniformMatrix4fv(p.bones, kBodyJoints, GL_FALSE, bones.data());
+    gl_.UniformMatrix4fv(p.worldToCamera, 1, GL_FALSE, worldToCamera.data());
+    gl_.UniformMatrix4fv(p.projection, 1, GL_FALSE, projection.data());
+    gl_.Uniform2f(p.depthRange, static_cast<float>(s.depthNear), static_cast<float>(s.depthFar));
     gl_.ActiveTexture(GL_TEXTURE0);
     gl_.BindTexture(GL_TEXTURE_2D, atlas_);
     gl_.BindVertexArray(vao_);
-    gl_.Uniform1i(u_.viewCount, views.count);
     if (views.count > 0) {
       const Eigen::Vector3f centre = camera.centre().cast<float>();
-      gl_.Uniform3fv(u_.cameraCentre, 1, centre.data());
-      gl_.Uniform3fv(u_.viewLayer, 1, views.layer.data());
-      gl_.Uniform3fv(u_.viewGlobal, 1, views.weight.data());
+      gl_.Uniform3fv(p.cameraCentre, 1, centre.data());
+      gl_.Uniform3fv(p.viewLayer, 1, views.layer.data());
+      gl_.Uniform3fv(p.viewGlobal, 1, views.weight.data());
       gl_.ActiveTexture(GL_TEXTURE2);
       gl_.BindTexture(GL_TEXTURE_2D_ARRAY, viewAtlases_);
       gl_.BindBuffer(GL_ARRAY_BUFFER, viewDirectionBuffer_);

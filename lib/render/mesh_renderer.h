@@ -149,7 +149,15 @@ class MeshRenderer {
   // Per bone, the box (in the rest pose's axes) of every shaped vertex it moves. A skinned vertex
   // is a weighted mean of its bones' rigid moves, so it lies in the hull of their moved boxes.
   std::array<Eigen::AlignedBox3f, kBodyJoints> boneBoxes_{};
-  GLuint program_ = 0, backgroundProgram_ = 0;
+  // The mesh's programs: one per RenderMode, then the texture blending the views.
+  static constexpr int kMeshPrograms = 7;
+  struct MeshProgram {
+    GLuint id = 0;
+    GLint bones = -1, worldToCamera = -1, projection = -1, depthRange = -1;
+    GLint cameraCentre = -1, viewLayer = -1, viewGlobal = -1;
+  };
+  std::array<MeshProgram, kMeshPrograms> programs_{};
+  GLuint backgroundProgram_ = 0;
   GLuint vao_ = 0, emptyVao_ = 0, positionBuffer_ = 0, staticBuffer_ = 0, indexBuffer_ = 0;
   GLuint atlas_ = 0, backgroundTexture_ = 0;
   std::vector<AppearanceView> views_;              // their images dropped once uploaded
@@ -172,10 +180,6 @@ class MeshRenderer {
     cv::Mat y, u, v;
   } yuvBackground_;
   void fitBackgroundToFrame(int width, int height, PixelOrder order);
-  struct Uniforms {
-    GLint bones, worldToCamera, projection, mode, partColours, depthRange;
-    GLint cameraCentre, viewCount, viewLayer, viewGlobal, fusedWeight;
-  } u_{};
   GLint backgroundSampler_ = -1;
 };
 
