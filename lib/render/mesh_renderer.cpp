@@ -29,9 +29,10 @@ const char* renderModeName(RenderMode m) {
 namespace {
 
 // The mesh's shaders, one program a mode (MODE, RenderMode's value) and, for the texture, one
-// more that blends the views that saw the skin (BLEND_VIEWS): llvmpipe runs every branch of a
+// per number of views blended (BLEND_VIEWS, 1 to kBlendedViews): llvmpipe runs every branch of a
 // shader, taken or not, and interpolates every output, so a shader that chose its mode by a
-// uniform cost each pixel all six (a fifth of the renderer's time at 720p).
+// uniform cost each pixel all six (a fifth of the renderer's time at 720p), and a view's fetch
+// costs its time where its weight is 0 too.
 const char* kMeshVertexShader = R"(
 layout(location = 0) in vec3 position;   // shaped rest pose
 layout(location = 1) in vec3 normal;
@@ -39,9 +40,15 @@ layout(location = 2) in vec2 uv;
 layout(location = 3) in vec4 weights;
 layout(location = 4) in uvec4 joints;
 layout(location = 5) in uint part;
+#if BLEND_VIEWS > 0
 layout(location = 6) in vec3 viewDirection0;  // per blended view, where it saw this point from (rest frame)
+#endif
+#if BLEND_VIEWS > 1
 layout(location = 7) in vec3 viewDirection1;
+#endif
+#if BLEND_VIEWS > 2
 layout(location = 8) in vec3 viewDirection2;
+#endif
 uniform mat4 bones[24];                  // skinning transforms, eq. 2
 uniform mat4 worldToCamera;
 uniform mat4 projection;
@@ -57,7 +64,7 @@ out vec3 vNormal;
 #if MODE == 4
 out float vDepth;
 #endif
-#if BLEND_VIEWS
+#if BLEND_VIEWS > 0
 uniform vec3 cameraCentre;               // world
 uniform vec3 viewGlobal;                 // per blended view, its weight from the body's direction (0: none)
 uniform float viewSpread;
@@ -81,10 +88,16 @@ void main() {
 #if MODE == 4
   vDepth = camera.z;
 #endif
-#if BLEND_VIEWS
+#if BLEND_VIEWS > 0
   // This camera's direction at the point in the rest pose's frame, as the views' are.
   vec3 d = normalize(inverse(mat3(s)) * (cameraCentre - world.xyz));
-  vec3 c = vec3(dot(d, viewDirection0), dot(d, viewDirection1), dot(d, viewDirection2));
+  vec3 c = vec3(dot(d, viewDirection0), 0.0, 0.0);
+#if BLEND_VIEWS > 1
+  c.y = dot(d, viewDirection1);
+#endif
+#if BLEND_VIEWS > 2
+  c.z = dot(d, viewDirection2);
+#endif
   // Less a small floor, so that a view too far off to matter is not sampled at all (a CPU
   // rasteriser pays for every texture fetch), and enters the blend from 0 as it nears.
   vViewWeight = max(viewGlobal * exp((c - 1.0) / viewSpread) - viewFloor, 0.0);
@@ -113,7 +126,7 @@ uniform sampler2D atlas;
 #if MODE == 1
 uniform vec3 partColours[15];
 #endif
-#if BLEND_VIEWS
+#if BLEND_VIEWS > 0
 in vec3 vViewWeight;
 uniform sampler2DArray views;            // premultiplied by their weights
 uniform vec3 viewLayer;
@@ -124,25 +137,22 @@ void main() {
 #if MODE == 0
   vec2 t = vec2(vUv.x, 1.0 - vUv.y);
   vec3 c = texture(atlas, t).rgb;
-#if BLEND_VIEWS
+#if BLEND_VIEWS > 0
   vec3 sum = fusedWeight * c;
   float weight = fusedWeight;
-  // Unrolled, each fetch behind its own test: a view without weight here is not fetched.
-  if (vViewWeight.x > 0.0) {
-    vec4 v = texture(views, vec3(t, viewLayer.x));
-    sum += vViewWeight.x * v.rgb;
-    weight += vViewWeight.x * v.a;
-  }
-  if (vViewWeight.y > 0.0) {
-    vec4 v = texture(views, vec3(t, viewLayer.y));
-    sum += vViewWeight.y * v.rgb;
-    weight += vViewWeight.y * v.a;
-  }
-  if (vViewWeight.z > 0.0) {
-    vec4 v = texture(views, vec3(t, viewLayer.z));
-    sum += vViewWeight.z * v.rgb;
-    weight += vViewWeight.z * v.a;
-  }
+  vec4 v = texture(views, vec3(t, viewLayer.x));
+  sum += vViewWeight.x * v.rgb;
+  weight += vViewWeight.x * v.a;
+#if BLEND_VIEWS > 1
+  v = texture(views, vec3(t, viewLayer.y));
+  sum += vViewWeight.y * v.rgb;
+  weight += vViewWeight.y * v.a;
+#endif
+#if BLEND_VIEWS > 2
+  v = texture(views, vec3(t, viewLayer.z));
+  sum += vViewWeight.z * v.rgb;
+  weight += vViewWeight.z * v.a;
+#endif
   c = sum / weight;
 #endif
   colour = vec4(c, 1.0);
@@ -349,10 +359,10 @@ MeshRenderer::MeshRenderer(GlContext& context, const BodyModel& model, const std
   try {
     backgroundProgram_ = link(gl_, kBackgroundVertexShader, kBackgroundFragmentShader);
     for (int k = 0; k < kMeshPrograms; ++k) {
-      const bool blendViews = k == kMeshPrograms - 1;
+      const int blendViews = std::max(0, k - kRenderModes + 1);
       const int mode = blendViews ? static_cast<int>(RenderMode::Texture) : k;
-      const std::string prefix = "#version 330 core\n#define MODE " + std::to_string(mode) +
-                                 "\n#define BLEND_VIEWS " + (blendViews ? "1" : "0") + "\n";
+      const std::string prefix = "#version 330 core\n#define MODE " + std::to_string(mode) + "\n#define BLEND_VIEWS " +
+                                 std::to_string(blendViews) + "\n";
       MeshProgram& p = programs_[k];
       p.id = link(gl_, kMeshVertexShader, kMeshFragmentShader, prefix.c_str());
       // A uniform the variant does not use has location -1, which glUniform ignores.
@@ -774,7 +784,7 @@ cv::Rect MeshRenderer::draw(const BodyPose& pose, const Eigen::Vector3d& transla
     gl_.Enable(GL_CULL_FACE);
     gl_.FrontFace(GL_CW);
     gl_.CullFace(GL_BACK);
-    const MeshProgram& p = programs_[views.count > 0 ? kMeshPrograms - 1 : static_cast<int>(s.mode)];
+    const MeshProgram& p = programs_[views.count > 0 ? kRenderModes - 1 + views.count : static_cast<int>(s.mode)];
     gl_.UseProgram(p.id);
     gl_.UniformMatrix4fv(p.bones, kBodyJoints, GL_FALSE, bones.data());
     gl_.UniformMatrix4fv(p.worldToCamera, 1, GL_FALSE, worldToCamera.data());

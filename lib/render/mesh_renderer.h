@@ -149,8 +149,9 @@ class MeshRenderer {
   // Per bone, the box (in the rest pose's axes) of every shaped vertex it moves. A skinned vertex
   // is a weighted mean of its bones' rigid moves, so it lies in the hull of their moved boxes.
   std::array<Eigen::AlignedBox3f, kBodyJoints> boneBoxes_{};
-  // The mesh's programs: one per RenderMode, then the texture blending the views.
-  static constexpr int kMeshPrograms = 7;
+  // The mesh's programs: one per RenderMode, then the texture blending 1 to kBlendedViews views.
+  static constexpr int kRenderModes = 6;
+  static constexpr int kMeshPrograms = kRenderModes + kBlendedViews;
   struct MeshProgram {
     GLuint id = 0;
     GLint bones = -1, worldToCamera = -1, projection = -1, depthRange = -1;
