@@ -299,6 +299,7 @@ TEST(UvTexture, EachDirectionIsDrawnFromTheViewsThatSawItFromThere) {
   // From each photo's own camera, the views give back that photo; the fused texture, one colour
   // for all directions, cannot.
   std::vector<cv::Mat> sheet;
+  double plainErrors[3] = {};
   for (int i = 0; i < 3; ++i) {
     renderer.setAppearanceViews({});
     const cv::Mat plain = renderer.render(scan.pose, scan.translation, photos[i].camera, RenderSettings{});
@@ -314,6 +315,7 @@ TEST(UvTexture, EachDirectionIsDrawnFromTheViewsThatSawItFromThere) {
     cv::transform(off, off, cv::Matx13f(1 / 3.f, 1 / 3.f, 1 / 3.f));
     const cv::Mat disputed = off > 8;
     const double plainError = bodyDifference(plain, photos[i].rgb), dependentError = bodyDifference(dependent, photos[i].rgb);
+    plainErrors[i] = plainError;
     cv::Mat whole;
     cv::extractChannel(plain, whole, 3);
     whole = whole == 255;
@@ -368,6 +370,26 @@ TEST(UvTexture, EachDirectionIsDrawnFromTheViewsThatSawItFromThere) {
   cv::imwrite("test-output/appearance_fused_views.png", row);
   cv::cvtColor(turnedFront, bgr, cv::COLOR_RGBA2BGR);
   cv::imwrite("test-output/appearance_turned_front.png", bgr);
+  // Each number of views blended is its own shader program: every slot must count. The front
+  // view and copies of it with red and blue swapped, all seen from the front camera, weigh alike;
+  // so with n views the picture's red less blue is (1 - 2 (n - 1) / n) of the front view's alone.
+  AppearanceView swapped = views[0];
+  swapped.rgba = cv::Mat();  // not the front view's pixels, swapped in place
+  cv::cvtColor(views[0].rgba, swapped.rgba, cv::COLOR_RGBA2BGRA);
+  double redOverBlue[4] = {};
+  for (int n = 1; n <= 3; ++n) {
+    std::vector<AppearanceView> some(n, swapped);
+    some[0] = views[0];
+    renderer.setAppearanceViews(some);
+    const cv::Vec3d mean = bodyMean(renderer.render(scan.pose, scan.translation, photos[0].camera, RenderSettings{}));
+    ASSERT_EQ(renderer.lastBlendedViews().size(), static_cast<size_t>(n));
+    redOverBlue[n] = mean[0] - mean[2];
+    std::printf("the front view and %d swapped cop%s: red less blue %.1f (expected %.1f)\n", n - 1, n == 2 ? "y" : "ies",
+                redOverBlue[n], redOverBlue[1] * (1.0 - 2.0 * (n - 1) / n));
+  }
+  ASSERT_GT(std::abs(redOverBlue[1]), 10.0);
+  for (int n = 2; n <= 3; ++n)
+    EXPECT_NEAR(redOverBlue[n], redOverBlue[1] * (1.0 - 2.0 * (n - 1) / n), 0.15 * std::abs(redOverBlue[1])) << n << " views";
   // A view of another size than the first is refused.
   std::vector<AppearanceView> odd = views;
   odd[1].rgba = cv::Mat(16, 16, CV_8UC4, cv::Scalar::all(0));
