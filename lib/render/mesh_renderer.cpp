@@ -98,8 +98,8 @@ void main() {
 #if BLEND_VIEWS > 2
   c.z = dot(d, viewDirection2);
 #endif
-  // Less a small floor, so that a view too far off to matter is not sampled at all (a CPU
-  // rasteriser pays for every texture fetch), and enters the blend from 0 as it nears.
+  // Less a small floor, so that a view too far off to matter weighs 0, and enters the blend
+  // from 0 as it nears.
   vViewWeight = max(viewGlobal * exp((c - 1.0) / viewSpread) - viewFloor, 0.0);
 #endif
   gl_Position = projection * camera;

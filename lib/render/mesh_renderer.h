@@ -54,8 +54,8 @@ struct AppearanceView {
 // nearest its own; each texel then weighs them by how near their direction at that point of the
 // skin is, exp((cos(angle) - 1) / kViewSpread): 0.37 at 20 degrees, 0.02 at 40. The fused atlas
 // weighs kFusedWeight, as a view would at about 35 degrees. A view's weight less kViewFloor
-// (one twentieth of the fused atlas's, about 53 degrees) is what it blends with: farther, it is
-// not sampled.
+// (one twentieth of the fused atlas's, about 53 degrees) is what it blends with: farther, it
+// weighs 0, and it enters the blend from 0 as the direction nears.
 constexpr int kBlendedViews = 3;
 constexpr float kViewSpread = 0.06f;
 constexpr float kFusedWeight = 0.05f;
