@@ -150,7 +150,7 @@ class MeshRenderer {
   // is a weighted mean of its bones' rigid moves, so it lies in the hull of their moved boxes.
   std::array<Eigen::AlignedBox3f, kBodyJoints> boneBoxes_{};
   // The mesh's programs: one per RenderMode, then the texture blending 1 to kBlendedViews views.
-  static constexpr int kRenderModes = 6;
+  static constexpr int kRenderModes = static_cast<int>(RenderMode::Mask) + 1;
   static constexpr int kMeshPrograms = kRenderModes + kBlendedViews;
   struct MeshProgram {
     GLuint id = 0;

@@ -370,8 +370,10 @@ cv::Mat fillByPart(const cv::Mat& rgb, const cv::Mat& known, const cv::Mat& fill
         cv::Mat from(box.size(), CV_8U, cv::Scalar(0));
         for (int i : own[c]) from.at<std::uint8_t>(i / n - box.y, i % n - box.x) = 255;
         const cv::Mat filled = pullPushFill(rgb(box), from);
-        for (int i : targets[c]) out.at<cv::Vec3b>(i / n, i % n) = filled.at<cv::Vec3b>(i / n - box.y, i % n - box.x);
-        for (int i : targets[c]) unfilled.data[i] = 0;
+        for (int i : targets[c]) {
+          out.at<cv::Vec3b>(i / n, i % n) = filled.at<cv::Vec3b>(i / n - box.y, i % n - box.x);
+          unfilled.data[i] = 0;
+        }
         continue;
       }
       // An island that saw (almost) nothing of itself, an ear or the inside of the mouth: one
