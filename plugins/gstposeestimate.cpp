@@ -505,14 +505,14 @@ static gboolean at_pose_estimate_sink_event(GstPad* pad, GstObject* parent, GstE
       GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " without a person, %" G_GUINT64_FORMAT
                       " with left and right swapped back, %d detections", self->frames, self->without_person, self->swaps,
                       *self->tracker ? (*self->tracker)->detections() : *self->people ? (*self->people)->detections() : 0);
-      if (*self->people) {
-        const at::PeopleTrackerCosts& c = (*self->people)->costs();
+      at::PeopleTracker* tracker = self->people->get();
+      if (tracker) {  // where the models' time went: the per-stage profile, without a benchmark build
+        const at::PeopleTrackerCosts& c = tracker->costs();
         GST_INFO_OBJECT(self, "model time: detector %.2f s (%d runs, %d candidates looked at), chosen %.2f s (%d runs), "
                         "others %.2f s (%d runs, %d carried)", c.detector, c.detectorRuns, c.candidateRuns, c.chosen,
                         c.chosenRuns, c.others, c.otherRuns, c.carried);
       }
       // A person asked for by number or place who never showed is an error, not an empty result.
-      at::PeopleTracker* tracker = self->people->get();
       if (tracker && self->settings->person != "largest" && self->frames > 0 &&
           (tracker->chosenId() == 0 || !tracker->seen().count(tracker->chosenId()))) {
         std::string found;
