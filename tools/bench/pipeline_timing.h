@@ -108,6 +108,53 @@ inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, c
   return runs[runs.size() / 2];
 }
 
+// Two launch lines run in turn, `pairs` times: this machine's pace moves by a quarter or more
+// over minutes, so a ratio of the two is taken from runs next to each other.
+struct PairedTimings {
+  std::vector<PipelineTiming> a, b;
+  std::string error;  // the first run's error, if any
+  // The median run of each by frames/s (nothing where a run failed).
+  PipelineTiming medianA() const { return median(a); }
+  PipelineTiming medianB() const { return median(b); }
+  // b's frames/s over a's, pair by pair, sorted; `steady`: after the first frame.
+  std::vector<double> ratios(bool steady = false) const {
+    std::vector<double> r;
+    for (size_t i = 0; i < a.size() && i < b.size(); ++i) {
+      const double fa = steady ? a[i].steadyFps() : a[i].fps(), fb = steady ? b[i].steadyFps() : b[i].fps();
+      if (fa > 0) r.push_back(fb / fa);
+    }
+    std::sort(r.begin(), r.end());
+    return r;
+  }
+
+ private:
+  static PipelineTiming median(std::vector<PipelineTiming> runs) {
+    if (runs.empty()) return {};
+    std::sort(runs.begin(), runs.end(), [](const PipelineTiming& x, const PipelineTiming& y) { return x.fps() < y.fps(); });
+    return runs[runs.size() / 2];
+  }
+};
+
+inline PairedTimings pairedPipelines(const std::string& a, const std::string& b, int pairs = 5) {
+  PairedTimings t;
+  for (int i = 0; i < pairs && t.error.empty(); ++i) {
+    t.a.push_back(timePipeline(a));
+    t.b.push_back(timePipeline(b));
+    for (const PipelineTiming* r : {&t.a.back(), &t.b.back()})
+      if (!r->error.empty() && t.error.empty()) t.error = r->error;
+  }
+  return t;
+}
+
+// "0.85 (0.80-0.91 over 5 pairs)": the median of sorted ratios and their range.
+inline std::string ratioText(const std::vector<double>& sorted) {
+  if (sorted.empty()) return "-";
+  char text[96];
+  std::snprintf(text, sizeof text, "%.2f (%.2f-%.2f over %zu pairs)", sorted[sorted.size() / 2], sorted.front(), sorted.back(),
+                sorted.size());
+  return text;
+}
+
 // The resident memory line of a run with samples: where it was at the first sample, at the end, at most.
 inline void reportMemory(const PipelineTiming& t) {
   if (!t.error.empty() || t.rssFirst < 0) return;

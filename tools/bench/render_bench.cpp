@@ -156,23 +156,21 @@ int benchMain(int argc, char** argv) {
     reportTiming((std::string("smplrender at 120/s, ") + size + " ! fakesink").c_str(),
                  timePipeline(upstream + " ! smplrender name=probe ! video/x-raw," + size + ",framerate=120/1 ! fakesink"));
   }
-  // The whole BVH -> 720p H.264 pipeline against the renderer alone at 720p, both at 30/s, median
-  // of 3 runs each (DESIGN.md's target: the whole pipeline at 0.9 of the renderer or better).
+  // The whole BVH -> 720p H.264 pipeline as transfer runs it (smplrender's own I420 into the
+  // encoder's queue, x264Encoder: half the cores) against the renderer alone making the same I420
+  // frames, both at 30/s, run in turn 5 times (DESIGN.md's target: the whole pipeline at 0.9 of
+  // the renderer or better).
   {
-    const PipelineTiming alone =
-        medianPipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 ! fakesink");
-    // The encoder as transfer runs it (x264Encoder: half the cores), and with x264's own count.
-    const std::string toH264 = upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 "
-                               "! queue max-size-buffers=4 ! videoconvert ! video/x-raw,format=I420 ! ";
+    const std::string rendered = upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1,format=I420";
     const std::string muxed = " ! h264parse ! mp4mux ! filesink location=/dev/null";
-    const PipelineTiming whole = medianPipeline(toH264 + x264Encoder() + muxed);
-    const PipelineTiming ownThreads = medianPipeline(toH264 + "x264enc speed-preset=veryfast" + muxed);
+    const PairedTimings pairs = pairedPipelines(rendered + " ! fakesink", rendered + " ! queue max-size-buffers=4 ! " + x264Encoder() + muxed);
+    const PipelineTiming alone = pairs.medianA(), whole = pairs.medianB();
+    const PipelineTiming ownThreads = medianPipeline(rendered + " ! queue max-size-buffers=4 ! x264enc speed-preset=veryfast" + muxed);
     // The encoder alone on the same frames: rendered once into a raw I420 file, read back from
     // the page cache (the file is 1.4 MB a frame).
     const std::string raw = std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/render_bench_" +
                             std::to_string(getpid()) + ".i420";
-    const PipelineTiming made = timePipeline(upstream + " ! smplrender name=probe ! video/x-raw,width=1280,height=720,framerate=30/1 "
-                                             "! videoconvert ! video/x-raw,format=I420 ! filesink location=" + raw);
+    const PipelineTiming made = timePipeline(rendered + " ! filesink location=" + raw);
     const PipelineTiming encoder =
         made.error.empty() ? medianPipeline("filesrc location=" + raw + " blocksize=1382400 ! rawvideoparse width=1280 height=720 "
                                             "format=i420 framerate=30/1 ! " + x264Encoder() + " name=probe ! h264parse "
@@ -180,18 +178,19 @@ int benchMain(int argc, char** argv) {
                            : made;
     std::remove(raw.c_str());
     const std::string encoderName = x264Encoder().substr(std::string("x264enc ").size());
-    reportTiming("median of 3: smplrender at 30/s, 1280x720 ! fakesink", alone);
+    if (!pairs.error.empty()) std::printf("  the renderer alone and the whole pipeline in turn: error: %s\n", pairs.error.c_str());
+    reportTiming("median of 5: smplrender at 30/s, 1280x720 I420 ! fakesink", alone);
     reportTiming(("median of 3: x264 (" + encoderName + ") alone on those frames, 720p").c_str(), encoder);
-    reportTiming(("median of 3: BVH -> 1280x720 30/s H.264 (" + encoderName + ") mp4").c_str(), whole);
+    reportTiming(("median of 5: BVH -> 1280x720 30/s H.264 (" + encoderName + ") mp4").c_str(), whole);
     reportTiming("median of 3: the same with x264's own thread count", ownThreads);
-    if (alone.error.empty() && whole.error.empty()) {
-      std::printf("  the whole pipeline at %.2f of the renderer alone (%.2f after the first frame)\n", whole.fps() / alone.fps(),
-                  whole.steadyFps() / alone.steadyFps());
+    if (pairs.error.empty()) {
+      std::printf("  the whole pipeline at %s of the renderer alone (%s after the first frame), run by run\n",
+                  ratioText(pairs.ratios()).c_str(), ratioText(pairs.ratios(true)).c_str());
       if (ownThreads.error.empty())
-        std::printf("  with x264's own thread count at %.2f of the renderer alone (%.2f after the first frame)\n",
+        std::printf("  with x264's own thread count at %.2f of the renderer alone's median (%.2f after the first frame)\n",
                     ownThreads.fps() / alone.fps(), ownThreads.steadyFps() / alone.steadyFps());
       if (encoder.error.empty())
-        std::printf("  the whole pipeline at %.2f of its slower stage alone (%.2f after the first frame)\n",
+        std::printf("  the whole pipeline at %.2f of its slower stage alone (%.2f after the first frame), the medians\n",
                     whole.fps() / std::min(alone.fps(), encoder.fps()), whole.steadyFps() / std::min(alone.steadyFps(), encoder.steadyFps()));
     }
   }
