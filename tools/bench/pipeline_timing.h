@@ -97,6 +97,13 @@ inline PipelineTiming timePipeline(const std::string& launch, const char* counte
   return r;
 }
 
+// The run of median frames/s (an empty timing where there is none).
+inline PipelineTiming medianRun(std::vector<PipelineTiming> runs) {
+  if (runs.empty()) return {};
+  std::sort(runs.begin(), runs.end(), [](const PipelineTiming& a, const PipelineTiming& b) { return a.fps() < b.fps(); });
+  return runs[runs.size() / 2];
+}
+
 // The run of median frames/s out of `times` runs (an error ends the runs and is returned).
 inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, const char* counted = "probe") {
   std::vector<PipelineTiming> runs;
@@ -104,8 +111,7 @@ inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, c
     runs.push_back(timePipeline(launch, counted));
     if (!runs.back().error.empty()) return runs.back();
   }
-  std::sort(runs.begin(), runs.end(), [](const PipelineTiming& a, const PipelineTiming& b) { return a.fps() < b.fps(); });
-  return runs[runs.size() / 2];
+  return medianRun(runs);
 }
 
 // Two launch lines run in turn, `pairs` times: this machine's pace moves by a quarter or more
@@ -113,9 +119,9 @@ inline PipelineTiming medianPipeline(const std::string& launch, int times = 3, c
 struct PairedTimings {
   std::vector<PipelineTiming> a, b;
   std::string error;  // the first run's error, if any
-  // The median run of each by frames/s (nothing where a run failed).
-  PipelineTiming medianA() const { return median(a); }
-  PipelineTiming medianB() const { return median(b); }
+  // The median run of each by frames/s.
+  PipelineTiming medianA() const { return medianRun(a); }
+  PipelineTiming medianB() const { return medianRun(b); }
   // b's frames/s over a's, pair by pair, sorted; `steady`: after the first frame.
   std::vector<double> ratios(bool steady = false) const {
     std::vector<double> r;
@@ -127,12 +133,6 @@ struct PairedTimings {
     return r;
   }
 
- private:
-  static PipelineTiming median(std::vector<PipelineTiming> runs) {
-    if (runs.empty()) return {};
-    std::sort(runs.begin(), runs.end(), [](const PipelineTiming& x, const PipelineTiming& y) { return x.fps() < y.fps(); });
-    return runs[runs.size() / 2];
-  }
 };
 
 inline PairedTimings pairedPipelines(const std::string& a, const std::string& b, int pairs = 5) {
